@@ -1,0 +1,113 @@
+"""Exact responses of the beam to constant loads crossing at constant speed.
+
+Each mode j of the beam is a damped oscillator driven by ``2 P / (mu L) sin(j pi c tau / L)``
+while a load is on the span (tau = time since it entered) and free afterwards. Its exact
+solution from rest is the damped form given by Fryba (1972); with zero damping the sum over modes
+is the paper's eq. 9 (deflection) and eq. 14 (moment), with the exact factor 2 L^3 / (pi^4 EI).
+Loads superpose. These are the test oracles of the simulator and a public API in their own right.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .bridge import DERIVATIVE_ORDER, Beam
+from .vehicles import AxleLayout
+
+
+def _single_mode(omega, zeta, forcing_frequency, amplitude, tau, duration):
+    """Displacement, velocity, acceleration of ``x'' + 2 zeta omega x' + omega^2 x = a sin(W t)``.
+
+    Starts from rest at tau = 0, forcing on for 0 <= tau <= duration, free afterwards.
+    Arrays broadcast; returns three arrays of tau's shape.
+    """
+    W = forcing_frequency
+    omega_d = omega * np.sqrt(1.0 - zeta**2)
+    on = np.clip(tau, 0.0, duration)
+    decay = np.exp(-zeta * omega * on)
+    cos_d, sin_d = np.cos(omega_d * on), np.sin(omega_d * on)
+    detuning = omega**2 - W**2
+    denominator = detuning**2 + (2 * zeta * omega * W) ** 2
+    if denominator > 1e-12 * omega**4:
+        # steady state plus the homogeneous part that starts the oscillator from rest
+        xp = amplitude * (detuning * np.sin(W * on) - 2 * zeta * omega * W * np.cos(W * on))
+        vp = amplitude * W * (detuning * np.cos(W * on) + 2 * zeta * omega * W * np.sin(W * on))
+        xp, vp = xp / denominator, vp / denominator
+        c1 = amplitude * 2 * zeta * omega * W / denominator
+        c2 = (zeta * omega * c1 - amplitude * W * detuning / denominator) / omega_d
+        x = xp + decay * (c1 * cos_d + c2 * sin_d)
+        v = vp + decay * ((omega_d * c2 - zeta * omega * c1) * cos_d
+                          - (omega_d * c1 + zeta * omega * c2) * sin_d)
+    else:  # undamped resonance: the secular solution
+        x = amplitude / (2 * omega**2) * (np.sin(omega * on) - omega * on * np.cos(omega * on))
+        v = amplitude * on * np.sin(omega * on) / (2 * omega)
+    # free vibration after the load has left
+    s = np.maximum(tau - duration, 0.0)
+    decay = np.exp(-zeta * omega * s)
+    cos_d, sin_d = np.cos(omega_d * s), np.sin(omega_d * s)
+    after = tau > duration
+    x_free = decay * (x * cos_d + (v + zeta * omega * x) / omega_d * sin_d)
+    v_free = decay * (v * cos_d - (omega**2 * x + zeta * omega * v) / omega_d * sin_d)
+    x = np.where(after, x_free, x)
+    v = np.where(after, v_free, v)
+    force = np.where((tau >= 0) & (tau <= duration), amplitude * np.sin(W * on), 0.0)
+    a = force - 2 * zeta * omega * v - omega**2 * x
+    before = tau < 0
+    return (np.where(before, 0.0, x), np.where(before, 0.0, v), np.where(before, 0.0, a))
+
+
+def modal_response(beam: Beam, layout: AxleLayout, axle_loads, time):
+    """Exact modal displacement, velocity, acceleration for constant axle loads.
+
+    Parameters
+    ----------
+    beam : Beam
+    layout : AxleLayout
+    axle_loads : array_like, (k,)
+        Constant force of each axle, N (downward positive).
+    time : array_like, (N,)
+        Record times, s.
+
+    Returns
+    -------
+    tuple of three (N, n) arrays: V (m), dV/dt (m/s), d2V/dt2 (m/s^2).
+    """
+    time = np.asarray(time, dtype=float)
+    loads = np.broadcast_to(np.asarray(axle_loads, dtype=float), (layout.axles,))
+    duration = beam.span / layout.speed
+    result = [np.zeros((time.size, beam.modes)) for _ in range(3)]
+    for entry, load in zip(layout.entry_times(), loads, strict=True):
+        tau = time - entry
+        for j in range(beam.modes):
+            parts = _single_mode(
+                beam.angular_frequencies[j],
+                beam.damping_ratios[j],
+                beam.wavenumbers[j] * layout.speed,
+                beam.modal_force_factor * load,
+                tau,
+                duration,
+            )
+            for total, part in zip(result, parts, strict=True):
+                total[:, j] += part
+    return tuple(result)
+
+
+def response(beam: Beam, layout: AxleLayout, axle_loads, time, positions, quantity):
+    """Exact response (N x l) at sensor positions of constant loads crossing the beam.
+
+    ``quantity`` is one of displacement (m), velocity (m/s), acceleration (m/s^2) or
+    bending_moment (N m, sagging positive).
+    """
+    modal = modal_response(beam, layout, axle_loads, time)
+    matrix = beam.observation_matrix(quantity, positions)
+    return modal[DERIVATIVE_ORDER[quantity]] @ matrix.T
+
+
+def deflection(beam: Beam, layout: AxleLayout, axle_loads, time, positions):
+    """Exact deflection (m, down) at ``positions`` (eq. 9 with damping and free vibration)."""
+    return response(beam, layout, axle_loads, time, positions, "displacement")
+
+
+def bending_moment(beam: Beam, layout: AxleLayout, axle_loads, time, positions):
+    """Exact sagging bending moment (N m) at ``positions`` (eq. 14, damped, with free vibration)."""
+    return response(beam, layout, axle_loads, time, positions, "bending_moment")

@@ -1,0 +1,134 @@
+"""The interpretive method (paper section 2.3): responses -> modal coordinates -> axle forces.
+
+1. Modal displacements V(t) from the responses by least squares on eq. 6 (deflections) or eq. 8
+   (moments): one pseudo-inverse applied to every sample at once.
+2. Modal velocities and accelerations by central differences.
+3. At every step, eq. 4 ``B(t) P(t) = V'' + 2 zeta omega V' + omega^2 V`` with
+   ``B_ji = 2 / (mu L) sin(j pi x_i(t) / L)`` is solved by least squares for the axles on the
+   span. Steps are grouped by which axles are on the span and each group is solved by one batched
+   SVD, which also gives each step's condition number.
+
+The condition number reported is ``sigma_ref / sigma_min(B(t))``, with sigma_ref the largest norm
+a single axle's column can have (an axle at its best place). It is large both when an axle is
+near a support (its column is small, the paper's spikes) and when axles are too close to be told
+apart (columns nearly parallel); the usual ratio sigma_max / sigma_min misses the first case for
+a single axle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import IdentificationError
+
+#: Steps used to estimate the equivalent static weights are at most this ill-conditioned,
+#: whatever the user's limit (so that the paper's raw spikes do not distort the weights).
+from .common import DEFAULT_CONDITION_LIMIT
+
+MEASURABLE = ("displacement", "bending_moment")
+
+
+def modal_pseudo_inverse(beam, quantity, positions) -> np.ndarray:
+    """(n, l) least-squares map from sensor responses to modal displacements, after checks."""
+    if quantity not in MEASURABLE:
+        raise IdentificationError(
+            f"the interpretive method needs displacement or bending_moment records, not {quantity}"
+        )
+    matrix = beam.observation_matrix(quantity, positions)
+    sensors, modes = matrix.shape
+    if sensors < modes:
+        raise IdentificationError(
+            f"the interpretive method needs at least as many sensors as modes: "
+            f"{sensors} sensors for {modes} modes"
+        )
+    column_norms = np.linalg.norm(matrix, axis=0)
+    blind = column_norms < 1e-9 * column_norms.max()
+    if blind.any():
+        raise IdentificationError(
+            f"the sensors cannot see mode {int(np.argmax(blind)) + 1}: every sensor is on a node "
+            "of it; move a sensor or use fewer modes"
+        )
+    singular = np.linalg.svd(matrix / column_norms, compute_uv=False)
+    if singular[-1] < 1e-8 * singular[0]:
+        rank = int(np.sum(singular > 1e-8 * singular[0]))
+        raise IdentificationError(
+            f"the sensor layout cannot tell the {modes} modes apart (modal matrix rank {rank}); "
+            "spread the sensors or use fewer modes"
+        )
+    return np.linalg.pinv(matrix)
+
+
+def modal_derivatives(modal: np.ndarray, interval: float):
+    """Central differences: velocity (2nd order) and acceleration (3-point), ends one-sided."""
+    velocity = np.gradient(modal, interval, axis=0, edge_order=2)
+    acceleration = np.empty_like(modal)
+    acceleration[1:-1] = (modal[2:] - 2 * modal[1:-1] + modal[:-2]) / interval**2
+    acceleration[0], acceleration[-1] = acceleration[1], acceleration[-2]
+    return velocity, acceleration
+
+
+def reference_column_norm(beam) -> float:
+    """Largest norm of 2 / (mu L) [sin(j pi x / L)]_j over positions x on the span."""
+    x = np.linspace(0.0, beam.span, 2001)
+    return float(beam.modal_force_factor * np.linalg.norm(beam.mode_shapes(x), axis=1).max())
+
+
+def solve_steps(influence, modal_force, on_span, reference):
+    """Least-squares axle forces at every step, batched by on-span pattern.
+
+    Returns forces (N, k) (NaN off the span) and condition numbers (N,) (NaN with no axle on).
+    """
+    steps, modes, axles = influence.shape
+    forces = np.full((steps, axles), np.nan)
+    condition = np.full(steps, np.nan)
+    codes = on_span.astype(np.int64) @ (1 << np.arange(axles, dtype=np.int64))
+    for code in np.unique(codes):
+        if code == 0:
+            continue
+        rows = np.flatnonzero(codes == code)
+        columns = np.flatnonzero(on_span[rows[0]])
+        B = influence[np.ix_(rows, np.arange(modes), columns)]
+        U, s, Vt = np.linalg.svd(B, full_matrices=False)
+        with np.errstate(divide="ignore"):
+            inverse = np.where(s > 0, 1.0 / s, np.inf)
+            projected = np.einsum("tnc,tn->tc", U, modal_force[rows]) * inverse
+        forces[np.ix_(rows, columns)] = np.einsum("tcj,tc->tj", Vt, projected)
+        with np.errstate(divide="ignore"):
+            condition[rows] = reference / s[:, -1]
+    return forces, condition
+
+
+def solve(scenario, operator, responses, interval, condition_limit):
+    beam = scenario.bridge
+    on_span = operator.on_span
+    most = int(on_span.sum(axis=1).max())
+    if most > beam.modes:
+        raise IdentificationError(
+            f"{most} axles are on the span at once but the model has {beam.modes} modes; "
+            "eq. 4 needs at least as many modes as axles on the span (raise bridge.modes)"
+        )
+    inverse = modal_pseudo_inverse(beam, scenario.sensors.quantity, scenario.sensors.positions)
+    modal = responses @ inverse.T
+    velocity, acceleration = modal_derivatives(modal, interval)
+    omega, zeta = beam.angular_frequencies, beam.damping_ratios
+    modal_force = acceleration + 2 * zeta * omega * velocity + omega**2 * modal
+    forces, condition = solve_steps(
+        operator.influence, modal_force, on_span, reference_column_norm(beam)
+    )
+    ill = np.zeros(condition.size, dtype=bool)
+    if condition_limit is not None:
+        ill = np.isfinite(condition) & (condition > condition_limit)
+        forces[ill] = np.nan
+    weight_limit = min(condition_limit or np.inf, DEFAULT_CONDITION_LIMIT)
+    usable = (np.isfinite(condition) & (condition <= weight_limit))[:, None] & np.isfinite(forces)
+    weights = np.array([
+        forces[usable[:, i], i].mean() if usable[:, i].any() else np.nan
+        for i in range(forces.shape[1])
+    ])
+    if np.isnan(weights).any():
+        axle = int(np.argmax(np.isnan(weights))) + 1
+        raise IdentificationError(
+            f"axle {axle} has no well-conditioned step on the span: it is never far enough from "
+            "a support or from the other axles (raise the condition limit or the sampling rate)"
+        )
+    return forces, weights, condition, ill, {}

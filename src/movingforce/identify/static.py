@@ -1,0 +1,41 @@
+"""Constant (equivalent static) axle loads by least squares over the whole crossing.
+
+The record is modelled as ``R(t) = sum_i P_i u_i(t)`` with u_i the response to a unit constant
+force on axle i (the forward operator, exact for constant loads, damping included: eqs 10-14 of
+the paper). All samples with an axle on the span and all sensors form one least-squares problem
+with k unknowns.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import IdentificationError
+
+
+def solve(scenario, operator, responses, interval, condition_limit):
+    on_span = operator.on_span
+    rows = on_span.any(axis=1)
+    units = operator.unit_responses()[rows]  # (m, l, k)
+    k = units.shape[2]
+    design = units.reshape(-1, k)
+    target = responses[rows].reshape(-1)
+    scale = np.linalg.norm(design, axis=0)
+    if np.any(scale == 0):
+        axle = int(np.argmin(scale)) + 1
+        raise IdentificationError(f"axle {axle} is never seen by the sensors in this record")
+    solution, _, _, singular = np.linalg.lstsq(design / scale, target, rcond=None)
+    condition = singular[0] / singular[-1]
+    if not np.isfinite(condition) or condition > 1e10:
+        raise IdentificationError(
+            "static identification is singular: the axles cannot be told apart from this record"
+        )
+    weights = solution / scale
+    forces = np.where(on_span, weights, np.nan)
+    steps = np.where(rows, condition, np.nan)
+    fit = design @ weights
+    extra = {
+        "static_condition_number": float(condition),
+        "static_fit_residual": float(np.linalg.norm(target - fit) / np.linalg.norm(target)),
+    }
+    return forces, weights, steps, np.zeros(rows.size, dtype=bool), extra

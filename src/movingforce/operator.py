@@ -1,0 +1,118 @@
+"""The forward operator: axle force histories -> sensor responses, for a known axle layout.
+
+Between two samples the modal input ``u_j(t) = 2 / (mu L) sum_i sin(j pi x_i(t) / L) P_i(t)`` is
+taken as linear (first-order hold); each modal oscillator is then discretised exactly (matrix
+exponential) and run as a second-order IIR filter (:func:`scipy.signal.lfilter`), so the cost is
+linear in the record length and nothing is differentiated numerically. This one operator serves
+rebuilt responses and the static method; the Newmark simulator is an independent implementation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy import linalg, signal
+
+from .bridge import DERIVATIVE_ORDER, Beam
+from .vehicles import AxleLayout
+
+
+def modal_filters(beam: Beam, interval: float):
+    """Exact first-order-hold discretisation of every mode.
+
+    Returns a list, one per mode, of ``(numerator, denominator)`` pairs for the displacement and
+    the velocity of the mode driven by its modal input u (m/s^2 per unit u).
+    """
+    filters = []
+    for omega, zeta in zip(beam.angular_frequencies, beam.damping_ratios, strict=True):
+        augmented = np.zeros((4, 4))
+        augmented[:2, :2] = [[0.0, 1.0], [-(omega**2), -2 * zeta * omega]]
+        augmented[1, 2] = 1.0  # input u drives the acceleration
+        augmented[2, 3] = 1.0  # u changes at a constant rate over the interval
+        E = linalg.expm(augmented * interval)
+        transition, hold0, ramp = E[:2, :2], E[:2, 2], E[:2, 3] / interval
+        # s_{k+1} = Phi s_k + (hold0 - ramp) u_k + ramp u_{k+1}; with w_k = s_k - ramp u_k the
+        # system is a standard discrete state space: w_{k+1} = Phi w_k + B u_k, s_k = w_k + D u_k
+        B = transition @ ramp + hold0 - ramp
+        numerators, denominator = signal.ss2tf(transition, B[:, None], np.eye(2), ramp[:, None])
+        filters.append(((numerators[0], denominator), (numerators[1], denominator)))
+    return filters
+
+
+@dataclass(frozen=True)
+class MovingForceOperator:
+    """Linear map from axle forces (N x k) to responses (N x l) at uniformly spaced times.
+
+    Parameters
+    ----------
+    beam : Beam
+    layouts : sequence of AxleLayout, one per vehicle; axles are numbered vehicle by vehicle.
+    time : (N,) uniformly spaced record times, s; the beam is at rest before ``time[0]``.
+    quantity : sensor quantity.
+    positions : sensor positions, m.
+    """
+
+    beam: Beam
+    layouts: tuple[AxleLayout, ...]
+    time: np.ndarray
+    quantity: str
+    positions: tuple[float, ...]
+
+    @cached_property
+    def interval(self) -> float:
+        return float((self.time[-1] - self.time[0]) / (self.time.size - 1))
+
+    @cached_property
+    def axle_positions(self) -> np.ndarray:
+        """(N, k) axle positions, m."""
+        return np.concatenate([layout.axle_positions(self.time) for layout in self.layouts], axis=1)
+
+    @cached_property
+    def on_span(self) -> np.ndarray:
+        """(N, k) True where the axle is on the span."""
+        return self.beam.on_span(self.axle_positions)
+
+    @cached_property
+    def influence(self) -> np.ndarray:
+        """(N, n, k) modal input per unit axle force: 2 / (mu L) sin(j pi x_i / L), 0 off span."""
+        shapes = self.beam.mode_shapes(self.axle_positions)  # (N, k, n)
+        return self.beam.modal_force_factor * np.swapaxes(shapes, 1, 2)
+
+    @cached_property
+    def observation(self) -> np.ndarray:
+        """(l, n) modal-to-sensor matrix."""
+        return self.beam.observation_matrix(self.quantity, self.positions)
+
+    @cached_property
+    def _filters(self):
+        return modal_filters(self.beam, self.interval)
+
+    def modal_input(self, forces) -> np.ndarray:
+        """(N, n) modal forcing 2 / (mu L) sum_i phi_j(x_i) P_i; NaN forces count as zero."""
+        forces = np.nan_to_num(np.asarray(forces, dtype=float))
+        return np.einsum("tnk,tk->tn", self.influence, forces)
+
+    def modal_response(self, forces):
+        """(V, dV/dt, d2V/dt2), each (N, n), of the beam under the axle forces."""
+        u = self.modal_input(forces)
+        displacement = np.empty_like(u)
+        velocity = np.empty_like(u)
+        for j, (disp_filter, vel_filter) in enumerate(self._filters):
+            displacement[:, j] = signal.lfilter(*disp_filter, u[:, j])
+            velocity[:, j] = signal.lfilter(*vel_filter, u[:, j])
+        omega, zeta = self.beam.angular_frequencies, self.beam.damping_ratios
+        acceleration = u - 2 * zeta * omega * velocity - omega**2 * displacement
+        return displacement, velocity, acceleration
+
+    def __call__(self, forces) -> np.ndarray:
+        """Responses (N, l) at the sensors of the axle forces (N, k), in SI units."""
+        modal = self.modal_response(forces)
+        return modal[DERIVATIVE_ORDER[self.quantity]] @ self.observation.T
+
+    def unit_responses(self) -> np.ndarray:
+        """(N, l, k) responses to a constant unit force (1 N) on each axle in turn."""
+        k = self.on_span.shape[1]
+        return np.stack([self(np.broadcast_to(np.eye(k)[i], self.on_span.shape))
+                         for i in range(k)], axis=2)

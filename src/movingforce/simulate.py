@@ -1,0 +1,318 @@
+"""Forward model: vehicles crossing the beam, integrated by Newmark-beta (the paper's VBRIAN).
+
+The state is ``q = [V_1..V_n, y_1, theta_1, y_2, theta_2, ...]``: modal displacements of the beam
+and bounce/pitch of each rigid vehicle. The coupled equations (paper eq. 22, Appendix A) are
+
+    M q'' + C(t) q' + K(t) q = F(t)
+
+with C(t), K(t) changing as axles move. Prescribed-force vehicles only add to F(t). The equations
+are assembled for a chunk of time steps at once, the Newmark update of every step is written as an
+affine map of the state ``(q, q', q'')`` (all maps of a chunk built by batched solves), and the
+maps are chained by :func:`movingforce.numerics.affine_recurrence`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tqdm.auto import tqdm
+
+from .bridge import DERIVATIVE_ORDER
+from .errors import ScenarioError
+from .measure import Record, measure
+from .scenario import Scenario, VehicleSpec
+from .numerics import affine_recurrence
+from .road import RoadProfile
+from .vehicles import ForcedVehicle, RigidVehicle
+
+#: The default step keeps omega_max * h below this (about 60 steps per period of the highest
+#: frequency), which holds responses within 0.5% of peak of the converged solution.
+PHASE_STEP = 0.1
+CHUNK_STEPS = 4096
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Result of :func:`simulate`, sampled at the record times.
+
+    Attributes
+    ----------
+    time : (N,) record times, s.
+    responses : (N, l) noise-free sensor responses in the scenario's quantity (SI units).
+    forces : (N, k) contact force of every axle (all vehicles, in order), N; meaningful on and off
+        the span, see ``on_span``.
+    on_span : (N, k) bool, True where the axle is on the bridge.
+    modal_displacement, modal_velocity, modal_acceleration : (N, n) beam modal coordinates.
+    vehicle_displacement, vehicle_velocity : (N, 2 r) bounce (m) and pitch (rad) of each rigid
+        vehicle and their rates, columns ``y_1, theta_1, y_2, ...``.
+    static_axle_weights : (k,) static weight of every axle, N.
+    record : the measured record (responses with the scenario's noise).
+    time_step : integration step used, s.
+    """
+
+    scenario: Scenario
+    time: np.ndarray
+    responses: np.ndarray
+    forces: np.ndarray
+    on_span: np.ndarray
+    modal_displacement: np.ndarray
+    modal_velocity: np.ndarray
+    modal_acceleration: np.ndarray
+    vehicle_displacement: np.ndarray
+    vehicle_velocity: np.ndarray
+    static_axle_weights: np.ndarray
+    record: Record
+    time_step: float
+
+    @property
+    def forces_on_span(self) -> np.ndarray:
+        """Axle forces with NaN where the axle is off the span, N."""
+        return np.where(self.on_span, self.forces, np.nan)
+
+    def response(self, quantity: str, positions) -> np.ndarray:
+        """Noise-free response of any quantity at any positions (N x len(positions))."""
+        bridge = self.scenario.bridge
+        modal = (self.modal_displacement, self.modal_velocity, self.modal_acceleration)
+        return modal[DERIVATIVE_ORDER[quantity]] @ bridge.observation_matrix(quantity, positions).T
+
+
+def default_time_step(scenario: Scenario) -> float:
+    """Largest step that divides the sampling interval and keeps omega_max h <= PHASE_STEP."""
+    frequencies = [scenario.bridge.angular_frequencies[-1]]
+    for spec in scenario.vehicles:
+        model = spec.model
+        if isinstance(model, RigidVehicle):
+            frequencies.append(2 * np.pi * model.body_frequencies()[-1])
+        elif isinstance(model, ForcedVehicle):
+            frequencies.extend(2 * np.pi * h.frequency for h in model.harmonics)
+    interval = scenario.record.sampling_interval
+    substeps = max(1, int(np.ceil(interval * max(frequencies) / PHASE_STEP)))
+    return interval / substeps
+
+
+class _CoupledSystem:
+    """Assembles M, C(t), K(t), F(t) of the beam and its vehicles for batches of times."""
+
+    def __init__(self, scenario: Scenario, road: RoadProfile):
+        self.bridge = scenario.bridge
+        self.road = road
+        self.vehicles: list[VehicleSpec] = list(scenario.vehicles)
+        n = self.bridge.modes
+        self.dof_index = {}
+        dofs = n
+        for index, spec in enumerate(self.vehicles):
+            if spec.model is None:
+                raise ScenarioError(
+                    f"scenario: vehicle {index + 1} has no model; set vehicle.model to "
+                    "\"rigid\" or \"forces\" to simulate"
+                )
+            if isinstance(spec.model, RigidVehicle):
+                self.dof_index[index] = dofs
+                dofs += 2
+        self.dofs = dofs
+        mass = np.ones(dofs)
+        for index, first in self.dof_index.items():
+            model = self.vehicles[index].model
+            mass[first : first + 2] = model.mass, model.pitch_inertia
+        self.mass = np.diag(mass)
+        self.base_damping = np.zeros((dofs, dofs))
+        self.base_stiffness = np.zeros((dofs, dofs))
+        omega, zeta = self.bridge.angular_frequencies, self.bridge.damping_ratios
+        self.base_damping[:n, :n] = np.diag(2 * zeta * omega)
+        self.base_stiffness[:n, :n] = np.diag(omega**2)
+
+    def _axle_terms(self, index: int, time: np.ndarray):
+        """Per axle of vehicle ``index``: shape functions, coupling vectors and road input."""
+        spec = self.vehicles[index]
+        model = spec.model
+        bridge, n = self.bridge, self.bridge.modes
+        x = spec.layout.axle_positions(time)  # (T, k)
+        shapes = bridge.mode_shapes(x)  # (T, k, n)
+        first = self.dof_index[index]
+        e = model.lever_arms
+        T, k = x.shape
+        g = np.zeros((T, k, self.dofs))  # relative displacement = g . q - r
+        g[..., :n] = -shapes
+        g[..., first] = 1.0
+        g[..., first + 1] = e
+        f = np.zeros((T, k, self.dofs))  # generalised force per unit contact force
+        f[..., :n] = bridge.modal_force_factor * shapes
+        f[..., first] = -1.0
+        f[..., first + 1] = -e
+        h = np.zeros((T, k, self.dofs))  # convective part of the deck velocity under the axle
+        if spec.convective_velocity:
+            h[..., :n] = spec.layout.speed * bridge.mode_shape_slopes(x)
+        r = self.road.at(x)
+        r_dot = spec.layout.speed * self.road.slope_at(x) if spec.roughness_rate else 0 * r
+        return shapes, g, f, h, r, r_dot
+
+    def assemble(self, time: np.ndarray):
+        """C (T,d,d), K (T,d,d) and F (T,d) at the given times."""
+        T = time.size
+        n = self.bridge.modes
+        C = np.broadcast_to(self.base_damping, (T, self.dofs, self.dofs)).copy()
+        K = np.broadcast_to(self.base_stiffness, (T, self.dofs, self.dofs)).copy()
+        F = np.zeros((T, self.dofs))
+        for index, spec in enumerate(self.vehicles):
+            model = spec.model
+            if isinstance(model, ForcedVehicle):
+                shapes = self.bridge.mode_shapes(spec.layout.axle_positions(time))
+                F[:, :n] += self.bridge.modal_force_factor * np.einsum(
+                    "tkn,tk->tn", shapes, model.forces(time)
+                )
+                continue
+            shapes, g, f, h, r, r_dot = self._axle_terms(index, time)
+            Kv, Cv = model.stiffness, model.damping
+            C -= np.einsum("k,tki,tkj->tij", Cv, f, g)
+            K -= np.einsum("k,tki,tkj->tij", Kv, f, g)
+            K += np.einsum("k,tki,tkj->tij", Cv, f, h)
+            F[:, :n] += self.bridge.modal_force_factor * np.einsum(
+                "tkn,k->tn", shapes, model.static_axle_weights
+            )
+            F -= np.einsum("tki,tk->ti", f, Kv * r + Cv * r_dot)
+        return C, K, F
+
+    def contact_forces(self, time, q, q_dot) -> np.ndarray:
+        """Contact force (N) of every axle of every vehicle, shape (T, total axles)."""
+        columns = []
+        for index, spec in enumerate(self.vehicles):
+            model = spec.model
+            if isinstance(model, ForcedVehicle):
+                columns.append(model.forces(time))
+                continue
+            _, g, _, h, r, r_dot = self._axle_terms(index, time)
+            relative = np.einsum("tki,ti->tk", g, q) - r
+            rate = np.einsum("tki,ti->tk", g, q_dot) - np.einsum("tki,ti->tk", h, q) - r_dot
+            columns.append(
+                model.static_axle_weights + model.stiffness * relative + model.damping * rate
+            )
+        return np.concatenate(columns, axis=1)
+
+
+def _newmark_maps(mass, C, K, F, h, beta, gamma):
+    """Affine maps z_{n+1} = A z_n + b of the Newmark scheme, z = (q, q', q'')."""
+    T, d, _ = C.shape
+    eye = np.eye(d)
+    zero = np.zeros((d, d))
+    predict_q = np.hstack([eye, h * eye, (0.5 - beta) * h * h * eye])  # d x 3d
+    predict_v = np.hstack([zero, eye, (1 - gamma) * h * eye])
+    effective = mass + gamma * h * C + beta * h * h * K
+    rhs_matrix = -(K @ predict_q + C @ predict_v)  # (T, d, 3d)
+    solved = np.linalg.solve(effective, np.concatenate([rhs_matrix, F[..., None]], axis=2))
+    G, s = solved[..., :-1], solved[..., -1]
+    A = np.concatenate(
+        [predict_q + beta * h * h * G, predict_v + gamma * h * G, G], axis=1
+    )
+    b = np.concatenate([beta * h * h * s, gamma * h * s, s], axis=1)
+    return A, b
+
+
+def simulate(
+    scenario: Scenario, *, time_step: float | None = None, progress: bool | None = False
+) -> Simulation:
+    """Simulate the scenario's vehicles crossing its bridge.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Every vehicle needs a model (``rigid`` or ``forces``).
+    time_step : float, optional
+        Integration step, s; it must divide the sampling interval. Default: the scenario's
+        ``simulation.time_step`` or :func:`default_time_step`.
+    progress : bool or None
+        Show a progress bar over the time chunks (None: only on a terminal, for long records).
+
+    Returns
+    -------
+    Simulation
+        Record-time samples of responses, axle forces, modal and vehicle states, and the noisy
+        record (scenario.record noise settings).
+    """
+    settings = scenario.record
+    interval = settings.sampling_interval
+    step = time_step or scenario.simulation.time_step or default_time_step(scenario)
+    substeps = int(round(interval / step))
+    if substeps < 1 or abs(substeps * step - interval) > 1e-9 * interval:
+        raise ScenarioError(
+            f"scenario: 'simulation.time_step' ({step} s) must divide the sampling interval "
+            f"({interval} s)"
+        )
+    step = interval / substeps
+    duration = settings.duration or scenario.crossing_end()
+    samples = int(np.floor(duration / interval + 1e-9)) + 1
+    time = interval * np.arange(samples)
+
+    # start early enough that every vehicle covers its road approach before the bridge
+    approach = scenario.road.approach
+    start = min([0.0] + [s.layout.entry_time - approach / s.layout.speed for s in scenario.vehicles])
+    lead_samples = int(np.ceil(-start / interval - 1e-9))
+    total_steps = (lead_samples + samples - 1) * substeps
+
+    far_back = min(
+        s.layout.speed * (-lead_samples * interval - s.layout.entry_time) - s.layout.length
+        for s in scenario.vehicles
+    )
+    far_ahead = max(
+        s.layout.speed * (time[-1] - s.layout.entry_time) for s in scenario.vehicles
+    )
+    road = scenario.road.realise(far_back - 1.0, far_ahead + 1.0)
+    system = _CoupledSystem(scenario, road)
+    d = system.dofs
+
+    t0 = -lead_samples * interval
+    state = np.zeros(3 * d)
+    _, _, F0 = system.assemble(np.array([t0]))
+    state[2 * d :] = np.linalg.solve(system.mass, F0[0])  # at rest: q'' = M^-1 F
+    sampled = [state.copy()] if lead_samples == 0 else []
+    beta, gamma = scenario.simulation.beta, scenario.simulation.gamma
+    chunks = range(0, total_steps, CHUNK_STEPS)
+    # tqdm's disable=None shows the bar only on a terminal
+    disable = (not progress) if progress is not None else (None if len(chunks) > 20 else True)
+    for chunk_start in tqdm(chunks, desc="simulate", unit="chunk", disable=disable, leave=False):
+        indices = np.arange(chunk_start + 1, min(chunk_start + CHUNK_STEPS, total_steps) + 1)
+        times = t0 + indices * step
+        C, K, F = system.assemble(times)
+        A, b = _newmark_maps(system.mass, C, K, F, step, beta, gamma)
+        states = affine_recurrence(A, b, state)
+        state = states[-1]
+        keep = (indices % substeps == 0) & (indices >= lead_samples * substeps)
+        sampled.extend(states[keep])
+    states = np.asarray(sampled).reshape(samples, 3 * d)
+    q, q_dot, q_ddot = states[:, :d], states[:, d : 2 * d], states[:, 2 * d :]
+    n = scenario.bridge.modes
+
+    on_span = np.concatenate(
+        [scenario.bridge.on_span(s.layout.axle_positions(time)) for s in scenario.vehicles], axis=1
+    )
+    forces = system.contact_forces(time, q, q_dot)
+    weights = np.concatenate(
+        [np.asarray(s.model.static_axle_weights, dtype=float) for s in scenario.vehicles]
+    )
+    matrix = scenario.bridge.observation_matrix(
+        scenario.sensors.quantity, scenario.sensors.positions
+    )
+    modal = (q[:, :n], q_dot[:, :n], q_ddot[:, :n])
+    responses = modal[DERIVATIVE_ORDER[scenario.sensors.quantity]] @ matrix.T
+    record = measure(
+        time, responses, scenario.sensors,
+        noise_percent=settings.noise_percent,
+        rms_noise_percent=settings.rms_noise_percent,
+        seed=settings.seed,
+    )
+    return Simulation(
+        scenario=scenario,
+        time=time,
+        responses=responses,
+        forces=forces,
+        on_span=on_span,
+        modal_displacement=modal[0],
+        modal_velocity=modal[1],
+        modal_acceleration=modal[2],
+        vehicle_displacement=q[:, n:],
+        vehicle_velocity=q_dot[:, n:],
+        static_axle_weights=weights,
+        record=record,
+        time_step=step,
+    )
