@@ -10,16 +10,28 @@ __version__ = "0.1.0"
 from . import closed_form  # noqa: E402
 from .bridge import Beam  # noqa: E402
 from .errors import (  # noqa: E402
-    IdentificationError, MovingForceError, RecordError, ScenarioError,
+    IdentificationError,
+    MovingForceError,
+    RecordError,
+    ScenarioError,
 )
 from .files import (  # noqa: E402
-    example_scenario, load_scenario, read_forces, read_record, write_forces, write_json,
+    example_scenario,
+    load_scenario,
+    read_forces,
+    read_record,
+    write_forces,
+    write_json,
     write_record,
 )
 from .identify import Identification, identify  # noqa: E402
 from .measure import Record, add_noise, measure  # noqa: E402
 from .metrics import (  # noqa: E402
-    coverage, dynamic_error, identification_error, rms_error, well_posed_mask,
+    coverage,
+    dynamic_error,
+    identification_error,
+    rms_error,
+    well_posed_mask,
 )
 from .operator import MovingForceOperator  # noqa: E402
 from .road import Road  # noqa: E402

@@ -148,7 +148,7 @@ class Beam:
         return self.flexural_rigidity * self.wavenumbers**2 * self.displacement_matrix(positions)
 
     def observation_matrix(self, quantity: str, positions) -> np.ndarray:
-        """Matrix mapping the modal coordinate of order ``DERIVATIVE_ORDER[quantity]`` to sensors."""
+        """Matrix mapping modal coordinates (of order ``DERIVATIVE_ORDER[quantity]``) to sensors."""
         if quantity not in RESPONSE_QUANTITIES:
             raise ScenarioError(
                 f"sensors.quantity must be one of {', '.join(RESPONSE_QUANTITIES)}, "

@@ -14,8 +14,15 @@ import numpy as np
 from . import __version__
 from .errors import MovingForceError
 from .files import (
-    EXAMPLES, example_scenario, example_text, load_scenario, read_forces, read_record,
-    write_forces, write_json, write_record,
+    EXAMPLES,
+    example_scenario,
+    example_text,
+    load_scenario,
+    read_forces,
+    read_record,
+    write_forces,
+    write_json,
+    write_record,
 )
 from .identify import DEFAULT_CONDITION_LIMIT, METHODS, identify
 from .metrics import coverage, dynamic_error, identification_error, well_posed_mask

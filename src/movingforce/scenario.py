@@ -108,7 +108,8 @@ def _check_keys(table: Any, section: str, allowed: set[str], required: set[str] 
     unknown = sorted(set(table) - allowed)
     if unknown:
         raise ScenarioError(
-            f"scenario: unknown key '{section}.{unknown[0]}' (allowed: {', '.join(sorted(allowed))})"
+            f"scenario: unknown key '{section}.{unknown[0]}' "
+            f"(allowed: {', '.join(sorted(allowed))})"
         )
     missing = sorted(required - set(table))
     if missing:
@@ -255,7 +256,9 @@ def _vehicle(table: dict, section: str) -> VehicleSpec:
         if stray:
             raise ScenarioError(f"scenario: '{section}.{stray[0]}' is for model = \"rigid\"")
         if "axle_weights" not in table:
-            raise ScenarioError(f"scenario: missing key '{section}.axle_weights' (model = \"forces\")")
+            raise ScenarioError(
+                f"scenario: missing key '{section}.axle_weights' (model = \"forces\")"
+            )
         harmonics = table.get("harmonics", [])
         if not isinstance(harmonics, list):
             raise ScenarioError(f"scenario: '{section}.harmonics' must be an array of tables")

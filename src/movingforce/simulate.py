@@ -16,20 +16,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from tqdm.auto import tqdm
 
 from .bridge import DERIVATIVE_ORDER
 from .errors import ScenarioError
 from .measure import Record, measure
-from .scenario import Scenario, VehicleSpec
 from .numerics import affine_recurrence
 from .road import RoadProfile
+from .scenario import Scenario, VehicleSpec
 from .vehicles import ForcedVehicle, RigidVehicle
 
 #: The default step keeps omega_max * h below this (about 60 steps per period of the highest
-#: frequency), which holds responses within 0.5% of peak of the converged solution.
+#: frequency) ...
 PHASE_STEP = 0.1
+#: ... and the phase drift of a freely ringing mode below this (radians); together they hold
+#: responses within 0.5% of peak of the converged solution (tests/test_simulate.py).
+PHASE_DRIFT = 0.01
 CHUNK_STEPS = 4096
 
 
@@ -79,16 +81,41 @@ class Simulation:
 
 
 def default_time_step(scenario: Scenario) -> float:
-    """Largest step that divides the sampling interval and keeps omega_max h <= PHASE_STEP."""
-    frequencies = [scenario.bridge.angular_frequencies[-1]]
+    """Largest step that divides the sampling interval and meets two accuracy rules.
+
+    1. ``omega h <= PHASE_STEP`` for every frequency of the problem: the beam's modes, the
+       vehicles' body modes, prescribed harmonics and, on rough roads, the shortest road
+       wavelength met at the vehicle's speed.
+    2. The period error of the average-acceleration scheme, ``(omega h)^2 / 12`` per radian,
+       accumulated while a mode rings freely (a beam mode from the first entry to the end of
+       the record, or for its decay time ``3 / (zeta omega)`` if shorter; a vehicle mode from
+       the start of its approach), stays below ``PHASE_DRIFT`` radians.
+    """
+    interval = scenario.record.sampling_interval
+    end = scenario.record.duration or scenario.crossing_end()
+    loaded_time = end - min(0.0, min(s.layout.entry_time for s in scenario.vehicles))
+    frequencies = list(scenario.bridge.angular_frequencies)
+    ringing = []  # (omega, time it rings)
+    zeta = scenario.bridge.damping_ratios
+    for omega, z in zip(scenario.bridge.angular_frequencies, zeta, strict=True):
+        ringing.append((omega, loaded_time if z == 0 else min(loaded_time, 3 / (z * omega))))
     for spec in scenario.vehicles:
         model = spec.model
         if isinstance(model, RigidVehicle):
-            frequencies.append(2 * np.pi * model.body_frequencies()[-1])
+            body = 2 * np.pi * model.body_frequencies()
+            frequencies.extend(body)
+            driven_time = loaded_time + scenario.road.approach / spec.layout.speed
+            ringing.extend((omega, driven_time) for omega in body)
+            if not scenario.road.is_smooth:  # the shortest road wave met at speed
+                frequencies.append(
+                    2 * np.pi * spec.layout.speed * scenario.road.max_spatial_frequency
+                )
         elif isinstance(model, ForcedVehicle):
             frequencies.extend(2 * np.pi * h.frequency for h in model.harmonics)
-    interval = scenario.record.sampling_interval
-    substeps = max(1, int(np.ceil(interval * max(frequencies) / PHASE_STEP)))
+    step = PHASE_STEP / max(frequencies)
+    for omega, duration in ringing:
+        step = min(step, np.sqrt(12 * PHASE_DRIFT / (omega**3 * duration)))
+    substeps = max(1, int(np.ceil(interval / step - 1e-9)))
     return interval / substeps
 
 
@@ -232,6 +259,10 @@ def simulate(
     """
     settings = scenario.record
     interval = settings.sampling_interval
+    duration = settings.duration or scenario.crossing_end()
+    approach = scenario.road.approach
+    start = min([0.0] + [v.layout.entry_time - approach / v.layout.speed
+                         for v in scenario.vehicles])
     step = time_step or scenario.simulation.time_step or default_time_step(scenario)
     substeps = int(round(interval / step))
     if substeps < 1 or abs(substeps * step - interval) > 1e-9 * interval:
@@ -240,13 +271,10 @@ def simulate(
             f"({interval} s)"
         )
     step = interval / substeps
-    duration = settings.duration or scenario.crossing_end()
     samples = int(np.floor(duration / interval + 1e-9)) + 1
     time = interval * np.arange(samples)
 
     # start early enough that every vehicle covers its road approach before the bridge
-    approach = scenario.road.approach
-    start = min([0.0] + [s.layout.entry_time - approach / s.layout.speed for s in scenario.vehicles])
     lead_samples = int(np.ceil(-start / interval - 1e-9))
     total_steps = (lead_samples + samples - 1) * substeps
 
