@@ -95,7 +95,8 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _print_identification(result, out=sys.stdout) -> None:
+def _print_identification(result, out=None) -> None:
+    out = out or sys.stdout
     print(f"method: {result.method}   low-pass: {result.lowpass_label}", file=out)
     print(f"{'axle':>6} {'weight (kN)':>12} {'weight (t)':>11}", file=out)
     for axle, weight in enumerate(result.axle_weights):
@@ -134,7 +135,8 @@ def _scores(forces, truth, margin):
     }
 
 
-def _print_scores(scores, out=sys.stdout) -> None:
+def _print_scores(scores, out=None) -> None:
+    out = out or sys.stdout
     print(f"{'axle':>6} {'eq.24 whole (%)':>16} {'eq.24 well-posed (%)':>21} "
           f"{'dynamic part (%)':>17} {'coverage':>9}", file=out)
     for axle, values in enumerate(zip(scores["error_percent"], scores["well_posed_error_percent"],

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import tomllib
+import warnings
 from importlib import resources
 from pathlib import Path
 
@@ -63,13 +64,16 @@ def _read_header(path: Path) -> list[str]:
 def _read_table(path: Path, columns: int) -> np.ndarray:
     """Numeric body of a CSV file, NaN for empty cells."""
     with path.open() as handle:
-        body = np.genfromtxt(handle, delimiter=",", skip_header=1, dtype=float, ndmin=2,
-                             invalid_raise=False, loose=True)
-    if body.size == 0:
+        lines = sum(1 for line in handle if line.strip()) - 1
+        handle.seek(0)
+        with warnings.catch_warnings():  # short rows are reported below, in one line
+            warnings.simplefilter("ignore")
+            body = np.genfromtxt(handle, delimiter=",", skip_header=1, dtype=float, ndmin=2,
+                                 invalid_raise=False, loose=True)
+    if lines < 1 or body.size == 0:
         raise RecordError(f"'{path}' has a header but no samples")
     if body.shape[1] != columns:
         raise RecordError(f"'{path}': rows have {body.shape[1]} values for {columns} columns")
-    lines = sum(1 for _ in path.open()) - 1
     if body.shape[0] != lines:
         raise RecordError(f"'{path}': some rows do not have {columns} values")
     return body

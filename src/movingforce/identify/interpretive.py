@@ -89,9 +89,12 @@ def solve_steps(influence, modal_force, on_span, reference):
         columns = np.flatnonzero(on_span[rows[0]])
         B = influence[np.ix_(rows, np.arange(modes), columns)]
         U, s, Vt = np.linalg.svd(B, full_matrices=False)
+        # minimum-norm least squares, as numpy's lstsq: an axle exactly on a support (zero
+        # column) gets no force instead of an infinite one
+        cutoff = np.finfo(float).eps * max(B.shape[1:]) * reference
         with np.errstate(divide="ignore"):
-            inverse = np.where(s > 0, 1.0 / s, np.inf)
-            projected = np.einsum("tnc,tn->tc", U, modal_force[rows]) * inverse
+            inverse = np.where(s > cutoff, 1.0 / s, 0.0)
+        projected = np.einsum("tnc,tn->tc", U, modal_force[rows]) * inverse
         forces[np.ix_(rows, columns)] = np.einsum("tcj,tc->tj", Vt, projected)
         with np.errstate(divide="ignore"):
             condition[rows] = reference / s[:, -1]
@@ -117,7 +120,7 @@ def solve(scenario, operator, responses, interval, condition_limit):
     )
     ill = np.zeros(condition.size, dtype=bool)
     if condition_limit is not None:
-        ill = np.isfinite(condition) & (condition > condition_limit)
+        ill = ~np.isnan(condition) & (condition > condition_limit)  # inf: axle on a support
         forces[ill] = np.nan
     weight_limit = min(condition_limit or np.inf, DEFAULT_CONDITION_LIMIT)
     usable = (np.isfinite(condition) & (condition <= weight_limit))[:, None] & np.isfinite(forces)
