@@ -100,6 +100,8 @@ def lowpass_filter(values: np.ndarray, cutoff_hz: float, sampling_rate: float) -
         )
     sos = signal.butter(FILTER_ORDER, cutoff_hz / nyquist, output="sos")
     values = np.asarray(values, dtype=float)
+    if np.all(np.isfinite(values)):
+        return signal.sosfiltfilt(sos, values, axis=0)
     out = np.full_like(values, np.nan)
     columns = values.reshape(values.shape[0], -1)
     flat = out.reshape(values.shape[0], -1)

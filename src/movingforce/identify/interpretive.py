@@ -73,10 +73,51 @@ def reference_column_norm(beam) -> float:
     return float(beam.modal_force_factor * np.linalg.norm(beam.mode_shapes(x), axis=1).max())
 
 
+#: Steps worse conditioned than this are solved by SVD; better ones by the normal equations,
+#: which lose at most cond^2 * eps = 1e-10 relative accuracy there and are far cheaper.
+NORMAL_EQUATIONS_LIMIT = 1e3
+
+
+def _normal_equations(B, rhs):
+    """Least squares of a stack of full-column-rank B (T, n, c): solutions and sigma_min."""
+    gram = np.swapaxes(B, 1, 2) @ B  # (T, c, c)
+    projected = np.einsum("tnc,tn->tc", B, rhs)
+    c = gram.shape[1]
+    if c == 1:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return projected / gram[:, :, 0], np.sqrt(gram[:, 0, 0])
+    if c == 2:  # closed forms: 2 x 2 inverse and smaller eigenvalue
+        a, b, d = gram[:, 0, 0], gram[:, 0, 1], gram[:, 1, 1]
+        det = a * d - b * b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            solution = np.stack([d * projected[:, 0] - b * projected[:, 1],
+                                 a * projected[:, 1] - b * projected[:, 0]], axis=1) / det[:, None]
+        smallest = 0.5 * (a + d) - np.sqrt(0.25 * (a - d) ** 2 + b * b)
+        return solution, np.sqrt(np.maximum(smallest, 0.0))
+    smallest = np.linalg.eigvalsh(gram)[:, 0]
+    safe = smallest > 0
+    solution = np.full(projected.shape, np.nan)
+    if safe.any():
+        solution[safe] = np.linalg.solve(gram[safe], projected[safe][..., None])[..., 0]
+    return solution, np.sqrt(np.maximum(smallest, 0.0))
+
+
+def _svd_least_squares(B, rhs, reference):
+    """Minimum-norm least squares by SVD, as numpy's lstsq: an axle exactly on a support (zero
+    column) gets no force instead of an infinite one."""
+    U, s, Vt = np.linalg.svd(B, full_matrices=False)
+    cutoff = np.finfo(float).eps * max(B.shape[1:]) * reference
+    with np.errstate(divide="ignore"):
+        inverse = np.where(s > cutoff, 1.0 / s, 0.0)
+    projected = np.einsum("tnc,tn->tc", U, rhs) * inverse
+    return np.einsum("tcj,tc->tj", Vt, projected), s[:, -1]
+
+
 def solve_steps(influence, modal_force, on_span, reference):
     """Least-squares axle forces at every step, batched by on-span pattern.
 
-    Returns forces (N, k) (NaN off the span) and condition numbers (N,) (NaN with no axle on).
+    Returns forces (N, k) (NaN off the span) and condition numbers (N,) (NaN with no axle on,
+    inf with an axle exactly on a support).
     """
     steps, modes, axles = influence.shape
     forces = np.full((steps, axles), np.nan)
@@ -88,16 +129,17 @@ def solve_steps(influence, modal_force, on_span, reference):
         rows = np.flatnonzero(codes == code)
         columns = np.flatnonzero(on_span[rows[0]])
         B = influence[np.ix_(rows, np.arange(modes), columns)]
-        U, s, Vt = np.linalg.svd(B, full_matrices=False)
-        # minimum-norm least squares, as numpy's lstsq: an axle exactly on a support (zero
-        # column) gets no force instead of an infinite one
-        cutoff = np.finfo(float).eps * max(B.shape[1:]) * reference
+        solution, sigma_min = _normal_equations(B, modal_force[rows])
         with np.errstate(divide="ignore"):
-            inverse = np.where(s > cutoff, 1.0 / s, 0.0)
-        projected = np.einsum("tnc,tn->tc", U, modal_force[rows]) * inverse
-        forces[np.ix_(rows, columns)] = np.einsum("tcj,tc->tj", Vt, projected)
-        with np.errstate(divide="ignore"):
-            condition[rows] = reference / s[:, -1]
+            group_condition = reference / sigma_min
+        hard = ~(group_condition <= NORMAL_EQUATIONS_LIMIT)
+        if hard.any():
+            solution[hard], sigma_min[hard] = _svd_least_squares(
+                B[hard], modal_force[rows[hard]], reference)
+            with np.errstate(divide="ignore"):
+                group_condition[hard] = reference / sigma_min[hard]
+        forces[np.ix_(rows, columns)] = solution
+        condition[rows] = group_condition
     return forces, condition
 
 

@@ -1,0 +1,83 @@
+"""Time `identify(method="interpretive")` against a plain per-step loop of numpy.linalg.lstsq.
+
+A 60 s record at 1 kHz from 7 moment gauges (the Table 1 bridge, a slow two-axle crossing,
+1% noise). The loop does what the paper describes step by step: modal displacements by lstsq
+at every sample, central differences, then eq. 4 by lstsq at every sample. `identify` does the
+same work batched, plus filtering, condition numbers and the rebuilt responses.
+
+    .venv/bin/python benchmarks/bench_identify.py
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from movingforce import MovingForceOperator, example_scenario, identify, measure
+from movingforce.identify.common import lowpass_filter
+from movingforce.identify.interpretive import modal_derivatives
+
+DURATION = 60.0
+RATE = 1000.0
+
+
+def long_record():
+    scenario = example_scenario("table1")
+    layout = scenario.vehicle.layout
+    speed = (scenario.bridge.span + layout.length) / DURATION
+    scenario = scenario.with_changes(
+        vehicles=(replace(scenario.vehicle, layout=replace(layout, speed=speed)),))
+    t = np.arange(0.0, DURATION + 0.5 / RATE, 1 / RATE)
+    operator = MovingForceOperator(scenario.bridge, (scenario.vehicle.layout,), t,
+                                   "bending_moment", scenario.sensors.positions)
+    forces = np.where(operator.on_span, [42e3, 42e3], 0.0)
+    record = measure(t, operator(forces), scenario.sensors, noise_percent=1.0, seed=0)
+    return scenario, record, operator
+
+
+def loop_identify(scenario, record, operator):
+    beam = scenario.bridge
+    interval = 1 / RATE
+    responses = lowpass_filter(record.values, 0.05 * RATE, RATE)
+    observation = operator.observation
+    modal = np.empty((responses.shape[0], beam.modes))
+    for step in range(responses.shape[0]):
+        modal[step] = np.linalg.lstsq(observation, responses[step], rcond=None)[0]
+    velocity, acceleration = modal_derivatives(modal, interval)
+    omega, zeta = beam.angular_frequencies, beam.damping_ratios
+    rhs = acceleration + 2 * zeta * omega * velocity + omega**2 * modal
+    forces = np.full(operator.on_span.shape, np.nan)
+    for step in range(rhs.shape[0]):
+        on = operator.on_span[step]
+        if on.any():
+            forces[step, on] = np.linalg.lstsq(operator.influence[step][:, on], rhs[step],
+                                               rcond=None)[0]
+    return forces
+
+
+def main() -> None:
+    scenario, record, operator = long_record()
+    print(f"record: {record.time.size} samples x {record.values.shape[1]} sensors")
+    identify(scenario, record)  # warm up
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        result = identify(scenario, record, raw=True)
+        times.append(time.perf_counter() - start)
+    batched = float(np.median(times))
+    start = time.perf_counter()
+    looped = loop_identify(scenario, record, operator)
+    loop_time = time.perf_counter() - start
+    posed = (result.condition_numbers < 1e3)[:, None]  # near a support both are noise
+    finite = np.isfinite(looped) & np.isfinite(result.forces) & posed
+    agreement = np.abs(looped[finite] - result.forces[finite]).max() / 42e3
+    print(f"identify (batched, with filter and rebuild): {batched * 1e3:8.1f} ms")
+    print(f"per-step lstsq loop:                         {loop_time * 1e3:8.1f} ms")
+    print(f"largest difference between the two: {agreement:.1e} of the axle load")
+    print(f"speed-up of identify: {loop_time / batched:.0f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+"""Time `simulate` against scipy's solve_ivp (DOP853) at equal accuracy on the Table 1 case.
+
+The reference ODE is written independently from the paper's equations (tests/independent.py).
+Accuracy of each run is its peak error of the mid-span and other moments against a DOP853
+solution at rtol 1e-12; solve_ivp is then run at the loosest tolerance that is at least as
+accurate as `simulate`, and the two are timed in the same run (median of repeats).
+
+    .venv/bin/python benchmarks/bench_simulate.py
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from independent import solve_two_axle  # noqa: E402
+from movingforce import example_scenario, simulate  # noqa: E402
+
+
+def median_time(function, repeats):
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)), result
+
+
+def main() -> None:
+    scenario = example_scenario("table1")
+    beam, positions = scenario.bridge, scenario.sensors.positions
+    moments = beam.moment_matrix(positions).T
+    simulate(scenario)  # warm up
+    sim_time, sim = median_time(lambda: simulate(scenario), 7)
+    reference = solve_two_axle(scenario, sim.time, rtol=1e-12, atol=1e-18)[0] @ moments
+    peak = np.abs(reference).max()
+    sim_error = np.abs(sim.responses - reference).max() / peak
+    print(f"simulate (Newmark, step {sim.time_step:.3g} s): {sim_time * 1e3:8.1f} ms, "
+          f"peak moment error {sim_error:.2e}")
+    chosen = None
+    for rtol in 10.0 ** -np.arange(3, 12):
+        modal, solution = solve_two_axle(scenario, sim.time, rtol=rtol, atol=rtol * 1e-6)
+        error = np.abs(modal @ moments - reference).max() / peak
+        print(f"  solve_ivp DOP853 rtol {rtol:.0e}: peak moment error {error:.2e}, "
+              f"{solution.nfev} evaluations")
+        if error <= sim_error:
+            chosen = rtol
+            break
+    ivp_time, _ = median_time(
+        lambda: solve_two_axle(scenario, sim.time, rtol=chosen, atol=chosen * 1e-6), 3)
+    print(f"solve_ivp DOP853 at rtol {chosen:.0e}: {ivp_time * 1e3:8.1f} ms")
+    print(f"speed-up of simulate at equal accuracy: {ivp_time / sim_time:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
