@@ -21,8 +21,8 @@ import numpy as np
 
 from ..errors import IdentificationError
 
-#: Steps used to estimate the equivalent static weights are at most this ill-conditioned,
-#: whatever the user's limit (so that the paper's raw spikes do not distort the weights).
+# Steps used for the equivalent static weights are at most DEFAULT_CONDITION_LIMIT
+# ill-conditioned whatever the user's limit, so that raw spikes do not distort the weights.
 from .common import DEFAULT_CONDITION_LIMIT
 
 MEASURABLE = ("displacement", "bending_moment")
