@@ -251,8 +251,8 @@ def identify(
     if cutoff is not None and filter_target == "forces":
         forces = lowpass_filter(forces, cutoff, 1.0 / interval)
         forces = np.where(operator.on_span, forces, np.nan)
-        weights = np.array([np.nanmean(f) if np.isfinite(f).any() else np.nan
-                            for f in forces.T]) if method != "static" else weights
+        # the weights stay the solver's: a low-pass leaves the mean of a force unchanged, and
+        # the solver's mean already excludes ill-conditioned steps
     rebuilt = operator(fill_for_rebuild(forces, operator.on_span))
     positions = np.asarray(scenario.sensors.positions)
     return Identification(
