@@ -232,16 +232,20 @@ class RigidVehicle:
         return self.layout.offsets - self.centre_of_mass
 
     @cached_property
+    def body_stiffness(self) -> np.ndarray:
+        """2 x 2 stiffness of the body on its springs in (y, theta) on a rigid road."""
+        K, e = self.stiffness, self.lever_arms
+        return np.array([[K.sum(), (K * e).sum()], [(K * e).sum(), (K * e * e).sum()]])
+
+    @cached_property
     def static_axle_weights(self) -> np.ndarray:
         """Static axle weights W_i (N) from equilibrium of the body on its springs.
 
         Solves sum K_i (y0 + e_i theta0) = M g and sum K_i e_i (y0 + e_i theta0) = 0; with two
         axles this is the lever rule, with more it is the statically indeterminate spring share.
         """
-        K, e = self.stiffness, self.lever_arms
-        system = np.array([[K.sum(), (K * e).sum()], [(K * e).sum(), (K * e * e).sum()]])
-        y0, theta0 = np.linalg.solve(system, [self.mass * self.gravity, 0.0])
-        return K * (y0 + e * theta0)
+        y0, theta0 = np.linalg.solve(self.body_stiffness, [self.mass * self.gravity, 0.0])
+        return self.stiffness * (y0 + self.lever_arms * theta0)
 
     @property
     def mass_matrix(self) -> np.ndarray:
@@ -250,9 +254,7 @@ class RigidVehicle:
 
     def body_frequencies(self) -> np.ndarray:
         """Undamped bounce/pitch frequencies (Hz) on a rigid road, ascending."""
-        K, e = self.stiffness, self.lever_arms
-        stiffness = np.array([[K.sum(), (K * e).sum()], [(K * e).sum(), (K * e * e).sum()]])
-        eig = np.linalg.eigvals(np.linalg.solve(self.mass_matrix, stiffness))
+        eig = np.linalg.eigvals(np.linalg.solve(self.mass_matrix, self.body_stiffness))
         return np.sort(np.sqrt(np.abs(eig.real))) / (2 * np.pi)
 
 
