@@ -117,8 +117,17 @@ class Beam:
         axle act on the beam only while it is on the span.
         """
         x = np.asarray(x, dtype=float)
-        shapes = np.sin(x[..., None] * self.wavenumbers)
-        return np.where(self.on_span(x)[..., None], shapes, 0.0)
+        angle = x * (np.pi / self.span)
+        shapes = np.empty(x.shape + (self.modes,))
+        # sin(j a) by the recurrence sin((j+1) a) = 2 cos(a) sin(j a) - sin((j-1) a):
+        # two trigonometric calls per position instead of one per mode
+        shapes[..., 0] = np.sin(angle) * self.on_span(x)
+        if self.modes > 1:
+            twice_cos = 2.0 * np.cos(angle)
+            shapes[..., 1] = twice_cos * shapes[..., 0]
+            for j in range(2, self.modes):
+                shapes[..., j] = twice_cos * shapes[..., j - 1] - shapes[..., j - 2]
+        return shapes
 
     def mode_shape_slopes(self, x) -> np.ndarray:
         """Slopes d/dx sin(j pi x / L) = (j pi / L) cos(j pi x / L), 1/m, zero off the span."""

@@ -6,9 +6,8 @@ and bounce/pitch of each rigid vehicle. The coupled equations (paper eq. 22, App
     M q'' + C(t) q' + K(t) q = F(t)
 
 with C(t), K(t) changing as axles move. Prescribed-force vehicles only add to F(t). The equations
-are assembled for a chunk of time steps at once, the Newmark update of every step is written as an
-affine map of the state ``(q, q', q'')`` (all maps of a chunk built by batched solves), and the
-maps are chained by :func:`movingforce.numerics.affine_recurrence`.
+are assembled for a chunk of time steps at once with batched numpy, and the sequential Newmark
+sweep over the chunk runs compiled (:func:`movingforce.numerics.newmark_sweep`).
 """
 
 from __future__ import annotations
@@ -21,7 +20,7 @@ from tqdm.auto import tqdm
 from .bridge import DERIVATIVE_ORDER
 from .errors import ScenarioError
 from .measure import Record, measure
-from .numerics import affine_recurrence
+from .numerics import newmark_sweep
 from .road import RoadProfile
 from .scenario import Scenario, VehicleSpec
 from .vehicles import ForcedVehicle, RigidVehicle
@@ -125,6 +124,7 @@ class _CoupledSystem:
     def __init__(self, scenario: Scenario, road: RoadProfile):
         self.bridge = scenario.bridge
         self.road = road
+        self.rough = not scenario.road.is_smooth
         self.vehicles: list[VehicleSpec] = list(scenario.vehicles)
         n = self.bridge.modes
         self.dof_index = {}
@@ -175,31 +175,41 @@ class _CoupledSystem:
         r_dot = spec.layout.speed * self.road.slope_at(x) if spec.roughness_rate else 0 * r
         return shapes, g, f, h, r, r_dot
 
-    def assemble(self, time: np.ndarray):
-        """C (T,d,d), K (T,d,d) and F (T,d) at the given times."""
-        T = time.size
-        n = self.bridge.modes
-        C = np.broadcast_to(self.base_damping, (T, self.dofs, self.dofs)).copy()
-        K = np.broadcast_to(self.base_stiffness, (T, self.dofs, self.dofs)).copy()
-        F = np.zeros((T, self.dofs))
+    def coupling(self, time: np.ndarray):
+        """The time-varying part of the system at the given times, axle by axle.
+
+        Returns ``g, f, h`` (T, m, d) for the m axles of the rigid vehicles, their stiffness and
+        damping (m,), and the load F (T, d). With them
+
+            C(t) = C0 - sum_a C_a f_a g_a^T
+            K(t) = K0 - sum_a K_a f_a g_a^T + sum_a C_a f_a h_a^T
+
+        (paper eq. 22 and Appendix A, generalised): the matrices themselves are never formed.
+        """
+        T, n = time.size, self.bridge.modes
+        load = np.zeros((T, self.dofs))
+        parts = []
         for index, spec in enumerate(self.vehicles):
             model = spec.model
             if isinstance(model, ForcedVehicle):
                 shapes = self.bridge.mode_shapes(spec.layout.axle_positions(time))
-                F[:, :n] += self.bridge.modal_force_factor * np.einsum(
-                    "tkn,tk->tn", shapes, model.forces(time)
-                )
+                load[:, :n] += self.bridge.modal_force_factor * (
+                    model.forces(time)[:, None, :] @ shapes)[:, 0]
                 continue
             shapes, g, f, h, r, r_dot = self._axle_terms(index, time)
             Kv, Cv = model.stiffness, model.damping
-            C -= np.einsum("k,tki,tkj->tij", Cv, f, g)
-            K -= np.einsum("k,tki,tkj->tij", Kv, f, g)
-            K += np.einsum("k,tki,tkj->tij", Cv, f, h)
-            F[:, :n] += self.bridge.modal_force_factor * np.einsum(
-                "tkn,k->tn", shapes, model.static_axle_weights
-            )
-            F -= np.einsum("tki,tk->ti", f, Kv * r + Cv * r_dot)
-        return C, K, F
+            load[:, :n] += self.bridge.modal_force_factor * (model.static_axle_weights @ shapes)
+            if self.rough:
+                load -= ((Kv * r + Cv * r_dot)[:, None, :] @ f)[:, 0]
+            parts.append((g, f, h, Kv, Cv))
+        if not parts:
+            empty = np.zeros((T, 0, self.dofs))
+            return empty, empty, empty, np.zeros(0), np.zeros(0), load
+        if len(parts) == 1:
+            return (*parts[0], load)
+        g, f, h = (np.concatenate([p[i] for p in parts], axis=1) for i in range(3))
+        Kv, Cv = (np.concatenate([p[i] for p in parts]) for i in (3, 4))
+        return g, f, h, Kv, Cv, load
 
     def contact_forces(self, time, q, q_dot) -> np.ndarray:
         """Contact force (N) of every axle of every vehicle, shape (T, total axles)."""
@@ -216,24 +226,6 @@ class _CoupledSystem:
                 model.static_axle_weights + model.stiffness * relative + model.damping * rate
             )
         return np.concatenate(columns, axis=1)
-
-
-def _newmark_maps(mass, C, K, F, h, beta, gamma):
-    """Affine maps z_{n+1} = A z_n + b of the Newmark scheme, z = (q, q', q'')."""
-    T, d, _ = C.shape
-    eye = np.eye(d)
-    zero = np.zeros((d, d))
-    predict_q = np.hstack([eye, h * eye, (0.5 - beta) * h * h * eye])  # d x 3d
-    predict_v = np.hstack([zero, eye, (1 - gamma) * h * eye])
-    effective = mass + gamma * h * C + beta * h * h * K
-    rhs_matrix = -(K @ predict_q + C @ predict_v)  # (T, d, 3d)
-    solved = np.linalg.solve(effective, np.concatenate([rhs_matrix, F[..., None]], axis=2))
-    G, s = solved[..., :-1], solved[..., -1]
-    A = np.concatenate(
-        [predict_q + beta * h * h * G, predict_v + gamma * h * G, G], axis=1
-    )
-    b = np.concatenate([beta * h * h * s, gamma * h * s, s], axis=1)
-    return A, b
 
 
 def simulate(
@@ -290,25 +282,22 @@ def simulate(
     d = system.dofs
 
     t0 = -lead_samples * interval
-    state = np.zeros(3 * d)
-    _, _, F0 = system.assemble(np.array([t0]))
-    state[2 * d :] = np.linalg.solve(system.mass, F0[0])  # at rest: q'' = M^-1 F
-    sampled = [state.copy()] if lead_samples == 0 else []
+    mass = np.diag(system.mass).copy()
+    q, v = np.zeros(d), np.zeros(d)  # at rest in static equilibrium
+    a = system.coupling(np.array([t0]))[-1][0] / mass
+    kept = [(q.copy(), v.copy(), a.copy())] if lead_samples == 0 else []
     beta, gamma = scenario.simulation.beta, scenario.simulation.gamma
     chunks = range(0, total_steps, CHUNK_STEPS)
     # tqdm's disable=None shows the bar only on a terminal
     disable = (not progress) if progress is not None else (None if len(chunks) > 20 else True)
     for chunk_start in tqdm(chunks, desc="simulate", unit="chunk", disable=disable, leave=False):
         indices = np.arange(chunk_start + 1, min(chunk_start + CHUNK_STEPS, total_steps) + 1)
-        times = t0 + indices * step
-        C, K, F = system.assemble(times)
-        A, b = _newmark_maps(system.mass, C, K, F, step, beta, gamma)
-        states = affine_recurrence(A, b, state)
-        state = states[-1]
+        out = newmark_sweep(mass, np.diag(system.base_damping).copy(),
+                            np.diag(system.base_stiffness).copy(),
+                            *system.coupling(t0 + indices * step), step, beta, gamma, q, v, a)
         keep = (indices % substeps == 0) & (indices >= lead_samples * substeps)
-        sampled.extend(states[keep])
-    states = np.asarray(sampled).reshape(samples, 3 * d)
-    q, q_dot, q_ddot = states[:, :d], states[:, d : 2 * d], states[:, 2 * d :]
+        kept.append(tuple(part[keep] for part in out))
+    q, q_dot, q_ddot = (np.concatenate([np.atleast_2d(k[i]) for k in kept]) for i in range(3))
     n = scenario.bridge.modes
 
     on_span = np.concatenate(
