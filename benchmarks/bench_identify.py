@@ -57,24 +57,26 @@ def loop_identify(scenario, record, operator):
     return forces
 
 
+def median_time(function, repeats):
+    times, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)), result
+
+
 def main() -> None:
     scenario, record, operator = long_record()
     print(f"record: {record.time.size} samples x {record.values.shape[1]} sensors")
     identify(scenario, record)  # warm up
-    times = []
-    for _ in range(3):
-        start = time.perf_counter()
-        result = identify(scenario, record, raw=True)
-        times.append(time.perf_counter() - start)
-    batched = float(np.median(times))
-    start = time.perf_counter()
-    looped = loop_identify(scenario, record, operator)
-    loop_time = time.perf_counter() - start
+    batched, result = median_time(lambda: identify(scenario, record, raw=True), 9)
+    loop_time, looped = median_time(lambda: loop_identify(scenario, record, operator), 3)
     posed = (result.condition_numbers < 1e3)[:, None]  # near a support both are noise
     finite = np.isfinite(looped) & np.isfinite(result.forces) & posed
     agreement = np.abs(looped[finite] - result.forces[finite]).max() / 42e3
-    print(f"identify (batched, with filter and rebuild): {batched * 1e3:8.1f} ms")
-    print(f"per-step lstsq loop:                         {loop_time * 1e3:8.1f} ms")
+    print(f"identify (batched, with filter and rebuild): {batched * 1e3:8.1f} ms (median of 9)")
+    print(f"per-step lstsq loop:                         {loop_time * 1e3:8.1f} ms (median of 3)")
     print(f"largest difference between the two: {agreement:.1e} of the axle load")
     print(f"speed-up of identify: {loop_time / batched:.0f}x")
 

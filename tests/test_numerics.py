@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -47,3 +48,45 @@ def test_mode_shape_recurrence_equals_direct_sines(modes, span):
     x = np.linspace(-0.1 * span, 1.1 * span, 301)
     direct = np.sin(x[:, None] * beam.wavenumbers) * ((x >= 0) & (x <= span))[:, None]
     assert np.abs(beam.mode_shapes(x) - direct).max() < 1e-12
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), misfit=st.sampled_from([1e-4, 1e-2, 1.0]))
+def test_expanded_residual_equals_the_direct_one(seed, misfit):
+    from movingforce.identify.common import relative_residuals
+
+    rng = np.random.default_rng(seed)
+    modal = rng.standard_normal((500, 3))
+    observation = rng.standard_normal((7, 3))
+    measured = modal @ observation.T + misfit * rng.standard_normal((500, 7))
+    direct = np.linalg.norm(measured - modal @ observation.T, axis=0) / np.linalg.norm(
+        measured, axis=0)
+    assert np.allclose(relative_residuals(measured, modal, observation), direct, rtol=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(steps=st.integers(1, 50), modes=st.integers(1, 6), axles=st.integers(1, 5),
+       seed=st.integers(0, 2**31))
+def test_compiled_moving_least_squares_equals_lstsq(steps, modes, axles, seed):
+    from movingforce.numerics import moving_least_squares
+
+    rng = np.random.default_rng(seed)
+    influence = rng.standard_normal((steps, axles, modes))
+    rhs = rng.standard_normal((steps, modes))
+    on_span = rng.random((steps, axles)) < 0.7
+    forces, condition, hard = moving_least_squares(influence, rhs, on_span, 1.0, 1e3)
+    for t in range(steps):
+        on = on_span[t]
+        if not on.any():
+            assert np.isnan(condition[t]) and np.all(np.isnan(forces[t]))
+            continue
+        B = influence[t, on].T
+        singular = np.linalg.svd(B, compute_uv=False)
+        expected_condition = np.inf if on.sum() > modes else 1.0 / singular[-1]
+        if on.sum() > modes or expected_condition > 1e3:
+            assert hard[t]
+            continue
+        assert condition[t] == pytest.approx(expected_condition, rel=1e-6)
+        assert forces[t, on] == pytest.approx(np.linalg.lstsq(B, rhs[t], rcond=None)[0],
+                                              rel=1e-6, abs=1e-9)
+        assert np.all(np.isnan(forces[t, ~on]))

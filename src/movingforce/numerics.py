@@ -98,3 +98,101 @@ def newmark_sweep(mass, base_damping, base_stiffness, g, f, h, axle_stiffness, a
             out_v[n, i] = v[i]
             out_a[n, i] = a[i]
     return out_q, out_v, out_a
+
+
+@numba.njit(cache=True)
+def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
+    """Least squares ``B_t P_t = y_t`` at every step t for the axles on the span.
+
+    Parameters
+    ----------
+    influence : (N, k, n) columns of B_t, one row of modes per axle.
+    rhs : (N, n) right-hand sides y_t.
+    on_span : (N, k) bool, which columns take part at each step.
+    reference : scale of the condition number, ``reference / sigma_min(B_t)``.
+    hard_limit : steps with a condition number above this are left for an SVD (flagged).
+
+    Returns
+    -------
+    forces (N, k) (NaN off the span and at flagged steps), condition (N,) (NaN with no axle on,
+    inf for a singular step) and the flags (N,) bool.
+
+    Solved by the normal equations, which lose at most hard_limit^2 * eps of accuracy on the
+    steps they keep; sigma_min^2 is the smallest eigenvalue of B^T B (closed form for one and
+    two axles).
+    """
+    steps, axles, modes = influence.shape
+    forces = np.full((steps, axles), np.nan)
+    condition = np.full(steps, np.nan)
+    hard = np.zeros(steps, dtype=np.bool_)
+    columns = np.empty(axles, dtype=np.int64)
+    gram_storage = np.empty((axles, axles))  # allocated once: no heap traffic per step
+    projected_storage = np.empty(axles)
+    for t in range(steps):
+        count = 0
+        for i in range(axles):
+            if on_span[t, i]:
+                columns[count] = i
+                count += 1
+        if count == 0:
+            continue
+        if count <= 2:  # the usual case, in scalars
+            i0 = columns[0]
+            i1 = columns[count - 1]
+            g00 = g01 = g11 = p0 = p1 = 0.0
+            for j in range(modes):
+                b0 = influence[t, i0, j]
+                b1 = influence[t, i1, j]
+                g00 += b0 * b0
+                g01 += b0 * b1
+                g11 += b1 * b1
+                p0 += b0 * rhs[t, j]
+                p1 += b1 * rhs[t, j]
+            if count == 1:
+                smallest = g00
+            else:
+                largest = 0.5 * (g00 + g11) + np.sqrt(0.25 * (g00 - g11) ** 2 + g01 * g01)
+                smallest = (g00 * g11 - g01 * g01) / largest if largest > 0 else 0.0
+            if smallest <= 0.0:
+                condition[t] = np.inf
+                hard[t] = True
+                continue
+            condition[t] = reference / np.sqrt(smallest)
+            if condition[t] > hard_limit:
+                hard[t] = True
+                continue
+            if count == 1:
+                forces[t, i0] = p0 / g00
+            else:
+                det = g00 * g11 - g01 * g01
+                forces[t, i0] = (g11 * p0 - g01 * p1) / det
+                forces[t, i1] = (g00 * p1 - g01 * p0) / det
+            continue
+        gram = gram_storage[:count, :count]
+        projected = projected_storage[:count]
+        for a in range(count):
+            ia = columns[a]
+            total = 0.0
+            for j in range(modes):
+                total += influence[t, ia, j] * rhs[t, j]
+            projected[a] = total
+            for b in range(a, count):
+                ib = columns[b]
+                total = 0.0
+                for j in range(modes):
+                    total += influence[t, ia, j] * influence[t, ib, j]
+                gram[a, b] = total
+                gram[b, a] = total
+        smallest = np.linalg.eigvalsh(np.ascontiguousarray(gram))[0]
+        if smallest <= 0.0:
+            condition[t] = np.inf
+            hard[t] = True
+            continue
+        condition[t] = reference / np.sqrt(smallest)
+        if condition[t] > hard_limit:
+            hard[t] = True
+            continue
+        _solve_in_place(gram, projected)
+        for a in range(count):
+            forces[t, columns[a]] = projected[a]
+    return forces, condition, hard

@@ -75,10 +75,17 @@ class MovingForceOperator:
         return self.beam.on_span(self.axle_positions)
 
     @cached_property
+    def _axle_influence(self) -> np.ndarray:
+        """(N, k, n): the storage behind ``influence``, one contiguous row of modes per axle."""
+        return self.beam.modal_force_factor * self.beam.mode_shapes(self.axle_positions)
+
+    @property
     def influence(self) -> np.ndarray:
-        """(N, n, k) modal input per unit axle force: 2 / (mu L) sin(j pi x_i / L), 0 off span."""
-        shapes = self.beam.mode_shapes(self.axle_positions)  # (N, k, n)
-        return self.beam.modal_force_factor * np.swapaxes(shapes, 1, 2)
+        """(N, n, k) modal input per unit axle force: 2 / (mu L) sin(j pi x_i / L), 0 off span.
+
+        This is the matrix of eq. 4 at every step (a transposed view, not a copy).
+        """
+        return np.swapaxes(self._axle_influence, 1, 2)
 
     @cached_property
     def observation(self) -> np.ndarray:
@@ -92,24 +99,32 @@ class MovingForceOperator:
     def modal_input(self, forces) -> np.ndarray:
         """(N, n) modal forcing 2 / (mu L) sum_i phi_j(x_i) P_i; NaN forces count as zero."""
         forces = np.nan_to_num(np.asarray(forces, dtype=float))
-        return np.einsum("tnk,tk->tn", self.influence, forces)
+        return np.einsum("tk,tkn->tn", forces, self._axle_influence)
 
-    def modal_response(self, forces):
-        """(V, dV/dt, d2V/dt2), each (N, n), of the beam under the axle forces."""
-        u = self.modal_input(forces)
+    def modal_response(self, forces, orders=(0, 1, 2)):
+        """(V, dV/dt, d2V/dt2), each (N, n), of the beam under the axle forces.
+
+        Only the time-derivative ``orders`` asked for are computed; the others are None.
+        """
+        u = self.modal_input(forces).T  # (n, N): one contiguous row per mode
+        need_velocity = 1 in orders or 2 in orders
         displacement = np.empty_like(u)
-        velocity = np.empty_like(u)
+        velocity = np.empty_like(u) if need_velocity else None
         for j, (disp_filter, vel_filter) in enumerate(self._filters):
-            displacement[:, j] = signal.lfilter(*disp_filter, u[:, j])
-            velocity[:, j] = signal.lfilter(*vel_filter, u[:, j])
-        omega, zeta = self.beam.angular_frequencies, self.beam.damping_ratios
-        acceleration = u - 2 * zeta * omega * velocity - omega**2 * displacement
-        return displacement, velocity, acceleration
+            displacement[j] = signal.lfilter(*disp_filter, u[j])
+            if need_velocity:
+                velocity[j] = signal.lfilter(*vel_filter, u[j])
+        acceleration = None
+        if 2 in orders:
+            omega, zeta = self.beam.angular_frequencies, self.beam.damping_ratios
+            acceleration = (u - (2 * zeta * omega)[:, None] * velocity
+                            - (omega**2)[:, None] * displacement).T
+        return (displacement.T, velocity.T if need_velocity else None, acceleration)
 
     def __call__(self, forces) -> np.ndarray:
         """Responses (N, l) at the sensors of the axle forces (N, k), in SI units."""
-        modal = self.modal_response(forces)
-        return modal[DERIVATIVE_ORDER[self.quantity]] @ self.observation.T
+        order = DERIVATIVE_ORDER[self.quantity]
+        return self.modal_response(forces, (order,))[order] @ self.observation.T
 
     def unit_responses(self) -> np.ndarray:
         """(N, l, k) responses to a constant unit force (1 N) on each axle in turn."""

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal
 
+from ..bridge import DERIVATIVE_ORDER
 from ..errors import IdentificationError, RecordError
 from ..files import check_time
 from ..measure import Record
@@ -35,7 +36,8 @@ class Identification:
     gross_weight : sum of the axle weights, N.
     condition_numbers : (N,) condition number of each step's load matrix (NaN: no axle on).
     ill_conditioned : (N,) True where a step was left empty for its condition number.
-    rebuilt : (N, l) responses rebuilt from the identified forces through the forward model.
+    rebuilt : (N, l) responses rebuilt from the identified forces through the forward model
+        (computed on access from ``rebuilt_modal`` (N, n) and the ``observation`` matrix).
     residuals : (l,) relative RMS difference between measured and rebuilt responses per sensor.
     lowpass_hz : cut-off of the zero-phase low-pass filter, Hz, or None.
     lowpass_target : "responses", "forces" or None.
@@ -48,7 +50,8 @@ class Identification:
     axle_weights: np.ndarray
     condition_numbers: np.ndarray
     ill_conditioned: np.ndarray
-    rebuilt: np.ndarray
+    rebuilt_modal: np.ndarray
+    observation: np.ndarray
     residuals: np.ndarray
     lowpass_hz: float | None
     lowpass_target: str | None
@@ -57,6 +60,11 @@ class Identification:
     rebuilt_sensor_index: int = 0
     condition_limit: float | None = None
     extra: dict = field(default_factory=dict)
+
+    @property
+    def rebuilt(self) -> np.ndarray:
+        """(N, l) responses rebuilt from the identified forces, SI units."""
+        return self.rebuilt_modal @ self.observation.T
 
     @property
     def gross_weight(self) -> float:
@@ -185,10 +193,19 @@ def fill_for_rebuild(forces: np.ndarray, on_span: np.ndarray) -> np.ndarray:
     return np.where(on_span, filled, 0.0)
 
 
-def relative_residuals(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
-    """Relative RMS difference per channel, ||measured - rebuilt|| / ||measured||."""
-    scale = np.linalg.norm(measured, axis=0)
-    return np.linalg.norm(measured - rebuilt, axis=0) / np.where(scale > 0, scale, np.nan)
+def relative_residuals(measured: np.ndarray, modal: np.ndarray, observation: np.ndarray):
+    """Relative RMS difference per channel, ||measured - modal Psi^T|| / ||measured||.
+
+    Expanded as ||R||^2 - 2 Psi (R^T V) + Psi (V^T V) Psi^T channel by channel, so the rebuilt
+    responses (N x l) are never formed; the expansion loses 0.5 eps (||R|| / residual)^2 of
+    relative accuracy, below 1e-8 for any residual above 1e-4 of the signal.
+    """
+    energy = np.einsum("tl,tl->l", measured, measured)
+    cross = np.einsum("ln,ln->l", observation, measured.T @ modal)
+    rebuilt = np.einsum("ln,nm,lm->l", observation, modal.T @ modal, observation)
+    error = np.sqrt(np.maximum(energy - 2 * cross + rebuilt, 0.0))
+    scale = np.sqrt(energy)
+    return error / np.where(scale > 0, scale, np.nan)
 
 
 def identify(
@@ -241,19 +258,22 @@ def identify(
     cutoff = resolve_lowpass(lowpass, 1.0 / interval, default_on=method != "static")
     operator = make_operator(scenario, record)
     measured = np.asarray(record.values, dtype=float)
-    responses = measured
+    response_filter = None
     if cutoff is not None and filter_target == "responses":
-        responses = lowpass_filter(measured, cutoff, 1.0 / interval)
+        def response_filter(values):
+            return lowpass_filter(values, cutoff, 1.0 / interval)
     limit = None if raw else condition_limit
     forces, weights, condition, ill, extra = solvers[method](
-        scenario, operator, responses, interval, limit
+        scenario, operator, measured, interval, limit, response_filter
     )
     if cutoff is not None and filter_target == "forces":
         forces = lowpass_filter(forces, cutoff, 1.0 / interval)
         forces = np.where(operator.on_span, forces, np.nan)
         # the weights stay the solver's: a low-pass leaves the mean of a force unchanged, and
         # the solver's mean already excludes ill-conditioned steps
-    rebuilt = operator(fill_for_rebuild(forces, operator.on_span))
+    order = DERIVATIVE_ORDER[scenario.sensors.quantity]
+    rebuilt_modal = operator.modal_response(fill_for_rebuild(forces, operator.on_span),
+                                            (order,))[order]
     positions = np.asarray(scenario.sensors.positions)
     return Identification(
         method=method,
@@ -262,8 +282,9 @@ def identify(
         axle_weights=np.asarray(weights, dtype=float),
         condition_numbers=condition,
         ill_conditioned=ill,
-        rebuilt=rebuilt,
-        residuals=relative_residuals(measured, rebuilt),
+        rebuilt_modal=rebuilt_modal,
+        observation=operator.observation,
+        residuals=relative_residuals(measured, rebuilt_modal, operator.observation),
         lowpass_hz=cutoff,
         lowpass_target=filter_target if cutoff is not None else None,
         on_span=operator.on_span,

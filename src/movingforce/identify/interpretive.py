@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import IdentificationError
+from ..numerics import moving_least_squares
 
 # Steps used for the equivalent static weights are at most DEFAULT_CONDITION_LIMIT
 # ill-conditioned whatever the user's limit, so that raw spikes do not distort the weights.
@@ -78,30 +79,6 @@ def reference_column_norm(beam) -> float:
 NORMAL_EQUATIONS_LIMIT = 1e3
 
 
-def _normal_equations(B, rhs):
-    """Least squares of a stack of full-column-rank B (T, n, c): solutions and sigma_min."""
-    gram = np.swapaxes(B, 1, 2) @ B  # (T, c, c)
-    projected = np.einsum("tnc,tn->tc", B, rhs)
-    c = gram.shape[1]
-    if c == 1:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return projected / gram[:, :, 0], np.sqrt(gram[:, 0, 0])
-    if c == 2:  # closed forms: 2 x 2 inverse and smaller eigenvalue
-        a, b, d = gram[:, 0, 0], gram[:, 0, 1], gram[:, 1, 1]
-        det = a * d - b * b
-        with np.errstate(divide="ignore", invalid="ignore"):
-            solution = np.stack([d * projected[:, 0] - b * projected[:, 1],
-                                 a * projected[:, 1] - b * projected[:, 0]], axis=1) / det[:, None]
-        smallest = 0.5 * (a + d) - np.sqrt(0.25 * (a - d) ** 2 + b * b)
-        return solution, np.sqrt(np.maximum(smallest, 0.0))
-    smallest = np.linalg.eigvalsh(gram)[:, 0]
-    safe = smallest > 0
-    solution = np.full(projected.shape, np.nan)
-    if safe.any():
-        solution[safe] = np.linalg.solve(gram[safe], projected[safe][..., None])[..., 0]
-    return solution, np.sqrt(np.maximum(smallest, 0.0))
-
-
 def _svd_least_squares(B, rhs, reference):
     """Minimum-norm least squares by SVD, as numpy's lstsq: an axle exactly on a support (zero
     column) gets no force instead of an infinite one."""
@@ -114,36 +91,31 @@ def _svd_least_squares(B, rhs, reference):
 
 
 def solve_steps(influence, modal_force, on_span, reference):
-    """Least-squares axle forces at every step, batched by on-span pattern.
+    """Least-squares axle forces at every step.
 
-    Returns forces (N, k) (NaN off the span) and condition numbers (N,) (NaN with no axle on,
-    inf with an axle exactly on a support).
+    ``influence`` is (N, n, k), the matrix of eq. 4 at every step. Returns forces (N, k) (NaN
+    off the span) and condition numbers (N,) (NaN with no axle on, inf with an axle exactly on a
+    support). Steps worse conditioned than NORMAL_EQUATIONS_LIMIT are solved by SVD (minimum
+    norm), the others in one compiled pass by the normal equations.
     """
     steps, modes, axles = influence.shape
-    forces = np.full((steps, axles), np.nan)
-    condition = np.full(steps, np.nan)
-    codes = on_span.astype(np.int64) @ (1 << np.arange(axles, dtype=np.int64))
-    for code in np.unique(codes):
-        if code == 0:
-            continue
-        rows = np.flatnonzero(codes == code)
-        columns = np.flatnonzero(on_span[rows[0]])
-        B = influence[np.ix_(rows, np.arange(modes), columns)]
-        solution, sigma_min = _normal_equations(B, modal_force[rows])
-        with np.errstate(divide="ignore"):
-            group_condition = reference / sigma_min
-        hard = ~(group_condition <= NORMAL_EQUATIONS_LIMIT)
-        if hard.any():
-            solution[hard], sigma_min[hard] = _svd_least_squares(
-                B[hard], modal_force[rows[hard]], reference)
+    forces, condition, hard = moving_least_squares(
+        np.ascontiguousarray(np.swapaxes(influence, 1, 2)), np.ascontiguousarray(modal_force),
+        on_span, reference, NORMAL_EQUATIONS_LIMIT)
+    if hard.any():
+        codes = on_span.astype(np.int64) @ (1 << np.arange(axles, dtype=np.int64))
+        for code in np.unique(codes[hard]):
+            rows = np.flatnonzero(hard & (codes == code))
+            columns = np.flatnonzero(on_span[rows[0]])
+            B = influence[np.ix_(rows, np.arange(modes), columns)]
+            solution, sigma = _svd_least_squares(B, modal_force[rows], reference)
+            forces[np.ix_(rows, columns)] = solution
             with np.errstate(divide="ignore"):
-                group_condition[hard] = reference / sigma_min[hard]
-        forces[np.ix_(rows, columns)] = solution
-        condition[rows] = group_condition
+                condition[rows] = reference / sigma
     return forces, condition
 
 
-def solve(scenario, operator, responses, interval, condition_limit):
+def solve(scenario, operator, responses, interval, condition_limit, response_filter=None):
     beam = scenario.bridge
     on_span = operator.on_span
     most = int(on_span.sum(axis=1).max())
@@ -154,6 +126,10 @@ def solve(scenario, operator, responses, interval, condition_limit):
         )
     inverse = modal_pseudo_inverse(beam, scenario.sensors.quantity, scenario.sensors.positions)
     modal = responses @ inverse.T
+    if response_filter is not None:
+        # a filter along time commutes with the projection across sensors: filtering the n
+        # modal coordinates equals filtering the l >= n responses, at n / l of the cost
+        modal = response_filter(modal)
     velocity, acceleration = modal_derivatives(modal, interval)
     omega, zeta = beam.angular_frequencies, beam.damping_ratios
     modal_force = acceleration + 2 * zeta * omega * velocity + omega**2 * modal

@@ -13,7 +13,9 @@ import numpy as np
 from ..errors import IdentificationError
 
 
-def solve(scenario, operator, responses, interval, condition_limit):
+def solve(scenario, operator, responses, interval, condition_limit, response_filter=None):
+    if response_filter is not None:
+        responses = response_filter(responses)
     on_span = operator.on_span
     rows = on_span.any(axis=1)
     units = operator.unit_responses()[rows]  # (m, l, k)
