@@ -21,23 +21,39 @@ def textbook_newmark(mass, C, K, F, h, beta, gamma, q, v, a):
 
 
 @settings(max_examples=30, deadline=None)
-@given(steps=st.integers(1, 60), dofs=st.integers(1, 6), axles=st.integers(0, 3),
-       seed=st.integers(0, 2**31))
-def test_compiled_sweep_equals_the_textbook_scheme(steps, dofs, axles, seed):
+@given(steps=st.integers(1, 40), modes=st.integers(1, 5), bodies=st.integers(0, 3),
+       convective=st.booleans(), seed=st.integers(0, 2**31))
+def test_compiled_sweep_equals_the_textbook_scheme(steps, modes, bodies, convective, seed):
     rng = np.random.default_rng(seed)
+    dofs = modes + 2 * bodies
+    axles_per_body = rng.integers(1, 4, bodies) if bodies else np.zeros(0, int)
+    body = np.repeat(modes + 2 * np.arange(bodies), axles_per_body).astype(np.int64)
+    m = body.size
     mass = rng.uniform(1, 3, dofs)
-    c0, k0 = rng.uniform(0, 1, dofs), rng.uniform(1, 10, dofs)
-    g, f, h = (rng.standard_normal((steps, axles, dofs)) for _ in range(3))
-    f[:, :, rng.integers(0, dofs)] = 0.0  # rows the axles do not touch
-    kv, cv = rng.uniform(0.5, 2, axles), rng.uniform(0, 0.5, axles)
-    load = rng.standard_normal((steps, dofs))
+    c0, k0 = np.zeros(dofs), np.zeros(dofs)
+    c0[:modes], k0[:modes] = rng.uniform(0, 1, modes), rng.uniform(1, 10, modes)
+    shapes = rng.standard_normal((steps, m, modes)) * (rng.random((steps, m, 1)) < 0.8)
+    slopes = rng.standard_normal((steps, m, modes)) if convective else np.zeros((0, 0, modes))
+    speed = rng.uniform(0, 2, m) if convective else np.zeros(m)
+    lever = rng.uniform(-3, 3, m)
+    kv, cv = rng.uniform(0.5, 2, m), rng.uniform(0, 0.5, m)
+    factor = 0.7
+    # the dense matrices, from the coupling vectors g, f, h of every axle
+    g, f, h = (np.zeros((steps, m, dofs)) for _ in range(3))
+    for a in range(m):
+        y = body[a]
+        g[:, a, :modes], g[:, a, y], g[:, a, y + 1] = -shapes[:, a], 1.0, lever[a]
+        f[:, a, :modes], f[:, a, y], f[:, a, y + 1] = factor * shapes[:, a], -1.0, -lever[a]
+        if convective:
+            h[:, a, :modes] = speed[a] * slopes[:, a]
     C = np.diag(c0) - np.einsum("k,tki,tkj->tij", cv, f, g)
     K = np.diag(k0) - np.einsum("k,tki,tkj->tij", kv, f, g) + np.einsum("k,tki,tkj->tij",
                                                                          cv, f, h)
+    load = rng.standard_normal((steps, dofs))
     start = [rng.standard_normal(dofs) for _ in range(3)]
     expected = textbook_newmark(mass, C, K, load, 0.01, 0.25, 0.5, *start)
-    result = newmark_sweep(mass, c0, k0, g, f, h, kv, cv, load, 0.01, 0.25, 0.5,
-                           *[s.copy() for s in start])
+    result = newmark_sweep(mass, c0, k0, shapes, slopes, body, lever, kv, cv, speed, factor,
+                           load, 0.01, 0.25, 0.5, *[s.copy() for s in start])
     for got, want in zip(result, expected, strict=True):
         assert np.allclose(got, want, rtol=1e-9, atol=1e-9)
 

@@ -32,27 +32,32 @@ def _solve_in_place(matrix, vector):
 
 
 @numba.njit(cache=True)
-def newmark_sweep(mass, base_damping, base_stiffness, g, f, h, axle_stiffness, axle_damping,
-                  load, step, beta, gamma, q, v, a):
-    """Newmark-beta steps of ``M q'' + C(t) q' + K(t) q = F(t)`` with low-rank coupling.
+def newmark_sweep(mass, base_damping, base_stiffness, shapes, slopes, body, lever,
+                  axle_stiffness, axle_damping, convective_speed, modal_factor, load,
+                  step, beta, gamma, q, v, a):
+    """Newmark-beta steps of a beam (n modes) coupled to rigid bodies by axle spring-dampers.
 
-    ``M``, ``C0``, ``K0`` are diagonal (``mass``, ``base_damping``, ``base_stiffness``, (d,)) and
+    ``M q'' + C(t) q' + K(t) q = F(t)`` with diagonal ``mass``, ``base_damping`` and
+    ``base_stiffness`` (d,) and, for every axle a (m of them), the coupling
 
         C(t) = C0 - sum_a c_a f_a g_a^T,   K(t) = K0 - sum_a k_a f_a g_a^T + sum_a c_a f_a h_a^T
+        g_a = (-phi_a, 1, e_a),  f_a = (modal_factor phi_a, -1, -e_a),  h_a = (s_a phi'_a, 0, 0)
 
-    with per-axle vectors ``g, f, h`` (T, m, d) at the new times t_1 .. t_T, axle stiffness
-    ``k_a`` and damping ``c_a`` (m,), and load ``F`` (T, d). ``q, v, a`` (d,) are the state at
-    t_0 and are updated in place; ``step`` is h (s), ``beta, gamma`` the Newmark parameters.
+    on (modes, y, theta) of the axle's body, whose y index is ``body[a]``. ``shapes`` and
+    ``slopes`` (T, m, n) hold phi_a and phi'_a at the new times t_1 .. t_T (``slopes`` may be
+    empty when every ``convective_speed`` s_a is 0), ``load`` (T, d) holds F. ``q, v, a`` (d,)
+    are the state at t_0 and are updated in place; ``step`` is h (s).
 
     Returns (T, d) arrays of q, q', q'' at t_1 .. t_T.
 
     The update is the textbook scheme: predictors from (q, q', q'') at t_n, then the
-    acceleration at t_{n+1} from ``(M + gamma h C + beta h^2 K) a = F - C v~ - K q~``. The sweep
-    is sequential by nature, so it runs compiled; the per-axle vectors and loads it reads are
-    computed for a whole chunk of steps at once with numpy.
+    acceleration at t_{n+1} from ``(M + gamma h C + beta h^2 K) a = F - C v~ - K q~``. It is
+    sequential by nature, so it runs compiled; the shapes and loads it reads are computed for
+    a whole chunk of steps at once with numpy.
     """
     steps, d = load.shape
-    axles = g.shape[1]
+    axles, modes = shapes.shape[1], shapes.shape[2]
+    convective = slopes.shape[0] > 0
     out_q = np.empty((steps, d))
     out_v = np.empty((steps, d))
     out_a = np.empty((steps, d))
@@ -60,35 +65,56 @@ def newmark_sweep(mass, base_damping, base_stiffness, g, f, h, axle_stiffness, a
     v_pred = np.empty(d)
     effective = np.empty((d, d))
     rhs = np.empty(d)
+    row = np.empty(d)  # f_a restricted to the axle's rows
+    column = np.empty(d)  # the axle's contribution to a row of the effective matrix
     c_q, c_v = (0.5 - beta) * step * step, (1.0 - gamma) * step
     w_c, w_k = gamma * step, beta * step * step
     for n in range(steps):
         for i in range(d):
             q_pred[i] = q[i] + step * v[i] + c_q * a[i]
             v_pred[i] = v[i] + c_v * a[i]
-        for i in range(d):
             rhs[i] = load[n, i] - base_damping[i] * v_pred[i] - base_stiffness[i] * q_pred[i]
             for j in range(d):
                 effective[i, j] = 0.0
             effective[i, i] = mass[i] + w_c * base_damping[i] + w_k * base_stiffness[i]
         for k in range(axles):
-            # the axle's spring-damper force on the predicted state, and its matrix row
-            relative = 0.0
-            rate = 0.0
-            convective = 0.0
-            for j in range(d):
-                relative += g[n, k, j] * q_pred[j]
-                rate += g[n, k, j] * v_pred[j]
-                convective += h[n, k, j] * q_pred[j]
-            force = axle_stiffness[k] * relative + axle_damping[k] * (rate - convective)
-            for i in range(d):
-                fi = f[n, k, i]
-                if fi == 0.0:
+            y, e = body[k], lever[k]
+            ka, ca = axle_stiffness[k], axle_damping[k]
+            relative = q_pred[y] + e * q_pred[y + 1]
+            rate = v_pred[y] + e * v_pred[y + 1]
+            for j in range(modes):
+                relative -= shapes[n, k, j] * q_pred[j]
+                rate -= shapes[n, k, j] * v_pred[j]
+            if convective:
+                for j in range(modes):
+                    rate -= convective_speed[k] * slopes[n, k, j] * q_pred[j]
+            force = ka * relative + ca * rate  # on the predicted state
+            # the axle's rows (modes and its body) and its column weights
+            weight = w_c * ca + w_k * ka
+            for j in range(modes):
+                row[j] = modal_factor * shapes[n, k, j]
+                column[j] = -weight * shapes[n, k, j]
+                if convective:
+                    column[j] -= w_k * ca * convective_speed[k] * slopes[n, k, j]
+            for i in range(modes):
+                rhs[i] += row[i] * force
+            rhs[y] -= force
+            rhs[y + 1] -= e * force
+            # effective -= f_a (weight g_a - w_k c_a h_a)^T on the touched rows and columns
+            for i in range(modes):
+                if row[i] == 0.0:
                     continue
-                rhs[i] += fi * force
-                for j in range(d):
-                    effective[i, j] -= fi * ((w_c * axle_damping[k] + w_k * axle_stiffness[k])
-                                             * g[n, k, j] - w_k * axle_damping[k] * h[n, k, j])
+                for j in range(modes):
+                    effective[i, j] -= row[i] * column[j]
+                effective[i, y] -= row[i] * weight
+                effective[i, y + 1] -= row[i] * weight * e
+            for j in range(modes):
+                effective[y, j] += column[j]
+                effective[y + 1, j] += e * column[j]
+            effective[y, y] += weight
+            effective[y, y + 1] += weight * e
+            effective[y + 1, y] += e * weight
+            effective[y + 1, y + 1] += e * e * weight
         _solve_in_place(effective, rhs)
         for i in range(d):
             a[i] = rhs[i]

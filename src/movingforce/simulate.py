@@ -119,7 +119,20 @@ def default_time_step(scenario: Scenario) -> float:
 
 
 class _CoupledSystem:
-    """Assembles M, C(t), K(t), F(t) of the beam and its vehicles for batches of times."""
+    """The beam and its vehicles as ``M q'' + C(t) q' + K(t) q = F(t)``.
+
+    q holds the n modal displacements, then (y, theta) of each rigid vehicle. M, C0 and K0 (no
+    axle on the span) are diagonal; each axle a of a rigid vehicle adds a spring-damper between
+    its body and the deck point under it (paper eq. 22 and Appendix A, generalised):
+
+        relative displacement  g_a . q - r_a,  g_a = (-phi(x_a), 1, e_a) on (modes, y, theta)
+        generalised force      f_a P_a,        f_a = (2 phi(x_a) / (mu L), -1, -e_a)
+        convective deck rate   h_a . q,        h_a = (c phi'(x_a), 0, 0)
+
+    so C(t) = C0 - sum_a C_a f_a g_a^T and K(t) = K0 - sum_a K_a f_a g_a^T + sum_a C_a f_a h_a^T.
+    The matrices are never formed: the compiled sweep reads phi, phi', the body index and lever
+    arm of every axle.
+    """
 
     def __init__(self, scenario: Scenario, road: RoadProfile):
         self.bridge = scenario.bridge
@@ -127,8 +140,8 @@ class _CoupledSystem:
         self.rough = not scenario.road.is_smooth
         self.vehicles: list[VehicleSpec] = list(scenario.vehicles)
         n = self.bridge.modes
-        self.dof_index = {}
         dofs = n
+        body, lever, stiffness, damping, speed, self.rigid = [], [], [], [], [], []
         for index, spec in enumerate(self.vehicles):
             if spec.model is None:
                 raise ScenarioError(
@@ -136,95 +149,102 @@ class _CoupledSystem:
                     "\"rigid\" or \"forces\" to simulate"
                 )
             if isinstance(spec.model, RigidVehicle):
-                self.dof_index[index] = dofs
+                model = spec.model
+                self.rigid.append((index, dofs))
+                body.extend([dofs] * spec.layout.axles)
+                lever.extend(model.lever_arms)
+                stiffness.extend(model.stiffness)
+                damping.extend(model.damping)
+                speed.extend([spec.layout.speed if spec.convective_velocity else 0.0]
+                             * spec.layout.axles)
                 dofs += 2
         self.dofs = dofs
-        mass = np.ones(dofs)
-        for index, first in self.dof_index.items():
+        self.body = np.array(body, dtype=np.int64)
+        self.lever = np.array(lever, dtype=float)
+        self.axle_stiffness = np.array(stiffness, dtype=float)
+        self.axle_damping = np.array(damping, dtype=float)
+        self.convective_speed = np.array(speed, dtype=float)
+        self.mass = np.ones(dofs)
+        for index, first in self.rigid:
             model = self.vehicles[index].model
-            mass[first : first + 2] = model.mass, model.pitch_inertia
-        self.mass = np.diag(mass)
-        self.base_damping = np.zeros((dofs, dofs))
-        self.base_stiffness = np.zeros((dofs, dofs))
+            self.mass[first : first + 2] = model.mass, model.pitch_inertia
         omega, zeta = self.bridge.angular_frequencies, self.bridge.damping_ratios
-        self.base_damping[:n, :n] = np.diag(2 * zeta * omega)
-        self.base_stiffness[:n, :n] = np.diag(omega**2)
+        self.base_damping = np.zeros(dofs)
+        self.base_stiffness = np.zeros(dofs)
+        self.base_damping[:n] = 2 * zeta * omega
+        self.base_stiffness[:n] = omega**2
 
-    def _axle_terms(self, index: int, time: np.ndarray):
-        """Per axle of vehicle ``index``: shape functions, coupling vectors and road input."""
-        spec = self.vehicles[index]
-        model = spec.model
-        bridge, n = self.bridge, self.bridge.modes
-        x = spec.layout.axle_positions(time)  # (T, k)
-        shapes = bridge.mode_shapes(x)  # (T, k, n)
-        first = self.dof_index[index]
-        e = model.lever_arms
-        T, k = x.shape
-        g = np.zeros((T, k, self.dofs))  # relative displacement = g . q - r
-        g[..., :n] = -shapes
-        g[..., first] = 1.0
-        g[..., first + 1] = e
-        f = np.zeros((T, k, self.dofs))  # generalised force per unit contact force
-        f[..., :n] = bridge.modal_force_factor * shapes
-        f[..., first] = -1.0
-        f[..., first + 1] = -e
-        h = np.zeros((T, k, self.dofs))  # convective part of the deck velocity under the axle
-        if spec.convective_velocity:
-            h[..., :n] = spec.layout.speed * bridge.mode_shape_slopes(x)
+    def _road_input(self, spec, x):
+        """Irregularity under each axle (m) and its rate (m/s), both positive down."""
         r = self.road.at(x)
         r_dot = spec.layout.speed * self.road.slope_at(x) if spec.roughness_rate else 0 * r
-        return shapes, g, f, h, r, r_dot
+        return r, r_dot
 
     def coupling(self, time: np.ndarray):
-        """The time-varying part of the system at the given times, axle by axle.
+        """What the sweep reads at the given times.
 
-        Returns ``g, f, h`` (T, m, d) for the m axles of the rigid vehicles, their stiffness and
-        damping (m,), and the load F (T, d). With them
-
-            C(t) = C0 - sum_a C_a f_a g_a^T
-            K(t) = K0 - sum_a K_a f_a g_a^T + sum_a C_a f_a h_a^T
-
-        (paper eq. 22 and Appendix A, generalised): the matrices themselves are never formed.
+        Returns mode shapes and slopes under every rigid-vehicle axle (T, m, n) (slopes empty
+        when no vehicle uses the convective term) and the load F (T, d): static weights and
+        prescribed forces on the modes, road input on modes and bodies.
         """
         T, n = time.size, self.bridge.modes
+        factor = self.bridge.modal_force_factor
         load = np.zeros((T, self.dofs))
-        parts = []
+        shapes, slopes = [], []
         for index, spec in enumerate(self.vehicles):
             model = spec.model
+            x = spec.layout.axle_positions(time)
+            phi = self.bridge.mode_shapes(x)  # (T, k, n)
             if isinstance(model, ForcedVehicle):
-                shapes = self.bridge.mode_shapes(spec.layout.axle_positions(time))
-                load[:, :n] += self.bridge.modal_force_factor * (
-                    model.forces(time)[:, None, :] @ shapes)[:, 0]
+                load[:, :n] += factor * np.einsum("tk,tkn->tn", model.forces(time), phi)
                 continue
-            shapes, g, f, h, r, r_dot = self._axle_terms(index, time)
-            Kv, Cv = model.stiffness, model.damping
-            load[:, :n] += self.bridge.modal_force_factor * (model.static_axle_weights @ shapes)
+            load[:, :n] += factor * (model.static_axle_weights @ phi)
             if self.rough:
-                load -= ((Kv * r + Cv * r_dot)[:, None, :] @ f)[:, 0]
-            parts.append((g, f, h, Kv, Cv))
-        if not parts:
-            empty = np.zeros((T, 0, self.dofs))
-            return empty, empty, empty, np.zeros(0), np.zeros(0), load
-        if len(parts) == 1:
-            return (*parts[0], load)
-        g, f, h = (np.concatenate([p[i] for p in parts], axis=1) for i in range(3))
-        Kv, Cv = (np.concatenate([p[i] for p in parts]) for i in (3, 4))
-        return g, f, h, Kv, Cv, load
+                r, r_dot = self._road_input(spec, x)
+                road_force = model.stiffness * r + model.damping * r_dot  # (T, k)
+                first = dict(self.rigid)[index]
+                load[:, :n] -= factor * np.einsum("tk,tkn->tn", road_force, phi)
+                load[:, first] += road_force.sum(axis=1)
+                load[:, first + 1] += road_force @ model.lever_arms
+            shapes.append(phi)
+            if self.convective_speed.any():
+                slopes.append(self.bridge.mode_shape_slopes(x))
+        shapes = np.concatenate(shapes, axis=1) if shapes else np.zeros((T, 0, n))
+        slopes = np.concatenate(slopes, axis=1) if slopes else np.zeros((0, 0, n))
+        return shapes, slopes, load
+
+    def sweep(self, time, state, step, beta, gamma):
+        """Newmark steps to the given times from ``state = (q, q', q'')`` (updated in place)."""
+        shapes, slopes, load = self.coupling(time)
+        return newmark_sweep(
+            self.mass, self.base_damping, self.base_stiffness, shapes, slopes, self.body,
+            self.lever, self.axle_stiffness, self.axle_damping, self.convective_speed,
+            self.bridge.modal_force_factor, load, step, beta, gamma, *state,
+        )
 
     def contact_forces(self, time, q, q_dot) -> np.ndarray:
         """Contact force (N) of every axle of every vehicle, shape (T, total axles)."""
         columns = []
+        rigid = dict(self.rigid)
+        n = self.bridge.modes
         for index, spec in enumerate(self.vehicles):
             model = spec.model
             if isinstance(model, ForcedVehicle):
                 columns.append(model.forces(time))
                 continue
-            _, g, _, h, r, r_dot = self._axle_terms(index, time)
-            relative = np.einsum("tki,ti->tk", g, q) - r
-            rate = np.einsum("tki,ti->tk", g, q_dot) - np.einsum("tki,ti->tk", h, q) - r_dot
-            columns.append(
-                model.static_axle_weights + model.stiffness * relative + model.damping * rate
-            )
+            first, e = rigid[index], model.lever_arms
+            x = spec.layout.axle_positions(time)
+            phi = self.bridge.mode_shapes(x)
+            r, r_dot = self._road_input(spec, x)
+            deck = np.einsum("tkn,tn->tk", phi, q[:, :n])
+            deck_rate = np.einsum("tkn,tn->tk", phi, q_dot[:, :n])
+            if spec.convective_velocity:
+                deck_rate += spec.layout.speed * np.einsum(
+                    "tkn,tn->tk", self.bridge.mode_shape_slopes(x), q[:, :n])
+            body = q[:, first, None] + e * q[:, first + 1, None]
+            body_rate = q_dot[:, first, None] + e * q_dot[:, first + 1, None]
+            columns.append(model.static_axle_weights + model.stiffness * (body - deck - r)
+                           + model.damping * (body_rate - deck_rate - r_dot))
         return np.concatenate(columns, axis=1)
 
 
@@ -282,9 +302,8 @@ def simulate(
     d = system.dofs
 
     t0 = -lead_samples * interval
-    mass = np.diag(system.mass).copy()
     q, v = np.zeros(d), np.zeros(d)  # at rest in static equilibrium
-    a = system.coupling(np.array([t0]))[-1][0] / mass
+    a = system.coupling(np.array([t0]))[-1][0] / system.mass
     kept = [(q.copy(), v.copy(), a.copy())] if lead_samples == 0 else []
     beta, gamma = scenario.simulation.beta, scenario.simulation.gamma
     chunks = range(0, total_steps, CHUNK_STEPS)
@@ -292,9 +311,7 @@ def simulate(
     disable = (not progress) if progress is not None else (None if len(chunks) > 20 else True)
     for chunk_start in tqdm(chunks, desc="simulate", unit="chunk", disable=disable, leave=False):
         indices = np.arange(chunk_start + 1, min(chunk_start + CHUNK_STEPS, total_steps) + 1)
-        out = newmark_sweep(mass, np.diag(system.base_damping).copy(),
-                            np.diag(system.base_stiffness).copy(),
-                            *system.coupling(t0 + indices * step), step, beta, gamma, q, v, a)
+        out = system.sweep(t0 + indices * step, (q, v, a), step, beta, gamma)
         keep = (indices % substeps == 0) & (indices >= lead_samples * substeps)
         kept.append(tuple(part[keep] for part in out))
     q, q_dot, q_ddot = (np.concatenate([np.atleast_2d(k[i]) for k in kept]) for i in range(3))
