@@ -43,6 +43,17 @@ def _lowpass_arg(text: str):
     return value
 
 
+def _positive_list(text: str) -> list:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}") from None
+    if not values or any(v <= 0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected positive numbers, got {text!r}")
+    return [int(v) if v.is_integer() else v for v in values]
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="movingforce",
@@ -89,6 +100,29 @@ def _parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="the paper's Table 1 case end to end")
     demo.add_argument("--out", type=Path, default=Path("demo-output"), help="output folder")
     demo.add_argument("--noise", type=float, default=1.0, help="noise, percent (eq. 23)")
+
+    stu = commands.add_parser("study", help="run a parametric study (grid TOML) to a CSV")
+    stu.add_argument("grid", type=Path, help="study TOML: [study], [grid], [identify]")
+    stu.add_argument("-o", "--output", type=Path, required=True,
+                     help="results CSV (rerunning skips the points it already holds)")
+    stu.add_argument("--workers", type=int, help="local processes (default: all CPUs)")
+
+    rep = commands.add_parser("reproduce", help="reproduce the paper's tables and figures")
+    rep.add_argument("--out", type=Path, default=Path("reproduction"), help="output folder")
+    rep.add_argument("--quick", action="store_true", help="fewer seeds and rows (< 1 min)")
+    rep.add_argument("--workers", type=int, help="local processes (default: all CPUs)")
+
+    pla = commands.add_parser("plan", help="recommend the number of strain gauges")
+    pla.add_argument("scenario", type=Path, help="scenario TOML (bridge, axle layout)")
+    pla.add_argument("--speeds", type=_positive_list, help="comma-separated speeds, m/s "
+                     "(default: the scenario's)")
+    pla.add_argument("--sampling-rate", type=float, help="Hz (default: the scenario's)")
+    pla.add_argument("--noise", type=float, default=2.0, help="noise, percent (eq. 23)")
+    pla.add_argument("--target", type=float, default=5.0, help="error target, percent")
+    pla.add_argument("--counts", type=_positive_list, default=[3, 5, 7, 9, 11, 13],
+                     help="candidate gauge counts, comma-separated")
+    pla.add_argument("--seeds", type=int, default=3, help="noise seeds per case")
+    pla.add_argument("--json", type=Path, help="plan JSON to write")
 
     ex = commands.add_parser("example", help="print a built-in example scenario (TOML)")
     ex.add_argument("name", nargs="?", default="table1", choices=EXAMPLES)
@@ -228,7 +262,58 @@ def run(argv=None) -> int:
         return 0
     if args.command == "demo":
         return demo(args.out, args.noise)
+    if args.command == "study":
+        from .studies import load_study, run_study
+
+        study = load_study(args.grid)
+        rows = run_study(study, args.output, workers=args.workers)
+        failed = sum(1 for r in rows if r.get("status", "ok") != "ok")
+        print(f"{len(study.points())} points x {study.seeds} seeds x {len(study.variants())} "
+              f"variants: {len(rows)} rows in {args.output}"
+              + (f" ({failed} runs failed, see the status column)" if failed else ""))
+        return 0
+    if args.command == "reproduce":
+        from .reproduce import reproduce
+
+        reproduce(args.out, quick=args.quick, workers=args.workers)
+        print(f"wrote {args.out}/report.html, table2-5.csv, sensitivity.csv, figure3-8.png")
+        return 0
+    if args.command == "plan":
+        return plan(args)
     raise AssertionError(args.command)  # argparse rejects unknown commands
+
+
+def plan(args) -> int:
+    """Print the Table 5 rule and simulated errors of candidate gauge counts."""
+    import tomllib
+
+    from .studies import plan_sensors
+
+    scenario = load_scenario(args.scenario)  # validates the file, with the key named
+    base = tomllib.loads(args.scenario.read_text())
+    speeds = args.speeds or [scenario.vehicle.layout.speed]
+    rate = args.sampling_rate or scenario.record.sampling_rate
+    if rate <= 0 or args.seeds < 1:
+        raise MovingForceError("--sampling-rate and --seeds must be positive")
+    result = plan_sensors(base, speeds, rate, counts=[int(c) for c in args.counts],
+                          noise=args.noise, target=args.target, seeds=args.seeds)
+    print(f"span {scenario.bridge.span:g} m, shortest axle spacing {result['spacing']:g} m, "
+          f"sampling {rate:g} Hz")
+    print(f"{'speed (m/s)':>12} {'sigma':>8} {'Table 5 gauges':>15}")
+    for row in result["rule"]:
+        gauges = row["paper_gauges"] or "N/A (sigma > 1.124)"
+        print(f"{row['speed']:12g} {row['sigma']:8.3f} {gauges!s:>15}")
+    print(f"simulated error (%, worse axle, well-posed part, {args.noise:g}% noise):")
+    print(f"{'gauges':>8} " + " ".join(f"{c:>9g}" for c in speeds))
+    for count in result["counts"]:
+        print(f"{count:>8} " + " ".join(f"{result['errors'][(count, c)]:9.2f}" for c in speeds))
+    best = result["recommended"]
+    print(f"recommended: {best} evenly spaced gauges (target {args.target:g}%)" if best
+          else f"no candidate meets {args.target:g}% at every speed")
+    if args.json:
+        write_json(args.json, {**result, "errors": {f"{k[0]}@{k[1]}": v
+                                                     for k, v in result["errors"].items()}})
+    return 0
 
 
 def demo(out: Path, noise: float = 1.0) -> int:

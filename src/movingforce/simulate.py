@@ -283,7 +283,7 @@ def simulate(
             f"({interval} s)"
         )
     step = interval / substeps
-    samples = int(np.floor(duration / interval + 1e-9)) + 1
+    samples = int(np.ceil(duration / interval - 1e-9)) + 1  # the record covers the crossing
     time = interval * np.arange(samples)
 
     # start early enough that every vehicle covers its road approach before the bridge

@@ -1,0 +1,386 @@
+"""Parametric studies: grids of simulate -> noise -> identify -> score, run in parallel.
+
+A study is a base scenario, a grid of scenario overrides, a grid of identification options and
+a number of noise seeds. Every *point* of the scenario grid is simulated once (noise-free); each
+seed then adds its noise and every identification variant is scored against the true forces.
+One tidy row per (point, seed, variant) goes to a CSV file.
+
+Runs are deterministic for a given study whatever the number of workers (the noise of seed s is
+drawn from ``first_seed + s`` alone) and resumable: rows already in the output file are kept and
+their points are not run again.
+
+Scenario overrides are dotted keys of the scenario TOML (``"bridge.span"``,
+``"record.noise_percent"``, ``"vehicle.speed"``, ...) plus three conveniences:
+
+* ``"vehicle.axle_spacings"``: consecutive axle spacings (m), e.g. ``[1.3, 4.0]``;
+* ``"sensors.count"``: that many sensors evenly spaced, at L/(c+1) ... cL/(c+1);
+* when the span changes and the sensors are not overridden, they keep their fractions of span.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import itertools
+import json
+import os
+import time
+import tomllib
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from .errors import MovingForceError, ScenarioError
+from .files import EXAMPLES, example_text
+from .identify import METHODS, identify
+from .measure import measure
+from .metrics import coverage, dynamic_error, identification_error, well_posed_mask
+from .scenario import Scenario, scenario_from_dict
+
+IDENTIFY_OPTIONS = {"method", "lowpass", "filter_target", "condition_limit", "raw"}
+TEXT_COLUMNS = {"point", "status"}  # never read back as numbers
+
+
+@dataclass(frozen=True)
+class Study:
+    """A study: base scenario (as a TOML dictionary), grids, seeds.
+
+    Attributes
+    ----------
+    base : dict, the scenario TOML layout.
+    grid : dict of dotted key -> list of values (scenario overrides).
+    identify : dict of option -> list of values (``identify()`` keyword arguments).
+    seeds : noise seeds per point.
+    first_seed : seed of the first noise realisation.
+    margin : well-posed part margin (fraction of span) for the scores.
+    """
+
+    base: dict
+    grid: dict = field(default_factory=dict)
+    identify: dict = field(default_factory=lambda: {"method": ["interpretive"]})
+    seeds: int = 1
+    first_seed: int = 0
+    margin: float = 0.05
+
+    def points(self) -> list[dict]:
+        """Scenario-override dictionaries, in a fixed order (cartesian product of the grid)."""
+        keys = sorted(self.grid)
+        return [dict(zip(keys, values, strict=True))
+                for values in itertools.product(*(self.grid[k] for k in keys))]
+
+    def variants(self) -> list[dict]:
+        """Identification option dictionaries (cartesian product)."""
+        keys = sorted(self.identify)
+        return [dict(zip(keys, values, strict=True))
+                for values in itertools.product(*(self.identify[k] for k in keys))]
+
+
+def load_study(path) -> Study:
+    """Read a study TOML file (see the README)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as error:
+        raise ScenarioError(f"cannot read study '{path}': {error.strerror}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"study '{path}' is not valid TOML: {error}") from None
+    return study_from_dict(data, path.parent)
+
+
+def study_from_dict(data: dict, folder: Path = Path(".")) -> Study:
+    """Validate a study dictionary: [study] settings, [grid] overrides, [identify] options."""
+    unknown = sorted(set(data) - {"study", "grid", "identify", "scenario"})
+    if unknown:
+        raise ScenarioError(f"study: unknown section [{unknown[0]}]")
+    settings = data.get("study", {})
+    allowed = {"base", "seeds", "first_seed", "margin"}
+    if set(settings) - allowed:
+        raise ScenarioError(f"study: unknown key 'study.{sorted(set(settings) - allowed)[0]}'")
+    if "scenario" in data:
+        base = data["scenario"]
+    else:
+        name = settings.get("base", "table1")
+        if name in EXAMPLES:
+            base = tomllib.loads(example_text(name))
+        else:
+            try:
+                base = tomllib.loads((folder / name).read_text())
+            except (OSError, tomllib.TOMLDecodeError) as error:
+                raise ScenarioError(f"study: cannot read base scenario '{name}': {error}") from None
+    grid = data.get("grid", {})
+    options = data.get("identify", {"method": ["interpretive"]})
+    for key, values in list(grid.items()) + list(options.items()):
+        if not isinstance(values, list) or not values:
+            raise ScenarioError(f"study: '{key}' must be a non-empty list of values")
+    bad = sorted(set(options) - IDENTIFY_OPTIONS)
+    if bad:
+        raise ScenarioError(
+            f"study: unknown identify option '{bad[0]}' "
+            f"(allowed: {', '.join(sorted(IDENTIFY_OPTIONS))})"
+        )
+    for method in options.get("method", []):
+        if method not in METHODS:
+            raise ScenarioError(f"study: unknown method {method!r}")
+    seeds = settings.get("seeds", 1)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ScenarioError("study: 'study.seeds' must be a positive integer")
+    study = Study(base=base, grid=grid, identify=options, seeds=seeds,
+                  first_seed=int(settings.get("first_seed", 0)),
+                  margin=float(settings.get("margin", 0.05)))
+    for point in study.points():  # fail early, with the key, on any invalid combination
+        build_scenario(study.base, point)
+    return study
+
+
+def build_scenario(base: dict, overrides: dict) -> Scenario:
+    """The base scenario with a point's overrides applied (see the module docstring)."""
+    data = copy.deepcopy(base)
+    overrides = dict(overrides)
+    spacings = overrides.pop("vehicle.axle_spacings", None)
+    count = overrides.pop("sensors.count", None)
+    old_span = data["bridge"]["span"]
+    for key, value in overrides.items():
+        section, _, name = key.partition(".")
+        if not name or section not in data or not isinstance(data[section], dict):
+            raise ScenarioError(f"study: grid key '{key}' is not 'section.key' of the scenario")
+        data[section][name] = value
+    span = data["bridge"]["span"]
+    if spacings is not None:
+        data["vehicle"]["axle_offsets"] = [0.0, *np.cumsum(spacings).tolist()]
+    if count is not None:
+        data["sensors"]["positions"] = [span * (i + 1) / (count + 1) for i in range(count)]
+        data["sensors"].pop("names", None)
+    elif span != old_span and "sensors.positions" not in overrides:
+        data["sensors"]["positions"] = [x * span / old_span for x in data["sensors"]["positions"]]
+    return scenario_from_dict(data)
+
+
+def point_id(point: dict) -> str:
+    """A stable identifier of a grid point (its overrides, canonically serialised)."""
+    text = json.dumps(point, sort_keys=True)
+    return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+
+def run_point(study: Study, point: dict) -> list[dict]:
+    """Simulate one grid point and score every seed and identification variant on it."""
+    from .simulate import simulate
+
+    start = time.perf_counter()
+    scenario = build_scenario(study.base, point)
+    simulation = simulate(scenario)
+    truth = simulation.forces_on_span
+    posed = well_posed_mask(simulation.on_span, study.margin)
+    weights = simulation.static_axle_weights
+    settings = scenario.record
+    rows = []
+    simulated = time.perf_counter() - start
+    for seed in range(study.first_seed, study.first_seed + study.seeds):
+        record = measure(simulation.time, simulation.responses, scenario.sensors,
+                         noise_percent=settings.noise_percent,
+                         rms_noise_percent=settings.rms_noise_percent, seed=seed)
+        for variant in study.variants():
+            began = time.perf_counter()
+            row = {"point": point_id(point), **_flat(point), "seed": seed, **_flat(variant)}
+            try:
+                result = identify(scenario, record, **variant)
+            except MovingForceError as error:
+                row.update(status=f"error: {error}", runtime_s=time.perf_counter() - began)
+                rows.append(row)
+                continue
+            row.update(
+                status="ok",
+                lowpass_hz=result.lowpass_hz,
+                axles=scenario.axles,
+                max_residual=float(np.max(result.residuals)),
+                gross_weight_error=100 * (result.gross_weight / weights.sum() - 1),
+            )
+            scores = {
+                "error": identification_error(result.forces, truth),
+                "well_posed_error": identification_error(result.forces, truth, posed),
+                "dynamic_error": dynamic_error(result.forces, truth, posed),
+                "coverage": coverage(result.forces, truth),
+                "weight_error": 100 * (result.axle_weights / weights - 1),
+            }
+            for name, values in scores.items():
+                for axle, value in enumerate(values):
+                    row[f"{name}_{axle + 1}"] = float(value)
+            row["runtime_s"] = time.perf_counter() - began + simulated / (
+                study.seeds * len(study.variants()))
+            rows.append(row)
+    return rows
+
+
+def _parse_cell(text: str):
+    """A CSV cell back to the value it was written from (number, bool, None or text)."""
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _flat(values: dict) -> dict:
+    """Grid values as CSV cells (lists as JSON)."""
+    return {k: json.dumps(v) if isinstance(v, list) else v for k, v in values.items()}
+
+
+def _run_point_job(args):
+    study, point = args
+    return run_point(study, point)
+
+
+def run_study(study: Study, output=None, *, workers: int | None = None,
+              progress: bool | None = None) -> list[dict]:
+    """Run every point of a study; return the rows (and write them to ``output`` CSV).
+
+    Parameters
+    ----------
+    study : Study
+    output : path, optional
+        CSV file. Points whose rows it already holds are not run again (resume).
+    workers : int, optional
+        Local processes (default: the number of CPUs; 1 runs in this process).
+    progress : bool or None
+        Progress bar with ETA over points (None: on a terminal only).
+    """
+    points = study.points()
+    done: list[dict] = []
+    if output is not None and Path(output).exists():
+        with Path(output).open(newline="") as handle:
+            done = [{k: v if k in TEXT_COLUMNS else _parse_cell(v) for k, v in row.items()}
+                    for row in csv.DictReader(handle)]
+    finished = {row["point"] for row in done}
+    todo = [p for p in points if point_id(p) not in finished]
+    workers = workers or os.cpu_count() or 1
+    rows = list(done)
+    disable = None if progress is None else not progress
+    bar = tqdm(total=len(points), initial=len(points) - len(todo), desc="study", unit="point",
+               disable=disable)
+    writer_state = {"columns": None}
+
+    def record(new_rows):
+        rows.extend(new_rows)
+        if output is not None:
+            _append_rows(Path(output), new_rows, writer_state)
+        bar.update(1)
+
+    if workers == 1 or len(todo) <= 1:
+        for point in todo:
+            record(run_point(study, point))
+    else:
+        with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
+            futures = [pool.submit(_run_point_job, (study, point)) for point in todo]
+            for future in as_completed(futures):
+                record(future.result())
+    bar.close()
+    order = {point_id(p): i for i, p in enumerate(points)}
+    rows.sort(key=lambda r: (order.get(r["point"], len(order)), int(r["seed"]),
+                             json.dumps({k: str(r.get(k)) for k in sorted(study.identify)})))
+    if output is not None:
+        write_rows(Path(output), rows)
+    return rows
+
+
+def _columns(rows: list[dict]) -> list[str]:
+    columns: list[str] = []
+    for row in rows:
+        for key in row:
+            if key not in columns:
+                columns.append(key)
+    return columns
+
+
+def _append_rows(path: Path, rows: list[dict], state: dict) -> None:
+    """Append rows as they finish, so an interrupted study keeps its finished points."""
+    if not rows:
+        return
+    exists = path.exists() and path.stat().st_size > 0
+    if not exists:
+        if path.parent and not path.parent.exists():
+            path.parent.mkdir(parents=True)
+        state["columns"] = _columns(rows)
+    elif state["columns"] is None:
+        with path.open(newline="") as handle:
+            state["columns"] = next(csv.reader(handle))
+    with path.open("a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=state["columns"], extrasaction="ignore")
+        if not exists:
+            writer.writeheader()
+        writer.writerows(rows)
+
+
+def write_rows(path: Path, rows: list[dict]) -> None:
+    """Write study rows to CSV (the union of their columns)."""
+    if path.parent and not path.parent.exists():
+        path.parent.mkdir(parents=True)
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=_columns(rows))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def summarise(rows: list[dict], by: list[str], value: str) -> dict:
+    """Mean and standard deviation of ``value`` over rows grouped by the ``by`` columns."""
+    groups: dict[tuple, list[float]] = {}
+    for row in rows:
+        if row.get("status", "ok") != "ok" or row.get(value) in (None, ""):
+            continue
+        groups.setdefault(tuple(str(row[k]) for k in by), []).append(float(row[value]))
+    return {key: (float(np.mean(v)), float(np.std(v)), len(v)) for key, v in groups.items()}
+
+
+def plan_sensors(base: dict, speeds, sampling_rate: float, counts=(3, 5, 7, 9, 11, 13),
+                 noise: float = 2.0, target: float = 5.0, seeds: int = 3, workers=None,
+                 progress=None) -> dict:
+    """Recommend a number of evenly spaced gauges for a bridge, speeds and a sampling rate.
+
+    Returns the paper's Table 5 rule for every speed (sigma = (c / f) / ASR with the shortest
+    consecutive axle spacing) and, by simulation, the mean error (worse axle, well-posed part,
+    ``noise`` percent) of every candidate count at every speed, with the smallest count that
+    meets ``target`` at all speeds.
+    """
+    from .reproduce import recommended_gauges, sigma_of
+
+    data = copy.deepcopy(base)
+    vehicle = data["vehicle"]
+    if "model" not in vehicle:  # identification-only scenario: constant axle loads will do
+        vehicle.update(model="forces", axle_weights=[50e3])
+    scenario = build_scenario(data, {})
+    span = scenario.bridge.span
+    offsets = np.asarray(scenario.vehicle.layout.axle_offsets)
+    spacing = float(np.diff(offsets).min()) if offsets.size > 1 else span
+    rule = [{"speed": c, "sigma": sigma_of(c, sampling_rate, spacing, span),
+             "paper_gauges": recommended_gauges(sigma_of(c, sampling_rate, spacing, span))}
+            for c in speeds]
+    study = Study(
+        base=data,
+        grid={"vehicle.speed": [float(c) for c in speeds], "sensors.count": list(counts),
+              "record.sampling_rate": [float(sampling_rate)], "record.noise_percent": [noise],
+              "bridge.modes": [min(scenario.bridge.modes, min(counts))]},
+        identify={"method": ["interpretive"]},
+        seeds=seeds,
+    )
+    rows = run_study(study, workers=workers, progress=progress)
+    axles = scenario.axles
+    table = {}
+    for count in counts:
+        for c in speeds:
+            worst = max(
+                summarise(rows, ["vehicle.speed", "sensors.count"], f"well_posed_error_{a}")
+                .get((str(float(c)), str(count)), (np.nan,))[0]
+                for a in range(1, axles + 1)
+            )
+            table[(count, c)] = worst
+    meeting = [n for n in counts if all(table[(n, c)] <= target for c in speeds)]
+    return {"rule": rule, "errors": table, "counts": list(counts), "speeds": list(speeds),
+            "recommended": meeting[0] if meeting else None, "target": target, "noise": noise,
+            "sampling_rate": sampling_rate, "spacing": spacing}
