@@ -218,9 +218,23 @@ def table_5_rows(sigmas, gauge_counts, seeds: int, target: float, workers=None,
 
 # --- sensitivity to the open choices ------------------------------------------------------------
 
-def sensitivity(seeds: int, workers=None, progress=None) -> list[dict]:
-    """The 27.4 m / 4 m / 2% cell of Table 2 (axle 1, paper procedure) under each open choice."""
-    variants = [
+#: The cells whose sensitivity to the open choices is measured: (cell, its grid, paper value).
+SENSITIVITY_CELLS = {
+    "Table 2, 27.4 m, 4 m spacing, 2% noise, axle 1":
+        ({"vehicle.axle_spacings": [[4.0]], "record.noise_percent": [2.0]}, 13.65),
+    "Table 3, 10 m, 4 m spacing, 2% noise, axle 1":
+        ({"bridge.span": [10.0], "vehicle.axle_spacings": [[4.0]],
+          "record.noise_percent": [2.0]}, 1.25),
+    "Table 4, 25 m, 12.5 m/s, 1 kHz, 7 modes, axle 1":
+        ({"bridge.span": [25.0], "bridge.modes": [7], "sensors.count": [7],
+          "vehicle.speed": [12.5], "vehicle.axle_spacings": [[3.0, 7.0, 8.3]],
+          "vehicle.mass": [4306.75 * 4], "vehicle.pitch_inertia": [11484.67 * 2],
+          "record.noise_percent": [1.0]}, 1.6),
+}
+
+#: The open choices, as overrides of a cell's grid.
+SENSITIVITY_CHOICES = {
+    "Table 2, 27.4 m, 4 m spacing, 2% noise, axle 1": [
         ("as chosen (1 kHz, 3 modes, 50 Hz filter)", {}),
         ("sampling 500 Hz", {"record.sampling_rate": [500.0]}),
         ("sampling 2 kHz", {"record.sampling_rate": [2000.0]}),
@@ -229,15 +243,35 @@ def sensitivity(seeds: int, workers=None, progress=None) -> list[dict]:
         ("5 modes", {"bridge.modes": [5]}),
         ("bridge damping 2%", {"bridge.damping_ratio": [0.02]}),
         ("rough road, ISO class A", {"road.profile": ["A"]}),
-    ]
+    ],
+    "Table 3, 10 m, 4 m spacing, 2% noise, axle 1": [
+        ("as chosen (Table 1's EI and mass per length)", {}),
+        ("a lighter 10 m deck: mass per length / 2", {"bridge.mass_per_length": [3033.5]}),
+        ("a more flexible 10 m deck: EI / 4", {"bridge.flexural_rigidity": [2.6581e10 / 4]}),
+        ("sampling 500 Hz", {"record.sampling_rate": [500.0]}),
+    ],
+    "Table 4, 25 m, 12.5 m/s, 1 kHz, 7 modes, axle 1": [
+        ("as chosen (a, b, c consecutive spacings, 7 modes = 7 sensors, 1% noise)", {}),
+        ("a, b, c as offsets from the first axle",
+         {"vehicle.axle_spacings": [[3.0, 4.0, 1.3]]}),
+        ("5 modes = 5 sensors", {"bridge.modes": [5], "sensors.count": [5]}),
+        ("noise-free", {"record.noise_percent": [0.0]}),
+    ],
+}
+
+
+def sensitivity(seeds: int, workers=None, progress=None) -> list[dict]:
+    """Cells of Tables 2-4 (axle 1, every step kept) under each open choice."""
     out = []
-    for label, grid in variants:
-        study = Study(base=_base(), grid={"vehicle.axle_spacings": [[4.0]],
-                                          "record.noise_percent": [2.0], **grid},
-                      identify={"method": ["interpretive"], "raw": [True]}, seeds=seeds)
-        rows = run_study(study, workers=workers, progress=progress)
-        mean = summarise(rows, ["raw"], "error_1")[("True",)]
-        out.append({"choice": label, "error_axle1": mean[0], "std": mean[1]})
+    for cell, (grid, paper) in SENSITIVITY_CELLS.items():
+        for label, change in SENSITIVITY_CHOICES[cell]:
+            study = Study(base=_base(), grid={**grid, **change},
+                          identify={"method": ["interpretive"], "raw": [True]}, seeds=seeds)
+            rows = run_study(study, workers=workers, progress=progress)
+            mean = summarise(rows, ["raw"], "error_1").get(("True",), (np.nan, np.nan))
+            failed = [r["status"] for r in rows if r.get("status") != "ok"]
+            out.append({"cell": cell, "paper": paper, "choice": label, "error_axle1": mean[0],
+                        "std": mean[1], "note": failed[0] if failed else ""})
     return out
 
 
@@ -465,12 +499,15 @@ def render_report(results: dict, quick: bool) -> str:
                  "a stated error target, so the two columns are not compared cell by cell: "
                  "with 3 modes and 2% noise, counts beyond the smallest one only average the "
                  "noise down.</p>")
-    parts.append("<h2>Sensitivity of one cell to the open choices</h2><p>Table 2, 4 m spacing, "
-                 "2% noise, axle 1, every step kept (paper 13.65%).</p><table><tr>"
-                 "<th>choice</th><th>error (%)</th><th>std</th></tr>")
+    parts.append("<h2>What changes when an open choice changes</h2><p>Axle 1, every step "
+                 "kept (the paper's procedure), eq. 24 in percent.</p><table><tr><th>cell</th>"
+                 "<th>paper</th><th>choice</th><th>ours</th><th>std</th><th>note</th></tr>")
     for row in results["sensitivity"]:
-        parts.append(f"<tr><td style='text-align:left'>{html.escape(row['choice'])}</td>"
-                     f"<td>{row['error_axle1']:.3g}</td><td>{row['std']:.2g}</td></tr>")
+        parts.append(f"<tr><td style='text-align:left'>{html.escape(row['cell'])}</td>"
+                     f"<td>{row['paper']:g}</td>"
+                     f"<td style='text-align:left'>{html.escape(row['choice'])}</td>"
+                     f"<td>{_number(row['error_axle1'])}</td><td>{_number(row['std'])}</td>"
+                     f"<td style='text-align:left'>{html.escape(row['note'])}</td></tr>")
     parts.append("</table><h2>Figures 3-8 (Table 1 case)</h2>")
     for name, path in results["figures"].items():
         data = base64.b64encode(Path(path).read_bytes()).decode()
