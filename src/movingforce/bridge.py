@@ -167,6 +167,22 @@ class Beam:
             return self.moment_matrix(positions)
         return self.displacement_matrix(positions)
 
+    def sensor_matrices(self, quantities, positions) -> np.ndarray:
+        """(3, l, n): the matrices applied to V, V' and V'' for sensors of mixed quantities.
+
+        Row c of ``matrices[o]`` is sensor c's observation row if its quantity is built from
+        the modal coordinate of order o, else zero; the responses are
+        ``sum_o modal[o] @ matrices[o].T``.
+        """
+        positions = np.asarray(positions, dtype=float)
+        if isinstance(quantities, str):
+            quantities = (quantities,) * positions.size
+        matrices = np.zeros((3, positions.size, self.modes))
+        for c, (quantity, x) in enumerate(zip(quantities, positions, strict=True)):
+            matrices[DERIVATIVE_ORDER.get(quantity, 0), c] = self.observation_matrix(
+                quantity, [x])[0]
+        return matrices
+
     # --- static reference ----------------------------------------------------------------------
     def static_deflection(self, x, load_position, load=1.0):
         """Exact static deflection (m) at x of a point load (N) at ``load_position``.

@@ -222,3 +222,127 @@ def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
         for a in range(count):
             forces[t, columns[a]] = projected[a]
     return forces, condition, hard
+
+
+@numba.njit(cache=True)
+def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
+    """Transition F (m x m) and force-noise loading L (m x k) of one step (see kalman_pass)."""
+    m = 2 * n + k
+    for i in range(m):
+        for j in range(m):
+            F[i, j] = 0.0
+        for j in range(k):
+            L[i, j] = 0.0
+    for j in range(n):
+        F[j, j] = transition[j, 0, 0]
+        F[j, n + j] = transition[j, 0, 1]
+        F[n + j, j] = transition[j, 1, 0]
+        F[n + j, n + j] = transition[j, 1, 1]
+        for a in range(k):
+            F[j, 2 * n + a] = (hold[j, 0] - ramp[j, 0]) * B_now[j, a] + ramp[j, 0] * B_next[j, a]
+            F[n + j, 2 * n + a] = (hold[j, 1] - ramp[j, 1]) * B_now[j, a] \
+                + ramp[j, 1] * B_next[j, a]
+            L[j, a] = ramp[j, 0] * B_next[j, a]
+            L[n + j, a] = ramp[j, 1] * B_next[j, a]
+    for a in range(k):
+        F[2 * n + a, 2 * n + a] = 1.0
+        L[2 * n + a, a] = 1.0
+
+
+@numba.njit(cache=True)
+def kalman_pass(transition, hold, ramp, influence, observation, acceleration_rows, values,
+                variances, force_noise, x0, p0, smooth):
+    """Kalman filter (and optionally Rauch-Tung-Striebel smoother) for moving forces.
+
+    State ``s = (V_1..V_n, V'_1..V'_n, P_1..P_k)``: modal displacements and velocities of the
+    beam and the axle forces, the forces a random walk ``P_{t+1} = P_t + w_t`` with
+    ``w_t ~ N(0, force_noise I)``. Mode j is discretised exactly for a modal input that is
+    linear between samples (``transition`` (n, 2, 2), ``hold``, ``ramp`` (n, 2), see
+    operator.modal_filters), its input ``u_j = sum_a B_ja(t) P_a`` with ``influence`` B (T, n, k).
+
+    Observations: ``values`` (T, l) = ``observation`` (l, 2n) . (V, V') + ``acceleration_rows``
+    (l, n) . B(t) P + noise of variance ``variances`` (T, l) (channels independent; processed
+    one at a time). ``x0`` (m,), ``p0`` (m, m): the prior of the state at the first sample.
+
+    Returns the log-likelihood of the innovations and, when ``smooth``, the smoothed means
+    (T, m) and the diagonals of the smoothed covariances (T, m); otherwise those are empty.
+    """
+    steps, n, k = influence.shape
+    channels = values.shape[1]
+    m = 2 * n + k
+    store = steps if smooth else 1
+    x_filtered = np.empty((store, m))
+    p_filtered = np.empty((store, m, m))
+    p_predicted = np.empty((store, m, m))
+    x = x0.copy()
+    P = p0.copy()
+    F = np.empty((m, m))
+    L = np.empty((m, k))
+    h = np.empty(m)
+    Ph = np.empty(m)
+    temp = np.empty((m, m))
+    loglik = 0.0
+    for t in range(steps):
+        if t > 0:  # predict from t-1
+            _transition(n, k, transition, hold, ramp, influence[t - 1], influence[t], F, L)
+            x = F @ x
+            temp[:, :] = F @ P
+            P = temp @ F.T + force_noise * (L @ L.T)
+            if smooth:
+                p_predicted[t] = P
+        for c in range(channels):  # sequential scalar updates
+            r = variances[t, c]
+            if not np.isfinite(values[t, c]) or not r > 0:
+                continue
+            for i in range(2 * n):
+                h[i] = observation[c, i]
+            for a in range(k):
+                total = 0.0
+                for j in range(n):
+                    total += acceleration_rows[c, j] * influence[t, j, a]
+                h[2 * n + a] = total
+            innovation = values[t, c]
+            for i in range(m):
+                innovation -= h[i] * x[i]
+            for i in range(m):
+                total = 0.0
+                for j in range(m):
+                    total += P[i, j] * h[j]
+                Ph[i] = total
+            S = r
+            for i in range(m):
+                S += h[i] * Ph[i]
+            loglik -= 0.5 * (np.log(2 * np.pi * S) + innovation * innovation / S)
+            for i in range(m):
+                x[i] += Ph[i] * innovation / S
+            for i in range(m):
+                for j in range(m):
+                    P[i, j] -= Ph[i] * Ph[j] / S
+            for i in range(m):  # keep P symmetric against rounding
+                for j in range(i + 1, m):
+                    mean = 0.5 * (P[i, j] + P[j, i])
+                    P[i, j] = mean
+                    P[j, i] = mean
+        if smooth:
+            x_filtered[t] = x
+            p_filtered[t] = P
+    if not smooth:
+        return loglik, np.empty((0, m)), np.empty((0, m))
+    x_smooth = np.empty((steps, m))
+    p_diagonal = np.empty((steps, m))
+    x_smooth[steps - 1] = x_filtered[steps - 1]
+    P_next = p_filtered[steps - 1].copy()
+    for i in range(m):
+        p_diagonal[steps - 1, i] = P_next[i, i]
+    for t in range(steps - 2, -1, -1):
+        _transition(n, k, transition, hold, ramp, influence[t], influence[t + 1], F, L)
+        predicted_mean = F @ x_filtered[t]
+        # gain C = P_f F^T P_p^-1, from P_p C^T = F P_f (P_p symmetric positive definite)
+        gain_t = np.linalg.solve(p_predicted[t + 1], F @ p_filtered[t])
+        gain = gain_t.T
+        x_smooth[t] = x_filtered[t] + gain @ (x_smooth[t + 1] - predicted_mean)
+        P_now = p_filtered[t] + gain @ (P_next - p_predicted[t + 1]) @ gain.T
+        for i in range(m):
+            p_diagonal[t, i] = P_now[i, i]
+        P_next = P_now
+    return loglik, x_smooth, p_diagonal

@@ -15,27 +15,43 @@ from functools import cached_property
 import numpy as np
 from scipy import linalg, signal
 
-from .bridge import DERIVATIVE_ORDER, Beam
+from .bridge import Beam
 from .vehicles import AxleLayout
 
 
-def modal_filters(beam: Beam, interval: float):
-    """Exact first-order-hold discretisation of every mode.
+def modal_discretisation(beam: Beam, interval: float):
+    """Exact discretisation of every mode for a modal input linear between samples.
 
-    Returns a list, one per mode, of ``(numerator, denominator)`` pairs for the displacement and
-    the velocity of the mode driven by its modal input u (m/s^2 per unit u).
+    For mode j with state s = (V_j, V_j') and input u_j,
+    ``s_{t+1} = transition s_t + (hold - ramp) u_t + ramp u_{t+1}``.
+
+    Returns ``transition`` (n, 2, 2), ``hold`` (n, 2) and ``ramp`` (n, 2).
     """
-    filters = []
-    for omega, zeta in zip(beam.angular_frequencies, beam.damping_ratios, strict=True):
+    transition = np.empty((beam.modes, 2, 2))
+    hold = np.empty((beam.modes, 2))
+    ramp = np.empty((beam.modes, 2))
+    for j, (omega, zeta) in enumerate(zip(beam.angular_frequencies, beam.damping_ratios,
+                                          strict=True)):
         augmented = np.zeros((4, 4))
         augmented[:2, :2] = [[0.0, 1.0], [-(omega**2), -2 * zeta * omega]]
         augmented[1, 2] = 1.0  # input u drives the acceleration
         augmented[2, 3] = 1.0  # u changes at a constant rate over the interval
         E = linalg.expm(augmented * interval)
-        transition, hold0, ramp = E[:2, :2], E[:2, 2], E[:2, 3] / interval
-        # s_{k+1} = Phi s_k + (hold0 - ramp) u_k + ramp u_{k+1}; with w_k = s_k - ramp u_k the
+        transition[j], hold[j], ramp[j] = E[:2, :2], E[:2, 2], E[:2, 3] / interval
+    return transition, hold, ramp
+
+
+def modal_filters(beam: Beam, interval: float):
+    """Every mode of :func:`modal_discretisation` as IIR filters.
+
+    Returns a list, one per mode, of ``(numerator, denominator)`` pairs for the displacement and
+    the velocity of the mode driven by its modal input u (m/s^2 per unit u).
+    """
+    filters = []
+    for transition, hold, ramp in zip(*modal_discretisation(beam, interval), strict=True):
+        # s_{k+1} = Phi s_k + (hold - ramp) u_k + ramp u_{k+1}; with w_k = s_k - ramp u_k the
         # system is a standard discrete state space: w_{k+1} = Phi w_k + B u_k, s_k = w_k + D u_k
-        B = transition @ ramp + hold0 - ramp
+        B = transition @ ramp + hold - ramp
         numerators, denominator = signal.ss2tf(transition, B[:, None], np.eye(2), ramp[:, None])
         filters.append(((numerators[0], denominator), (numerators[1], denominator)))
     return filters
@@ -50,14 +66,14 @@ class MovingForceOperator:
     beam : Beam
     layouts : sequence of AxleLayout, one per vehicle; axles are numbered vehicle by vehicle.
     time : (N,) uniformly spaced record times, s; the beam is at rest before ``time[0]``.
-    quantity : sensor quantity.
+    quantity : the sensors' quantity, or a sequence of one quantity per sensor.
     positions : sensor positions, m.
     """
 
     beam: Beam
     layouts: tuple[AxleLayout, ...]
     time: np.ndarray
-    quantity: str
+    quantity: str | tuple[str, ...]
     positions: tuple[float, ...]
 
     @cached_property
@@ -88,9 +104,28 @@ class MovingForceOperator:
         return np.swapaxes(self._axle_influence, 1, 2)
 
     @cached_property
+    def matrices(self) -> np.ndarray:
+        """(3, l, n) sensor matrices applied to V, V', V'' (Beam.sensor_matrices)."""
+        return self.beam.sensor_matrices(self.quantity, self.positions)
+
+    @cached_property
+    def orders(self) -> tuple[int, ...]:
+        """Time-derivative orders of the modal coordinates the sensors see."""
+        return tuple(o for o in range(3) if np.any(self.matrices[o]))
+
+    @cached_property
     def observation(self) -> np.ndarray:
-        """(l, n) modal-to-sensor matrix."""
-        return self.beam.observation_matrix(self.quantity, self.positions)
+        """(l, n * len(orders)): the sensor matrices of the orders in use, side by side.
+
+        ``responses = stacked_modal @ observation.T`` (see ``stacked_modal``); with one
+        quantity this is the plain (l, n) modal-to-sensor matrix.
+        """
+        return np.concatenate([self.matrices[o] for o in self.orders], axis=1)
+
+    def stacked_modal(self, forces) -> np.ndarray:
+        """(N, n * len(orders)): the modal coordinates of the orders in use, side by side."""
+        modal = self.modal_response(forces, self.orders)
+        return np.concatenate([modal[o] for o in self.orders], axis=1)
 
     @cached_property
     def _filters(self):
@@ -123,8 +158,7 @@ class MovingForceOperator:
 
     def __call__(self, forces) -> np.ndarray:
         """Responses (N, l) at the sensors of the axle forces (N, k), in SI units."""
-        order = DERIVATIVE_ORDER[self.quantity]
-        return self.modal_response(forces, (order,))[order] @ self.observation.T
+        return self.stacked_modal(forces) @ self.observation.T
 
     def unit_responses(self) -> np.ndarray:
         """(N, l, k) responses to a constant unit force (1 N) on each axle in turn."""

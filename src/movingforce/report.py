@@ -28,10 +28,16 @@ def _save(figure, path) -> None:
 
 
 def plot_responses(ax, time, values, names, quantity) -> None:
-    label, unit, scale = UNITS[quantity]
+    if quantity in UNITS:
+        label, unit, scale = UNITS[quantity]
+        scales = np.full(len(names), scale)
+        ylabel = f"{label} ({unit})"
+    else:  # mixed quantities: each channel over its own peak
+        scales = 1.0 / np.maximum(np.abs(values).max(axis=0), 1e-300)
+        ylabel = "response / channel peak"
     for column, name in enumerate(names):
-        ax.plot(time, values[:, column] * scale, lw=1, label=name)
-    ax.set_ylabel(f"{label} ({unit})")
+        ax.plot(time, values[:, column] * scales[column], lw=1, label=name)
+    ax.set_ylabel(ylabel)
     ax.legend(fontsize=7, ncol=min(len(names), 7), loc="upper right")
     ax.grid(alpha=0.3)
 
@@ -61,6 +67,11 @@ def plot_identification(identification, path, truth=None) -> None:
     for axle, ax in enumerate(axes[:, 0]):
         if truth is not None:
             ax.plot(identification.time, truth[:, axle] / 1e3, "k-", lw=1.2, label="true")
+        if identification.force_std is not None:
+            band = 2 * identification.force_std[:, axle]
+            ax.fill_between(identification.time, (forces[:, axle] - band) / 1e3,
+                            (forces[:, axle] + band) / 1e3, color="C3", alpha=0.2, lw=0,
+                            label="95% band")
         ax.plot(identification.time, forces[:, axle] / 1e3, "C3--", lw=1, label="identified")
         ax.axhline(identification.axle_weights[axle] / 1e3, color="C0", lw=0.8, ls=":",
                    label=f"axle weight {identification.axle_weights[axle] / 1e3:.1f} kN")
@@ -81,7 +92,7 @@ def plot_identification(identification, path, truth=None) -> None:
 def plot_rebuilt(identification, record, path, sensor: int | None = None) -> None:
     """Measured vs rebuilt response at one sensor (default: the one nearest mid-span)."""
     column = identification.rebuilt_sensor_index if sensor is None else sensor
-    label, unit, scale = UNITS[record.quantity]
+    label, unit, scale = UNITS.get(record.quantity, ("response", "SI units", 1.0))
     figure, ax = plt.subplots(figsize=(9, 3.4))
     ax.plot(record.time, record.values[:, column] * scale, "k-", lw=1, label="measured")
     ax.plot(identification.time, identification.rebuilt[:, column] * scale, "C1:", lw=1.5,

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .bridge import RESPONSE_QUANTITIES, Beam
+from .bridge import DERIVATIVE_ORDER, RESPONSE_QUANTITIES, Beam
 from .errors import ScenarioError
 from .road import Road
 from .vehicles import AxleLayout, ForcedVehicle, Harmonic, RigidVehicle
@@ -20,17 +20,39 @@ from .vehicles import AxleLayout, ForcedVehicle, Harmonic, RigidVehicle
 VEHICLE_MODELS = ("rigid", "forces")
 
 
+MIXED = "mixed"
+
+
 @dataclass(frozen=True)
 class Sensors:
-    """Sensor layout: the measured quantity, positions (m from the left support), column names."""
+    """Sensor layout: measured quantities, positions (m from the left support), column names.
+
+    ``quantity`` is the one quantity of every sensor, or ``"mixed"`` when ``quantities`` (one
+    per sensor) differ.
+    """
 
     quantity: str
     positions: tuple[float, ...]
     names: tuple[str, ...]
+    per_sensor: tuple[str, ...] | None = None
 
     @property
     def count(self) -> int:
         return len(self.positions)
+
+    @property
+    def quantities(self) -> tuple[str, ...]:
+        """The quantity of every sensor."""
+        return self.per_sensor if self.per_sensor is not None else (self.quantity,) * self.count
+
+    @property
+    def orders(self) -> tuple[int, ...]:
+        """The time-derivative orders of the modal coordinates the sensors need, ascending."""
+        return tuple(sorted({DERIVATIVE_ORDER[q] for q in self.quantities}))
+
+    def matrices(self, bridge) -> np.ndarray:
+        """(3, l, n) sensor matrices of the layout on ``bridge`` (Beam.sensor_matrices)."""
+        return bridge.sensor_matrices(self.quantities, self.positions)
 
 
 @dataclass(frozen=True)
@@ -195,9 +217,22 @@ def _bridge(table: dict) -> Beam:
 
 
 def _sensors(table: dict, span: float) -> Sensors:
-    _check_keys(table, "sensors", {"quantity", "positions", "names"}, {"positions"})
+    _check_keys(table, "sensors", {"quantity", "quantities", "positions", "names"},
+                {"positions"})
+    if "quantity" in table and "quantities" in table:
+        raise ScenarioError("scenario: give 'sensors.quantity' or 'sensors.quantities', not both")
     quantity = _string(table, "sensors", "quantity", "bending_moment", RESPONSE_QUANTITIES)
     positions = _numbers(table, "sensors", "positions")
+    per_sensor = None
+    if "quantities" in table:
+        per_sensor = table["quantities"]
+        if not isinstance(per_sensor, list) or len(per_sensor) != len(positions) or any(
+                q not in RESPONSE_QUANTITIES for q in per_sensor):
+            raise ScenarioError(
+                "scenario: 'sensors.quantities' must list one of "
+                f"{', '.join(RESPONSE_QUANTITIES)} per position ({len(positions)})")
+        per_sensor = tuple(per_sensor)
+        quantity = per_sensor[0] if len(set(per_sensor)) == 1 else MIXED
     for x in positions:
         if not 0 < x < span:
             raise ScenarioError(
@@ -215,7 +250,7 @@ def _sensors(table: dict, span: float) -> Sensors:
         )
     if len(set(names)) != len(names) or "time" in names:
         raise ScenarioError("scenario: 'sensors.names' must be unique and not 'time'")
-    return Sensors(quantity, positions, tuple(names))
+    return Sensors(quantity, positions, tuple(names), per_sensor)
 
 
 VEHICLE_KEYS = {

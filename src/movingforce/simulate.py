@@ -324,11 +324,9 @@ def simulate(
     weights = np.concatenate(
         [np.asarray(s.model.static_axle_weights, dtype=float) for s in scenario.vehicles]
     )
-    matrix = scenario.bridge.observation_matrix(
-        scenario.sensors.quantity, scenario.sensors.positions
-    )
     modal = (q[:, :n], q_dot[:, :n], q_ddot[:, :n])
-    responses = modal[DERIVATIVE_ORDER[scenario.sensors.quantity]] @ matrix.T
+    matrices = scenario.sensors.matrices(scenario.bridge)
+    responses = sum(modal[o] @ matrices[o].T for o in range(3))
     record = measure(
         time, responses, scenario.sensors,
         noise_percent=settings.noise_percent,

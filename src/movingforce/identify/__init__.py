@@ -13,6 +13,6 @@ from __future__ import annotations
 
 from .common import DEFAULT_CONDITION_LIMIT, Identification, identify
 
-METHODS = ("static", "interpretive")
+METHODS = ("smoother", "tikhonov", "interpretive", "static")
 
 __all__ = ["DEFAULT_CONDITION_LIMIT", "METHODS", "Identification", "identify"]

@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal
 
-from ..bridge import DERIVATIVE_ORDER
 from ..errors import IdentificationError, RecordError
 from ..files import check_time
 from ..measure import Record
@@ -37,11 +36,13 @@ class Identification:
     condition_numbers : (N,) condition number of each step's load matrix (NaN: no axle on).
     ill_conditioned : (N,) True where a step was left empty for its condition number.
     rebuilt : (N, l) responses rebuilt from the identified forces through the forward model
-        (computed on access from ``rebuilt_modal`` (N, n) and the ``observation`` matrix).
+        (computed on access from the modal coordinates ``rebuilt_modal`` and ``observation``,
+        see MovingForceOperator.stacked_modal).
     residuals : (l,) relative RMS difference between measured and rebuilt responses per sensor.
     lowpass_hz : cut-off of the zero-phase low-pass filter, Hz, or None.
     lowpass_target : "responses", "forces" or None.
     on_span : (N, k) True where the axle is on the span.
+    force_std : (N, k) posterior standard deviation of the forces, N (smoother), or None.
     """
 
     method: str
@@ -60,6 +61,7 @@ class Identification:
     rebuilt_sensor_index: int = 0
     condition_limit: float | None = None
     extra: dict = field(default_factory=dict)
+    force_std: np.ndarray | None = None
 
     @property
     def rebuilt(self) -> np.ndarray:
@@ -175,7 +177,7 @@ def make_operator(scenario: Scenario, record: Record) -> MovingForceOperator:
         beam=scenario.bridge,
         layouts=tuple(v.layout for v in scenario.vehicles),
         time=np.asarray(record.time, dtype=float),
-        quantity=scenario.sensors.quantity,
+        quantity=scenario.sensors.quantities,
         positions=scenario.sensors.positions,
     )
 
@@ -217,6 +219,7 @@ def identify(
     filter_target: str = "responses",
     condition_limit: float | None = DEFAULT_CONDITION_LIMIT,
     raw: bool = False,
+    options: dict | None = None,
 ) -> Identification:
     """Identify the axle forces of the scenario's vehicles from a record.
 
@@ -227,7 +230,7 @@ def identify(
         vehicle model is not used.
     record : Record
         Measured responses, uniformly sampled, covering the whole crossing.
-    method : {"interpretive", "static"}
+    method : {"smoother", "tikhonov", "interpretive", "static"}
     lowpass : float, "default" or None
         Cut-off (Hz) of a zero-phase low-pass filter. "default": 10% of the Nyquist frequency
         for the interpretive method (the paper's choice), no filter for the static method.
@@ -238,14 +241,26 @@ def identify(
     raw : bool
         The paper's behaviour: keep every step however ill-conditioned (same as
         ``condition_limit=None``).
+    options : dict, optional
+        Method settings: tikhonov ``order`` (0 or 1, default 1), ``parameter_choice``
+        ("gcv" or "lcurve"), ``around_static`` (bool, default True); smoother
+        ``force_noise`` (N^2 per step, default: maximum likelihood).
 
     Returns
     -------
     Identification
     """
-    from . import interpretive, static
+    from . import interpretive, smoother, static, tikhonov
 
-    solvers = {"static": static.solve, "interpretive": interpretive.solve}
+    solvers = {"static": static.solve, "interpretive": interpretive.solve,
+               "smoother": smoother.solve, "tikhonov": tikhonov.solve}
+    allowed = {"smoother": {"force_noise"},
+               "tikhonov": {"order", "parameter_choice", "around_static"}}.get(method, set())
+    options = dict(options or {})
+    if set(options) - allowed:
+        raise IdentificationError(
+            f"method {method!r} takes no option {sorted(set(options) - allowed)[0]!r}"
+            + (f" (options: {', '.join(sorted(allowed))})" if allowed else ""))
     if method not in solvers:
         raise IdentificationError(
             f"unknown method {method!r} (choose from {', '.join(solvers)})"
@@ -255,7 +270,7 @@ def identify(
             f"filter_target must be 'responses' or 'forces', got {filter_target!r}"
         )
     interval = check_record(scenario, record)
-    cutoff = resolve_lowpass(lowpass, 1.0 / interval, default_on=method != "static")
+    cutoff = resolve_lowpass(lowpass, 1.0 / interval, default_on=method == "interpretive")
     operator = make_operator(scenario, record)
     measured = np.asarray(record.values, dtype=float)
     response_filter = None
@@ -263,17 +278,16 @@ def identify(
         def response_filter(values):
             return lowpass_filter(values, cutoff, 1.0 / interval)
     limit = None if raw else condition_limit
-    forces, weights, condition, ill, extra = solvers[method](
-        scenario, operator, measured, interval, limit, response_filter
-    )
+    solution = solvers[method](scenario, operator, measured, interval, limit, response_filter,
+                               **options)
+    forces, weights, condition, ill, extra = solution[:5]
+    force_std = solution[5] if len(solution) > 5 else None
     if cutoff is not None and filter_target == "forces":
         forces = lowpass_filter(forces, cutoff, 1.0 / interval)
         forces = np.where(operator.on_span, forces, np.nan)
         # the weights stay the solver's: a low-pass leaves the mean of a force unchanged, and
         # the solver's mean already excludes ill-conditioned steps
-    order = DERIVATIVE_ORDER[scenario.sensors.quantity]
-    rebuilt_modal = operator.modal_response(fill_for_rebuild(forces, operator.on_span),
-                                            (order,))[order]
+    rebuilt_modal = operator.stacked_modal(fill_for_rebuild(forces, operator.on_span))
     positions = np.asarray(scenario.sensors.positions)
     return Identification(
         method=method,
@@ -292,5 +306,6 @@ def identify(
         rebuilt_sensor_index=int(np.argmin(np.abs(positions - 0.5 * scenario.bridge.span))),
         condition_limit=limit,
         extra=extra,
+        force_std=force_std,
     )
 

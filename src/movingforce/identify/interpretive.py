@@ -29,13 +29,23 @@ from .common import DEFAULT_CONDITION_LIMIT
 MEASURABLE = ("displacement", "bending_moment")
 
 
-def modal_pseudo_inverse(beam, quantity, positions) -> np.ndarray:
-    """(n, l) least-squares map from sensor responses to modal displacements, after checks."""
-    if quantity not in MEASURABLE:
+def modal_pseudo_inverse(beam, quantity, positions, channel_scale=None) -> np.ndarray:
+    """(n, l) least-squares map from sensor responses to modal displacements, after checks.
+
+    ``quantity`` is one quantity or one per sensor (displacements and moments may be mixed);
+    ``channel_scale`` (l,), when given, weights each sensor's row by its inverse (a mixed
+    layout in different units needs it).
+    """
+    quantities = (quantity,) * len(positions) if isinstance(quantity, str) else tuple(quantity)
+    wrong = [q for q in quantities if q not in MEASURABLE]
+    if wrong:
         raise IdentificationError(
-            f"the interpretive method needs displacement or bending_moment records, not {quantity}"
+            f"the interpretive method needs displacement or bending_moment records, "
+            f"not {wrong[0]}"
         )
-    matrix = beam.observation_matrix(quantity, positions)
+    matrix = beam.sensor_matrices(quantities, positions)[0]
+    if channel_scale is not None:
+        matrix = matrix / channel_scale[:, None]
     sensors, modes = matrix.shape
     if sensors < modes:
         raise IdentificationError(
@@ -56,7 +66,8 @@ def modal_pseudo_inverse(beam, quantity, positions) -> np.ndarray:
             f"the sensor layout cannot tell the {modes} modes apart (modal matrix rank {rank}); "
             "spread the sensors or use fewer modes"
         )
-    return np.linalg.pinv(matrix)
+    inverse = np.linalg.pinv(matrix)
+    return inverse if channel_scale is None else inverse / channel_scale[None, :]
 
 
 def modal_derivatives(modal: np.ndarray, interval: float):
@@ -124,7 +135,10 @@ def solve(scenario, operator, responses, interval, condition_limit, response_fil
             f"{most} axles are on the span at once but the model has {beam.modes} modes; "
             "eq. 4 needs at least as many modes as axles on the span (raise bridge.modes)"
         )
-    inverse = modal_pseudo_inverse(beam, scenario.sensors.quantity, scenario.sensors.positions)
+    mixed = len(set(scenario.sensors.quantities)) > 1
+    scale = np.sqrt(np.mean(responses**2, axis=0)) if mixed else None
+    inverse = modal_pseudo_inverse(beam, scenario.sensors.quantities, scenario.sensors.positions,
+                                   scale)
     modal = responses @ inverse.T
     if response_filter is not None:
         # a filter along time commutes with the projection across sensors: filtering the n

@@ -20,8 +20,13 @@ def solve(scenario, operator, responses, interval, condition_limit, response_fil
     rows = on_span.any(axis=1)
     units = operator.unit_responses()[rows]  # (m, l, k)
     k = units.shape[2]
+    target = responses[rows]
+    if len(set(scenario.sensors.quantities)) > 1:  # mixed units: weight channels by their RMS
+        channel = np.sqrt(np.mean(target**2, axis=0))
+        units = units / channel[None, :, None]
+        target = target / channel
     design = units.reshape(-1, k)
-    target = responses[rows].reshape(-1)
+    target = target.reshape(-1)
     scale = np.linalg.norm(design, axis=0)
     if np.any(scale == 0):
         axle = int(np.argmin(scale)) + 1
