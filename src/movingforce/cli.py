@@ -74,7 +74,21 @@ def _parser() -> argparse.ArgumentParser:
     ide.add_argument("record", type=Path, help="record CSV (time + one column per sensor)")
     ide.add_argument("-o", "--output", type=Path, required=True, help="axle forces CSV to write")
     ide.add_argument("--json", type=Path, help="summary JSON to write")
-    ide.add_argument("--method", choices=METHODS, default="interpretive")
+    ide.add_argument("--method", choices=METHODS, default="smoother",
+                     help="smoother (default, the most accurate), tikhonov, interpretive "
+                          "(the paper's), static")
+    ide.add_argument("--order", type=int, choices=(0, 1),
+                     help="tikhonov: regularisation order (default 1)")
+    ide.add_argument("--parameter-choice", choices=("gcv", "lcurve"),
+                     help="tikhonov: how lambda is chosen (default gcv)")
+    ide.add_argument("--no-static-prior", action="store_true",
+                     help="tikhonov: regularise the forces themselves, not their deviation "
+                          "from the equivalent static weights")
+    ide.add_argument("--force-noise", type=float,
+                     help="smoother: random-walk variance of the forces, N^2 per step "
+                          "(default: maximum likelihood)")
+    ide.add_argument("--std", type=Path,
+                     help="smoother: CSV of the forces' posterior standard deviations")
     ide.add_argument("--lowpass", type=_lowpass_arg, default="default", metavar="HZ|none",
                      help="zero-phase low-pass cut-off in Hz, 'none', or 'default' "
                           "(10%% of Nyquist for interpretive, none for static)")
@@ -142,6 +156,9 @@ def _print_identification(result, out=None) -> None:
     print(f"rebuilt-response residuals: {residuals}", file=out)
     print(f"ill-conditioned steps left empty: {int(result.ill_conditioned.sum())} of "
           f"{result.time.size}", file=out)
+    if result.force_std is not None:
+        band = 2 * np.nanmean(result.force_std, axis=0)
+        print("mean 95% band (+/- kN): " + ", ".join(f"{b / 1e3:.2f}" for b in band), file=out)
     print(f"quality: {quality_verdict(result)}", file=out)
 
 
@@ -222,10 +239,18 @@ def run(argv=None) -> int:
             if truth.shape[1] != scenario.axles:
                 raise MovingForceError(f"'{args.truth}' has {truth.shape[1]} axles, the scenario "
                                        f"{scenario.axles}")
+        options = {k: v for k, v in (("order", args.order),
+                                      ("parameter_choice", args.parameter_choice),
+                                      ("around_static", False if args.no_static_prior else None),
+                                      ("force_noise", args.force_noise)) if v is not None}
         result = identify(scenario, record, method=args.method, lowpass=args.lowpass,
                           filter_target=args.filter_target,
-                          condition_limit=args.condition_limit, raw=args.raw)
+                          condition_limit=args.condition_limit, raw=args.raw, options=options)
         write_forces(args.output, result.time, result.forces)
+        if args.std:
+            if result.force_std is None:
+                raise MovingForceError("--std needs --method smoother (posterior deviations)")
+            write_forces(args.std, result.time, result.force_std)
         summary = result.summary()
         _print_identification(result)
         if truth is not None:
@@ -338,7 +363,7 @@ def demo(out: Path, noise: float = 1.0) -> int:
     print("true static axle weights (kN): "
           + ", ".join(f"{w / 1e3:.2f}" for w in simulation.static_axle_weights))
     truth = simulation.forces_on_span
-    for method in ("static", "interpretive"):
+    for method in ("static", "interpretive", "tikhonov", "smoother"):
         result = identify(scenario, simulation.record, method=method)
         print()
         _print_identification(result)
@@ -347,7 +372,7 @@ def demo(out: Path, noise: float = 1.0) -> int:
         write_forces(out / f"forces_{method}.csv", result.time, result.forces)
         write_json(out / f"summary_{method}.json", {**result.summary(), "scores": scores})
         plot_identification(result, out / f"forces_{method}.png", truth)
-        if method == "interpretive":
+        if method == "smoother":
             plot_rebuilt(result, simulation.record, out / "rebuilt_midspan.png")
     print(f"\nwrote {out}/: scenario.toml, record.csv, true_forces.csv, forces_*.csv, "
           "summary_*.json, simulation.png, forces_*.png, rebuilt_midspan.png")

@@ -260,9 +260,10 @@ def kalman_pass(transition, hold, ramp, influence, observation, acceleration_row
     linear between samples (``transition`` (n, 2, 2), ``hold``, ``ramp`` (n, 2), see
     operator.modal_filters), its input ``u_j = sum_a B_ja(t) P_a`` with ``influence`` B (T, n, k).
 
-    Observations: ``values`` (T, l) = ``observation`` (l, 2n) . (V, V') + ``acceleration_rows``
-    (l, n) . B(t) P + noise of variance ``variances`` (T, l) (channels independent; processed
-    one at a time). ``x0`` (m,), ``p0`` (m, m): the prior of the state at the first sample.
+    Observations: ``values`` (T, l) = ``observation`` (T, l, 2n) . (V, V') +
+    ``acceleration_rows`` (T, l, n) . B(t) P + noise of variance ``variances`` (T, l) (channels
+    independent; processed one at a time). ``x0`` (m,), ``p0`` (m, m): the prior of the state
+    at the first sample.
 
     Returns the log-likelihood of the innovations and, when ``smooth``, the smoothed means
     (T, m) and the diagonals of the smoothed covariances (T, m); otherwise those are empty.
@@ -295,11 +296,11 @@ def kalman_pass(transition, hold, ramp, influence, observation, acceleration_row
             if not np.isfinite(values[t, c]) or not r > 0:
                 continue
             for i in range(2 * n):
-                h[i] = observation[c, i]
+                h[i] = observation[t, c, i]
             for a in range(k):
                 total = 0.0
                 for j in range(n):
-                    total += acceleration_rows[c, j] * influence[t, j, a]
+                    total += acceleration_rows[t, c, j] * influence[t, j, a]
                 h[2 * n + a] = total
             innovation = values[t, c]
             for i in range(m):

@@ -36,12 +36,13 @@ from tqdm.auto import tqdm
 
 from .errors import MovingForceError, ScenarioError
 from .files import EXAMPLES, example_text
-from .identify import METHODS, identify
+from .identify import METHOD_OPTIONS, METHODS, identify
 from .measure import measure
 from .metrics import coverage, dynamic_error, identification_error, well_posed_mask
 from .scenario import Scenario, scenario_from_dict
 
-IDENTIFY_OPTIONS = {"method", "lowpass", "filter_target", "condition_limit", "raw"}
+IDENTIFY_ARGUMENTS = {"method", "lowpass", "filter_target", "condition_limit", "raw"}
+IDENTIFY_OPTIONS = IDENTIFY_ARGUMENTS | set().union(*METHOD_OPTIONS.values())
 TEXT_COLUMNS = {"point", "status"}  # never read back as numbers
 
 
@@ -73,10 +74,17 @@ class Study:
                 for values in itertools.product(*(self.grid[k] for k in keys))]
 
     def variants(self) -> list[dict]:
-        """Identification option dictionaries (cartesian product)."""
+        """Identification settings (cartesian product), each method with only its options."""
         keys = sorted(self.identify)
-        return [dict(zip(keys, values, strict=True))
-                for values in itertools.product(*(self.identify[k] for k in keys))]
+        out = []
+        for values in itertools.product(*(self.identify[k] for k in keys)):
+            variant = dict(zip(keys, values, strict=True))
+            method = variant.get("method", "interpretive")
+            variant = {k: v for k, v in variant.items()
+                       if k in IDENTIFY_ARGUMENTS or k in METHOD_OPTIONS.get(method, set())}
+            if variant not in out:
+                out.append(variant)
+        return out
 
 
 def load_study(path) -> Study:
@@ -185,8 +193,10 @@ def run_point(study: Study, point: dict) -> list[dict]:
         for variant in study.variants():
             began = time.perf_counter()
             row = {"point": point_id(point), **_flat(point), "seed": seed, **_flat(variant)}
+            arguments = {k: v for k, v in variant.items() if k in IDENTIFY_ARGUMENTS}
+            options = {k: v for k, v in variant.items() if k not in IDENTIFY_ARGUMENTS}
             try:
-                result = identify(scenario, record, **variant)
+                result = identify(scenario, record, **arguments, options=options)
             except MovingForceError as error:
                 row.update(status=f"error: {error}", runtime_s=time.perf_counter() - began)
                 rows.append(row)

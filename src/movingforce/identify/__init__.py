@@ -7,12 +7,16 @@ Methods:
   (paper eqs 10-14).
 * ``interpretive`` - the paper's method (section 2.3): modal displacements by least squares,
   central differences, eq. 4 solved at every step.
+* ``smoother`` - Kalman filter and RTS smoother, axle forces as random-walk states, noise
+  levels from the data, posterior standard deviations (the most accurate; the CLI default).
+* ``tikhonov`` - the whole record at once, zeroth- or first-order Tikhonov regularisation,
+  lambda by GCV or the L-curve.
 """
 
 from __future__ import annotations
 
-from .common import DEFAULT_CONDITION_LIMIT, Identification, identify
+from .common import DEFAULT_CONDITION_LIMIT, METHOD_OPTIONS, Identification, identify
 
 METHODS = ("smoother", "tikhonov", "interpretive", "static")
 
-__all__ = ["DEFAULT_CONDITION_LIMIT", "METHODS", "Identification", "identify"]
+__all__ = ["DEFAULT_CONDITION_LIMIT", "METHODS", "METHOD_OPTIONS", "Identification", "identify"]

@@ -16,6 +16,9 @@ from ..scenario import Scenario
 #: Steps whose load matrix has a condition number above this are left empty (NaN) by default.
 #: The condition number is relative to the best-placed single axle (see interpretive.py).
 DEFAULT_CONDITION_LIMIT = 20.0
+#: Settings each method takes in ``identify(..., options={...})``.
+METHOD_OPTIONS = {"smoother": {"force_noise"},
+                  "tikhonov": {"order", "parameter_choice", "around_static"}}
 #: The paper's filter: a cut-off at 10% of the Nyquist frequency.
 DEFAULT_LOWPASS_FRACTION = 0.10
 FILTER_ORDER = 4
@@ -254,8 +257,7 @@ def identify(
 
     solvers = {"static": static.solve, "interpretive": interpretive.solve,
                "smoother": smoother.solve, "tikhonov": tikhonov.solve}
-    allowed = {"smoother": {"force_noise"},
-               "tikhonov": {"order", "parameter_choice", "around_static"}}.get(method, set())
+    allowed = METHOD_OPTIONS.get(method, set())
     options = dict(options or {})
     if set(options) - allowed:
         raise IdentificationError(

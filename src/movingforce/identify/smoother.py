@@ -69,6 +69,64 @@ def observation_rows(beam, quantities, positions):
     return observation, acceleration
 
 
+def modal_observations(beam, quantities, positions, responses, variances):
+    """Whitened observations of the state: modal coordinates where the sensors allow it.
+
+    Sensors are grouped by the modal coordinate their quantity is built from (V, V' or V'').
+    A group of at least n sensors that tells the n modes apart is projected on its modal
+    coordinates by least squares (eq. 6 or 8) and whitened at every sample with the Cholesky
+    factor of the projected noise covariance: the components of the responses outside the
+    model's n modes - the quasi-static part of the modes the model leaves out, sensor noise -
+    do not reach the forces. A smaller group is
+    used channel by channel. Every returned observation has unit noise variance.
+
+    Returns values (T, c), rows on (V, V') (T, c, 2n), rows on B(t) P (T, c, n).
+    """
+    n = beam.modes
+    steps = responses.shape[0]
+    quantities = tuple(quantities)
+    rows, accel = observation_rows(beam, quantities, positions)
+    matrices = beam.sensor_matrices(quantities, positions)
+    values, state_rows, force_rows = [], [], []
+    orders = [DERIVATIVE_ORDER[q] for q in quantities]
+    for order in sorted(set(orders)):
+        members = np.flatnonzero(np.asarray(orders) == order)
+        M = matrices[order][members]  # (l_o, n)
+        if members.size >= n and np.linalg.matrix_rank(M / np.linalg.norm(M, axis=0)) == n:
+            # plain least squares, as eq. 6/8: with well-spread gauges the modes the model
+            # leaves out are (nearly) orthogonal to its n modes and drop out; weighting the
+            # channels by their noise would mix them back in
+            projection = np.linalg.pinv(M)  # (n, l_o)
+            covariance = np.einsum("ic,tc,jc->tij", projection, variances[:, members],
+                                   projection)
+            factor = np.linalg.cholesky(covariance)  # cov = C C^T; z = C^-1 (modal) is white
+            modal = responses[:, members] @ projection.T
+            z = np.linalg.solve(factor, modal[..., None])[..., 0]
+            transform = np.linalg.inv(factor)  # (T, n, n): z = C^-1 coordinate + noise
+            state = np.zeros((steps, n, 2 * n))
+            force = np.zeros((steps, n, n))
+            omega, zeta = beam.angular_frequencies, beam.damping_ratios
+            if order == 0:
+                state[:, :, :n] = transform
+            elif order == 1:
+                state[:, :, n:] = transform
+            else:
+                state[:, :, :n] = transform * -(omega**2)
+                state[:, :, n:] = transform * (-2 * zeta * omega)
+                force[:] = transform
+            values.append(z)
+            state_rows.append(state)
+            force_rows.append(force)
+        else:
+            sigma = np.sqrt(variances[:, members])
+            values.append(responses[:, members] / sigma)
+            state_rows.append(rows[members][None, :, :] / sigma[:, :, None])
+            force_rows.append(accel[members][None, :, :] / sigma[:, :, None])
+    return (np.ascontiguousarray(np.concatenate(values, axis=1)),
+            np.ascontiguousarray(np.concatenate(state_rows, axis=1)),
+            np.ascontiguousarray(np.concatenate(force_rows, axis=1)))
+
+
 def _golden_section(function, low, high, tolerance):
     """Maximise a unimodal function of one variable on [low, high]."""
     ratio = (np.sqrt(5) - 1) / 2
@@ -99,16 +157,11 @@ def solve(scenario, operator, responses, interval, condition_limit, response_fil
     scale = float(np.mean(np.abs(weights)))
     influence = np.ascontiguousarray(operator.influence) * scale  # (T, n, k), per unit scale
     transition, hold, ramp = modal_discretisation(beam, interval)
-    quantities = scenario.sensors.quantities
-    observation, acceleration_rows = observation_rows(beam, quantities,
-                                                      scenario.sensors.positions)
-    variances = noise_variances(responses)
-    # whiten: every channel in units of its typical noise
-    sigma = np.sqrt(np.median(variances, axis=0))
-    values = np.ascontiguousarray(responses / sigma)
-    variances = np.ascontiguousarray(variances / sigma**2)
-    observation = observation / sigma[:, None]
-    acceleration_rows = acceleration_rows / sigma[:, None]
+    values, observation, acceleration_rows = modal_observations(
+        beam, scenario.sensors.quantities, scenario.sensors.positions, responses,
+        noise_variances(responses))
+    variances = np.ones_like(values)
+    sigma = np.sqrt(np.median(noise_variances(responses), axis=0))
 
     n, k = beam.modes, on_span.shape[1]
     x0 = np.zeros(2 * n + k)

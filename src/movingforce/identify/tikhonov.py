@@ -1,11 +1,12 @@
 """Tikhonov-regularised least squares over the whole record at once.
 
 The axle forces are piecewise linear in time between knots (``KNOT_RATE`` per second, on each
-axle's time on the span); their responses come from the forward operator (exact
-discretisation of the modal equations, nothing differentiated), giving ``responses = H p``.
-Rows are weighted by the measurement noise estimated from the data. The estimate minimises
+axle's time on the span); their responses come from the forward operator's exact
+discretisation of the modal equations (nothing differentiated). The data are the smoother's
+whitened observations (modal coordinates by least squares where the gauges allow, weighted
+by the noise estimated from the data), giving ``z = H p``. The estimate minimises
 
-    || W (H p - y) ||^2 + lambda^2 || L (p - p_static) ||^2
+    || H p - z ||^2 + lambda^2 || L (p - p_static) ||^2
 
 with L the identity (zeroth order) or first differences along each axle's knots (first
 order), optionally around the equivalent static weights. lambda is chosen by generalised
@@ -22,7 +23,7 @@ from ..errors import IdentificationError
 from ..numerics import moving_least_squares
 from . import static
 from .interpretive import reference_column_norm
-from .smoother import noise_variances
+from .smoother import modal_observations, noise_variances
 
 KNOT_RATE = 100.0  # knots per second
 LARGEST_PROBLEM = 4e7  # rows x unknowns of the dense design matrix
@@ -58,36 +59,30 @@ def _hat_basis(knots: np.ndarray, steps: int) -> np.ndarray:
     return basis
 
 
-def design(operator, knots):
-    """Responses (N * l, K) to unit knot values of every axle, and the per-axle bases."""
+def design(operator, knots, state_rows, force_rows):
+    """Whitened observations (N * c, K) of unit knot values of every axle, and the bases.
+
+    ``state_rows`` (N, c, 2n) and ``force_rows`` (N, c, n) map the modal coordinates and
+    inputs to the observations (smoother.modal_observations).
+    """
+    from scipy import signal
+
     steps = operator.on_span.shape[0]
     bases = [_hat_basis(k, steps) * operator.on_span[:, [a]] for a, k in enumerate(knots)]
     # the operator is linear: push every knot's force history through it at once
     influence = operator.influence  # (N, n, k)
     u = np.concatenate([influence[:, :, axle, None] * basis[:, None, :]
                         for axle, basis in enumerate(bases)], axis=2)  # (N, n, K)
-    responses = _respond(operator, u)  # (N, l, K)
-    return responses.reshape(steps * responses.shape[1], -1), bases
-
-
-def _respond(operator, u):
-    """Responses (N, l, K) of modal inputs u (N, n, K) through the operator's filters."""
-    from scipy import signal
-
-    beam = operator.beam
-    responses = 0.0
-    need_velocity = 1 in operator.orders or 2 in operator.orders
+    n = u.shape[1]
+    displacement = np.empty_like(u)
+    velocity = np.empty_like(u)
     for j, (disp_filter, vel_filter) in enumerate(operator._filters):
-        displacement = signal.lfilter(*disp_filter, u[:, j, :], axis=0)
-        velocity = signal.lfilter(*vel_filter, u[:, j, :], axis=0) if need_velocity else None
-        modal = {0: displacement, 1: velocity}
-        if 2 in operator.orders:
-            omega, zeta = beam.angular_frequencies[j], beam.damping_ratios[j]
-            modal[2] = u[:, j, :] - 2 * zeta * omega * velocity - omega**2 * displacement
-        for order in operator.orders:
-            responses = responses + operator.matrices[order][None, :, j, None] * modal[order][
-                :, None, :]
-    return responses
+        displacement[:, j, :] = signal.lfilter(*disp_filter, u[:, j, :], axis=0)
+        velocity[:, j, :] = signal.lfilter(*vel_filter, u[:, j, :], axis=0)
+    observed = (np.einsum("tcj,tjk->tck", state_rows[:, :, :n], displacement)
+                + np.einsum("tcj,tjk->tck", state_rows[:, :, n:], velocity)
+                + np.einsum("tcj,tjk->tck", force_rows, u))
+    return observed.reshape(steps * observed.shape[1], -1), bases
 
 
 def regulariser(sizes, order: int) -> np.ndarray:
@@ -140,13 +135,15 @@ def solve(scenario, operator, responses, interval, condition_limit, response_fil
     spacing = max(1, int(round(1.0 / (interval * KNOT_RATE))))
     knots = _knots(on_span, spacing)
     unknowns = sum(kn.size for kn in knots)
-    if steps * responses.shape[1] * unknowns > LARGEST_PROBLEM:
+    if steps * scenario.sensors.count * unknowns > LARGEST_PROBLEM:
         raise IdentificationError(
             f"the record is too long for tikhonov ({steps} samples x {unknowns} knots); "
             "use method='smoother', which costs linear time")
-    H, bases = design(operator, knots)
-    weights = 1.0 / np.sqrt(noise_variances(responses)).reshape(-1)
-    y = responses.reshape(-1)
+    values, state_rows, force_rows = modal_observations(
+        scenario.bridge, scenario.sensors.quantities, scenario.sensors.positions, responses,
+        noise_variances(responses))
+    H, bases = design(operator, knots, state_rows, force_rows)
+    y = values.reshape(-1)
     prior = np.zeros(unknowns)
     static_forces = None
     if around_static:
@@ -154,8 +151,8 @@ def solve(scenario, operator, responses, interval, condition_limit, response_fil
         static_weights = np.nanmean(static_forces, axis=0)
         prior = np.concatenate([np.full(kn.size, w) for kn, w in zip(knots, static_weights,
                                                                        strict=True)])
-    A = H * weights[:, None]
-    b = (y - H @ prior) * weights
+    A = H
+    b = y - H @ prior
     L = regulariser([kn.size for kn in knots], order)
     L_inverse = np.linalg.inv(L)
     standard = A @ L_inverse
