@@ -29,14 +29,32 @@ def test_simulate_identify_compare_end_to_end(tmp_path, scenario_file, capsys):
     forces, summary = tmp_path / "forces.csv", tmp_path / "summary.json"
     code, out, _ = run(["identify", scenario_file, record, "-o", forces, "--json", summary,
                         "--plot", tmp_path / "f.png", "--rebuilt-plot", tmp_path / "r.png",
-                        "--truth", truth], capsys)
+                        "--truth", truth, "--std", tmp_path / "std.csv"], capsys)
     assert code == 0
-    assert "gross" in out and "quality:" in out and "50 Hz on responses" in out
+    assert "gross" in out and "quality:" in out and "method: smoother" in out
+    assert "95% band" in out
     data = json.loads(summary.read_text())
     for key in ("method", "axle_weights", "gross_weight", "lowpass_hz", "residuals",
                 "ill_conditioned_steps"):
         assert key in data
-    assert data["method"] == "interpretive" and data["lowpass_hz"] == 50.0
+    assert data["method"] == "smoother" and data["lowpass_hz"] is None
+    assert all(e < 1 for e in data["scores"]["error_percent"])
+    assert (tmp_path / "std.csv").read_text().startswith("time,axle_1,axle_2")
+    code, out, _ = run(["identify", scenario_file, record, "-o", forces, "--method",
+                        "interpretive"], capsys)
+    assert code == 0 and "50 Hz on responses" in out
+    code, out, _ = run(["identify", scenario_file, record, "-o", forces, "--method",
+                        "tikhonov", "--order", "0", "--parameter-choice", "lcurve"], capsys)
+    assert code == 0 and "method: tikhonov" in out
+    code, _, err = run(["identify", scenario_file, record, "-o", forces, "--order", "1"],
+                       capsys)
+    assert code == 2 and "takes no option 'order'" in err and err.count("\n") == 1
+    code, _, err = run(["identify", scenario_file, record, "-o", forces, "--method", "static",
+                        "--std", tmp_path / "x.csv"], capsys)
+    assert code == 2 and "--std" in err
+    code, out, _ = run(["identify", scenario_file, record, "-o", forces, "--method",
+                        "interpretive", "--truth", truth], capsys)
+    assert code == 0
     assert len(data["axle_weights"]) == 2
     assert abs(data["gross_weight"] - 8613.5 * 9.80665) < 0.02 * 8613.5 * 9.80665
     assert forces.read_text().splitlines()[0] == "time,axle_1,axle_2"
@@ -44,7 +62,7 @@ def test_simulate_identify_compare_end_to_end(tmp_path, scenario_file, capsys):
     code, out, _ = run(["compare", forces, truth, "--json", tmp_path / "scores.json"], capsys)
     assert code == 0 and "well-posed" in out
     scores = json.loads((tmp_path / "scores.json").read_text())
-    assert all(e < 10 for e in scores["well_posed_error_percent"])
+    assert all(e < 10 for e in scores["well_posed_error_percent"])  # interpretive, 1% noise
     code, out, _ = run(["identify", scenario_file, record, "-o", forces, "--method", "static",
                         "--lowpass", "none"], capsys)
     assert code == 0 and "method: static" in out and "low-pass: none" in out
@@ -101,8 +119,12 @@ def test_fewer_sensors_than_modes_from_the_cli(tmp_path, capsys):
     path.write_text(text)
     code, _, _ = run(["simulate", path, "-o", tmp_path / "r.csv"], capsys)
     assert code == 0
-    code, _, err = run(["identify", path, tmp_path / "r.csv", "-o", tmp_path / "f.csv"], capsys)
+    code, _, err = run(["identify", path, tmp_path / "r.csv", "-o", tmp_path / "f.csv",
+                        "--method", "interpretive"], capsys)
     assert code == 2 and "at least as many sensors as modes" in err
+    # the smoother needs no modal inversion: two gauges for three modes is enough
+    code, out, _ = run(["identify", path, tmp_path / "r.csv", "-o", tmp_path / "f.csv"], capsys)
+    assert code == 0 and "method: smoother" in out
 
 
 def test_example_prints_a_valid_scenario(capsys):
