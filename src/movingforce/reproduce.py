@@ -21,6 +21,7 @@ from .studies import Study, build_scenario, run_study, summarise
 
 TABLE5_TARGET = 2.0  # percent, mean error of the worse axle over the well-posed part
 TABLE5_NOISE = 2.0  # percent (eq. 23)
+NEW_METHODS = ("smoother", "tikhonov")  # beyond the paper, scored on the same cells
 FACTOR = 2.0  # a cell matches the paper when ours / paper is within [1/FACTOR, FACTOR]
 
 CHOICES = {
@@ -65,7 +66,8 @@ def error_grid(span: float, seeds: int, spacings=(2.0, 4.0, 8.0), noises=(1.0, 2
         base=_base(),
         grid={"bridge.span": [span], "vehicle.axle_spacings": [[s] for s in spacings],
               "record.noise_percent": list(noises)},
-        identify={"method": ["interpretive"], "lowpass": ["default", None], "raw": [True, False]},
+        identify={"method": ["interpretive", *NEW_METHODS], "lowpass": ["default", None],
+                  "raw": [True, False]},
         seeds=seeds,
     )
     return run_study(study, output, workers=workers, progress=progress)
@@ -74,7 +76,7 @@ def error_grid(span: float, seeds: int, spacings=(2.0, 4.0, 8.0), noises=(1.0, 2
 def table_2_3(rows: list[dict], paper: dict, name: str) -> list[dict]:
     """Cells of Table 2 or 3: per spacing, noise and axle, paper vs ours."""
     noises = paper["noise_percent"]
-    keys = ["vehicle.axle_spacings", "record.noise_percent", "lowpass", "raw"]
+    keys = ["method", "vehicle.axle_spacings", "record.noise_percent", "lowpass", "raw"]
     out = []
     for axle in (1, 2):
         whole = summarise(rows, keys, f"error_{axle}")
@@ -85,9 +87,11 @@ def table_2_3(rows: list[dict], paper: dict, name: str) -> list[dict]:
             spacing = float(spacing_key.removeprefix("spacing_").removesuffix("m"))
             for i, noise in enumerate(noises):
                 key = (f"[{spacing}]", str(float(noise)))
-                filtered = whole.get((*key, "default", "True"), (np.nan, np.nan, 0))
-                unfiltered = whole.get((*key, "None", "True"), (np.nan, np.nan, 0))
-                recommended = posed.get((*key, "default", "False"), (np.nan, np.nan, 0))
+                missing = (np.nan, np.nan, 0)
+                filtered = whole.get(("interpretive", *key, "default", "True"), missing)
+                unfiltered = whole.get(("interpretive", *key, "None", "True"), missing)
+                recommended = posed.get(("interpretive", *key, "default", "False"), missing)
+                new = {m: whole.get((m, *key, "None", "None"), missing) for m in NEW_METHODS}
                 out.append({
                     "table": name, "spacing_m": spacing, "noise_percent": noise, "axle": axle,
                     "paper_filtered": values[f"axle{axle}"][i],
@@ -96,6 +100,8 @@ def table_2_3(rows: list[dict], paper: dict, name: str) -> list[dict]:
                     "ours_unfiltered": unfiltered[0], "ours_unfiltered_std": unfiltered[1],
                     "ours_recommended_well_posed": recommended[0],
                     "ours_recommended_std": recommended[1], "seeds": filtered[2],
+                    **{f"ours_{m}": new[m][0] for m in NEW_METHODS},
+                    **{f"ours_{m}_std": new[m][1] for m in NEW_METHODS},
                 })
     return out
 
@@ -438,7 +444,9 @@ def render_report(results: dict, quick: bool) -> str:
         parts.append(f"<h2>{title}</h2><table><tr><th>spacing (m)</th><th>noise (%)</th>"
                      "<th>axle</th><th>paper filtered</th><th>ours filtered</th><th></th>"
                      "<th>paper unfiltered</th><th>ours unfiltered</th><th></th>"
-                     "<th>ours recommended, well-posed part</th></tr>")
+                     "<th>ours recommended, well-posed part</th>"
+                     + "".join(f"<th>{m}, whole crossing</th>" for m in NEW_METHODS)
+                     + "</tr>")
         start = len(notes)
         for row in results[name]:
             cells = [f"<td>{row['spacing_m']:g}</td><td>{row['noise_percent']:g}</td>"
@@ -452,6 +460,8 @@ def render_report(results: dict, quick: bool) -> str:
                 cells.append(f"<td>{_number(paper)}</td><td>{_number(ours)} &plusmn; "
                              f"{_number(row[f'ours_{column}_std'])}</td>{verdict}")
             cells.append(f"<td>{_number(row['ours_recommended_well_posed'])}</td>")
+            cells.extend(f"<td>{_number(row[f'ours_{m}'])} &plusmn; "
+                         f"{_number(row[f'ours_{m}_std'])}</td>" for m in NEW_METHODS)
             parts.append("<tr>" + "".join(cells) + "</tr>")
         parts.append("</table>" + _notes_html(notes, start))
     parts.append("<h2>Table 4: multi-axle loads</h2><table><tr><th>span</th><th>speed</th>"

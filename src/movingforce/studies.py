@@ -42,6 +42,9 @@ from .metrics import coverage, dynamic_error, identification_error, well_posed_m
 from .scenario import Scenario, scenario_from_dict
 
 IDENTIFY_ARGUMENTS = {"method", "lowpass", "filter_target", "condition_limit", "raw"}
+#: identify() arguments that matter for each method (the others are dropped from a variant).
+METHOD_ARGUMENTS = {"interpretive": IDENTIFY_ARGUMENTS}
+DEFAULT_ARGUMENTS = {"method", "lowpass", "filter_target"}
 IDENTIFY_OPTIONS = IDENTIFY_ARGUMENTS | set().union(*METHOD_OPTIONS.values())
 TEXT_COLUMNS = {"point", "status"}  # never read back as numbers
 
@@ -80,8 +83,11 @@ class Study:
         for values in itertools.product(*(self.identify[k] for k in keys)):
             variant = dict(zip(keys, values, strict=True))
             method = variant.get("method", "interpretive")
+            arguments = METHOD_ARGUMENTS.get(method, DEFAULT_ARGUMENTS)
             variant = {k: v for k, v in variant.items()
-                       if k in IDENTIFY_ARGUMENTS or k in METHOD_OPTIONS.get(method, set())}
+                       if k in arguments or k in METHOD_OPTIONS.get(method, set())}
+            if method != "interpretive" and str(variant.get("lowpass")).lower() == "default":
+                variant["lowpass"] = None  # the same as no filter for these methods
             if variant not in out:
                 out.append(variant)
         return out
@@ -243,6 +249,13 @@ def _flat(values: dict) -> dict:
     return {k: json.dumps(v) if isinstance(v, list) else v for k, v in values.items()}
 
 
+def _single_threaded_worker():
+    """Each worker process is one core: BLAS threads would only fight the other workers."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+
+
 def _run_point_job(args):
     study, point = args
     return run_point(study, point)
@@ -287,7 +300,8 @@ def run_study(study: Study, output=None, *, workers: int | None = None,
         for point in todo:
             record(run_point(study, point))
     else:
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
+        with ProcessPoolExecutor(max_workers=min(workers, len(todo)),
+                                 initializer=_single_threaded_worker) as pool:
             futures = [pool.submit(_run_point_job, (study, point)) for point in todo]
             for future in as_completed(futures):
                 record(future.result())
@@ -344,7 +358,7 @@ def summarise(rows: list[dict], by: list[str], value: str) -> dict:
     for row in rows:
         if row.get("status", "ok") != "ok" or row.get(value) in (None, ""):
             continue
-        groups.setdefault(tuple(str(row[k]) for k in by), []).append(float(row[value]))
+        groups.setdefault(tuple(str(row.get(k)) for k in by), []).append(float(row[value]))
     return {key: (float(np.mean(v)), float(np.std(v)), len(v)) for key, v in groups.items()}
 
 
