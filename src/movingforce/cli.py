@@ -138,6 +138,16 @@ def _parser() -> argparse.ArgumentParser:
     pla.add_argument("--seeds", type=int, default=3, help="noise seeds per case")
     pla.add_argument("--json", type=Path, help="plan JSON to write")
 
+    pro = commands.add_parser("process", help="every vehicle of a (long) field record")
+    pro.add_argument("scenario", type=Path, help="scenario TOML: bridge, sensors, "
+                     "[axle_sensors] (or the vehicle's speed and axles)")
+    pro.add_argument("record", type=Path, help="record CSV of any length")
+    pro.add_argument("-o", "--output", type=Path, required=True, help="vehicles CSV to write")
+    pro.add_argument("--forces-dir", type=Path, help="folder for one axle-force CSV per vehicle")
+    pro.add_argument("--json", type=Path, help="vehicles JSON to write")
+    pro.add_argument("--method", choices=METHODS, default="smoother")
+    pro.add_argument("--chunk", type=int, default=60_000, help="samples read at a time")
+
     ex = commands.add_parser("example", help="print a built-in example scenario (TOML)")
     ex.add_argument("name", nargs="?", default="table1", choices=EXAMPLES)
     return parser
@@ -305,6 +315,24 @@ def run(argv=None) -> int:
         return 0
     if args.command == "plan":
         return plan(args)
+    if args.command == "process":
+        from .process import process, write_vehicles
+
+        if args.chunk < 100:
+            raise MovingForceError("--chunk must be at least 100 samples")
+        rows = process(load_scenario(args.scenario), args.record, method=args.method,
+                       forces_dir=args.forces_dir, chunk_samples=args.chunk)
+        write_vehicles(args.output, rows)
+        if args.json:
+            write_json(args.json, {"vehicles": rows})
+        identified = sum(1 for r in rows if np.isfinite(r["gross_weight"]))
+        print(f"{len(rows)} vehicles found, {identified} identified; wrote {args.output}")
+        for row in rows:
+            gross = (f"{row['gross_weight'] / 1e3:8.1f} kN" if np.isfinite(row["gross_weight"])
+                     else "       -   ")
+            print(f"{row['vehicle']:>4}  t={row['entry_time']:8.3f} s  v={row['speed']:6.2f} m/s"
+                  f"  {row['axles']} axles  {gross}  {row['quality']}")
+        return 0
     raise AssertionError(args.command)  # argparse rejects unknown commands
 
 

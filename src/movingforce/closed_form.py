@@ -111,3 +111,20 @@ def deflection(beam: Beam, layout: AxleLayout, axle_loads, time, positions):
 def bending_moment(beam: Beam, layout: AxleLayout, axle_loads, time, positions):
     """Exact sagging bending moment (N m) at ``positions`` (eq. 14, damped, with free vibration)."""
     return response(beam, layout, axle_loads, time, positions, "bending_moment")
+
+
+def free_vibration(beam: Beam, tau, displacement, velocity):
+    """Exact damped free vibration of every mode from a modal state at tau = 0.
+
+    ``displacement``, ``velocity`` (n,): V_j and V_j' at tau = 0; ``tau`` (N,) s, >= 0.
+    Returns (V, V', V'') each (N, n).
+    """
+    tau = np.asarray(tau, dtype=float)[:, None]
+    omega, zeta = beam.angular_frequencies, beam.damping_ratios
+    omega_d = omega * np.sqrt(1 - zeta**2)
+    decay = np.exp(-zeta * omega * tau)
+    cos_d, sin_d = np.cos(omega_d * tau), np.sin(omega_d * tau)
+    x0, v0 = np.asarray(displacement, float), np.asarray(velocity, float)
+    x = decay * (x0 * cos_d + (v0 + zeta * omega * x0) / omega_d * sin_d)
+    v = decay * (v0 * cos_d - (omega**2 * x0 + zeta * omega * v0) / omega_d * sin_d)
+    return x, v, -2 * zeta * omega * v - omega**2 * x

@@ -135,9 +135,13 @@ def _format_rows(columns: np.ndarray) -> list[str]:
 
 
 def write_record(path, record: Record) -> None:
-    """Write a record CSV: ``time,<names>``."""
-    table = np.column_stack([record.time, record.values])
-    _write_csv(path, ["time", *record.names], table)
+    """Write a record CSV: ``time,<names>[,<axle detector names>]``."""
+    columns = [record.time, record.values]
+    names = ["time", *record.names]
+    if record.axle_signals is not None:
+        columns.append(record.axle_signals)
+        names.extend(record.axle_names)
+    _write_csv(path, names, np.column_stack(columns))
 
 
 def axle_names(count: int) -> list[str]:

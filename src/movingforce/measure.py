@@ -16,13 +16,17 @@ class Record:
     time : (N,) s, uniformly spaced.
     values : (N, l) responses in SI units of ``quantity``.
     names : column names, one per sensor.
-    quantity : displacement | velocity | acceleration | bending_moment.
+    quantity : displacement | velocity | acceleration | bending_moment (or "mixed").
+    axle_signals : (N, 2) axle-detector signals, or None.
+    axle_names : their column names.
     """
 
     time: np.ndarray
     values: np.ndarray
     names: tuple[str, ...]
     quantity: str
+    axle_signals: np.ndarray | None = None
+    axle_names: tuple[str, ...] = ()
 
     @property
     def sampling_rate(self) -> float:

@@ -156,6 +156,23 @@ class MovingForceOperator:
                             - (omega**2)[:, None] * displacement).T
         return (displacement.T, velocity.T if need_velocity else None, acceleration)
 
+    def stacked_free(self, displacement, velocity) -> np.ndarray:
+        """(N, n * len(orders)) free vibration from a modal state at ``time[0]``."""
+        from .closed_form import free_vibration
+
+        modal = free_vibration(self.beam, self.time - self.time[0], displacement, velocity)
+        return np.concatenate([modal[o] for o in self.orders], axis=1)
+
+    def free_responses(self) -> np.ndarray:
+        """(N, l, 2n) responses to a unit initial V_j (first n) and V_j' (last n)."""
+        n = self.beam.modes
+        columns = []
+        for which in range(2 * n):
+            state = np.zeros(2 * n)
+            state[which] = 1.0
+            columns.append(self.stacked_free(state[:n], state[n:]) @ self.observation.T)
+        return np.stack(columns, axis=2)
+
     def __call__(self, forces) -> np.ndarray:
         """Responses (N, l) at the sensors of the axle forces (N, k), in SI units."""
         return self.stacked_modal(forces) @ self.observation.T

@@ -90,6 +90,32 @@ class SimulationSettings:
 
 
 @dataclass(frozen=True)
+class AxleSensors:
+    """Two axle detectors on the road (tape switches, piezo strips) and their record columns.
+
+    positions : (m) along the road, the left support at 0 (on the approach they are < 0).
+    names : record columns carrying their signals.
+    noise_percent : simulated additive noise, percent of the pulse peak (simulation only).
+    contact_length : tyre contact length (m) that sets the simulated pulse width.
+    min_speed, max_speed : plausible speeds (m/s); others are reported, not used.
+    max_axle_spacing : longest spacing (m) between axles of one vehicle.
+    """
+
+    positions: tuple[float, float]
+    names: tuple[str, str] = ("A1", "A2")
+    noise_percent: float = 2.0
+    contact_length: float = 0.2
+    min_speed: float = 1.0
+    max_speed: float = 50.0
+    max_axle_spacing: float = 12.0
+
+    @property
+    def spacing(self) -> float:
+        """Distance from the first to the second detector, m."""
+        return self.positions[1] - self.positions[0]
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Everything needed to simulate a crossing or interpret a record of it."""
 
@@ -99,6 +125,7 @@ class Scenario:
     road: Road = field(default_factory=Road)
     record: RecordSettings = field(default_factory=RecordSettings)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    axle_sensors: AxleSensors | None = None
 
     @property
     def vehicle(self) -> VehicleSpec:
@@ -369,11 +396,39 @@ def _simulation(table: dict) -> SimulationSettings:
     return settings
 
 
+def _axle_sensors(table: dict, sensor_names) -> AxleSensors:
+    section = "axle_sensors"
+    _check_keys(table, section, {"positions", "names", "noise_percent", "contact_length",
+                                 "min_speed", "max_speed", "max_axle_spacing"}, {"positions"})
+    positions = _numbers(table, section, "positions")
+    if len(positions) != 2 or positions[1] <= positions[0]:
+        raise ScenarioError(
+            "scenario: 'axle_sensors.positions' must be two increasing positions (m) along the "
+            "road, in the direction of travel")
+    names = table.get("names", ["A1", "A2"])
+    if (not isinstance(names, list) or len(names) != 2 or len(set(names)) != 2
+            or not all(isinstance(n, str) and n for n in names)):
+        raise ScenarioError("scenario: 'axle_sensors.names' must be two distinct column names")
+    clash = set(names) & (set(sensor_names) | {"time"})
+    if clash:
+        raise ScenarioError(f"scenario: axle sensor name {sorted(clash)[0]!r} is taken")
+    values = {key: _number(table, section, key, default, positive=True)
+              for key, default in (("contact_length", 0.2), ("min_speed", 1.0),
+                                   ("max_speed", 50.0), ("max_axle_spacing", 12.0))}
+    noise = _number(table, section, "noise_percent", 2.0)
+    if noise < 0:
+        raise ScenarioError("scenario: 'axle_sensors.noise_percent' must be >= 0")
+    if values["min_speed"] >= values["max_speed"]:
+        raise ScenarioError("scenario: 'axle_sensors.min_speed' must be below 'max_speed'")
+    return AxleSensors(tuple(positions), tuple(names), noise, **values)
+
+
 def scenario_from_dict(data: dict) -> Scenario:
     """Validate a scenario dictionary (the TOML layout) and build a :class:`Scenario`."""
     _check_keys(
         data, "scenario",
-        {"bridge", "sensors", "vehicle", "vehicles", "road", "record", "simulation"},
+        {"bridge", "sensors", "vehicle", "vehicles", "road", "record", "simulation",
+         "axle_sensors"},
         {"bridge", "sensors"},
     )
     bridge = _bridge(data["bridge"])
@@ -395,4 +450,6 @@ def scenario_from_dict(data: dict) -> Scenario:
         road=_road(data.get("road", {})),
         record=_record(data.get("record", {})),
         simulation=_simulation(data.get("simulation", {})),
+        axle_sensors=(_axle_sensors(data["axle_sensors"], sensors.names)
+                      if "axle_sensors" in data else None),
     )

@@ -333,6 +333,16 @@ def simulate(
         rms_noise_percent=settings.rms_noise_percent,
         seed=settings.seed,
     )
+    if scenario.axle_sensors is not None:
+        from dataclasses import replace
+
+        from .axle_detection import simulate_signals
+
+        signals = simulate_signals(
+            scenario.axle_sensors, [s.layout for s in scenario.vehicles],
+            [np.asarray(s.model.static_axle_weights) for s in scenario.vehicles], time,
+            seed=settings.seed)
+        record = replace(record, axle_signals=signals, axle_names=scenario.axle_sensors.names)
     return Simulation(
         scenario=scenario,
         time=time,

@@ -17,7 +17,7 @@ from ..scenario import Scenario
 #: The condition number is relative to the best-placed single axle (see interpretive.py).
 DEFAULT_CONDITION_LIMIT = 20.0
 #: Settings each method takes in ``identify(..., options={...})``.
-METHOD_OPTIONS = {"smoother": {"force_noise"},
+METHOD_OPTIONS = {"static": {"at_rest"}, "smoother": {"force_noise", "at_rest"},
                   "tikhonov": {"order", "parameter_choice", "around_static"}}
 #: The paper's filter: a cut-off at 10% of the Nyquist frequency.
 DEFAULT_LOWPASS_FRACTION = 0.10
@@ -247,7 +247,9 @@ def identify(
     options : dict, optional
         Method settings: tikhonov ``order`` (0 or 1, default 1), ``parameter_choice``
         ("gcv" or "lcurve"), ``around_static`` (bool, default True); smoother
-        ``force_noise`` (N^2 per step, default: maximum likelihood).
+        ``force_noise`` (N^2 per step, default: maximum likelihood); static and smoother
+        ``at_rest`` (bool, the bridge at rest at the first sample; default: when no axle is on
+        it then; when not, its modal state there is estimated too).
 
     Returns
     -------
@@ -290,6 +292,11 @@ def identify(
         # the weights stay the solver's: a low-pass leaves the mean of a force unchanged, and
         # the solver's mean already excludes ill-conditioned steps
     rebuilt_modal = operator.stacked_modal(fill_for_rebuild(forces, operator.on_span))
+    initial = extra.pop("initial_state", None)
+    if initial is not None:  # the beam was already vibrating at the first sample
+        rebuilt_modal = rebuilt_modal + operator.stacked_free(*initial)
+        extra["initial_modal_state"] = {"displacement": [float(v) for v in initial[0]],
+                                        "velocity": [float(v) for v in initial[1]]}
     positions = np.asarray(scenario.sensors.positions)
     return Identification(
         method=method,

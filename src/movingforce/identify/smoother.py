@@ -146,13 +146,14 @@ def _golden_section(function, low, high, tolerance):
 
 
 def solve(scenario, operator, responses, interval, condition_limit, response_filter=None,
-          force_noise=None):
+          force_noise=None, at_rest=None):
     beam = scenario.bridge
     if response_filter is not None:
         responses = response_filter(responses)
     on_span = operator.on_span
     # the equivalent static weights: the prior mean of the forces and their scale
-    prior, _, _, _, _ = static.solve(scenario, operator, responses, interval, None)
+    prior, _, _, _, _ = static.solve(scenario, operator, responses, interval, None,
+                                     at_rest=at_rest)
     weights = np.nanmean(prior, axis=0)
     scale = float(np.mean(np.abs(weights)))
     influence = np.ascontiguousarray(operator.influence) * scale  # (T, n, k), per unit scale
@@ -167,7 +168,8 @@ def solve(scenario, operator, responses, interval, condition_limit, response_fil
     x0 = np.zeros(2 * n + k)
     x0[2 * n:] = weights / scale
     deflection = beam.modal_force_factor * scale / beam.angular_frequencies**2
-    at_rest = not on_span[0].any()
+    if at_rest is None:  # a record that starts before the first axle: the bridge is at rest
+        at_rest = not on_span[0].any()
     spread = 1e-6 if at_rest else 10.0
     p0 = np.diag(np.concatenate([(spread * deflection) ** 2,
                                  (spread * deflection * beam.angular_frequencies) ** 2,
@@ -191,6 +193,7 @@ def solve(scenario, operator, responses, interval, condition_limit, response_fil
         np.ascontiguousarray(np.swapaxes(operator.influence, 1, 2)),
         np.zeros((on_span.shape[0], n)), on_span, reference_column_norm(beam), np.inf)
     extra = {
+        "initial_state": (means[0, :n], means[0, n:2 * n]),
         "force_noise": float(10.0**log_noise * scale**2),  # N^2 per step
         "log_likelihood": float(likelihood),
         "noise_std": dict(zip(scenario.sensors.names, map(float, sigma), strict=True)),
