@@ -191,7 +191,8 @@ def find_vehicles(first: Hits, second: Hits, axle_sensors) -> list[DetectedVehic
     Hits of both detectors are swept in time order into events, an event ending where the next
     hit comes later than a vehicle's longest gap at half the typical speed. Inside an event the
     i-th hit of the first detector pairs with the i-th of the second; the pairs split into
-    vehicles where the distance between axles (speed x time) exceeds ``max_axle_spacing``. An
+    vehicles where the distance between axles (speed x time) exceeds ``max_axle_spacing`` or
+    the speed changes by more than 3% (and five standard deviations). An
     event whose detectors disagree (a hit seen by one only, or the second detector hit first)
     is reported as a vehicle with that problem: nothing is silently dropped.
     """
@@ -233,11 +234,19 @@ def find_vehicles(first: Hits, second: Hits, axle_sensors) -> list[DetectedVehic
                 "axle_sensors.positions/names swapped)")
             vehicles.append(vehicle)
             continue
+        def pair_speed(pair):
+            transit = max(second.times[pair[1]] - first.times[pair[0]], 1e-9)
+            spread = np.hypot(first.stds[pair[0]], second.stds[pair[1]]) / transit
+            return distance / transit, spread
+
         group = [pairs[0]]
         for pair in pairs[1:]:
-            speed = distance / max(second.times[pair[1]] - first.times[pair[0]], 1e-9)
+            speed, spread = pair_speed(pair)
+            group_speed = np.mean([pair_speed(p)[0] for p in group])
             gap = (first.times[pair[0]] - first.times[group[-1][0]]) * speed
-            if gap > axle_sensors.max_axle_spacing:
+            # axles of one vehicle share its speed; a vehicle close behind rarely does
+            other_speed = abs(speed / group_speed - 1) > max(0.03, 5 * spread)
+            if gap > axle_sensors.max_axle_spacing or other_speed:
                 vehicles.append(_vehicle_from_pairs(len(vehicles), group, first, second,
                                                     axle_sensors))
                 group = []

@@ -176,10 +176,11 @@ def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
                 p1 += b1 * rhs[t, j]
             if count == 1:
                 smallest = g00
+                largest = g00
             else:
                 largest = 0.5 * (g00 + g11) + np.sqrt(0.25 * (g00 - g11) ** 2 + g01 * g01)
                 smallest = (g00 * g11 - g01 * g01) / largest if largest > 0 else 0.0
-            if smallest <= 0.0:
+            if smallest <= 1e-13 * largest or smallest <= 0.0:
                 condition[t] = np.inf
                 hard[t] = True
                 continue
@@ -209,8 +210,9 @@ def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
                     total += influence[t, ia, j] * influence[t, ib, j]
                 gram[a, b] = total
                 gram[b, a] = total
-        smallest = np.linalg.eigvalsh(np.ascontiguousarray(gram))[0]
-        if smallest <= 0.0:
+        eigenvalues = np.linalg.eigvalsh(np.ascontiguousarray(gram))
+        smallest = eigenvalues[0]
+        if smallest <= 1e-13 * eigenvalues[-1]:  # singular: more axles than modes see
             condition[t] = np.inf
             hard[t] = True
             continue
