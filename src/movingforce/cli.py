@@ -137,6 +137,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="candidate gauge counts, comma-separated")
     pla.add_argument("--seeds", type=int, default=3, help="noise seeds per case")
     pla.add_argument("--json", type=Path, help="plan JSON to write")
+    pla.add_argument("--method", choices=METHODS, default="smoother",
+                     help="identification method of the simulated errors (default smoother)")
 
     pro = commands.add_parser("process", help="every vehicle of a (long) field record")
     pro.add_argument("scenario", type=Path, help="scenario TOML: bridge, sensors, "
@@ -349,17 +351,21 @@ def plan(args) -> int:
     if rate <= 0 or args.seeds < 1:
         raise MovingForceError("--sampling-rate and --seeds must be positive")
     result = plan_sensors(base, speeds, rate, counts=[int(c) for c in args.counts],
-                          noise=args.noise, target=args.target, seeds=args.seeds)
+                          noise=args.noise, target=args.target, seeds=args.seeds,
+                          method=args.method)
     print(f"span {scenario.bridge.span:g} m, shortest axle spacing {result['spacing']:g} m, "
           f"sampling {rate:g} Hz")
     print(f"{'speed (m/s)':>12} {'sigma':>8} {'Table 5 gauges':>15}")
     for row in result["rule"]:
         gauges = row["paper_gauges"] or "N/A (sigma > 1.124)"
         print(f"{row['speed']:12g} {row['sigma']:8.3f} {gauges!s:>15}")
-    print(f"simulated error (%, worse axle, well-posed part, {args.noise:g}% noise):")
+    print(f"simulated error (%, worse axle, well-posed part, {args.noise:g}% noise, "
+          f"{args.method}; '-': the method cannot use that layout):")
     print(f"{'gauges':>8} " + " ".join(f"{c:>9g}" for c in speeds))
     for count in result["counts"]:
-        print(f"{count:>8} " + " ".join(f"{result['errors'][(count, c)]:9.2f}" for c in speeds))
+        cells = (result["errors"][(count, c)] for c in speeds)
+        print(f"{count:>8} " + " ".join(f"{e:9.2f}" if np.isfinite(e) else f"{'-':>9}"
+                                       for e in cells))
     best = result["recommended"]
     print(f"recommended: {best} evenly spaced gauges (target {args.target:g}%)" if best
           else f"no candidate meets {args.target:g}% at every speed")

@@ -34,6 +34,12 @@ from .scenario import Scenario, VehicleSpec
 from .vehicles import AxleLayout
 
 CHUNK_SAMPLES = 60_000
+
+
+def _disable(progress):
+    """tqdm's disable: None shows a bar only on a terminal."""
+    return None if progress is None else not progress
+
 #: record kept before a window's first entry and after its last exit, s
 WINDOW_BEFORE, WINDOW_AFTER = 0.3, 0.1
 #: a previous vehicle that left less than this before a window leaves the bridge ringing, s
@@ -136,7 +142,7 @@ def _stream_hits(stream: RecordStream, progress) -> tuple[Hits, Hits, float, flo
                 store[column].append(values[mask])
 
     for time, _, axles in tqdm(stream.chunks(), desc="finding vehicles", unit="chunk",
-                               disable=progress is False, leave=False):
+                               disable=_disable(progress), leave=False):
         start = time[0] if start is None else start
         end = time[-1]
         if tail is not None:
@@ -190,7 +196,7 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
         searched_until = max(searched_until, until)
         return searched_until
     for time, values, _ in tqdm(stream.chunks(), desc="finding vehicles", unit="chunk",
-                                disable=progress is False, leave=False):
+                                disable=_disable(progress), leave=False):
         start = time[0] if start is None else start
         end = time[-1]
         if template is None:
@@ -211,12 +217,18 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
         if tail is not None:
             time = np.concatenate([tail[0], time])
             combined = np.concatenate([tail[1], combined])
+        else:  # zeros before the record: a crossing may start with it
+            lead = template.size
+            time = np.concatenate([time[0] - stream.interval * np.arange(lead, 0, -1), time])
+            combined = np.concatenate([np.zeros(lead), combined])
         searched_until = search(time, combined, final=False)
         keep = time >= time[-1] - (2 * template.size + separation) * stream.interval
         tail = (time[keep], combined[keep])
     if start is None:
         raise RecordError(f"'{stream.path}' has a header but no samples")
-    search(*tail, final=True)
+    lag = template.size  # zeros after the record: a crossing may end with it
+    search(np.concatenate([tail[0], tail[0][-1] + stream.interval * np.arange(1, lag + 1)]),
+           np.concatenate([tail[1], np.zeros(lag)]), final=True)
     peaks, heights = np.array(peaks), np.array(heights)
     vehicles = []
     if heights.size:
@@ -258,10 +270,15 @@ def windows(vehicles: list[DetectedVehicle], span: float, record_start: float,
         last_exit = max(last_exit, exit_)
     out = []
     for group in groups:
-        if group.start < record_start or group.end > record_end:
+        first_entry = min(v.entry_time for v in group.vehicles)
+        last_exit = group.end - WINDOW_AFTER
+        tolerance = 1e-3
+        if first_entry < record_start - tolerance or last_exit > record_end + tolerance:
             for vehicle in group.vehicles:
                 vehicle.problems.append("crossing not complete in the record")
             continue
+        group.start = max(group.start, record_start)
+        group.end = min(group.end, record_end)
         out.append(group)
     return out
 
@@ -323,8 +340,8 @@ def process(scenario: Scenario, record_path, *, method: str = "smoother", option
     pending = list(groups)
     buffer_time, buffer_values = np.zeros(0), np.zeros((0, scenario.sensors.count))
     stream = RecordStream(record_path, scenario, chunk_samples)
-    bar = tqdm(total=len(groups), desc="identifying", unit="window", disable=progress is False,
-               leave=False)
+    bar = tqdm(total=len(groups), desc="identifying", unit="window",
+               disable=_disable(progress), leave=False)
     for time, values, _ in stream.chunks():
         buffer_time = np.concatenate([buffer_time, time])
         buffer_values = np.concatenate([buffer_values, values])

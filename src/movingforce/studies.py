@@ -364,13 +364,13 @@ def summarise(rows: list[dict], by: list[str], value: str) -> dict:
 
 def plan_sensors(base: dict, speeds, sampling_rate: float, counts=(3, 5, 7, 9, 11, 13),
                  noise: float = 2.0, target: float = 5.0, seeds: int = 3, workers=None,
-                 progress=None) -> dict:
+                 progress=None, method: str = "smoother") -> dict:
     """Recommend a number of evenly spaced gauges for a bridge, speeds and a sampling rate.
 
     Returns the paper's Table 5 rule for every speed (sigma = (c / f) / ASR with the shortest
     consecutive axle spacing) and, by simulation, the mean error (worse axle, well-posed part,
-    ``noise`` percent) of every candidate count at every speed, with the smallest count that
-    meets ``target`` at all speeds.
+    ``noise`` percent, identified by ``method``) of every candidate count at every speed, with
+    the smallest count that meets ``target`` at all speeds (NaN: the method fails there).
     """
     from .reproduce import recommended_gauges, sigma_of
 
@@ -389,8 +389,8 @@ def plan_sensors(base: dict, speeds, sampling_rate: float, counts=(3, 5, 7, 9, 1
         base=data,
         grid={"vehicle.speed": [float(c) for c in speeds], "sensors.count": list(counts),
               "record.sampling_rate": [float(sampling_rate)], "record.noise_percent": [noise],
-              "bridge.modes": [min(scenario.bridge.modes, min(counts))]},
-        identify={"method": ["interpretive"]},
+              "bridge.modes": [scenario.bridge.modes]},
+        identify={"method": [method]},
         seeds=seeds,
     )
     rows = run_study(study, workers=workers, progress=progress)

@@ -273,6 +273,8 @@ def identify(
         raise IdentificationError(
             f"filter_target must be 'responses' or 'forces', got {filter_target!r}"
         )
+    if condition_limit is not None and not condition_limit > 0:
+        raise IdentificationError(f"condition_limit must be positive, got {condition_limit!r}")
     interval = check_record(scenario, record)
     cutoff = resolve_lowpass(lowpass, 1.0 / interval, default_on=method == "interpretive")
     operator = make_operator(scenario, record)
