@@ -10,14 +10,18 @@ same work batched, plus filtering, condition numbers and the rebuilt responses.
 
 from __future__ import annotations
 
-import time
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
 from movingforce import MovingForceOperator, example_scenario, identify, measure
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from movingforce.identify.common import lowpass_filter
 from movingforce.identify.interpretive import modal_derivatives
+from timing import median_time  # noqa: E402
 
 DURATION = 60.0
 RATE = 1000.0
@@ -55,15 +59,6 @@ def loop_identify(scenario, record, operator):
             forces[step, on] = np.linalg.lstsq(operator.influence[step][:, on], rhs[step],
                                                rcond=None)[0]
     return forces
-
-
-def median_time(function, repeats):
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)), result
 
 
 def main() -> None:

@@ -34,6 +34,9 @@ from movingforce import (  # noqa: E402
 )
 from movingforce.files import example_text  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import median_time  # noqa: E402
+
 SEEDS = 5
 METHODS = ("smoother", "tikhonov", "interpretive", "static")
 
@@ -114,20 +117,10 @@ def scaling():
     base = scenario(record={"duration": 2.0, "noise_percent": 2.0})
     sim = simulate(base)
     identify(base, sim.record, method="smoother")  # compile
-    timings = []
-    for _ in range(5):
-        start = time.perf_counter()
-        identify(base, sim.record, method="smoother")
-        timings.append(time.perf_counter() - start)
-    short = float(np.median(timings))
+    short, _ = median_time(lambda: identify(base, sim.record, method="smoother"), 5)
     slow = scenario(vehicle={"speed": 2.0}, record={"duration": 20.0, "noise_percent": 2.0})
     slow_sim = simulate(slow)
-    timings = []
-    for _ in range(3):
-        start = time.perf_counter()
-        identify(slow, slow_sim.record, method="smoother")
-        timings.append(time.perf_counter() - start)
-    long = float(np.median(timings))
+    long, _ = median_time(lambda: identify(slow, slow_sim.record, method="smoother"), 3)
     ratio = slow_sim.time.size / sim.time.size
     print(f"\nsmoother, 2 s x 1 kHz x 7 channels: {short:.3f} s (target < 0.5 s, one core)")
     print(f"smoother, {slow_sim.time[-1]:.1f} s record ({ratio:.1f}x longer): {long:.3f} s, "

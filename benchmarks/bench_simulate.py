@@ -11,7 +11,6 @@ accurate as `simulate`, and the two are timed in the same run (median of repeats
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -19,16 +18,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from independent import solve_two_axle  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from movingforce import example_scenario, simulate  # noqa: E402
-
-
-def median_time(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)), result
+from timing import median_time  # noqa: E402
 
 
 def main() -> None:

@@ -176,6 +176,31 @@ def read_forces(path) -> tuple[np.ndarray, np.ndarray]:
     return body[:, 0], body[:, 1:]
 
 
+def table_columns(rows: list[dict]) -> list[str]:
+    """The union of the rows' keys, in order of first appearance."""
+    columns: list[str] = []
+    for row in rows:
+        columns.extend(k for k in row if k not in columns)
+    return columns
+
+
+def write_rows(path, rows: list[dict], columns=None, digits: int | None = None) -> None:
+    """Write dict rows as CSV: ``columns`` (default: table_columns); floats with ``digits``
+    significant digits (default: exactly)."""
+    import csv
+
+    columns = table_columns(rows) if columns is None else columns
+    path = Path(path)
+    if path.parent and not path.parent.exists():
+        path.parent.mkdir(parents=True)
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(columns))
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (f"{v:.{digits}g}" if digits and isinstance(v, float) else v)
+                             for k, v in row.items()})
+
+
 def write_json(path, data: dict) -> None:
     """Write a JSON summary (NaN written as null)."""
 

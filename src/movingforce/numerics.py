@@ -127,6 +127,16 @@ def newmark_sweep(mass, base_damping, base_stiffness, shapes, slopes, body, leve
 
 
 @numba.njit(cache=True)
+def _classify_step(smallest, largest, reference, hard_limit):
+    """Condition number of a step from the extreme eigenvalues of B^T B, and whether the
+    step is left to the SVD (singular, or worse conditioned than ``hard_limit``)."""
+    if smallest <= 0.0 or smallest <= 1e-13 * largest:  # more axles than the modes see
+        return np.inf, True
+    condition = reference / np.sqrt(smallest)
+    return condition, condition > hard_limit
+
+
+@numba.njit(cache=True)
 def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
     """Least squares ``B_t P_t = y_t`` at every step t for the axles on the span.
 
@@ -180,13 +190,8 @@ def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
             else:
                 largest = 0.5 * (g00 + g11) + np.sqrt(0.25 * (g00 - g11) ** 2 + g01 * g01)
                 smallest = (g00 * g11 - g01 * g01) / largest if largest > 0 else 0.0
-            if smallest <= 1e-13 * largest or smallest <= 0.0:
-                condition[t] = np.inf
-                hard[t] = True
-                continue
-            condition[t] = reference / np.sqrt(smallest)
-            if condition[t] > hard_limit:
-                hard[t] = True
+            condition[t], hard[t] = _classify_step(smallest, largest, reference, hard_limit)
+            if hard[t]:
                 continue
             if count == 1:
                 forces[t, i0] = p0 / g00
@@ -211,14 +216,9 @@ def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
                 gram[a, b] = total
                 gram[b, a] = total
         eigenvalues = np.linalg.eigvalsh(np.ascontiguousarray(gram))
-        smallest = eigenvalues[0]
-        if smallest <= 1e-13 * eigenvalues[-1]:  # singular: more axles than modes see
-            condition[t] = np.inf
-            hard[t] = True
-            continue
-        condition[t] = reference / np.sqrt(smallest)
-        if condition[t] > hard_limit:
-            hard[t] = True
+        condition[t], hard[t] = _classify_step(eigenvalues[0], eigenvalues[-1], reference,
+                                               hard_limit)
+        if hard[t]:
             continue
         _solve_in_place(gram, projected)
         for a in range(count):

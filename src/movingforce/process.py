@@ -27,7 +27,7 @@ from tqdm.auto import tqdm
 
 from .axle_detection import DetectedVehicle, Hits, detect_hits, find_vehicles
 from .errors import MovingForceError, RecordError
-from .files import _read_header, write_forces
+from .files import _read_header, write_forces, write_rows
 from .identify import identify
 from .measure import Record
 from .scenario import Scenario, VehicleSpec
@@ -417,14 +417,4 @@ def _row(vehicle: DetectedVehicle, result: dict | None) -> dict:
 
 def write_vehicles(path, rows: list[dict]) -> None:
     """Write the per-vehicle table as CSV."""
-    import csv
-
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True)
-    with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=VEHICLE_COLUMNS)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v)
-                             for k, v in row.items()})
+    write_rows(path, rows, VEHICLE_COLUMNS, digits=6)

@@ -8,7 +8,6 @@ the package's copy of the project's reading (``data/paper_tables.toml``).
 from __future__ import annotations
 
 import base64
-import csv
 import html
 import tomllib
 from importlib import resources
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import example_text
+from .files import example_text, write_rows
 from .studies import Study, build_scenario, run_study, summarise
 
 TABLE5_TARGET = 2.0  # percent, mean error of the worse axle over the well-posed part
@@ -298,16 +297,22 @@ def figures(out: Path) -> dict[str, Path]:
     span = scenario.bridge.span
     paths = {}
 
-    fig, ax = plt.subplots(figsize=(8, 3.4))
+    def line_figure(name, series, title, ylabel, ylim=None):
+        """One panel of time histories: ``series`` of (values, matplotlib style, label)."""
+        fig, ax = plt.subplots(figsize=(8, 3.4))
+        for values, style, label in series:
+            ax.plot(sim.time, values, **style, label=label)
+        ax.set(xlabel="time (s)", ylabel=ylabel, title=title)
+        if ylim is not None:
+            ax.set_ylim(*ylim)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        paths[name] = out / f"{name}.png"
+        _save(fig, paths[name])
+
     acc = sim.response("acceleration", [span / 2, 3 * span / 4])
-    ax.plot(sim.time, acc[:, 0], label="mid-span")
-    ax.plot(sim.time, acc[:, 1], label="3/4 span")
-    ax.set(xlabel="time (s)", ylabel="acceleration (m/s$^2$)",
-           title="Figure 3: acceleration at mid-span and 3/4 span")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    paths["figure3"] = out / "figure3.png"
-    _save(fig, paths["figure3"])
+    line_figure("figure3", [(acc[:, 0], {}, "mid-span"), (acc[:, 1], {}, "3/4 span")],
+                "Figure 3: acceleration at mid-span and 3/4 span", "acceleration (m/s$^2$)")
 
     for number, quantity in ((4, "displacement"), (5, "bending_moment")):
         label, unit, scale = UNITS[quantity]
@@ -326,32 +331,24 @@ def figures(out: Path) -> dict[str, Path]:
     paper_way = identify(scenario, record, raw=True)
     recommended = identify(scenario, record)
     for axle, number in ((0, 6), (1, 7)):
-        fig, ax = plt.subplots(figsize=(8, 3.4))
-        ax.plot(sim.time, sim.forces_on_span[:, axle] / 1e3, "k-", label="true")
-        ax.plot(sim.time, paper_way.forces[:, axle] / 1e3, "C3--", lw=0.9,
-                label="identified, every step (paper)")
-        ax.plot(sim.time, recommended.forces[:, axle] / 1e3, "C0-", lw=0.9,
-                label="identified, ill-conditioned steps left empty")
-        finite = sim.forces_on_span[:, axle][np.isfinite(sim.forces_on_span[:, axle])]
-        ax.set_ylim(0.5 * finite.mean() / 1e3, 1.5 * finite.mean() / 1e3)
-        ax.set(xlabel="time (s)", ylabel="axle force (kN)",
-               title=f"Figure {number}: interaction force of axle {axle + 1}, 1% noise, "
-                     f"{paper_way.lowpass_label} filter")
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-        paths[f"figure{number}"] = out / f"figure{number}.png"
-        _save(fig, paths[f"figure{number}"])
+        mean = np.nanmean(sim.forces_on_span[:, axle]) / 1e3
+        line_figure(
+            f"figure{number}",
+            [(sim.forces_on_span[:, axle] / 1e3, {"color": "k"}, "true"),
+             (paper_way.forces[:, axle] / 1e3, {"color": "C3", "ls": "--", "lw": 0.9},
+              "identified, every step (paper)"),
+             (recommended.forces[:, axle] / 1e3, {"color": "C0", "lw": 0.9},
+              "identified, ill-conditioned steps left empty")],
+            f"Figure {number}: interaction force of axle {axle + 1}, 1% noise, "
+            f"{paper_way.lowpass_label} filter", "axle force (kN)", (0.5 * mean, 1.5 * mean))
 
     column = paper_way.rebuilt_sensor_index
-    fig, ax = plt.subplots(figsize=(8, 3.4))
-    ax.plot(sim.time, sim.responses[:, column] / 1e3, "k-", label="original")
-    ax.plot(sim.time, recommended.rebuilt[:, column] / 1e3, "C1:", lw=1.6, label="rebuilt")
-    ax.set(xlabel="time (s)", ylabel="bending moment (kN m)",
-           title="Figure 8: rebuilt and original mid-span bending moment")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    paths["figure8"] = out / "figure8.png"
-    _save(fig, paths["figure8"])
+    line_figure("figure8",
+                [(sim.responses[:, column] / 1e3, {"color": "k"}, "original"),
+                 (recommended.rebuilt[:, column] / 1e3, {"color": "C1", "ls": ":", "lw": 1.6},
+                  "rebuilt")],
+                "Figure 8: rebuilt and original mid-span bending moment",
+                "bending moment (kN m)")
     return paths
 
 
@@ -380,22 +377,10 @@ def reproduce(out, quick: bool = False, workers=None, progress=None) -> dict:
                                      workers=workers, progress=progress, noise=TABLE5_NOISE)
     results["sensitivity"] = sensitivity(max(2, seeds // 2), workers, progress)
     for name in ("table2", "table3", "table4", "table5", "sensitivity"):
-        _write_csv(out / f"{name}.csv", results[name])
+        write_rows(out / f"{name}.csv", results[name], digits=4)
     results["figures"] = figures(out)
     (out / "report.html").write_text(render_report(results, quick))
     return results
-
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    columns = []
-    for row in rows:
-        columns.extend(k for k in row if k not in columns)
-    with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v)
-                             for k, v in row.items()})
 
 
 def _number(value) -> str:

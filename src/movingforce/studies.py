@@ -35,7 +35,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from .errors import MovingForceError, ScenarioError
-from .files import EXAMPLES, example_text
+from .files import EXAMPLES, example_text, table_columns, write_rows
 from .identify import METHOD_OPTIONS, METHODS, identify
 from .measure import measure
 from .metrics import coverage, dynamic_error, identification_error, well_posed_mask
@@ -314,15 +314,6 @@ def run_study(study: Study, output=None, *, workers: int | None = None,
     return rows
 
 
-def _columns(rows: list[dict]) -> list[str]:
-    columns: list[str] = []
-    for row in rows:
-        for key in row:
-            if key not in columns:
-                columns.append(key)
-    return columns
-
-
 def _append_rows(path: Path, rows: list[dict], state: dict) -> None:
     """Append rows as they finish, so an interrupted study keeps its finished points."""
     if not rows:
@@ -331,7 +322,7 @@ def _append_rows(path: Path, rows: list[dict], state: dict) -> None:
     if not exists:
         if path.parent and not path.parent.exists():
             path.parent.mkdir(parents=True)
-        state["columns"] = _columns(rows)
+        state["columns"] = table_columns(rows)
     elif state["columns"] is None:
         with path.open(newline="") as handle:
             state["columns"] = next(csv.reader(handle))
@@ -339,16 +330,6 @@ def _append_rows(path: Path, rows: list[dict], state: dict) -> None:
         writer = csv.DictWriter(handle, fieldnames=state["columns"], extrasaction="ignore")
         if not exists:
             writer.writeheader()
-        writer.writerows(rows)
-
-
-def write_rows(path: Path, rows: list[dict]) -> None:
-    """Write study rows to CSV (the union of their columns)."""
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True)
-    with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=_columns(rows))
-        writer.writeheader()
         writer.writerows(rows)
 
 
