@@ -65,7 +65,7 @@ class Study:
 
     base: dict
     grid: dict = field(default_factory=dict)
-    identify: dict = field(default_factory=lambda: {"method": ["interpretive"]})
+    identify: dict = field(default_factory=lambda: {"method": ["smoother"]})
     seeds: int = 1
     first_seed: int = 0
     margin: float = 0.05
@@ -126,7 +126,7 @@ def study_from_dict(data: dict, folder: Path = Path(".")) -> Study:
             except (OSError, tomllib.TOMLDecodeError) as error:
                 raise ScenarioError(f"study: cannot read base scenario '{name}': {error}") from None
     grid = data.get("grid", {})
-    options = data.get("identify", {"method": ["interpretive"]})
+    options = data.get("identify", {"method": ["smoother"]})
     for key, values in list(grid.items()) + list(options.items()):
         if not isinstance(values, list) or not values:
             raise ScenarioError(f"study: '{key}' must be a non-empty list of values")
