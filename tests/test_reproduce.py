@@ -138,3 +138,15 @@ def test_report_renders_in_headless_chromium_with_every_figure(report, tmp_path)
                "--virtual-time-budget=10000", "--dump-dom", (out / "report.html").as_uri()]
     dom = subprocess.run(command, capture_output=True, text=True, timeout=120).stdout
     assert 'data-figures-loaded="6/6"' in dom
+
+
+@pytest.mark.slow
+def test_full_reproduction_runs_in_ten_minutes(tmp_path):
+    """The full run (10 seeds, every row): `pytest -m slow`."""
+    import time
+
+    start = time.perf_counter()
+    results = reproduce(tmp_path, quick=False, progress=False)
+    assert time.perf_counter() - start < 600
+    assert len(results["table4"]) == 9
+    assert {row["seeds"] for row in results["table2"]} == {10}
