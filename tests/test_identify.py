@@ -226,6 +226,15 @@ def test_record_problems(table1_crossing):
         identify(scenario, record, method="magic")
 
 
+@pytest.mark.parametrize("method", ["smoother", "tikhonov", "static", "interpretive"])
+def test_sensors_on_the_nodes_of_a_mode_are_rejected(method):
+    # mode 2 has its only node at mid-span; mode 4 nodes at L/4, L/2, 3L/4
+    scenario = table1(bridge={"modes": 4}, sensors={"positions": [6.85, 13.7, 20.55]})
+    record = measure(np.arange(0, 1.6, 1e-3), np.ones((1600, 3)), scenario.sensors)
+    with pytest.raises(IdentificationError, match="cannot see mode 4"):
+        identify(scenario, record, method=method)
+
+
 def test_interpretive_needs_displacement_or_moment():
     scenario = table1(sensors={"quantity": "acceleration"})
     sim = simulate(scenario)

@@ -175,6 +175,17 @@ def check_record(scenario: Scenario, record: Record) -> float:
     return interval
 
 
+def check_layout(scenario: Scenario) -> None:
+    """Every mode of the model must be seen by some sensor (none is on a node of all)."""
+    matrices = scenario.sensors.matrices(scenario.bridge)
+    seen = np.abs(matrices).sum(axis=(0, 1))
+    blind = seen < 1e-9 * seen.max()
+    if blind.any():
+        raise IdentificationError(
+            f"the sensors cannot see mode {int(np.argmax(blind)) + 1}: every sensor is on a "
+            "node of it; move a sensor or use fewer modes")
+
+
 def make_operator(scenario: Scenario, record: Record) -> MovingForceOperator:
     return MovingForceOperator(
         beam=scenario.bridge,
@@ -276,6 +287,7 @@ def identify(
     if condition_limit is not None and not condition_limit > 0:
         raise IdentificationError(f"condition_limit must be positive, got {condition_limit!r}")
     interval = check_record(scenario, record)
+    check_layout(scenario)
     cutoff = resolve_lowpass(lowpass, 1.0 / interval, default_on=method == "interpretive")
     operator = make_operator(scenario, record)
     measured = np.asarray(record.values, dtype=float)
