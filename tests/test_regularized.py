@@ -152,3 +152,12 @@ def test_method_options_are_checked():
         identify(scenario, record, method="tikhonov", options={"order": 2})
     with pytest.raises(IdentificationError, match="parameter choice"):
         identify(scenario, record, method="tikhonov", options={"parameter_choice": "guess"})
+
+
+@pytest.mark.parametrize("quantity", ["displacement", "acceleration", "velocity"])
+def test_smoother_with_one_kind_of_sensor(quantity):
+    scenario = table1(sensors={"quantity": quantity})
+    sim = simulate(scenario)
+    record = measure(sim.time, sim.responses, scenario.sensors, noise_percent=2.0, seed=1)
+    result = identify(scenario, record, method="smoother")
+    assert np.all(identification_error(result.forces, sim.forces_on_span) < 1.0)
