@@ -23,18 +23,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from movingforce import example_scenario, simulate  # noqa: E402
 from timing import median_time  # noqa: E402
 
+ROUNDS = 7
+
 
 def main() -> None:
     scenario = example_scenario("table1")
     beam, positions = scenario.bridge, scenario.sensors.positions
     moments = beam.moment_matrix(positions).T
-    simulate(scenario)  # warm up
-    sim_time, sim = median_time(lambda: simulate(scenario), 7)
+    sim = simulate(scenario)  # warm up (and compile)
     reference = solve_two_axle(scenario, sim.time, rtol=1e-12, atol=1e-18)[0] @ moments
     peak = np.abs(reference).max()
     sim_error = np.abs(sim.responses - reference).max() / peak
-    print(f"simulate (Newmark, step {sim.time_step:.3g} s): {sim_time * 1e3:8.1f} ms, "
-          f"peak moment error {sim_error:.2e}")
+    print(f"simulate (Newmark, step {sim.time_step:.3g} s): peak moment error {sim_error:.2e}")
     chosen = None
     for rtol in 10.0 ** -np.arange(3, 12):
         modal, solution = solve_two_axle(scenario, sim.time, rtol=rtol, atol=rtol * 1e-6)
@@ -44,9 +44,15 @@ def main() -> None:
         if error <= sim_error:
             chosen = rtol
             break
-    ivp_time, _ = median_time(
-        lambda: solve_two_axle(scenario, sim.time, rtol=chosen, atol=chosen * 1e-6), 3)
-    print(f"solve_ivp DOP853 at rtol {chosen:.0e}: {ivp_time * 1e3:8.1f} ms")
+    # the two alternate, round after round, so that both meet the same machine load
+    ours, theirs = [], []
+    for _ in range(ROUNDS):
+        ours.append(median_time(lambda: simulate(scenario), 3)[0])
+        theirs.append(median_time(
+            lambda: solve_two_axle(scenario, sim.time, rtol=chosen, atol=chosen * 1e-6), 1)[0])
+    sim_time, ivp_time = float(np.median(ours)), float(np.median(theirs))
+    print(f"simulate: {sim_time * 1e3:.1f} ms; solve_ivp DOP853 at rtol {chosen:.0e}: "
+          f"{ivp_time * 1e3:.1f} ms (medians of {ROUNDS} alternating rounds)")
     print(f"speed-up of simulate at equal accuracy: {ivp_time / sim_time:.1f}x")
 
 

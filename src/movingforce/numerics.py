@@ -20,6 +20,8 @@ def _solve_in_place(matrix, vector):
                 matrix[column, k], matrix[pivot, k] = matrix[pivot, k], matrix[column, k]
             vector[column], vector[pivot] = vector[pivot], vector[column]
         for row in range(column + 1, size):
+            if matrix[row, column] == 0.0:  # sparse rows (bodies off the span) cost nothing
+                continue
             factor = matrix[row, column] / matrix[column, column]
             for k in range(column, size):
                 matrix[row, k] -= factor * matrix[column, k]
