@@ -97,3 +97,56 @@ def visible_modes(scenario):
     message = (f"mode {numbers} has a node at every sensor: no sensor can see it, so it was "
                "dropped from the model (it contributes nothing to the record)")
     return scenario.with_changes(bridge=bridge), [message]
+
+
+#: Modes at or above this fraction of the sampling rate are treated quasi-statically by the
+#: methods that discretise the modes in time (smoother, Tikhonov). Above a quarter of the
+#: sampling rate a mode's period spans fewer than four samples: its state is a fixed function
+#: of the forces to within the noise, so as a dynamic state it only makes the filter's
+#: covariance singular, and the static correction carries its quasi-static part exactly.
+STIFF_MODE_FRACTION = 0.25
+
+
+def quasi_static_modes(scenario, interval: float):
+    """(scenario, notes): the scenario with the modes at or above ``STIFF_MODE_FRACTION`` of
+    the sampling rate (``1 / interval``, Hz) dropped from its bridge's dynamic modes, which
+    the static correction then carries quasi-statically.
+
+    Only with the static correction on (without it a dropped mode would be lost, not moved),
+    and never the first mode: a bridge needs one dynamic mode. Short stiff spans (stringers,
+    slabs, 4 m panels with modes at 60-600 Hz) sampled at 1 kHz are the usual case.
+    """
+    if not scenario.static_correction:
+        return scenario, []
+    bridge = scenario.bridge
+    frequencies = np.asarray(bridge.angular_frequencies) / (2 * np.pi)
+    stiff = frequencies >= STIFF_MODE_FRACTION / interval
+    stiff[0] = False
+    if not stiff.any():
+        return scenario, []
+    kept = tuple(int(j) for j in np.flatnonzero(~stiff))
+    numbers = ", ".join(str(_mode_number(bridge, j)) for j in np.flatnonzero(stiff))
+    note = (f"mode {numbers} ({', '.join(f'{f:.0f}' for f in frequencies[stiff])} Hz) at or "
+            f"above {STIFF_MODE_FRACTION:g} of the sampling rate ({1 / interval:g} Hz) is "
+            "treated quasi-statically (through the static correction)")
+    if isinstance(bridge, ModalSubset):  # keep one level: a subset of the full model's modes
+        bridge = ModalSubset(bridge.bridge, tuple(bridge.kept[j] for j in kept))
+    else:
+        bridge = ModalSubset(bridge, kept)
+    return scenario.with_changes(bridge=bridge), [note]
+
+
+def _mode_number(bridge, index: int) -> int:
+    """The 1-based number, in the full model, of the bridge's mode ``index``."""
+    return int(bridge.kept[index]) + 1 if isinstance(bridge, ModalSubset) else index + 1
+
+
+def identification_model(scenario, interval: float, quasi_static: bool = True):
+    """(scenario, notes): the modes an identification carries as dynamic states - those some
+    sensor sees (:func:`visible_modes`) and, with ``quasi_static``, below the stiff limit
+    (:func:`quasi_static_modes`)."""
+    scenario, notes = visible_modes(scenario)
+    if quasi_static:
+        scenario, stiff = quasi_static_modes(scenario, interval)
+        notes = notes + stiff
+    return scenario, notes

@@ -314,6 +314,56 @@ def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
     return forces, condition, hard
 
 
+#: A pivot of the LDL^T factorisation below this fraction of its diagonal entry is a direction
+#: the matrix does not span (round-off of an exact dependence, about 1e-16 relative, with a
+#: margin for the covariance recursion's accumulated rounding).
+SEMIDEFINITE_PIVOT = 1e-11
+
+
+@numba.njit(cache=True)
+def semidefinite_solve(matrix, rhs):
+    """Solve ``A X = B`` for symmetric positive semi-definite A (m, m), B (m, r), in place.
+
+    ``matrix`` is overwritten by its LDL^T factor, ``rhs`` by X. Pivots below
+    ``SEMIDEFINITE_PIVOT`` times their diagonal entry are taken as zero: their direction is
+    dropped, which makes X = A^- B with a generalised inverse of A - the exact solution when
+    B lies in the range of A (as the smoother's gain equation does), where LU would stop at
+    a singular matrix.
+    """
+    m = matrix.shape[0]
+    pivots = np.empty(m)
+    for j in range(m):
+        diagonal = matrix[j, j]
+        d = diagonal
+        for p in range(j):
+            d -= matrix[j, p] * matrix[j, p] * pivots[p]
+        if not d > SEMIDEFINITE_PIVOT * abs(diagonal):
+            pivots[j] = 0.0
+            for i in range(j + 1, m):
+                matrix[i, j] = 0.0
+            continue
+        pivots[j] = d
+        for i in range(j + 1, m):
+            total = matrix[i, j]
+            for p in range(j):
+                total -= matrix[i, p] * matrix[j, p] * pivots[p]
+            matrix[i, j] = total / d
+    columns = rhs.shape[1]
+    for c in range(columns):
+        for i in range(m):  # L y = b
+            total = rhs[i, c]
+            for p in range(i):
+                total -= matrix[i, p] * rhs[p, c]
+            rhs[i, c] = total
+        for i in range(m):  # D z = y, zero on the dropped directions
+            rhs[i, c] = rhs[i, c] / pivots[i] if pivots[i] > 0.0 else 0.0
+        for i in range(m - 1, -1, -1):  # L^T x = z
+            total = rhs[i, c]
+            for p in range(i + 1, m):
+                total -= matrix[p, i] * rhs[p, c]
+            rhs[i, c] = total
+
+
 @numba.njit(cache=True)
 def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
     """Transition F (m x m) and force-noise loading L (m x k) of one step (see kalman_pass)."""
@@ -487,8 +537,11 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
     for t in range(steps - 2, -1, -1):
         _transition(n, k, transition, hold, ramp, influence[t], influence[t + 1], F, L)
         predicted_mean = F @ x_filtered[t]
-        # gain C = P_f F^T P_p^-1, from P_p C^T = F P_f (P_p symmetric positive definite)
-        gain_t = np.linalg.solve(p_predicted[t + 1], F @ p_filtered[t])
+        # gain C = P_f F^T P_p^-1, from P_p C^T = F P_f; P_p may be singular (a stiff mode's
+        # state is a fixed function of the forces), and F P_f lies in its range, so any
+        # generalised inverse gives the smoothed moments
+        gain_t = F @ p_filtered[t]
+        semidefinite_solve(p_predicted[t + 1].copy(), gain_t)
         gain = gain_t.T
         x_smooth[t] = x_filtered[t] + gain @ (x_smooth[t + 1] - predicted_mean)
         P_now = p_filtered[t] + gain @ (P_next - p_predicted[t + 1]) @ gain.T

@@ -69,6 +69,7 @@ from .finite_elements import (
 from .finite_elements import RIGID as RIGID_SUPPORT
 from .influence_lines import InfluenceLines
 from .road import PROFILES, Road
+from .traffic import TRAFFIC_KINDS, Traffic
 from .schema import (
     BOOLEAN,
     INTEGER,
@@ -237,6 +238,8 @@ class Scenario:
     #: Measured influence lines of the gauges (``[influence_lines] file = "il.csv"``), for
     #: the ``influence_line`` method; None when the site has none.
     influence_lines: InfluenceLines | None = None
+    #: The site's traffic (road or rail) and the weights plausible for it.
+    traffic: Traffic = field(default_factory=Traffic)
 
     @property
     def vehicle(self) -> VehicleSpec:
@@ -274,18 +277,6 @@ AT_LEAST_0 = Range(0)
 
 def _increasing(values) -> bool:
     return all(b > a for a, b in zip(values, values[1:], strict=False))
-
-
-@dataclass(frozen=True)
-class NonZero:
-    """A schema constraint: no item of the list of numbers is zero (``text`` says why)."""
-
-    text: str
-
-    def check(self, value, scope) -> None:
-        for i, item in enumerate(value):
-            if item == 0:
-                raise Invalid(self.text, item, f"[{i}]" if len(value) > 1 else "")
 
 
 def _restraint(word: str, unit: str) -> Type:
@@ -345,11 +336,11 @@ SENSORS = Table(
     (
         Key("quantity", STRING, "bending_moment", OneOf(RESPONSE_QUANTITIES)),
         Key("quantities", STRINGS, None, (OneOf(RESPONSE_QUANTITIES), PER_POSITION)),
-        Key("neutral_axis_distance", NUMBERS, None, (  # m below the neutral axis
-            NonZero("must not be 0 (a gauge on the neutral axis reads no bending strain)"),
-            Per("positions", "gauge"))),
-        Key("positions", NUMBERS, None, Rule(lambda x: len(set(x)) == len(x),
-                                             "has repeated positions"), True),  # m
+        # m below the neutral axis; read for strain gauges only (non-zero there, checked with
+        # the quantities), any value for the others in a per-gauge list
+        Key("neutral_axis_distance", NUMBERS, None, Per("positions", "gauge")),
+        # m; several gauges may share a position (the same member of two trusses or girders)
+        Key("positions", NUMBERS, None, required=True),
         Key("names", STRINGS, None, (
             PER_POSITION,
             Rule(lambda n: len(set(n)) == len(n), "must be unique"),
@@ -440,6 +431,17 @@ AXLE_SENSORS = Table((
     Key("max_axle_spacing", NUMBER, 12.0, POSITIVE),  # m
 ))
 
+TRAFFIC = Table((
+    # road: one vehicle is a truck; rail: one vehicle is a whole train (traffic.py)
+    Key("kind", STRING, "road", OneOf(TRAFFIC_KINDS)),
+))
+
+CHECKS = Table((  # plausible weights, N (default: the traffic kind's, traffic.DEFAULT_LIMITS)
+    Key("min_axle_weight", NUMBER, None, POSITIVE),
+    Key("max_axle_weight", NUMBER, None, POSITIVE),
+    Key("max_gross_weight", NUMBER, None, POSITIVE),
+))
+
 INFLUENCE_LINES = Table((
     # CSV: position (m), then one column per gauge (response per N); relative to the TOML file
     Key("file", STRING, None, Rule(len, "must be a file name"), True),
@@ -457,6 +459,8 @@ SCENARIO = Table(
         Key("simulation", TABLE, {}, table=SIMULATION),
         Key("axle_sensors", TABLE, None, table=AXLE_SENSORS),
         Key("influence_lines", TABLE, None, table=INFLUENCE_LINES),
+        Key("traffic", TABLE, {}, table=TRAFFIC),
+        Key("checks", TABLE, {}, table=CHECKS),
     ),
     exclusive=(("vehicle", "vehicles"),),
 )
@@ -540,6 +544,13 @@ def _sensors(values: dict, bridge) -> Sensors:
             "measures strain")
     if distances is not None and len(distances) == 1:
         distances = distances * len(positions)
+    for i, (q, d) in enumerate(zip(per_sensor or (quantity,) * len(positions),
+                                   distances or (), strict=False)):
+        if q == "strain" and d == 0:
+            where = "" if len(set(distances)) == 1 else f"[{i}]"
+            raise ScenarioError(
+                f"scenario: 'sensors.neutral_axis_distance{where}' must not be 0 (a strain gauge "
+                "on the neutral axis reads no bending strain)")
     return Sensors(quantity, positions, names, per_sensor, distances, values["scale"])
 
 
@@ -665,6 +676,19 @@ def _check_simulation_size(scenario: Scenario, paths) -> None:
         )
 
 
+def _traffic(traffic: dict, checks: dict) -> Traffic:
+    limits = Traffic(traffic["kind"], **checks)
+    if not limits.min_axle_weight < limits.max_axle_weight:
+        raise ScenarioError(
+            f"scenario: 'checks.min_axle_weight' ({limits.min_axle_weight:g} N) must be below "
+            f"'checks.max_axle_weight' ({limits.max_axle_weight:g} N)")
+    if not limits.max_axle_weight <= limits.max_gross_weight:
+        raise ScenarioError(
+            f"scenario: 'checks.max_gross_weight' ({limits.max_gross_weight:g} N) must be at "
+            f"least 'checks.max_axle_weight' ({limits.max_axle_weight:g} N)")
+    return limits
+
+
 def scenario_from_dict(data: dict) -> Scenario:
     """Validate a scenario dictionary (the TOML layout) and build a :class:`Scenario`.
 
@@ -708,6 +732,7 @@ def scenario_from_dict(data: dict) -> Scenario:
         axle_sensors=(None if values["axle_sensors"] is None
                       else _axle_sensors(values["axle_sensors"], sensors.names)),
         influence_lines=_influence_lines(values["influence_lines"], sensors),
+        traffic=_traffic(values["traffic"], values["checks"]),
     )
     if vehicles:
         _check_simulation_size(scenario, paths)

@@ -9,8 +9,8 @@ the weights go wrong. These checks compare the gauges with one another *through 
   the model predicts from the other gauges) is left out, with a warning naming it, when gauges
   remain; with none left, one IdentificationError.
 * after identification (:func:`check_identification`): a gauge whose **gain** is off the
-  others' by more than GAIN_TOLERANCE, and **implausible weights** (negative, lighter than
-  MIN_AXLE_WEIGHT, heavier than MAX_AXLE_WEIGHT, a gross weight above MAX_GROSS_WEIGHT: what a
+  others' by more than GAIN_TOLERANCE, and **implausible weights** (negative, outside the
+  site's plausible axle weights or above its gross limit - traffic.py, road or rail: what a
   record in kN m instead of N m gives).
 
 Findings are quality.finding dicts (``details["checks"]`` of the Identification); the verdict
@@ -42,9 +42,7 @@ import numpy as np
 from .errors import IdentificationError
 from .measure import Record
 from .quality import FAIR_RESIDUAL, finding
-
-#: Standard gravity, m/s^2 (weights in N to tonnes-force).
-GRAVITY = 9.80665
+from .traffic import DEFAULT_LIMITS, GRAVITY, ROAD, Traffic
 
 #: A gauge responding less than this share of what the model predicts from the other gauges
 #: (its apparent load against the others' median) is "flat": a broken bridge, a loose gauge,
@@ -71,14 +69,9 @@ LEAVE_ONE_OUT_GAUGES = 5
 #: the same way by more than GAIN_AGREEMENT: a bouncing vehicle shifts constant-load gains by
 #: up to 8% on a rough road (tests), but not the first pass.
 GAIN_AGREEMENT = 0.01
-#: Plausible equivalent static axle weights of road vehicles, N: at least 1 t (a light van's
-#: axle; a car's is below - the checks are for trucks) and at most 60 t (abnormal-load
-#: trailers carry up to about 20 t per axle, legal axles 10-13 t; 60 t leaves a margin of 3).
-MIN_AXLE_WEIGHT = 1.0e3 * GRAVITY
-MAX_AXLE_WEIGHT = 60.0e3 * GRAVITY
-#: Heaviest plausible gross weight of one vehicle, N (150 t: EU legal 40-44 t, permitted
-#: abnormal loads on ordinary bridges rarely beyond 150 t).
-MAX_GROSS_WEIGHT = 150.0e3 * GRAVITY
+#: Plausible equivalent static weights of road traffic, N (traffic.DEFAULT_LIMITS: 1 t, 60 t an
+#: axle, 150 t a vehicle); a site's [traffic] kind and [checks] set its own.
+MIN_AXLE_WEIGHT, MAX_AXLE_WEIGHT, MAX_GROSS_WEIGHT = DEFAULT_LIMITS["road"]
 
 #: Quantities whose response to a constant load is quasi-static (the flat and gain checks
 #: compare them; an accelerometer sees the dynamics only).
@@ -376,21 +369,23 @@ def _weight_words(newtons: float) -> str:
     return f"{mass / 1000:.2f} t"
 
 
-def check_weights(axle_weights, axles_per_vehicle) -> list[dict]:
+def check_weights(axle_weights, axles_per_vehicle, traffic: Traffic = ROAD) -> list[dict]:
     """Implausible axle and gross weights (findings, severity "implausible").
 
     Parameters
     ----------
     axle_weights : (k,) identified axle weights, N, vehicle by vehicle, front to back.
     axles_per_vehicle : number of axles of every vehicle, in order.
+    traffic : the site's traffic and its limits (N); road traffic's by default.
     """
     weights = np.asarray(axle_weights, dtype=float)
+    lightest, heaviest = traffic.min_axle_weight, traffic.max_axle_weight
     several = len(axles_per_vehicle) > 1
     found = []
     first = 0
     for vehicle, count in enumerate(axles_per_vehicle):
         own = weights[first:first + count]
-        prefix = f"vehicle {vehicle + 1} " if several else ""
+        prefix = f"{traffic.vehicle_word} {vehicle + 1} " if several else ""
         for axle, weight in enumerate(own):
             name = f"{prefix}axle {axle + 1}"
             if not np.isfinite(weight):
@@ -398,21 +393,21 @@ def check_weights(axle_weights, axles_per_vehicle) -> list[dict]:
             elif weight < 0:
                 found.append(finding("axle_weight", "implausible",
                                      f"{name} weighs {_weight_words(weight)} (negative)"))
-            elif weight < MIN_AXLE_WEIGHT:
+            elif weight < lightest:
                 found.append(finding(
                     "axle_weight", "implausible",
-                    f"{name} weighs {_weight_words(weight)} (< {_weight_words(MIN_AXLE_WEIGHT)}: "
+                    f"{name} weighs {_weight_words(weight)} (< {_weight_words(lightest)}: "
                     "a record in kN m or kN instead of N m or N?)"))
-            elif weight > MAX_AXLE_WEIGHT:
+            elif weight > heaviest:
                 found.append(finding(
                     "axle_weight", "implausible",
-                    f"{name} weighs {_weight_words(weight)} (> {_weight_words(MAX_AXLE_WEIGHT)})"))
+                    f"{name} weighs {_weight_words(weight)} (> {_weight_words(heaviest)})"))
         gross = float(own.sum())
-        if np.isfinite(gross) and gross > MAX_GROSS_WEIGHT:
+        if np.isfinite(gross) and gross > traffic.max_gross_weight:
             found.append(finding(
                 "gross_weight", "implausible",
                 f"{prefix}gross weight {_weight_words(gross)} "
-                f"(> {_weight_words(MAX_GROSS_WEIGHT)})"))
+                f"(> {_weight_words(traffic.max_gross_weight)})"))
         first += count
     return found
 
@@ -433,4 +428,4 @@ def check_identification(problem, weights, rebuilt, refit, forces=None) -> list[
             spread = np.nanmax(on, axis=0) - np.nanmin(on, axis=0)
         constant = bool(np.all(np.nan_to_num(spread) <= 1e-9 * np.max(np.abs(weights))))
     return (check_gains(problem, weights, rebuilt, refit, constant)
-            + check_weights(weights, axles))
+            + check_weights(weights, axles, problem.scenario.traffic))

@@ -209,6 +209,9 @@ class Method:
     options: tuple[Option, ...] = ()
     default_lowpass_fraction: float | None = None
     needs: tuple[str, ...] = ()
+    #: The method discretises the modes in time: modes at or above a quarter of the sampling
+    #: rate are carried quasi-statically (modal_subset.quasi_static_modes).
+    stiff_modes_quasi_static: bool = False
 
     def missing(self, scenario) -> tuple[str, ...]:
         """The attributes of ``needs`` that ``scenario`` lacks (empty: the method can run)."""

@@ -16,7 +16,7 @@ from ..axle_detection import DetectedVehicle
 from ..errors import IdentificationError, MovingForceError, MovingForceWarning
 from ..filtering import check_cutoff, lowpass_filter, resolve_lowpass
 from ..measure import Record, check_record
-from ..modal_subset import visible_modes
+from ..modal_subset import identification_model
 from ..operator import make_operator
 from ..quality import quality_label, quality_verdict
 from ..scenario import Scenario, VehicleSpec
@@ -242,7 +242,7 @@ def identify_record(
     screening = screen_gauges(scenario, record)  # dead, stuck, flat gauges left out
     scenario, record = screening.scenario, screening.record
     notes += [item["message"] for item in screening.findings]
-    scenario, dropped = visible_modes(scenario)
+    scenario, dropped = identification_model(scenario, interval, spec.stiff_modes_quasi_static)
     notes += dropped
     for note in notes:
         warnings.warn(note, MovingForceWarning, stacklevel=2)

@@ -143,7 +143,8 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
         At the given layouts it is the smoother's log-likelihood of the fit, but for the
         forces' prior mean (the fit's axle weights instead of the constant-load fit).
     """
-    from ..modal_subset import visible_modes
+    from ..measure import check_time
+    from ..modal_subset import identification_model
     from ..operator import make_operator
 
     if fit is None:
@@ -151,7 +152,8 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
     if fit.method != "smoother":
         raise IdentificationError(
             f"the kinematics are judged with the smoother's likelihood, got a {fit.method!r} fit")
-    scenario, _ = visible_modes(scenario)
+    scenario, _ = identification_model(
+        scenario, check_time(np.asarray(record.time, dtype=float), "record"))
     responses = np.asarray(record.values, dtype=float)
     names = scenario.sensors.names
     error = np.array([fit.details["model_error_std"][name] for name in names])

@@ -66,23 +66,39 @@ def determined_steps(operator, groups, limit: float = DEFAULT_CONDITION_LIMIT) -
 
 
 def weights_from_forces(forces, operator, groups,
-                        limit: float = DEFAULT_CONDITION_LIMIT) -> np.ndarray:
-    """Axle weights (k,): each axle's mean force over the steps where its group is determined.
+                        limit: float = DEFAULT_CONDITION_LIMIT) -> tuple[np.ndarray, str]:
+    """Axle weights (k,) and where they come from (one line, the ``weights_from`` of a
+    Solution).
 
-    The weights of a group's axles then add up to the group's mean force there. A group never
-    determined in the record is an IdentificationError.
+    Each axle's weight is its mean force over the steps where its group is determined; the
+    weights of a group's axles then add up to the group's mean force there. Where many axles
+    are on the span at once (a train on a long span) a group may never be determined on its
+    own; its axles' weights are then their mean forces over every step the group is wholly
+    on the span: the forces' joint estimate over the whole crossing, whose sums (bogies,
+    cars, the train's gross) the record determines even where single axles it does not. A
+    group never wholly on the span is an IdentificationError.
     """
     determined = determined_steps(operator, groups, limit)
+    membership = group_membership(groups, operator.on_span.shape[1])
+    wholly_on = (operator.on_span.astype(float) @ membership) >= membership.sum(axis=0) - 0.5
     weights = np.empty(forces.shape[1])
+    joint = []
     for g, members in enumerate(groups):
-        rows = determined[:, g] & np.all(np.isfinite(forces[:, list(members)]), axis=1)
+        finite = np.all(np.isfinite(forces[:, list(members)]), axis=1)
+        rows = determined[:, g] & finite
         if not rows.any():
-            names = "+".join(str(a + 1) for a in members)
+            rows = wholly_on[:, g] & finite
+            joint.append("+".join(str(a + 1) for a in members))
+        if not rows.any():
             raise IdentificationError(
-                f"axle {names} is never on the span far enough from a support to be weighed "
-                "(no well-conditioned step); check the record's length and the axle layout")
+                f"axle {joint[-1]} is never wholly on the span in this record; check the "
+                "record's length and the axle layout")
         weights[list(members)] = forces[rows][:, list(members)].mean(axis=0)
-    return weights
+    if not joint:
+        return weights, WEIGHTS_FROM_FORCES
+    return weights, (f"{WEIGHTS_FROM_FORCES}; axle {', '.join(joint)}, never determined on "
+                     "its own (many axles on the span at once): mean force over the whole "
+                     "crossing")
 
 
 WEIGHTS_FROM_FORCES = ("mean force over the steps where each axle group is determined (load "

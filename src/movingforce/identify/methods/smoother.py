@@ -25,7 +25,7 @@ from ...operator import modal_discretisation
 from ..base import Method, Option, Problem, Solution
 from ..constant_loads import AT_REST, fit_constant_loads
 from ..observations import modal_observations, noise_variances
-from ..weights import WEIGHTS_FROM_FORCES, weights_from_forces
+from ..weights import weights_from_forces
 
 #: Search range of log10 of the force random walk (per step, in units of the mean axle weight^2).
 FORCE_NOISE_RANGE = (-14.0, -1.0)
@@ -122,6 +122,7 @@ def _channel_groups(quantities) -> np.ndarray:
 
 class SmootherMethod(Method):
     name = "smoother"
+    stiff_modes_quasi_static = True
     summary = ("Kalman filter + RTS smoother, forces as random walks, noise from the data, "
                "posterior standard deviations")
     options = (FORCE_NOISE, MODEL_ERROR, AT_REST, WITHIN_GROUP_SHARE)
@@ -234,11 +235,11 @@ class SmootherMethod(Method):
         inflation = correlation_time(values - fitted, on_span.any(axis=1))
         std = np.where(on_span, np.sqrt(np.maximum(diagonals[:, 2 * n:], 0.0) * inflation)
                        * scale, np.nan)
-        identified = weights_from_forces(forces, operator, problem.groups)
+        identified, weights_from = weights_from_forces(forces, operator, problem.groups)
         return Solution(
             forces=forces,
             axle_weights=identified,
-            weights_from=WEIGHTS_FROM_FORCES,
+            weights_from=weights_from,
             force_std=std,
             initial_state=(means[0, :n], means[0, n:2 * n]),
             details={

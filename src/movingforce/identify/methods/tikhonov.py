@@ -23,7 +23,7 @@ from ...errors import IdentificationError
 from ..base import Method, Option, Problem, Solution
 from ..constant_loads import fit_constant_loads
 from ..observations import modal_observations, noise_variances
-from ..weights import WEIGHTS_FROM_FORCES, weights_from_forces
+from ..weights import weights_from_forces
 
 KNOT_RATE = 100.0  # knots per second
 LARGEST_PROBLEM = 4e7  # rows x unknowns of the dense design matrix
@@ -126,6 +126,7 @@ AROUND_STATIC = Option("around_static", True, "regularise the deviation from the
 
 class TikhonovMethod(Method):
     name = "tikhonov"
+    stiff_modes_quasi_static = True
     summary = ("the whole record at once, Tikhonov of order 0 or 1, lambda by GCV or the "
                "L-curve")
     options = (ORDER, PARAMETER_CHOICE, AROUND_STATIC)
@@ -171,11 +172,11 @@ class TikhonovMethod(Method):
             series = basis @ knot_values[start:start + size]
             forces[:, axle] = np.where(on_span[:, axle], series, np.nan)
             start += size
-        identified = weights_from_forces(forces, operator, problem.groups)
+        identified, weights_from = weights_from_forces(forces, operator, problem.groups)
         return Solution(
             forces=forces,
             axle_weights=identified,
-            weights_from=WEIGHTS_FROM_FORCES,
+            weights_from=weights_from,
             details={"regularisation_order": order, "parameter_choice": parameter_choice,
                      "lambda": float(lam), "knots": int(unknowns),
                      "around_static": around_static},
