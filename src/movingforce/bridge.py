@@ -16,12 +16,13 @@ that any modal bridge model with mode shapes and curvatures shares (the exact :c
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-from .errors import ScenarioError
+from .errors import MovingForceWarning, ScenarioError
 
 RESPONSE_QUANTITIES = ("displacement", "velocity", "acceleration", "bending_moment", "strain")
 """Sensor quantities a beam can be observed by (SI: m, m/s, m/s^2, N m, dimensionless strain)."""
@@ -121,7 +122,10 @@ def modal_damping_ratios(angular_frequencies, damping_ratio, damping_coefficient
     Raises
     ------
     ScenarioError
-        When a mode ends up critically damped or worse.
+        When the first mode ends up critically damped or worse (a bridge that does not
+        vibrate: a misplaced unit, not a bridge). Higher modes may be overdamped: Rayleigh
+        damping does that to the top modes of a finite-element model by construction, and the
+        modal equations and their discretisation stay exact (a MovingForceWarning says so).
     """
     omega = np.asarray(angular_frequencies, dtype=float)
     if damping_coefficient is not None:
@@ -132,12 +136,17 @@ def modal_damping_ratios(angular_frequencies, damping_ratio, damping_coefficient
     else:
         zeta = np.broadcast_to(np.asarray(damping_ratio or 0.0, dtype=float), omega.shape)
         zeta, key = zeta.copy(), "damping_ratio"
-    worst = np.flatnonzero(zeta >= 1)
-    if worst.size:
-        j = worst[0]
+    if zeta.size and zeta[0] >= 1:
         raise ScenarioError(
-            f"bridge.{key} makes mode {j + 1} critically damped or worse "
-            f"(zeta_{j + 1} = {zeta[j]:.3g}); bridges are lightly damped")
+            f"bridge.{key} makes mode 1 critically damped or worse (zeta_1 = {zeta[0]:.3g}); "
+            "bridges are lightly damped")
+    over = np.flatnonzero(zeta >= 1)
+    if over.size:
+        numbers = ", ".join(str(j + 1) for j in over)
+        modes = f"modes {numbers}" if over.size > 1 else f"mode {numbers}"
+        warnings.warn(f"bridge.{key} makes {modes} critically damped or worse (zeta up to "
+                      f"{zeta[over].max():.3g}): accepted, an overdamped mode responds "
+                      "quasi-statically", MovingForceWarning, stacklevel=2)
     return zeta
 
 

@@ -158,10 +158,14 @@ def format_rows(columns: np.ndarray) -> list[str]:
     return [",".join(row) for row in text]
 
 
-def write_numeric_csv(path, header, table) -> None:
-    """Write a numeric table (N, len(header)) as CSV, atomically (:func:`format_rows`)."""
+def write_numeric_csv(path, header, table, labelled_rows=()) -> None:
+    """Write a numeric table (N, len(header)) as CSV, atomically (:func:`format_rows`), with
+    ``labelled_rows`` (label, values) after the header: rows whose first cell is a word (a
+    metadata row, e.g. the gauges' scales of an influence-line file)."""
     with atomic_output(path) as handle:
         handle.write(",".join(header) + "\n")
+        for label, values in labelled_rows:
+            handle.write(",".join([label, *(repr(float(v)) for v in values)]) + "\n")
         handle.write("\n".join(format_rows(table)) + "\n")
 
 

@@ -57,7 +57,14 @@ import numpy as np
 from scipy import linalg, optimize
 
 from .bridge import DERIVATIVE_ORDER
-from .csv_tables import describe_cell, first_bad_cell, read_header, read_table, write_numeric_csv
+from .csv_tables import (
+    Table,
+    describe_cell,
+    first_bad_cell,
+    read_header,
+    read_table,
+    write_numeric_csv,
+)
 from .errors import MovingForceError, RecordError, ScenarioError
 
 if TYPE_CHECKING:  # only for annotations: scenario.py imports this module
@@ -167,13 +174,36 @@ class InfluenceLines:
             raise ScenarioError(f"influence lines: no line for gauge {missing[0]!r} (they "
                                 f"cover {', '.join(self.names)})")
         columns = [self.names.index(n) for n in names]
+        scale = None if self.scale is None else tuple(self.scale[c] for c in columns)
         return InfluenceLines(self.positions, self.values[:, columns], tuple(names),
-                              self.quantity)
+                              self.quantity, scale)
+
+    def check_scale(self, names, scale) -> None:
+        """Refuse gauges ``names`` read with ``scale`` (one or one per gauge, SI per raw unit)
+        other than the lines were measured with (a relative difference above 1e-9).
+
+        Raises
+        ------
+        ScenarioError
+            Naming the gauge and both scales.
+        """
+        if self.scale is None:
+            return
+        given = np.broadcast_to(np.asarray(scale, dtype=float), (len(names),))
+        for name, value in zip(names, given, strict=True):
+            measured = self.scale[self.names.index(name)]
+            if abs(value - measured) > 1e-9 * abs(measured):
+                raise ScenarioError(
+                    f"influence lines: gauge {name!r} is read with sensors.scale = {value:.6g} "
+                    f"but its line was measured with scale = {measured:.6g}: weigh with the "
+                    "site the lines were measured with, or measure them again with this one")
 
     def save(self, path) -> None:
-        """Write the lines as CSV: column ``position`` (m), then one per gauge (SI per N)."""
-        write_numeric_csv(path, ["position", *self.names], np.column_stack([self.positions,
-                                                                     self.values]))
+        """Write the lines as CSV: column ``position`` (m), then one per gauge (SI per N);
+        with a known ``scale``, a first row ``scale,<one per gauge>`` records it."""
+        labelled = [] if self.scale is None else [("scale", self.scale)]
+        write_numeric_csv(path, ["position", *self.names],
+                          np.column_stack([self.positions, self.values]), labelled)
 
     @classmethod
     def load(cls, path, quantity: str = "bending_moment") -> InfluenceLines:
@@ -193,13 +223,22 @@ class InfluenceLines:
             table = read_table(path, len(header))
         except RecordError as error:
             raise ScenarioError(f"influence lines: {error}") from None
+        scale = None
+        if table.cell(0, 0) == "scale":  # the gauges' scales the lines were measured with
+            scale = table.body[0, 1:]
+            if not np.all(np.isfinite(scale)):
+                raise ScenarioError(f"influence lines: '{path}' line {table.lines[0]}: the "
+                                    "scale row needs a number for every gauge")
+            if table.body.shape[0] < 2:
+                raise ScenarioError(f"influence lines: '{path}' has a scale row but no lines")
+            table = Table(table.body[1:], table.lines[1:], table.text[1:])
         bad = first_bad_cell(table, np.ones(table.body.shape, dtype=bool), empty_allowed=False)
         if bad is not None:
             row, column, text = bad
             raise ScenarioError(f"influence lines: '{path}' line {table.lines[row]}, column "
                                 f"{header[column]!r}: {describe_cell(text)}")
         try:
-            return cls(table.body[:, 0], table.body[:, 1:], tuple(header[1:]), quantity)
+            return cls(table.body[:, 0], table.body[:, 1:], tuple(header[1:]), quantity, scale)
         except ScenarioError as error:
             raise ScenarioError(f"{error} (in '{path}')") from None
 
@@ -411,7 +450,13 @@ def measure_influence_lines(runs, *, spacing: float | None = None, margin: float
     misfit = np.linalg.norm(design @ values - target, axis=0)
     norm = np.linalg.norm(target, axis=0)
     residuals = misfit / np.where(norm > 0, norm, np.nan)
-    lines = InfluenceLines(grid, values, names, quantity)
+    scales = {np.broadcast_to(np.asarray(scenario.sensors.scale, dtype=float),
+                              (len(names),)).tobytes() for scenario, _, _ in checked}
+    if len(scales) > 1:
+        raise MovingForceError("influence lines: the calibration runs read their gauges with "
+                               "different sensors.scale; measure lines from one site")
+    scale = np.broadcast_to(np.asarray(checked[0][0].sensors.scale, dtype=float), (len(names),))
+    lines = InfluenceLines(grid, values, names, quantity, tuple(scale))
     return InfluenceLineFit(lines, lambdas, residuals,
                             "fixed" if regularisation is not None else parameter_choice,
                             int(design.shape[0]))

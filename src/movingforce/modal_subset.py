@@ -126,9 +126,11 @@ def quasi_static_modes(scenario, interval: float):
         return scenario, []
     kept = tuple(int(j) for j in np.flatnonzero(~stiff))
     numbers = ", ".join(str(_mode_number(bridge, j)) for j in np.flatnonzero(stiff))
-    note = (f"mode {numbers} ({', '.join(f'{f:.0f}' for f in frequencies[stiff])} Hz) at or "
-            f"above {STIFF_MODE_FRACTION:g} of the sampling rate ({1 / interval:g} Hz) is "
-            "treated quasi-statically (through the static correction)")
+    several = int(stiff.sum()) > 1
+    note = (f"{'modes' if several else 'mode'} {numbers} "
+            f"({', '.join(f'{f:.0f}' for f in frequencies[stiff])} Hz) at or above "
+            f"{STIFF_MODE_FRACTION:g} of the sampling rate ({1 / interval:g} Hz) "
+            f"{'are' if several else 'is'} carried quasi-statically (the static correction)")
     if isinstance(bridge, ModalSubset):  # keep one level: a subset of the full model's modes
         bridge = ModalSubset(bridge.bridge, tuple(bridge.kept[j] for j in kept))
     else:

@@ -69,7 +69,6 @@ from .finite_elements import (
 from .finite_elements import RIGID as RIGID_SUPPORT
 from .influence_lines import InfluenceLines
 from .road import PROFILES, Road
-from .traffic import TRAFFIC_KINDS, Traffic
 from .schema import (
     BOOLEAN,
     INTEGER,
@@ -91,6 +90,7 @@ from .schema import (
     show,
     validate,
 )
+from .traffic import TRAFFIC_KINDS, Traffic
 from .vehicles import (
     ArticulatedVehicle,
     AxleLayout,
@@ -598,7 +598,11 @@ def _influence_lines(values: dict | None, sensors: Sensors) -> InfluenceLines | 
     if values is None:
         return None
     try:
-        return InfluenceLines.load(values["file"], sensors.quantity)
+        lines = InfluenceLines.load(values["file"], sensors.quantity)
+        shared = [i for i, name in enumerate(sensors.names) if name in lines.names]
+        scale = np.broadcast_to(np.asarray(sensors.scale, dtype=float), (sensors.count,))
+        lines.check_scale([sensors.names[i] for i in shared], scale[shared])
+        return lines
     except ScenarioError as error:
         raise ScenarioError(f"scenario: 'influence_lines.file': "
                             f"{str(error).removeprefix('influence lines: ')}") from None

@@ -173,6 +173,10 @@ class Solution:
         Posterior standard deviation of the forces, N.
     initial_state : (displacement (n,), velocity (n,)), optional
         The beam's modal state at the first sample, when the method estimated it.
+    rebuilt : (N, l), optional
+        The record as the method's own forward model predicts it from the identified forces,
+        for a method that weighs without the bridge model (measured influence lines): its
+        residuals judge it. Default: the bridge model's response to the forces.
     details : dict
         JSON-ready method-specific figures (lambda, likelihood, fit residual, ...).
     """
@@ -184,6 +188,7 @@ class Solution:
     condition_numbers: np.ndarray | None = None
     force_std: np.ndarray | None = None
     initial_state: tuple[np.ndarray, np.ndarray] | None = None
+    rebuilt: np.ndarray | None = None
     details: dict = field(default_factory=dict)
 
 

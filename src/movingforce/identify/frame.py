@@ -287,6 +287,9 @@ def identify_record(
     if screening.dropped:
         details["dropped_gauges"] = dict(screening.dropped)
     positions = np.asarray(scenario.sensors.positions)
+    # the record as the method predicts it: the bridge model's response to the forces, or
+    # the method's own forward model where it weighs without the bridge model
+    predicted = rebuilt if solution.rebuilt is None else solution.rebuilt
     result = Identification(
         method=spec.name,
         time=np.asarray(record.time, dtype=float),
@@ -296,8 +299,8 @@ def identify_record(
         options=settings,
         condition_numbers=condition,
         ill_conditioned=ill,
-        rebuilt=rebuilt,
-        residuals=relative_residuals(measured, rebuilt),
+        rebuilt=predicted,
+        residuals=relative_residuals(measured, predicted),
         lowpass_hz=cutoff,
         lowpass_target=filter_target if cutoff is not None else None,
         on_span=operator.on_span,

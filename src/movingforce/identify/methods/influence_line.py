@@ -7,7 +7,9 @@ influence line measured on the bridge from calibration crossings
 the least-squares fit over every sample with an axle on the lines and every gauge. No bridge
 model enters the weights: the scenario's ``[influence_lines]`` do. A low-pass (``--lowpass``)
 is applied to the record and, so that both sides stay comparable, to the influence-line
-columns too. The forces are the constant weights while each axle is on the span.
+columns too. The forces are the constant weights while each axle is on the span; the
+rebuilt responses (and so the residuals and the verdict) are the lines times the weights.
+The lines must have been measured with the site's gauge scales (InfluenceLines.scale).
 """
 
 from __future__ import annotations
@@ -59,6 +61,7 @@ class InfluenceLineMethod(Method):
         positions = problem.operator.axle_positions  # (N, k), m
         units = lines.at(positions)  # (N, k, l): each axle's unit-weight response per gauge
         units = np.moveaxis(units, 1, 2)  # (N, l, k)
+        lines_alone = units
         target = problem.filtered_responses
         if problem.response_filter is not None:
             shape = units.shape
@@ -90,6 +93,8 @@ class InfluenceLineMethod(Method):
             forces=np.where(problem.on_span, weights, np.nan),
             axle_weights=weights,
             weights_from="least squares against the measured influence lines (Moses)",
+            # judged by its own model: the measured lines times the weights, not the bridge's
+            rebuilt=lines_alone @ weights,
             details={"influence_line_fit_residual": residual,
                      "influence_line_condition_number": condition},
         )

@@ -25,8 +25,12 @@ from ..constant_loads import fit_constant_loads
 from ..observations import modal_observations, noise_variances
 from ..weights import weights_from_forces
 
-KNOT_RATE = 100.0  # knots per second
-LARGEST_PROBLEM = 4e7  # rows x unknowns of the dense design matrix
+KNOT_RATE = 100.0  # knots per second, where the problem's size allows
+LARGEST_PROBLEM = 4e7  # rows x unknowns of the dense design matrix (320 MB)
+LARGEST_WORK = 1e10  # rows x unknowns^2, the SVD's flops (about 20 s on one core)
+#: The coarsest knots: one every half second still weighs an axle (its mean force over a
+#: crossing of seconds) and follows the slow part of its dynamics.
+MIN_KNOT_RATE = 2.0
 
 
 def _knots(on_span: np.ndarray, spacing: int):
@@ -39,6 +43,29 @@ def _knots(on_span: np.ndarray, spacing: int):
         points = np.arange(rows[0], rows[-1], spacing)
         knots.append(np.append(points, rows[-1]))
     return knots
+
+
+def knots_within_budget(on_span: np.ndarray, interval: float, rows: int):
+    """(knots, spacing in samples): every axle's knots at ``KNOT_RATE``, or as much coarser as
+    the dense problem of ``rows`` observations needs to stay within ``LARGEST_PROBLEM`` and
+    ``LARGEST_WORK`` (a long train: tens of axles for tens of seconds). Coarser than
+    ``MIN_KNOT_RATE`` is an IdentificationError naming the sizes."""
+    spacing = max(1, int(round(1.0 / (interval * KNOT_RATE))))
+    axle_samples = int(on_span.sum())
+    axles = on_span.shape[1]
+    # knots ~ axle_samples / spacing + axles: the largest count both budgets allow
+    allowed = min(LARGEST_PROBLEM / rows, np.sqrt(LARGEST_WORK / rows))
+    if allowed > axles:
+        spacing = max(spacing, int(np.ceil(axle_samples / (allowed - axles))))
+    knots = _knots(on_span, spacing)
+    unknowns = sum(kn.size for kn in knots)
+    if unknowns > allowed or spacing * interval > 1.0 / MIN_KNOT_RATE:
+        raise IdentificationError(
+            f"the record is too large for tikhonov ({rows} observations x {axles} axles over "
+            f"{axle_samples * interval:.0f} axle-seconds: knots coarser than "
+            f"{MIN_KNOT_RATE:g} per second would be needed); use method='smoother', whose "
+            "cost is linear in the record's length")
+    return knots, spacing
 
 
 def _hat_basis(knots: np.ndarray, steps: int) -> np.ndarray:
@@ -137,13 +164,9 @@ class TikhonovMethod(Method):
         responses = problem.filtered_responses
         on_span = operator.on_span
         steps, k = on_span.shape
-        spacing = max(1, int(round(1.0 / (problem.interval * KNOT_RATE))))
-        knots = _knots(on_span, spacing)
+        knots, spacing = knots_within_budget(on_span, problem.interval,
+                                             steps * scenario.sensors.count)
         unknowns = sum(kn.size for kn in knots)
-        if steps * scenario.sensors.count * unknowns > LARGEST_PROBLEM:
-            raise IdentificationError(
-                f"the record is too long for tikhonov ({steps} samples x {unknowns} knots); "
-                "use method='smoother', which costs linear time")
         values, state_rows, force_rows, _ = modal_observations(
             scenario.bridge, scenario.sensors.quantities, scenario.sensors.positions, responses,
             noise_variances(responses), operator.influence, operator.direct,
@@ -179,6 +202,7 @@ class TikhonovMethod(Method):
             weights_from=weights_from,
             details={"regularisation_order": order, "parameter_choice": parameter_choice,
                      "lambda": float(lam), "knots": int(unknowns),
+                     "knot_rate": float(1.0 / (spacing * problem.interval)),  # per second
                      "around_static": around_static},
         )
 
