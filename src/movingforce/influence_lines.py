@@ -97,6 +97,10 @@ class InfluenceLines:
     quantity : str
         What the gauges measure (``sensors.quantity``: "bending_moment", "displacement",
         "strain" or "mixed"); influence lines are static, so never a velocity or acceleration.
+    scale : sequence of float, optional
+        The ``sensors.scale`` of every gauge (SI units per raw unit, calibrated gauge factors
+        included) of the records the lines were measured from: lines in SI units weigh a
+        record right only when it is read with the same scales. None: not recorded.
 
     Raises
     ------
@@ -109,6 +113,7 @@ class InfluenceLines:
     values: np.ndarray
     names: tuple[str, ...]
     quantity: str = "bending_moment"
+    scale: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -137,6 +142,12 @@ class InfluenceLines:
         if self.quantity != "mixed" and DERIVATIVE_ORDER.get(self.quantity) != 0:
             raise ScenarioError(f"influence lines: quantity {self.quantity!r} has no static "
                                 "response (use displacement, bending_moment or strain)")
+        if self.scale is not None:
+            scale = np.broadcast_to(np.asarray(self.scale, dtype=float), (len(names),))
+            if not np.all(np.isfinite(scale)) or np.any(scale == 0):
+                raise ScenarioError("influence lines: scale must be finite non-zero numbers, "
+                                    "one per gauge")
+            object.__setattr__(self, "scale", tuple(float(v) for v in scale))
         object.__setattr__(self, "positions", positions)
         object.__setattr__(self, "values", values)
         object.__setattr__(self, "names", names)

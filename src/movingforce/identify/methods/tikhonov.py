@@ -53,10 +53,11 @@ def knots_within_budget(on_span: np.ndarray, interval: float, rows: int):
     spacing = max(1, int(round(1.0 / (interval * KNOT_RATE))))
     axle_samples = int(on_span.sum())
     axles = on_span.shape[1]
-    # knots ~ axle_samples / spacing + axles: the largest count both budgets allow
+    # an axle on the span for s samples has ceil((s - 1) / spacing) + 1 <= s / spacing + 2
+    # knots: the largest count both budgets allow
     allowed = min(LARGEST_PROBLEM / rows, np.sqrt(LARGEST_WORK / rows))
-    if allowed > axles:
-        spacing = max(spacing, int(np.ceil(axle_samples / (allowed - axles))))
+    if allowed > 2 * axles:
+        spacing = max(spacing, int(np.ceil(axle_samples / (allowed - 2 * axles))))
     knots = _knots(on_span, spacing)
     unknowns = sum(kn.size for kn in knots)
     if unknowns > allowed or spacing * interval > 1.0 / MIN_KNOT_RATE:
