@@ -108,13 +108,28 @@ def test_result_shapes_and_masks(name, crossing):
         assert np.all(result.force_std[result.on_span] >= 0)
 
 
-@pytest.mark.parametrize("name", METHODS)
+@pytest.mark.parametrize("name", [m for m in METHODS if m != "influence_line"])
 def test_rebuilt_responses_fit_a_noise_free_record(name, crossing):
     """Oracle: the forward model is the record's model here (prescribed loads, same modes), so
     the responses rebuilt from identified forces must match it to a few tenths of a percent."""
     scenario, sim = crossing
     result = identify(scenario, sim.record, method=name)
     assert result.residuals.max() < 0.01
+
+
+def test_influence_line_is_rebuilt_by_its_own_lines(crossing):
+    """Oracle: the method's model - `influence_line` weighs without the bridge model, so its
+    rebuilt responses are the measured lines times the weights, sum_a W_a I(x_a(t)), and its
+    residuals are those of that prediction (the static lines miss the record's dynamics: a
+    few percent here, where the bridge model would fit to tenths)."""
+    scenario, sim = crossing
+    result = identify(scenario, sim.record, method="influence_line")
+    positions = scenario.vehicle.layout.axle_positions(sim.record.time)
+    expected = np.einsum("tkl,k->tl", scenario.influence_lines.at(positions),
+                         result.axle_weights)
+    np.testing.assert_allclose(result.rebuilt, expected, rtol=1e-12,
+                               atol=1e-12 * np.abs(expected).max())
+    assert 0.005 < result.residuals.max() < 0.05
 
 
 @pytest.mark.parametrize("name", METHODS)

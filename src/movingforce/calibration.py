@@ -799,7 +799,7 @@ def _leave_one_out(calibration: CalibrationInput, names, options) -> list[dict]:
                     row[label] = None
                     continue
                 scenario = scenario_from_dict(with_site(run.run_data, site))
-                record = _rescaled(run, site, calibration.site)
+                record = _rescaled(run, site, calibration.site)[1]
                 result = identify(scenario, record, **options)
                 row[label] = result.axle_weights.tolist()
         row["note"] = note
@@ -826,20 +826,22 @@ def measured_influence_lines(result: Calibration, **options):
     """
     from .influence_lines import measure_influence_lines
 
-    runs = [(run.scenario, _rescaled(run, result.site, result.nominal_site),
-             tuple(float(w) for w in run.axle_weights)) for run in result.runs]
+    runs = [_rescaled(run, result.site, result.nominal_site) + (
+        tuple(float(w) for w in run.axle_weights),) for run in result.runs]
     return measure_influence_lines(runs, **options)
 
 
 def _rescaled(run: Run, site: dict, nominal: dict):
-    """The run's record as the site's ``scale`` would read it (it was read with the
-    nominal one)."""
+    """(scenario, record) of the run as the site's ``scale`` reads it (it was read with the
+    nominal one): the lines measured from them record that scale."""
     from dataclasses import replace
 
     names = run.scenario.sensors.names
     old = np.broadcast_to(np.asarray(nominal["sensors"].get("scale", 1.0), float), (len(names),))
     new = np.broadcast_to(np.asarray(site["sensors"].get("scale", 1.0), float), (len(names),))
-    return replace(run.record, values=run.record.values * (new / old))
+    sensors = replace(run.scenario.sensors, scale=tuple(float(v) for v in new))
+    return (run.scenario.with_changes(sensors=sensors),
+            replace(run.record, values=run.record.values * (new / old)))
 
 
 # --- writing ------------------------------------------------------------------------------------
