@@ -101,9 +101,11 @@ def test_without_detectors_crossings_are_found_from_the_bridge(tmp_path):
 
 
 def test_problem_vehicles_are_reported_and_the_others_processed(fleet, tmp_path):
-    """Oracle: the damage done to the record - a vehicle missed by one detector and one with
-    swapped detectors are reported as such, the two others identified; a speed limit of 18 m/s
-    flags the two faster vehicles (20 and 27 m/s) and weighs neither."""
+    """Oracle: the damage done to the record - a vehicle missed by one detector is reported as
+    such; one with swapped detectors hits them in the order of a vehicle travelling right to
+    left, which the hits alone cannot tell from one, so it is weighed as one and the bridge
+    response rejects it (implausible, near-zero weights); the two others identified. A speed
+    limit of 18 m/s flags the two faster vehicles (20 and 27 m/s) and weighs neither."""
     scenario, sim, _ = fleet
     record = sim.record
     signals = record.axle_signals.copy()
@@ -120,9 +122,12 @@ def test_problem_vehicles_are_reported_and_the_others_processed(fleet, tmp_path)
     rows = process(scenario, path, progress=False)
     qualities = [row["quality"] for row in rows]
     assert any("one detector only" in q for q in qualities)
-    assert any("wrong order" in q for q in qualities)
-    good = [row for row in rows if row["quality"].startswith("residual")]
+    swapped = [row for row in rows if row["direction"] == "right_to_left"]
+    assert len(swapped) == 1 and swapped[0]["verdict"] == "implausible"
+    assert swapped[0]["gross_weight"] < 0.05 * sim.static_axle_weights[5:8].sum()
+    good = [row for row in rows if row["verdict"] == "good"]
     assert len(good) == 2  # the first and the last vehicle are still identified
+    assert all(row["direction"] == "left_to_right" for row in good)
     # an implausible speed is flagged, not used
     slow_limit = fleet_scenario().axle_sensors.__class__(
         positions=(-9.0, -6.0), max_speed=18.0)

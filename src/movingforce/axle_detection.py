@@ -1,8 +1,10 @@
 """Axle detectors on the road: their simulated signals, and vehicles found from real ones.
 
-Two detectors at known positions (paper section 9) give every vehicle's speed (their distance
-over the time between matching hits), its axle spacings (speed times the time between axles
-at one detector) and the time its first axle is over the left support.
+Two detectors at known positions p1 < p2 (paper section 9) give every vehicle's direction
+(the detector it reaches first: p1 for left to right, p2 for right to left), its speed (their
+distance over the time between matching hits), its axle spacings (speed times the time between
+axles at one detector) and the time its first axle is over the support it enters over (the
+left one, or the right end).
 
 Detection is robust to noise (threshold at many robust standard deviations), baseline drift
 (a running block median is removed) and double hits (peaks closer than a tyre bounce merge);
@@ -15,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .vehicles import DIRECTIONS, AxleLayout
 
 #: Peaks closer than this distance (m) at the fastest plausible speed are one hit.
 DOUBLE_HIT_DISTANCE = 1.0
@@ -40,11 +44,11 @@ def simulate_signals(axle_sensors, layouts, weights, time, seed: int = 0) -> np.
     heights = []
     for layout, axle_weights in zip(layouts, weights, strict=True):
         width = axle_sensors.contact_length / layout.speed
-        for offset, weight in zip(layout.offsets, axle_weights, strict=True):
+        at = np.column_stack([layout.times_at(x) for x in axle_sensors.positions])  # (k, 2)
+        for hits, weight in zip(at, axle_weights, strict=True):
             height = VOLTS_PER_NEWTON * abs(weight)
             heights.append(height)
-            for s, x in enumerate(axle_sensors.positions):
-                hit = layout.entry_time + (x + offset) / layout.speed
+            for s, hit in enumerate(hits):
                 phase = (time - hit) / width
                 inside = np.abs(phase) < 0.5
                 signals[inside, s] += height * np.cos(np.pi * phase[inside]) ** 2
@@ -118,10 +122,11 @@ class DetectedVehicle:
     speed_std: float = float("nan")
     axle_offsets: tuple[float, ...] = ()  # m behind the first axle
     offsets_std: tuple[float, ...] = ()
-    entry_time: float = float("nan")  # s, first axle over the left support
+    entry_time: float = float("nan")  # s, first axle over the support it enters over
     entry_std: float = float("nan")
-    first_hit: float = float("nan")  # s, first detector, for ordering
+    first_hit: float = float("nan")  # s, first detector it reached, for ordering
     problems: list[str] = field(default_factory=list)
+    direction: str | None = DIRECTIONS[0]  # None: not known (hits seen by one detector only)
 
     @property
     def axles(self) -> int:
@@ -135,11 +140,30 @@ class DetectedVehicle:
     def axle_spacings(self) -> tuple[float, ...]:
         return tuple(np.diff(self.axle_offsets))
 
+    def layout(self, bridge_length: float) -> AxleLayout:
+        """Its axle layout on a bridge of total length ``bridge_length`` (m)."""
+        return AxleLayout(self.speed, self.axle_offsets, self.entry_time, self.direction,
+                          bridge_length if self.direction != DIRECTIONS[0] else None)
 
-def _vehicle_from_pairs(index, pairs, first, second, axle_sensors) -> DetectedVehicle:
-    """Speed, spacings, entry time (and deviations) from matched hit pairs of one vehicle."""
-    t1, s1 = first.times[[p[0] for p in pairs]], first.stds[[p[0] for p in pairs]]
-    t2, s2 = second.times[[p[1] for p in pairs]], second.stds[[p[1] for p in pairs]]
+    @classmethod
+    def from_layout(cls, index: int, layout: AxleLayout) -> DetectedVehicle:
+        """A vehicle of known kinematics (no uncertainty) from its axle layout."""
+        return cls(index, float(layout.speed), 0.0, tuple(map(float, layout.axle_offsets)),
+                   (0.0,) * layout.axles, float(layout.entry_time), 0.0,
+                   float(layout.entry_time), direction=layout.direction)
+
+
+def _vehicle_from_pairs(index, pairs, lead, trail, axle_sensors, direction=DIRECTIONS[0],
+                        bridge_length=None) -> DetectedVehicle:
+    """Speed, spacings, entry time (and deviations) from matched hit pairs of one vehicle.
+
+    ``lead`` holds the hits of the detector the vehicle reaches first (the first detector
+    left to right, the second right to left), ``trail`` the other's; each pair indexes
+    both. The entry time is over the support it enters over: the left one left to right,
+    the right end (``bridge_length``, m, needed) right to left.
+    """
+    t1, s1 = lead.times[[p[0] for p in pairs]], lead.stds[[p[0] for p in pairs]]
+    t2, s2 = trail.times[[p[1] for p in pairs]], trail.stds[[p[1] for p in pairs]]
     distance = axle_sensors.spacing
     transit = t2 - t1
     transit_std = np.hypot(s1, s2)
@@ -157,14 +181,23 @@ def _vehicle_from_pairs(index, pairs, first, second, axle_sensors) -> DetectedVe
     offsets = speed * lag
     offsets_std = np.sqrt((speed * lag_std) ** 2 + (lag * speed_std) ** 2)
     offsets_std[0] = 0.0
-    entries = 0.5 * ((t1[0] - axle_sensors.positions[0] / speed)
-                     + (t2[0] - axle_sensors.positions[1] / speed))
-    mean_position = 0.5 * sum(axle_sensors.positions)
+    problems = []
+    if direction == DIRECTIONS[0]:
+        # the detectors' distances past the entry support, in the order they are reached
+        reached = axle_sensors.positions
+    elif bridge_length is not None:
+        reached = (bridge_length - axle_sensors.positions[1],
+                   bridge_length - axle_sensors.positions[0])
+    else:
+        reached = (np.nan, np.nan)
+        problems.append("travelling right to left: its entry time needs the bridge's length")
+    entries = 0.5 * ((t1[0] - reached[0] / speed) + (t2[0] - reached[1] / speed))
+    mean_position = 0.5 * sum(reached)
     entry_std = float(np.hypot(0.5 * np.hypot(s1[0], s2[0]),
                                abs(mean_position) / speed**2 * speed_std))
     vehicle = DetectedVehicle(index, float(speed), float(speed_std), tuple(map(float, offsets)),
                               tuple(map(float, offsets_std)), float(entries), entry_std,
-                              float(t1[0]))
+                              float(t1[0]), problems, direction)
     if transit.size > 1 and np.std(transit) > 5 * np.sqrt(np.mean(transit_std**2)) + \
             0.02 * mean_transit:
         vehicle.problems.append(
@@ -176,33 +209,33 @@ def _vehicle_from_pairs(index, pairs, first, second, axle_sensors) -> DetectedVe
     return vehicle
 
 
-def _typical_transit(first: Hits, second: Hits, shortest: float, longest: float) -> float:
-    """Median lag from a first-detector hit to the next second-detector hit (s)."""
+def _lags(starts, ends, shortest: float, longest: float) -> list[float]:
+    """Lag from each hit time in ``starts`` to the next time in ``ends`` at least half the
+    shortest transit later and at most the longest (s); hits with none are left out."""
     lags = []
-    for t in first.times:
-        later = second.times[(second.times >= t + 0.5 * shortest) & (second.times <= t + longest)]
+    for t in starts:
+        later = ends[(ends >= t + 0.5 * shortest) & (ends <= t + longest)]
         if later.size:
             lags.append(later[0] - t)
+    return lags
+
+
+def _typical_transit(first: Hits, second: Hits, shortest: float, longest: float) -> float:
+    """Median lag from a first-detector hit to the next second-detector hit (s)."""
+    lags = _lags(first.times, second.times, shortest, longest)
     return float(np.median(lags)) if lags else longest
 
 
-def find_vehicles(first: Hits, second: Hits, axle_sensors) -> list[DetectedVehicle]:
-    """Group the two detectors' hits into vehicles.
+def _quiet(axle_sensors, transit: float) -> float:
+    """The gap (s) that ends an event: a vehicle's longest gap at half the typical speed (the
+    detectors' distance over the typical ``transit``, s)."""
+    typical_speed = axle_sensors.spacing / transit
+    return max(axle_sensors.max_axle_spacing, axle_sensors.spacing) / (0.5 * typical_speed)
 
-    Hits of both detectors are swept in time order into events, an event ending where the next
-    hit comes later than a vehicle's longest gap at half the typical speed. Inside an event the
-    i-th hit of the first detector pairs with the i-th of the second; the pairs split into
-    vehicles where the distance between axles (speed x time) exceeds ``max_axle_spacing`` or
-    the speed changes by more than 3% (and five standard deviations). An
-    event whose detectors disagree (a hit seen by one only, or the second detector hit first)
-    is reported as a vehicle with that problem: nothing is silently dropped.
-    """
-    distance = axle_sensors.spacing
-    shortest = distance / axle_sensors.max_speed
-    longest = distance / axle_sensors.min_speed
-    transit = _typical_transit(first, second, shortest, longest)
-    typical_speed = distance / transit
-    quiet = max(axle_sensors.max_axle_spacing, distance) / (0.5 * typical_speed)
+
+def _events(first: Hits, second: Hits, quiet: float) -> list[list[tuple]]:
+    """Hits of both detectors, (time, detector 0/1, index), in time order, cut into events
+    where the next hit comes more than ``quiet`` s after the last."""
     labelled = sorted([(t, 0, i) for i, t in enumerate(first.times)]
                       + [(t, 1, i) for i, t in enumerate(second.times)])
     events, current = [], []
@@ -213,46 +246,123 @@ def find_vehicles(first: Hits, second: Hits, axle_sensors) -> list[DetectedVehic
         current.append(hit)
     if current:
         events.append(current)
+    return events
+
+
+def _split_mixed(events, first: Hits, second: Hits) -> list[list[tuple]]:
+    """Events whose pairs run both ways (as many hits at both detectors, some axles reaching
+    the first one first, some the second) cut where vehicles in opposite directions follow
+    each other: swept in time order, a hit opens an axle at the detector its vehicle reaches
+    first and closes one at the other; a hit that finds nothing open to close starts a
+    vehicle the other way."""
+    out = []
+    for event in events:
+        ones = [i for _, d, i in event if d == 0]
+        twos = [i for _, d, i in event if d == 1]
+        orders = {bool(second.times[j] < first.times[i])
+                  for i, j in zip(ones, twos, strict=True)} if len(ones) == len(twos) else ()
+        if len(orders) < 2:
+            out.append(event)
+            continue
+        current, lead, open_ = [], None, 0
+        for hit in event:
+            if lead is None or (open_ == 0 and hit[1] != lead):
+                if current:
+                    out.append(current)
+                current, lead, open_ = [], hit[1], 0
+            current.append(hit)
+            open_ += 1 if hit[1] == lead else -1
+        out.append(current)
+    return out
+
+
+def _leftward(event, first: Hits, second: Hits) -> bool:
+    """True when every axle of an event reached the second detector first (as many hits at
+    both, the i-th of one paired with the i-th of the other): a vehicle right to left."""
+    ones = [i for _, d, i in event if d == 0]
+    twos = [i for _, d, i in event if d == 1]
+    return (len(ones) == len(twos) and bool(ones)
+            and all(second.times[j] < first.times[i] for i, j in zip(ones, twos, strict=True)))
+
+
+def find_vehicles(first: Hits, second: Hits, axle_sensors,
+                  bridge_length: float | None = None) -> list[DetectedVehicle]:
+    """Group the two detectors' hits into vehicles, each with its direction of travel.
+
+    Hits of both detectors are swept in time order into events, an event ending where the next
+    hit comes later than a vehicle's longest gap at half the typical speed. Inside an event the
+    i-th hit of the first detector pairs with the i-th of the second; when every pair reached
+    the second detector (the larger position) first the event travels right to left, else
+    left to right (an event with pairs both ways is first cut where vehicles in opposite
+    directions follow each other, :func:`_split_mixed`). The pairs split into vehicles where
+    the distance between axles (speed x time) exceeds ``max_axle_spacing`` or the speed
+    changes by more than 3% (and five standard deviations). The typical speed is the median
+    transit from the first detector to the second; when some events travel right to left it
+    is taken again from each event's own direction and the events are cut again. An event
+    whose detectors disagree (a hit seen by one only) is reported as a vehicle with that
+    problem: nothing is silently dropped.
+
+    ``bridge_length`` (m, the bridge's total length) places the entry time of a vehicle
+    travelling right to left (over the right end); without it such a vehicle is reported
+    with that problem.
+    """
+    distance = axle_sensors.spacing
+    shortest = distance / axle_sensors.max_speed
+    longest = distance / axle_sensors.min_speed
+    transit = _typical_transit(first, second, shortest, longest)
+    events = _split_mixed(_events(first, second, _quiet(axle_sensors, transit)), first, second)
+    if any(_leftward(event, first, second) for event in events):
+        # right_to_left vehicles: their transits run from the second detector to the first
+        lags = []
+        for event in events:
+            leftward = _leftward(event, first, second)
+            lead, trail = (second, first) if leftward else (first, second)
+            starts = lead.times[[i for _, d, i in event if d == (1 if leftward else 0)]]
+            lags += _lags(starts, trail.times, shortest, longest)
+        if lags:
+            events = _split_mixed(_events(first, second,
+                                          _quiet(axle_sensors, float(np.median(lags)))),
+                                  first, second)
     vehicles: list[DetectedVehicle] = []
     for event in events:
         ones = [i for _, d, i in event if d == 0]
         twos = [i for _, d, i in event if d == 1]
         start = event[0][0]
         if len(ones) != len(twos) or not ones:
-            vehicle = DetectedVehicle(len(vehicles), first_hit=float(start))
+            # which way it went cannot be told from unpaired hits
+            vehicle = DetectedVehicle(len(vehicles), first_hit=float(start), direction=None)
             vehicle.problems.append(
                 f"vehicle near {start:.3f} s seen by one detector only for some axles "
                 f"({len(ones)} hits at {axle_sensors.names[0]}, {len(twos)} at "
                 f"{axle_sensors.names[1]})")
             vehicles.append(vehicle)
             continue
-        pairs = list(zip(ones, twos, strict=True))
-        if all(second.times[j] < first.times[i] for i, j in pairs):
-            vehicle = DetectedVehicle(len(vehicles), first_hit=float(start))
-            vehicle.problems.append(
-                f"vehicle near {start:.3f} s reached {axle_sensors.names[1]} before "
-                f"{axle_sensors.names[0]}: hits in the wrong order (travel direction, or "
-                "axle_sensors.positions/names swapped)")
-            vehicles.append(vehicle)
-            continue
-        def pair_speed(pair):
-            transit = max(second.times[pair[1]] - first.times[pair[0]], 1e-9)
-            spread = np.hypot(first.stds[pair[0]], second.stds[pair[1]]) / transit
+        if _leftward(event, first, second):
+            direction, lead, trail = DIRECTIONS[1], second, first
+            pairs = list(zip(twos, ones, strict=True))
+        else:
+            direction, lead, trail = DIRECTIONS[0], first, second
+            pairs = list(zip(ones, twos, strict=True))
+
+        def pair_speed(pair, lead=lead, trail=trail):
+            transit = max(trail.times[pair[1]] - lead.times[pair[0]], 1e-9)
+            spread = np.hypot(lead.stds[pair[0]], trail.stds[pair[1]]) / transit
             return distance / transit, spread
 
         group = [pairs[0]]
         for pair in pairs[1:]:
             speed, spread = pair_speed(pair)
             group_speed = np.mean([pair_speed(p)[0] for p in group])
-            gap = (first.times[pair[0]] - first.times[group[-1][0]]) * speed
+            gap = (lead.times[pair[0]] - lead.times[group[-1][0]]) * speed
             # axles of one vehicle share its speed; a vehicle close behind rarely does
             other_speed = abs(speed / group_speed - 1) > max(0.03, 5 * spread)
             if gap > axle_sensors.max_axle_spacing or other_speed:
-                vehicles.append(_vehicle_from_pairs(len(vehicles), group, first, second,
-                                                    axle_sensors))
+                vehicles.append(_vehicle_from_pairs(len(vehicles), group, lead, trail,
+                                                    axle_sensors, direction, bridge_length))
                 group = []
             group.append(pair)
-        vehicles.append(_vehicle_from_pairs(len(vehicles), group, first, second, axle_sensors))
+        vehicles.append(_vehicle_from_pairs(len(vehicles), group, lead, trail, axle_sensors,
+                                            direction, bridge_length))
     vehicles.sort(key=lambda v: v.first_hit)
     for index, vehicle in enumerate(vehicles):
         vehicle.index = index

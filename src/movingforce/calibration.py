@@ -8,7 +8,8 @@ and the runs of trucks of known static axle weights::
     # parameters = [...]        # what to fit (default: what the runs can determine)
     # lowpass = 2.5             # Hz, the quasi-static band (default: half the nominal f1)
     [[calibration.runs]]
-    scenario = "run1.toml"      # the run's vehicle layout: speed, axle_offsets, entry_time
+    scenario = "run1.toml"      # the run's vehicle layout: speed, axle_offsets, entry_time,
+                                # direction (runs of both directions may be mixed)
     record = "run1.csv"
     axle_weights = [90252.0, 90252.0]   # N
 
@@ -68,7 +69,7 @@ from .files import (
     with_site,
 )
 from .filtering import lowpass_filter
-from .scenario import Scenario, scenario_from_dict
+from .scenario import LAYOUT_KEYS, Scenario, scenario_from_dict
 from .schema import NUMBER, NUMBERS, POSITIVE, STRING, STRINGS, TABLE, TABLES, Key, Table, validate
 
 #: The weighted, column-normalised Jacobian's largest condition number for parameters to be
@@ -359,8 +360,7 @@ def truck_response(site: dict, run: Run) -> np.ndarray:
     forced = []
     for vehicle in vehicles:
         count = len(vehicle["axle_offsets"])
-        forced.append({"speed": vehicle["speed"], "axle_offsets": vehicle["axle_offsets"],
-                       "entry_time": vehicle.get("entry_time", 0.0), "model": "forces",
+        forced.append({**{k: vehicle[k] for k in LAYOUT_KEYS if k in vehicle}, "model": "forces",
                        "axle_weights": [next(weights) for _ in range(count)]})
     time = run.record.time
     data = with_site({"vehicles": forced}, site)

@@ -541,7 +541,8 @@ def cmd_process(args) -> int:
             when = row["entry_time"]
             when = f"{when:8.3f} s" if isinstance(when, float) else str(when)
             print(f"{row['vehicle']:>4}  t={when}  v={row['speed']:6.2f} m/s"
-                  f"  {row['axles']} axles  {gross}  {row['quality']}")
+                  f" {row['direction'] or '?':<13}  {row['axles']} axles  {gross}"
+                  f"  {row['quality']}")
     if failed:
         first = failed[0]
         raise MovingForceError(f"{len(failed)} of {records} records could not be processed "

@@ -1,7 +1,9 @@
 """Exact responses of the beam to constant loads crossing at constant speed.
 
 Each mode j of the beam is a damped oscillator driven by ``2 P / (mu L) sin(j pi c tau / L)``
-while a load is on the span (tau = time since it entered) and free afterwards. Its exact
+while a load is on the span (tau = time since it entered) and free afterwards; a load crossing
+right to left, at ``x = L - c tau``, drives it by ``sin(j pi (L - c tau) / L) = (-1)^(j+1)
+sin(j pi c tau / L)``. Its exact
 solution from rest is the damped form given by Fryba (1972); with zero damping the sum over modes
 is the paper's eq. 9 (deflection) and eq. 14 (moment), with the exact factor 2 L^3 / (pi^4 EI).
 Loads superpose. These are the test oracles of the simulator and a public API in their own right.
@@ -84,9 +86,14 @@ def modal_response(beam: Beam, layout: AxleLayout, axle_loads, time):
     tuple of three (N, n) arrays: V (m), dV/dt (m/s), d2V/dt2 (m/s^2).
     """
     beam = _sine_beam(beam)
+    if layout.leftward and abs(layout.bridge_length - beam.span) > 1e-9 * beam.span:
+        raise ScenarioError(f"closed_form: the layout enters over the right end of a "
+                            f"{layout.bridge_length:g} m bridge, the beam is {beam.span:g} m")
     time = np.asarray(time, dtype=float)
     loads = np.broadcast_to(np.asarray(axle_loads, dtype=float), (layout.axles,))
     duration = beam.span / layout.speed
+    # right to left, sin(j pi (L - c tau) / L) = (-1)^(j+1) sin(j pi c tau / L) (j from 1)
+    signs = (-1.0) ** np.arange(beam.modes) if layout.leftward else np.ones(beam.modes)
     result = [np.zeros((time.size, beam.modes)) for _ in range(3)]
     for entry, load in zip(layout.entry_times(), loads, strict=True):
         tau = time - entry
@@ -95,7 +102,7 @@ def modal_response(beam: Beam, layout: AxleLayout, axle_loads, time):
                 beam.angular_frequencies[j],
                 beam.damping_ratios[j],
                 beam.wavenumbers[j] * layout.speed,
-                beam.modal_force_factor * load,
+                signs[j] * beam.modal_force_factor * load,
                 tau,
                 duration,
             )

@@ -5,7 +5,8 @@ from a model (OBrien, Quilligan and Karoumi, "Calculating an influence line from
 measurements", Proc. ICE Bridge Engineering 159, 2006; the matrix form of Moses' algorithm).
 A crossing of a truck with static axle weights W_a records, at every gauge,
 
-    r(t_j) = sum_a W_a I(x_a(t_j)),    x_a(t) = v (t - entry_time) - offset_a,
+    r(t_j) = sum_a W_a I(x_a(t_j)),    x_a(t) = v (t - entry_time) - offset_a
+                                        (right to left: L - v (t - entry_time) + offset_a),
 
 with I the gauge's response to a unit force at x (its influence line). On a grid of positions
 p_0 < ... < p_{M-1} (uniform spacing h, with nodes on both end supports) I is taken piecewise
@@ -21,12 +22,15 @@ of the L-curve (its point nearest the origin, both log axes scaled to [0, 1]), f
 generalised symmetric eigendecomposition of (A^T A, A^T A + s D^T D) shared by every gauge
 and every trial lambda.
 
-Before and beyond the bridge. A load not yet on the deck does not load it, so the lines are
-zero for x < 0 (the record of a bridge at rest before the truck). The grid runs from the left
-support to ``L + margin`` (by default margin = the longest vehicle of the runs, so that the
-whole crossing is covered: the first axle is that far beyond the bridge when the last one
-leaves it); only samples with an axle on the bridge are used. ``beyond_supports="free"`` (the
-default) fits the node values on the supports and beyond the right one too: a measured line
+Before and beyond the bridge. A load not yet on the deck does not load it, so an axle on its
+approach contributes nothing (the record of a bridge at rest before the truck). The grid runs
+from the left support to ``L + margin`` (by default margin = the longest vehicle of the runs, so
+that the whole crossing is covered: the first axle is that far beyond the bridge when the last
+one leaves it), and from ``-margin`` when runs travel right to left (their first axle leaves
+over the left support); only samples with an axle on the bridge are used, and each axle only
+once it has passed the support it enters over, so runs of both directions share one line.
+``beyond_supports="free"`` (the default) fits the node values on the supports and beyond the
+exit support too: a measured line
 then keeps what the crossings show - the free vibration a fast truck leaves behind, an approach
 slab, a flexible support, a small error in the entry time - and at the speed of the
 calibration runs it reproduces their records, dynamics included (for constant loads the
@@ -41,7 +45,8 @@ A calibration file (the format of the ``calibrate`` and ``influence-lines`` comm
     [calibration]
     site = "site.toml"                    # bridge and sensors (paths relative to this file)
     [[calibration.runs]]
-    scenario = "run1.toml"                # the vehicle layout: speed, axle_offsets, entry_time
+    scenario = "run1.toml"                # the vehicle layout: speed, axle_offsets, entry_time,
+                                          # direction
     record = "run1.csv"
     axle_weights = [90252.0, 90252.0]     # static weights, N, one per axle
 """
@@ -232,18 +237,25 @@ class InfluenceLineFit:
                 "residuals": dict(zip(names, map(float, self.residuals), strict=True))}
 
 
-def _grid(length: float, spacing: float, margin: float) -> np.ndarray:
-    """Uniform grid from the left support to ``margin`` m beyond the right one, with nodes on
-    both end supports."""
+def _grid(length: float, spacing: float, margin: float, before: float = 0.0) -> np.ndarray:
+    """Uniform grid from ``before`` m before the left support to ``margin`` m beyond the right
+    one, with nodes on both end supports."""
     intervals = max(1, math.ceil(length / spacing - 1e-9))
     h = length / intervals
     extra = math.ceil(margin / h - 1e-9) if margin > 0 else 0
-    count = intervals + 1 + extra
+    ahead = math.ceil(before / h - 1e-9) if before > 0 else 0
+    count = intervals + 1 + extra + ahead
     if count > MAX_POSITIONS:
         raise MovingForceError(f"influence lines: {count} grid positions (spacing {h:.3g} m, "
                                f"margin {margin:.3g} m) are more than {MAX_POSITIONS}; give a "
                                "larger spacing")
-    return h * np.arange(intervals + extra + 1)
+    return h * np.arange(-ahead, intervals + extra + 1)
+
+
+def entered(layouts, time) -> np.ndarray:
+    """(N, k) True where an axle has passed the support its vehicle enters over (it is on the
+    bridge or has left it), for the vehicles' axle layouts at the record times (s)."""
+    return np.concatenate([layout.travelled(time) >= 0 for layout in layouts], axis=1)
 
 
 def spread_onto_grid(positions: np.ndarray, axle_positions: np.ndarray,
@@ -254,7 +266,7 @@ def spread_onto_grid(positions: np.ndarray, axle_positions: np.ndarray,
     Parameters
     ----------
     positions : (M,) uniform grid, m.
-    axle_positions : (N, k) axle positions, m.
+    axle_positions : (N, k) axle positions, m (NaN: an axle that loads nothing).
     weights : (k,) axle weights, N (1 for unit columns).
     """
     h = positions[1] - positions[0]
@@ -262,7 +274,7 @@ def spread_onto_grid(positions: np.ndarray, axle_positions: np.ndarray,
     design = np.zeros((steps, positions.size))
     s = (axle_positions - positions[0]) / h
     inside = (s >= 0) & (s <= positions.size - 1)
-    index = np.clip(np.floor(s).astype(np.int64), 0, positions.size - 2)
+    index = np.clip(np.floor(np.where(inside, s, 0.0)).astype(np.int64), 0, positions.size - 2)
     fraction = s - index
     rows = np.broadcast_to(np.arange(steps)[:, None], s.shape)
     w = np.broadcast_to(np.asarray(weights, dtype=float), s.shape)
@@ -344,12 +356,14 @@ def measure_influence_lines(runs, *, spacing: float | None = None, margin: float
     spacing : float, optional
         Grid spacing, m (default: bridge length / 200). The grid has nodes on both ends.
     margin : float, optional
-        Extent of the grid beyond the right support, m (default: the longest vehicle of the
+        Extent of the grid beyond the exit support, m (default: the longest vehicle of the
         runs, first to last axle: how far the first axle travels beyond the bridge while the
-        last one is still on it). The lines are zero before the bridge (x < 0).
+        last one is still on it): beyond the right support for runs left to right, beyond the
+        left one (x < 0) too when runs travel right to left. An axle on its approach loads
+        nothing.
     beyond_supports : {"free", "zero"}
-        Fit the lines on the end supports and beyond the right one too, or hold them at zero
-        there (rigid end supports, quasi-static crossings); see the module docstring.
+        Fit the lines on the end supports and beyond the exit support too, or hold them at
+        zero there (rigid end supports, quasi-static crossings); see the module docstring.
     parameter_choice : {"gcv", "lcurve"}
         How lambda is chosen for each gauge (ignored when ``regularisation`` is given).
     regularisation : float, optional
@@ -388,12 +402,15 @@ def measure_influence_lines(runs, *, spacing: float | None = None, margin: float
     if not (math.isfinite(margin) and margin >= 0):
         raise MovingForceError(f"influence lines: margin must be a length >= 0 (m), got "
                                f"{margin!r}")
-    grid = _grid(length, spacing, margin)
+    leftward = any(v.layout.leftward for scenario, _, _ in checked for v in scenario.vehicles)
+    grid = _grid(length, spacing, margin, margin if leftward else 0.0)
     designs, targets = [], []
     for scenario, record, weights in checked:
         time = np.asarray(record.time, dtype=float)
         x = np.concatenate([v.layout.axle_positions(time) for v in scenario.vehicles], axis=1)
         rows = ((x >= 0) & (x <= length)).any(axis=1)
+        if leftward:  # an axle on its approach (beyond its entry support) loads nothing
+            x = np.where(entered([v.layout for v in scenario.vehicles], time), x, np.nan)
         designs.append(spread_onto_grid(grid, x[rows], weights))
         targets.append(np.asarray(record.values, dtype=float)[rows])
     design, target = np.concatenate(designs), np.concatenate(targets)

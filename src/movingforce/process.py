@@ -4,19 +4,21 @@ Two streaming passes over a record (CSV, Parquet or HDF5, see recordio), so memo
 by a chunk plus one window, whatever the record's length and however many vehicles chain on
 the span:
 
-1. find the vehicles: from the axle detectors (speed, axle spacings, entry time and their
-   uncertainties, see axle_detection) or, without detectors, from the bridge response alone by
-   a matched filter with the scenario's vehicle (its speed and axle offsets);
+1. find the vehicles: from the axle detectors (direction of travel, speed, axle spacings, entry
+   time and their uncertainties, see axle_detection) or, without detectors, from the bridge
+   response alone by a matched filter with the scenario's vehicle (its speed, axle offsets and
+   direction);
 2. cut the record into windows (:func:`windows`): vehicles sharing the span are identified
    together, a chain of them in overlapping windows of at most ``WINDOW_CROSSINGS``
    crossings, each vehicle reported from the window holding its whole crossing.
 
-One row per vehicle: entry time, speed, axles, spacings, axle weights, gross weight, the
-largest dynamic factor (identified force over identified static weight), a verdict column (one
-word of quality.quality_label: good, fair, poor, suspect, implausible; "failed" for a vehicle
-not identified) and a quality column (the rebuilt-response residual, the checks' findings -
-gauges left out, gain outliers, implausible weights - and every problem found; a vehicle that
-cannot be identified keeps its row with the reason).
+One row per vehicle: direction, entry time (over the support it enters over), speed, axles,
+spacings, axle weights, gross weight, the largest dynamic factor (identified force over
+identified static weight), a verdict column (one word of quality.quality_label: good, fair,
+poor, suspect, implausible; "failed" for a vehicle not identified) and a quality column (the
+rebuilt-response residual, the checks' findings - gauges left out, gain outliers, implausible
+weights - and every problem found; a vehicle that cannot be identified keeps its row with the
+reason).
 
 Many records are sorted by time and consecutive files joined: each record is processed with
 the edges of its neighbours (:class:`RecordJob`), so records are independent jobs, run in
@@ -49,7 +51,6 @@ from .identify.windows import SETTLE_TIME, WINDOW_AFTER, WINDOW_BEFORE, Window, 
 from .measure import Record
 from .quality import findings, quality_label
 from .scenario import Scenario, VehicleSpec
-from .vehicles import AxleLayout
 
 CHUNK_SAMPLES = 60_000
 
@@ -60,7 +61,8 @@ def _disable(progress):
 
 OVERLAP = 4.0  # s of record shared by consecutive chunks when searching for vehicles
 
-VEHICLE_COLUMNS = ("record", "vehicle", "entry_time", "entry_time_std", "speed", "speed_std",
+VEHICLE_COLUMNS = ("record", "vehicle", "direction", "entry_time", "entry_time_std", "speed",
+                   "speed_std",
                    "axles", "axle_spacings", "axle_spacings_std", "axle_weights",
                    "axle_weights_std", "axle_groups", "group_weights", "gross_weight",
                    "max_dynamic_factor", "verdict", "quality")
@@ -306,7 +308,7 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
             vehicles.append(DetectedVehicle(
                 index, float(layout.speed), 0.0, tuple(layout.axle_offsets),
                 (0.0,) * layout.axles, float(entry), float(stream.interval or 0.0),
-                float(entry)))
+                float(entry), direction=layout.direction))
     return vehicles, float(start), float(end)
 
 
@@ -326,10 +328,11 @@ def refine_entry_times(scenario: Scenario, window: Window, time, values) -> None
 
     interval = float(time[1] - time[0])
     record = Record(time, values, scenario.sensors.names, scenario.sensors.quantity)
+    length = scenario.bridge.span
 
     def misfit(vehicle, entry):
-        layouts = [AxleLayout(v.speed, v.axle_offsets, entry if v is vehicle else v.entry_time)
-                   for v in window.vehicles]
+        layouts = [replace(v.layout(length), entry_time=entry) if v is vehicle
+                   else v.layout(length) for v in window.vehicles]
         local = scenario.with_changes(vehicles=tuple(VehicleSpec(x) for x in layouts))
         try:
             return identify(local, record, method="static",
@@ -362,7 +365,7 @@ def _identify_window(scenario: Scenario, window: Window, time, values, settings:
 def _identify_cut(scenario: Scenario, window: Window, time, values, settings: dict):
     if scenario.axle_sensors is None:
         refine_entry_times(scenario, window, time, values)
-    layouts = [AxleLayout(v.speed, v.axle_offsets, v.entry_time) for v in window.vehicles]
+    layouts = [v.layout(scenario.bridge.span) for v in window.vehicles]
     local = scenario.with_changes(vehicles=tuple(VehicleSpec(layout) for layout in layouts))
     record = Record(time, values, scenario.sensors.names, scenario.sensors.quantity)
     options = dict(settings["options"])
@@ -544,7 +547,7 @@ def process_record(scenario: Scenario, job: RecordJob, settings: dict, *, forces
         high = np.inf
     if scenario.axle_sensors is not None:
         first, second, start, end = _stream_hits(stream, progress)
-        vehicles = find_vehicles(first, second, scenario.axle_sensors)
+        vehicles = find_vehicles(first, second, scenario.axle_sensors, scenario.bridge.span)
     else:
         vehicles, start, end = _matched_filter(stream, progress)
     own = [v for v in vehicles if low <= _entry_key(v) < high]
@@ -735,7 +738,7 @@ class _Resume:
     version or the new one.
     """
 
-    VERSION = 2  # 2: rows have a verdict column
+    VERSION = 3  # 2: rows have a verdict column; 3: and a direction column
 
     def __init__(self, output: Path, settings: str):
         self.output = output
@@ -868,6 +871,7 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
     row = {
         "record": label,
         "vehicle": vehicle.index + 1 if number is None else number,
+        "direction": vehicle.direction,
         "entry_time": (clock.stamp(entry) if np.isfinite(entry) else None) if clock else entry,
         "entry_time_std": vehicle.entry_std,
         "speed": vehicle.speed, "speed_std": vehicle.speed_std,

@@ -2,7 +2,11 @@
 
 The profile r(x) is measured positive downward, the sense of the deck deflection and of the
 paper's r_i (eq. 20: a dip, r > 0, unloads the axle). It is fixed to the road, so every axle of a
-vehicle meets the same profile, one after another.
+vehicle meets the same profile, one after another. Its coordinate is the distance s driven past
+the support a vehicle enters over (negative on the approach): the bridge's x for vehicles
+travelling left to right, ``L - x`` for those travelling right to left, so each direction (its
+own lane) drives the seed's profile the same way - the right_to_left lane is the mirror image
+of the left_to_right one, ``r(L - x)``.
 """
 
 from __future__ import annotations
@@ -34,7 +38,8 @@ class Road:
     seed : int
         Seed of the random phases: one seed, one road.
     approach_length : float, optional
-        Road before the left support (m) that the vehicle drives before reaching the bridge, so
+        Road before the support the vehicle enters over (m: before the left support left to
+        right, beyond the right end right to left) that it drives before reaching the bridge, so
         that its motion is developed when it arrives. Default 100 m on rough roads, 0 on smooth.
     min_spatial_frequency, max_spatial_frequency : float
         Band of the generated profile, cycles/m (default 0.01 to 3, wavelengths 100 m to 0.33 m:
@@ -84,7 +89,8 @@ class Road:
         return np.where(band, g, 0.0)
 
     def realise(self, start: float, end: float) -> RoadProfile:
-        """Generate the profile on [start, end] (m): random-phase harmonics from the PSD.
+        """Generate the profile on [start, end] (m of road past the entry support, see the
+        module docstring): random-phase harmonics from the PSD.
 
         The profile is zero before ``-approach`` and fades in over ``RAMP_LENGTH`` so that the
         vehicle starts in static equilibrium.

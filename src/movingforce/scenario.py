@@ -35,6 +35,10 @@ anything else becomes a :class:`~movingforce.finite_elements.FiniteElementBeam`)
 * ``static_correction`` (default true): responses include the quasi-static part of the modes
   left out (static_correction.py), in simulation and identification alike.
 
+Vehicles (``[vehicle]`` or ``[[vehicles]]``) travel ``direction = "left_to_right"`` (default)
+or ``"right_to_left"``; positions stay in the bridge's frame and ``entry_time`` is when the first
+axle is over the support the vehicle enters over (the right end, x = L, right to left).
+
 Sensors (``[sensors]``) lie inside the whole beam (0, total length); strain gauges
 (``quantity = "strain"``, or ``"strain"`` in ``quantities``) need ``neutral_axis_distance``
 (m below the neutral axis, one value or one per gauge; negative above it) and read
@@ -91,6 +95,7 @@ from .schema import (
     validate,
 )
 from .vehicles import (
+    DIRECTIONS,
     ArticulatedVehicle,
     AxleLayout,
     ForcedVehicle,
@@ -100,6 +105,9 @@ from .vehicles import (
 )
 
 VEHICLE_MODELS = ("rigid", "articulated", "forces")
+
+#: The keys of a vehicle table that place its axles (an AxleLayout); the rest is its model.
+LAYOUT_KEYS = ("speed", "axle_offsets", "entry_time", "direction")
 
 MIXED = "mixed"
 
@@ -197,7 +205,9 @@ class SimulationSettings:
 class AxleSensors:
     """Two axle detectors on the road (tape switches, piezo strips) and their record columns.
 
-    positions : (m) along the road, the left support at 0 (on the approach they are < 0).
+    positions : (m) along the road, the left support at 0 (on the left approach they are < 0,
+        beyond the right end > L), increasing: a vehicle that hits the first one first travels
+        left to right, one that hits the second one first right to left.
     names : record columns carrying their signals.
     noise_percent : simulated additive noise, percent of the pulse peak (simulation only).
     contact_length : tyre contact length (m) that sets the simulated pulse width.
@@ -237,6 +247,16 @@ class Scenario:
     #: Measured influence lines of the gauges (``[influence_lines] file = "il.csv"``), for
     #: the ``influence_line`` method; None when the site has none.
     influence_lines: InfluenceLines | None = None
+
+    def __post_init__(self) -> None:
+        length = self.bridge.span
+        for number, spec in enumerate(self.vehicles, start=1):
+            held = spec.layout.bridge_length
+            if held is not None and abs(held - length) > 1e-9 * length:
+                raise ScenarioError(
+                    f"scenario: vehicle {number} is laid out on a bridge {held:g} m long, this "
+                    f"one is {length:g} m (a {spec.layout.direction} layout enters over the "
+                    "right end: build it with this bridge's length)")
 
     @property
     def vehicle(self) -> VehicleSpec:
@@ -379,12 +399,13 @@ TRACTOR = Table((Key("axles", INTEGER, None, Range(1), True), *BODY))  # the fir
 TRAILER = Table(BODY)
 
 VEHICLE = Table((
-    Key("speed", NUMBER, None, POSITIVE, True),  # m/s, left to right
+    Key("speed", NUMBER, None, POSITIVE, True),  # m/s, in the direction of travel
     Key("axle_offsets", NUMBERS, None, (  # m behind the first axle
         Rule(lambda x: x == 0, "must be 0 (the first axle)", index=0),
         Rule(_increasing, "must be strictly increasing"),
     ), True),
-    Key("entry_time", NUMBER, 0.0),  # s
+    Key("entry_time", NUMBER, 0.0),  # s, first axle over the support it enters over
+    Key("direction", STRING, DIRECTIONS[0], OneOf(DIRECTIONS)),
     Key("model", STRING, None, OneOf(VEHICLE_MODELS)),
     Key("convective_velocity", BOOLEAN, False),
     Key("roughness_rate", BOOLEAN, False),
@@ -430,7 +451,8 @@ SIMULATION = Table((
 AXLE_SENSORS = Table((
     Key("positions", NUMBERS, None, Rule(  # m along the road
         lambda x: len(x) == 2 and x[1] > x[0],
-        "must be two increasing positions (m) along the road, in the direction of travel"), True),
+        "must be two increasing positions (m) along the road, x from the left support (the "
+        "order of a vehicle's hits gives its direction)"), True),
     Key("names", STRINGS, ("A1", "A2"), Rule(lambda n: len(n) == 2 and n[0] != n[1],
                                             "must be two distinct column names")),
     Key("noise_percent", NUMBER, 2.0, AT_LEAST_0),
@@ -543,8 +565,11 @@ def _sensors(values: dict, bridge) -> Sensors:
     return Sensors(quantity, positions, names, per_sensor, distances, values["scale"])
 
 
-def _vehicle(v: dict, path: str) -> VehicleSpec:
-    layout = _built(path, "vehicle", AxleLayout, v["speed"], v["axle_offsets"], v["entry_time"])
+def _vehicle(v: dict, path: str, bridge) -> VehicleSpec:
+    # a right_to_left vehicle enters over the right end: its layout holds the bridge's length
+    length = bridge.span if v["direction"] != DIRECTIONS[0] else None
+    layout = _built(path, "vehicle", AxleLayout, v["speed"], v["axle_offsets"], v["entry_time"],
+                    v["direction"], length)
     model = None
     unsprung = {name: v[name] for name in ("axle_masses", "tyre_stiffness", "tyre_damping")}
     if v["model"] == "rigid":
@@ -696,7 +721,7 @@ def scenario_from_dict(data: dict) -> Scenario:
     else:
         raise ScenarioError("scenario: give exactly one of [vehicle] or [[vehicles]] (a site "
                             "with [axle_sensors] may give neither)")
-    vehicles = tuple(_vehicle(v, path) for v, path in zip(tables, paths, strict=True))
+    vehicles = tuple(_vehicle(v, path, bridge) for v, path in zip(tables, paths, strict=True))
     scenario = Scenario(
         bridge=bridge,
         sensors=sensors,

@@ -55,7 +55,9 @@ class Simulation:
     time_step : integration step used, s.
     vehicle_coordinates : (r,) names of those columns, ``"<vehicle number>.<coordinate>"``
         (``1.y``, ``1.theta``, ``1.trailer_theta``, ``1.z1`` for axle 1's mass ...).
-    road_profile : the realised road the vehicles drove (positive down).
+    road_profile : the realised road the vehicles drove (positive down), as a function of the
+        distance driven past the entry support (road.py: x left to right, L - x right to
+        left).
     """
 
     scenario: Scenario
@@ -222,7 +224,9 @@ class _CoupledSystem:
 
         relative displacement  g_a . q - r_a,  g_a = (-phi(x_a), t_a) on (modes, vehicle)
         generalised force      f_a P_a,        f_a = (2 phi(x_a) / (mu L), -t_a)
-        convective deck rate   h_a . q,        h_a = (c phi'(x_a), 0)
+        convective deck rate   h_a . q,        h_a = (dx_a/dt phi'(x_a), 0)
+
+(dx_a/dt = c left to right, -c right to left).
 
     so C(t) = C0 - sum_a C_a f_a g_a^T and K(t) = K0 - sum_a K_a f_a g_a^T + sum_a C_a f_a h_a^T.
     The matrices are never formed: the compiled sweep reads phi, phi' and the sparse rows t_a of
@@ -260,7 +264,8 @@ class _CoupledSystem:
             link_mass.extend(dynamics.inertia_masses)
             stiffness.extend(dynamics.contact_stiffness)
             damping.extend(dynamics.contact_damping)
-            speed.extend([spec.layout.speed if spec.convective_velocity else 0.0]
+            # the deck rate under an axle adds dx/dt dv/dx: its sign follows the direction
+            speed.extend([spec.layout.velocity if spec.convective_velocity else 0.0]
                          * spec.layout.axles)
             names.extend(f"{index + 1}.{name}" for name in dynamics.coordinates)
             dofs += dynamics.size
@@ -287,10 +292,13 @@ class _CoupledSystem:
         self.base_damping[:n] = 2 * zeta * omega
         self.base_stiffness[:n] = omega**2
 
-    def _road_input(self, spec, x):
-        """Irregularity under each axle (m) and its rate (m/s), both positive down."""
-        r = self.road.at(x)
-        r_dot = spec.layout.speed * self.road.slope_at(x) if spec.roughness_rate else 0 * r
+    def _road_input(self, spec, travelled):
+        """Irregularity under each axle (m) and its rate (m/s), both positive down, at the
+        distances driven past the entry support (the profile's coordinate, road.py): the rate
+        is c dr/ds whichever way the vehicle goes."""
+        r = self.road.at(travelled)
+        r_dot = (spec.layout.speed * self.road.slope_at(travelled) if spec.roughness_rate
+                 else 0 * r)
         return r, r_dot
 
     def coupling(self, time: np.ndarray):
@@ -306,7 +314,8 @@ class _CoupledSystem:
         shapes, slopes = [], []
         for index, spec in enumerate(self.vehicles):
             model = spec.model
-            x = spec.layout.axle_positions(time)
+            travelled = spec.layout.travelled(time)
+            x = spec.layout.position_of(travelled)
             phi = self.bridge.mode_shapes(x)  # (T, k, n)
             if isinstance(model, ForcedVehicle):
                 load[:, :n] += factor * np.einsum("tk,tkn->tn", model.forces(time), phi)
@@ -314,7 +323,7 @@ class _CoupledSystem:
             load[:, :n] += factor * (model.static_axle_weights @ phi)
             if self.rough:
                 first, dynamics = self.sprung[index]
-                r, r_dot = self._road_input(spec, x)
+                r, r_dot = self._road_input(spec, travelled)
                 # (T, k)
                 road_force = dynamics.contact_stiffness * r + dynamics.contact_damping * r_dot
                 load[:, :n] -= factor * np.einsum("tk,tkn->tn", road_force, phi)
@@ -364,13 +373,14 @@ class _CoupledSystem:
                 columns.append(model.forces(time))
                 continue
             first, dynamics = self.sprung[index]
-            x = spec.layout.axle_positions(time)
+            travelled = spec.layout.travelled(time)
+            x = spec.layout.position_of(travelled)
             phi = self.bridge.mode_shapes(x)
-            r, r_dot = self._road_input(spec, x)
+            r, r_dot = self._road_input(spec, travelled)
             deck = np.einsum("tkn,tn->tk", phi, q[:, :n])
             deck_rate = np.einsum("tkn,tn->tk", phi, q_dot[:, :n])
             if spec.convective_velocity:
-                deck_rate += spec.layout.speed * np.einsum(
+                deck_rate += spec.layout.velocity * np.einsum(
                     "tkn,tn->tk", self.bridge.mode_shape_slopes(x), q[:, :n])
             rows = dynamics.contact_rows
             point = q[:, first, None] * rows[:, 0]
@@ -418,6 +428,7 @@ def simulate(
     lead_samples = int(np.ceil(-start / interval - 1e-9))
     total_steps = (lead_samples + samples - 1) * substeps
 
+    # the road is realised in distance driven past the entry support (road.py), both ways
     far_back = min(
         s.layout.speed * (-lead_samples * interval - s.layout.entry_time) - s.layout.length
         for s in scenario.vehicles
@@ -534,7 +545,8 @@ class _Active:
 
 
 def _stream_road(scenario: Scenario) -> RoadProfile:
-    """The road a streamed simulation drives: from its approach to the far end of the span.
+    """The road a streamed simulation drives: from its approach to the far end of the span
+    (in distance driven past the entry support, road.py, whichever the direction).
 
     A vehicle is integrated from where its approach starts (where the profile fades in from
     zero) until its last axle leaves the span, so the road is realised over that stretch only,
@@ -851,10 +863,10 @@ class _DetectorSignals:
         for spec in scenario.vehicles:
             layout = spec.layout
             weights = np.asarray(spec.model.static_axle_weights, dtype=float)
-            for offset, weight in zip(layout.offsets, weights, strict=True):
+            at = np.column_stack([layout.times_at(x) for x in axle_sensors.positions])
+            for times, weight in zip(at, weights, strict=True):
                 heights.append(VOLTS_PER_NEWTON * abs(weight))
-                hits.append([layout.entry_time + (x + offset) / layout.speed
-                             for x in axle_sensors.positions])
+                hits.append(list(times))
                 widths.append(axle_sensors.contact_length / layout.speed)
         self.hits = np.array(hits).reshape(-1, 2)
         self.widths = np.array(widths)

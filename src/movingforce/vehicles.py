@@ -1,8 +1,12 @@
 """Vehicles crossing the bridge: axle layouts, prescribed forces, rigid and articulated vehicles.
 
-An axle layout is the speed c (m/s, left to right), the axle offsets (m behind the first axle,
-``axle_offsets[0] == 0``) and the entry time (s, record time when the first axle is over the left
-support). Axle i is then at ``x_i(t) = c (t - entry_time) - axle_offsets[i]``.
+An axle layout is the speed c (m/s, > 0), the axle offsets (m behind the first axle,
+``axle_offsets[0] == 0``), the entry time (s, record time when the first axle is over the support
+it enters over) and the direction of travel: ``left_to_right`` (the default; it enters over the
+left support, x = 0) or ``right_to_left`` (it enters over the right end, x = L, the bridge's total
+length). Positions are always in the bridge's frame, x from the left support. Axle i has
+travelled ``s_i(t) = c (t - entry_time) - axle_offsets[i]`` past the entry support and is at
+``x_i(t) = s_i(t)`` (left to right) or ``x_i(t) = L - s_i(t)`` (right to left).
 
 Two models share that layout:
 
@@ -45,18 +49,33 @@ def _as_axle_array(value, axles: int, name: str) -> np.ndarray:
     return array
 
 
+DIRECTIONS = ("left_to_right", "right_to_left")
+"""Directions of travel: towards increasing x (entering over the left support) or decreasing x
+(entering over the right end)."""
+
+
 @dataclass(frozen=True)
 class AxleLayout:
-    """Where the axles are: speed (m/s), offsets behind the first axle (m), entry time (s)."""
+    """Where the axles are: speed (m/s), offsets behind the first axle (m), entry time (s) and
+    direction of travel.
+
+    ``entry_time`` is the record time at which the first axle is over the support the vehicle
+    enters over: the left support for ``"left_to_right"``, the right end for
+    ``"right_to_left"``, which needs ``bridge_length`` (m, the bridge's total length) to place
+    it. Positions (:meth:`axle_positions`) are in the bridge's frame whatever the direction.
+    """
 
     speed: float
     axle_offsets: tuple[float, ...] = (0.0,)
     entry_time: float = 0.0
+    direction: str = "left_to_right"
+    bridge_length: float | None = None
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.speed) or self.speed <= 0:
             raise ScenarioError(
-                f"vehicle.speed must be a positive number (m/s, left to right), got {self.speed!r}"
+                f"vehicle.speed must be a positive number (m/s, in the direction of travel), "
+                f"got {self.speed!r}"
             )
         offsets = np.asarray(self.axle_offsets, dtype=float)
         if offsets.ndim != 1 or offsets.size == 0:
@@ -71,6 +90,17 @@ class AxleLayout:
             raise ScenarioError("vehicle.axle_offsets must be strictly increasing")
         if not np.isfinite(self.entry_time):
             raise ScenarioError("vehicle.entry_time must be a finite number")
+        if self.direction not in DIRECTIONS:
+            raise ScenarioError(f"vehicle.direction must be one of {', '.join(DIRECTIONS)}, "
+                                f"got {self.direction!r}")
+        if self.bridge_length is not None:
+            if not (np.isfinite(self.bridge_length) and self.bridge_length > 0):
+                raise ScenarioError(f"vehicle.bridge_length must be a positive length (m), got "
+                                    f"{self.bridge_length!r}")
+            object.__setattr__(self, "bridge_length", float(self.bridge_length))
+        elif self.direction == "right_to_left":
+            raise ScenarioError("vehicle.bridge_length is missing: a right_to_left layout "
+                                "enters over the right end, at the bridge's total length (m)")
         object.__setattr__(self, "axle_offsets", tuple(float(o) for o in offsets))
 
     @property
@@ -88,17 +118,59 @@ class AxleLayout:
         """Distance from the first to the last axle, m."""
         return self.axle_offsets[-1]
 
-    def axle_positions(self, time) -> np.ndarray:
-        """Positions x_i(t) (m from the left support) of every axle, shape ``time.shape + (k,)``."""
+    @property
+    def leftward(self) -> bool:
+        """True for ``right_to_left``: x decreases as the vehicle drives."""
+        return self.direction == "right_to_left"
+
+    @property
+    def sense(self) -> float:
+        """dx/ds along the road: +1 left to right, -1 right to left."""
+        return -1.0 if self.leftward else 1.0
+
+    @property
+    def velocity(self) -> float:
+        """dx/dt of every axle, m/s: the speed, negative right to left."""
+        return -self.speed if self.leftward else self.speed
+
+    @property
+    def entry_position(self) -> float:
+        """x (m) of the support the vehicle enters over: 0, or the bridge's length."""
+        return self.bridge_length if self.leftward else 0.0
+
+    def travelled(self, time) -> np.ndarray:
+        """Distance s_i(t) (m) each axle has driven past the entry support (negative on the
+        approach), shape ``time.shape + (k,)``; the road profile is read at it."""
         time = np.asarray(time, dtype=float)
         return self.speed * (time[..., None] - self.entry_time) - self.offsets
 
+    def position_of(self, travelled):
+        """Bridge position x (m from the left support) of a distance driven past the entry
+        support (m): the distance itself left to right (the same array), ``L - s`` right to
+        left."""
+        return self.bridge_length - travelled if self.leftward else travelled
+
+    def distance_to(self, x):
+        """Distance (m) from the entry support to bridge position ``x`` along the direction of
+        travel (negative on the approach): x left to right, ``L - x`` right to left."""
+        return self.bridge_length - x if self.leftward else x
+
+    def axle_positions(self, time) -> np.ndarray:
+        """Positions x_i(t) (m from the left support) of every axle, shape ``time.shape + (k,)``."""
+        return self.position_of(self.travelled(time))
+
+    def times_at(self, x: float) -> np.ndarray:
+        """Record time (s) at which each axle is over bridge position ``x`` (m), (k,)."""
+        return self.entry_time + (self.distance_to(x) + self.offsets) / self.speed
+
     def entry_times(self) -> np.ndarray:
-        """Record time at which each axle is over the left support, s."""
+        """Record time at which each axle is over the entry support (the left one left to
+        right, the right end right to left), s."""
         return self.entry_time + self.offsets / self.speed
 
     def exit_times(self, span: float) -> np.ndarray:
-        """Record time at which each axle is over the right support, s."""
+        """Record time at which each axle is over the exit support, ``span`` (m: the bridge's
+        total length) past the entry support, s."""
         return self.entry_time + (span + self.offsets) / self.speed
 
 

@@ -21,7 +21,6 @@ from ..operator import make_operator
 from ..quality import quality_label, quality_verdict
 from ..scenario import Scenario, VehicleSpec
 from ..sensor_checks import check_identification, keep_gauges, screen_gauges
-from ..vehicles import AxleLayout
 from .base import Problem, fill_gaps
 from .conditioning import step_condition_numbers
 from .registry import DEFAULT_METHOD, get_method
@@ -352,9 +351,7 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
     time = np.asarray(record.time, dtype=float)
     values = np.asarray(record.values, dtype=float)
     layouts = [v.layout for v in scenario.vehicles]
-    detected = [DetectedVehicle(i, float(x.speed), 0.0, tuple(map(float, x.axle_offsets)),
-                                (0.0,) * x.axles, float(x.entry_time), 0.0, float(x.entry_time))
-                for i, x in enumerate(layouts)]
+    detected = [DetectedVehicle.from_layout(i, x) for i, x in enumerate(layouts)]
     cuts = windows(detected, span, -np.inf, np.inf)
     if len(cuts) <= 1:
         return None
@@ -384,7 +381,7 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
                    for v in window.vehicles]
         members = [v for v in members if v is not None]
         local = scenario.with_changes(vehicles=tuple(
-            VehicleSpec(AxleLayout(v.speed, v.axle_offsets, v.entry_time)) for v in members))
+            VehicleSpec(v.layout(span)) for v in members))
         options = dict(settings)
         if "at_rest" in spec.option_names and (number > 0 or options["at_rest"] is None):
             options["at_rest"] = window.at_rest if number > 0 else None

@@ -292,7 +292,8 @@ def apply_parameters(layouts, parameters, values) -> list[AxleLayout]:
             offsets = layouts[i].offsets
             spacing = offsets[parameter.axle] - offsets[parameter.axle - 1]
             shifts[i][parameter.axle:] += float(value) - spacing
-    return [AxleLayout(speeds[i], tuple(layouts[i].offsets + shifts[i]), entries[i])
+    return [replace(layouts[i], speed=speeds[i], axle_offsets=tuple(layouts[i].offsets + shifts[i]),
+                    entry_time=entries[i])  # the direction (and bridge length) carried over
             for i in range(len(layouts))]
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import IdentificationError
+from ...influence_lines import entered
 from ..base import Method, Problem, Solution
 from ..constant_loads import SINGULAR_CONDITION
 
@@ -58,6 +59,9 @@ class InfluenceLineMethod(Method):
         lines = _lines_for(problem)
         positions = problem.operator.axle_positions  # (N, k), m
         units = lines.at(positions)  # (N, k, l): each axle's unit-weight response per gauge
+        if lines.positions[0] < 0:  # lines measured right to left too: an approach loads nothing
+            operator = problem.operator
+            units = np.where(entered(operator.layouts, operator.time)[..., None], units, 0.0)
         units = np.moveaxis(units, 1, 2)  # (N, l, k)
         target = problem.filtered_responses
         if problem.response_filter is not None:
