@@ -368,3 +368,100 @@ def test_process_weighs_one_vehicle_each_way(tmp_path):
 
     table = list(csv.DictReader(out.open()))
     assert [r["direction"] for r in table] == ["left_to_right", "right_to_left"]
+
+
+# --- calibration and studies ----------------------------------------------------------------
+
+CAL_SPAN, CAL_EI, CAL_WEIGHTS = 20.0, 2.0e10, [60e3, 90e3]
+
+
+def cal_site(ei=CAL_EI):
+    """A 20 m span with strain gauges off-centre (4, 10, 15 m): the two directions differ."""
+    return {"bridge": {"span": CAL_SPAN, "flexural_rigidity": ei, "mass_per_length": 6000.0,
+                       "modes": 3, "damping_ratio": 0.02},
+            "sensors": {"quantity": "strain", "positions": [4.0, 10.0, 15.0],
+                        "neutral_axis_distance": 0.5}}
+
+
+def cal_vehicle(speed, direction):
+    return {"vehicle": {"speed": speed, "axle_offsets": [0.0, 4.0], "direction": direction}}
+
+
+def cal_record(speed, direction, ei, tail=2.0):
+    """A noise-free record of constant forces at CAL_WEIGHTS over the bridge of rigidity ei."""
+    data = {**cal_site(ei), "vehicle": {**cal_vehicle(speed, direction)["vehicle"],
+                                        "model": "forces", "axle_weights": CAL_WEIGHTS},
+            "record": {"sampling_rate": 200.0, "duration": (CAL_SPAN + 4.0) / speed + tail}}
+    sim = simulate(scenario_from_dict(data))
+    return mf.Record(sim.time, sim.responses, sim.record.names, sim.record.quantity)
+
+
+def test_one_calibration_serves_both_directions(tmp_path):
+    """Oracle: the truth the records were made with (EI 0.9 of nominal) - a calibration file
+    of one run left to right (15 m/s) and one right to left (20 m/s, its run file says so)
+    fits EI 0.9, and influence lines measured from both runs in one line weigh crossings of
+    either direction at 17.5 m/s within 1% gross, as does the calibrated model. Told the
+    second run went left to right, the fit cannot explain its record (residual over 20%
+    after, against under 1%)."""
+    from movingforce.calibration import (
+        CalibrationInput,
+        calibrate,
+        load_calibration,
+        make_run,
+        toml_text,
+    )
+    from movingforce.influence_lines import measure_influence_lines
+
+    (tmp_path / "site.toml").write_text(toml_text(cal_site()))
+    lines = ['[calibration]\nsite = "site.toml"\n']
+    for i, (speed, direction) in enumerate(((15.0, "left_to_right"),
+                                            (20.0, "right_to_left"))):
+        (tmp_path / f"run{i}.toml").write_text(toml_text(cal_vehicle(speed, direction)))
+        write_record(tmp_path / f"run{i}.csv", cal_record(speed, direction, 0.9 * CAL_EI))
+        lines.append(f'[[calibration.runs]]\nscenario = "run{i}.toml"\nrecord = "run{i}.csv"'
+                     f"\naxle_weights = {CAL_WEIGHTS}\n")
+    (tmp_path / "calibration.toml").write_text("\n".join(lines))
+    calibration = load_calibration(tmp_path / "calibration.toml")
+    assert [r.scenario.vehicle.layout.direction for r in calibration.runs] == [
+        "left_to_right", "right_to_left"]
+    fit = calibrate(calibration, ["flexural_rigidity"], leave_one_out=False)
+    assert fit.parameters["flexural_rigidity"] == pytest.approx(0.9, rel=1e-3)
+    assert np.max(fit.residuals_after) < 0.01
+    measured = measure_influence_lines([(r.scenario, r.record, r.axle_weights)
+                                        for r in calibration.runs]).influence_lines
+    assert measured.positions[0] < 0 < CAL_SPAN < measured.positions[-1]
+    for direction in ("left_to_right", "right_to_left"):
+        record = cal_record(17.5, direction, 0.9 * CAL_EI)
+        scenario = scenario_from_dict({**fit.site, **cal_vehicle(17.5, direction)})
+        for method, case in (("static", scenario),
+                             ("influence_line", scenario.with_changes(influence_lines=measured))):
+            weights = mf.identify(case, record, method=method).axle_weights
+            assert weights.sum() == pytest.approx(sum(CAL_WEIGHTS), rel=0.01), (direction,
+                                                                              method)
+    runs = calibration.runs
+    mislabelled = (runs[0], make_run(cal_site(), cal_vehicle(20.0, "left_to_right"),
+                                     runs[1].record, CAL_WEIGHTS))
+    wrong = calibrate(CalibrationInput(cal_site(), mislabelled), ["flexural_rigidity"],
+                      leave_one_out=False)
+    assert np.max(wrong.residuals_after[1]) > 0.2
+
+
+def test_a_study_grid_varies_the_direction():
+    """Oracle: mirror symmetry - a study over ``vehicle.direction`` on Table 1 (gauges
+    symmetric about mid-span, noise-free) scores both directions alike: the same axle-weight
+    errors within 0.01 points and whole-crossing errors within 0.01 points; the rows carry the
+    direction. A bad value in the grid is one line naming the key."""
+    from movingforce.studies import Study, run_study, study_from_dict
+
+    base = table1()
+    base["record"] = {"sampling_rate": 250.0}
+    study = Study(base=base, grid={"vehicle.direction": ["left_to_right", "right_to_left"]})
+    rows = run_study(study, workers=1, progress=False)
+    assert [r["vehicle.direction"] for r in rows] == ["left_to_right", "right_to_left"]
+    assert all(r["status"] == "ok" for r in rows)
+    for column in ("weight_error_1", "weight_error_2", "error_1", "error_2"):
+        assert rows[0][column] == pytest.approx(rows[1][column], abs=0.01), column
+    assert abs(rows[0]["weight_error_1"]) < 1.0
+    with pytest.raises(ScenarioError, match="'vehicle.direction' must be one of"):
+        bad = study_from_dict({"scenario": base, "grid": {"vehicle.direction": ["north"]}})
+        run_study(bad, workers=1, progress=False)
