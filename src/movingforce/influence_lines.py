@@ -416,7 +416,7 @@ def measure_influence_lines(runs, *, spacing: float | None = None, margin: float
     design, target = np.concatenate(designs), np.concatenate(targets)
     if design.shape[0] == 0:
         raise MovingForceError("influence lines: no sample of any run has an axle on the "
-                               "bridge; check speed, entry_time and axle_offsets")
+                               "bridge; check speed, entry_time, axle_offsets and direction")
     h = grid[1] - grid[0]
     free = (np.ones(grid.size, dtype=bool) if beyond_supports == "free"
             else (grid > 0.5 * h) & (grid < length - 0.5 * h))

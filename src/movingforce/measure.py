@@ -213,7 +213,8 @@ def check_record(scenario, record: Record) -> tuple[float, list[str]]:
             raise RecordError(
                 f"record covers {start:.4g} to {stop:.4g} s but the crossing lasts from "
                 f"{first_entry:.4g} to {end:.4g} s (first axle in, last axle out): axle {axle} "
-                "is never on the span in the record; check speed, entry_time and axle_offsets")
+                "is never on the span in the record; check speed, entry_time, axle_offsets "
+                "and direction")
         share = float(np.sum(covered) / np.sum(exits - entries))
         warnings_.append(
             f"the record covers {start:.4g} to {stop:.4g} s, the crossing lasts from "
