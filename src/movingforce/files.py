@@ -183,7 +183,7 @@ def read_record(path, scenario: Scenario) -> Record:
         raise RecordError(f"'{path}' {table.where(row)}, column {header[column]!r}: "
                           f"{describe_cell(text)}")
     time = table.body[:, 0]
-    check_time(time, f"'{path}'", table.lines)
+    check_time(time, f"'{path}'", table.lines, uniform=False)  # resampled when identified
     values = table.body[:, used]
     scale = np.asarray(getattr(scenario.sensors, "scale", (1.0,)), dtype=float)
     if np.any(scale != 1.0):

@@ -134,7 +134,7 @@ def measure(time, responses, sensors, *, noise_percent=0.0, rms_noise_percent=0.
     )
 
 
-def check_time(time: np.ndarray, source: str, lines=None) -> float:
+def check_time(time: np.ndarray, source: str, lines=None, uniform: bool = True) -> float:
     """Check that sample times are finite, increasing and uniform; return the sampling interval.
 
     Parameters
@@ -143,6 +143,9 @@ def check_time(time: np.ndarray, source: str, lines=None) -> float:
     source : what to name in messages (a file or "record").
     lines : (N,) int, optional
         File line of each sample, to name in messages (default: the sample number).
+    uniform : bool
+        Require uniform steps; False (a measured record, resampled by signal_conditioning)
+        returns the median step.
     """
     time = np.asarray(time, dtype=float)
 
@@ -162,6 +165,8 @@ def check_time(time: np.ndarray, source: str, lines=None) -> float:
         bad = int(np.argmax(steps <= 0)) + 1
         raise RecordError(f"{source}: time must increase from row to row; it does not at "
                           f"{at(bad)} (t = {time[bad]:.6g} s after {time[bad - 1]:.6g} s)")
+    if not uniform:
+        return float(np.median(steps))
     worst = np.argmax(np.abs(steps - interval))
     if abs(steps[worst] - interval) > 1e-3 * interval:
         raise RecordError(

@@ -575,7 +575,7 @@ def read_record(path, scenario) -> TimedRecord:
         blocks.append(values)
     time = np.concatenate(times)
     values = np.concatenate(blocks)
-    check_time(time, record.source)
+    check_time(time, record.source, uniform=False)  # resampled when identified
     bad = ~np.isfinite(values)
     if bad.any():
         row, column = np.argwhere(bad)[0]

@@ -90,6 +90,7 @@ from .schema import (
     show,
     validate,
 )
+from .signal_conditioning import MAX_GAP_INTERVALS
 from .vehicles import (
     ArticulatedVehicle,
     AxleLayout,
@@ -171,13 +172,18 @@ class VehicleSpec:
 
 @dataclass(frozen=True)
 class RecordSettings:
-    """Sampling and measurement noise of a simulated record."""
+    """Sampling and measurement noise of a simulated record, and the conditioning of a
+    measured one (signal_conditioning.py: reading and identification only)."""
 
     sampling_rate: float = 1000.0  # Hz
     noise_percent: float = 0.0  # eq. 23, percent of each sample
     rms_noise_percent: float = 0.0  # additive, percent of each channel's RMS
     seed: int = 0
     duration: float | None = None  # s; default: until the last axle leaves the span
+    remove_offsets: bool = True  # each gauge's zero offset and drift removed
+    drift_order: int = 1  # polynomial order of the drift (0: offset only)
+    notch: tuple[float, ...] = ()  # Hz, lines removed with their harmonics
+    max_gap_intervals: float = MAX_GAP_INTERVALS  # longest step resampled, in intervals
 
     @property
     def sampling_interval(self) -> float:
@@ -413,12 +419,21 @@ ROAD = Table((
     Key("max_spatial_frequency", NUMBER, 3.0, POSITIVE),  # cycles/m
 ))
 
+#: A list of frequencies, Hz; an empty list is none.
+FREQUENCIES = Type("numbers", lambda v: () if isinstance(v, list | tuple) and not v
+                   else NUMBERS.convert(v))
+
 RECORD = Table((
     Key("sampling_rate", NUMBER, 1000.0, POSITIVE),  # Hz
     Key("noise_percent", NUMBER, 0.0, AT_LEAST_0),
     Key("rms_noise_percent", NUMBER, 0.0, AT_LEAST_0),
     Key("seed", INTEGER, 0, AT_LEAST_0),
     Key("duration", NUMBER, None, POSITIVE),  # s
+    # conditioning of measured records (signal_conditioning.py), not used by simulate
+    Key("remove_offsets", BOOLEAN, True),
+    Key("drift_order", INTEGER, 1, Range(0, 3)),
+    Key("notch", FREQUENCIES, (), POSITIVE),  # Hz
+    Key("max_gap_intervals", NUMBER, MAX_GAP_INTERVALS, Range(1, low_open=True)),
 ))
 
 SIMULATION = Table((

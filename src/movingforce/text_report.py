@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .quality import findings, quality_verdict
+from .signal_conditioning import conditioning_line
 
 #: Standard gravity, m/s^2: converts weights in N to tonnes-force for the tables.
 GRAVITY = 9.80665
@@ -27,6 +28,8 @@ def format_identification(result) -> str:
     if groups:
         lines.append("axle groups: axles closer than the group spacing, weighed together")
     lines.append(f"weights from: {result.weights_from}")
+    if "conditioning" in result.details:
+        lines.append(conditioning_line(result.details["conditioning"]))
     residuals = "  ".join(f"{n} {100 * r:.2f}%" for n, r in
                           zip(result.sensor_names, result.residuals, strict=True))
     dropped = result.details.get("dropped_gauges", {})

@@ -13,6 +13,7 @@ from ..errors import IdentificationError, MovingForceWarning
 from ..measure import Record
 from ..scenario import Scenario
 from ..sensor_checks import keep_gauges, screen_gauges
+from ..signal_conditioning import condition_record, conditioning_warnings
 from .frame import Identification, identify_record
 from .kinematics import kinematic_findings
 from .kinematics import refine_kinematics as refine
@@ -32,6 +33,7 @@ def identify(
     refine_kinematics: bool = False,
     check_kinematics: bool | None = None,
     windowed: bool | None = None,
+    condition: bool = True,
     **method_options,
 ) -> Identification:
     """Identify the axle forces of the scenario's vehicles from a record.
@@ -53,6 +55,12 @@ def identify(
         identified at once (a windowed identification is not checked here; ``process``
         checks every window). Both judge the unfiltered record with the smoother's likelihood,
         whatever the method.
+    condition : bool
+        First condition the record as the scenario's ``[record]`` keys say
+        (:func:`movingforce.signal_conditioning.condition_record`: irregular time steps
+        resampled, ``notch`` lines removed, each gauge's zero offset and drift removed), once,
+        before the kinematics and the method see it; the report is in
+        ``details["conditioning"]``. False: the record is taken as it is (uniformly sampled).
 
     Returns
     -------
@@ -67,6 +75,13 @@ def identify(
     spec = get_method(method)
     settings = spec.resolve_options({**(options or {}), **method_options})
     at_rest = settings.get("at_rest")
+    conditioning = None
+    if not isinstance(condition, bool):
+        raise IdentificationError(f"condition must be true or false, got {condition!r}")
+    if condition:
+        record, conditioning = condition_record(scenario, record, at_rest=at_rest)
+        for note in conditioning_warnings(conditioning, scenario.record.notch):
+            warnings.warn(note, MovingForceWarning, stacklevel=2)
     report = None
     if refine_kinematics:
         with warnings.catch_warnings():  # the frame says them, once, below
@@ -79,6 +94,8 @@ def identify(
                              group_spacing=group_spacing, options=settings, windowed=windowed)
     if report is not None:
         result.details["kinematics"] = report.summary()
+    if conditioning is not None:
+        result.details["conditioning"] = conditioning.summary()
     filtered = result.lowpass_hz is not None and result.lowpass_target == "responses"
     if check_kinematics is None:
         check_kinematics = (spec.name == "smoother" and not refine_kinematics and not filtered
