@@ -166,14 +166,22 @@ def conditioning_line(summary: dict) -> str:
 
 
 def sampling_steps(time, max_gap_intervals: float = MAX_GAP_INTERVALS):
-    """The median interval (s), the indices of irregular steps and of gaps of ``time``.
+    """The sampling interval (s), the indices of irregular steps and of gaps of ``time``.
 
-    Step ``i`` goes from ``time[i]`` to ``time[i + 1]``; it is irregular when it differs from
-    the median interval by more than ``STEP_TOLERANCE`` of it, a gap when it is longer than
-    ``max_gap_intervals`` median intervals. Time must increase.
+    The interval is the median step when at least half the steps are equal to it (a logger's
+    exact clock with a few irregular steps), else the mean of the steps within 45% of the
+    median (jittered stamps average to the logger's interval; longer steps left out). Step ``i`` goes from
+    ``time[i]`` to ``time[i + 1]``; it is irregular when it differs from the interval by more
+    than ``STEP_TOLERANCE`` of it, a gap when it is longer than ``max_gap_intervals``
+    intervals. Time must increase.
     """
     steps = np.diff(np.asarray(time, dtype=float))
-    interval = float(np.median(steps))
+    median = float(np.median(steps))
+    interval = median
+    if np.mean(np.abs(steps - median) <= STEP_TOLERANCE * median) < 0.5:
+        # jittered stamps (no exact clock): the ordinary steps average to the interval
+        ordinary = steps[np.abs(steps - median) < 0.45 * median]
+        interval = float(np.mean(ordinary))
     irregular = np.flatnonzero(np.abs(steps - interval) > STEP_TOLERANCE * interval)
     gaps = irregular[steps[irregular] > max_gap_intervals * interval]
     return interval, irregular, gaps
@@ -285,7 +293,8 @@ class StreamResampler:
         self.source = source
         self.time = np.zeros(0)
         self.values = None
-        self.next = None  # the next grid time to produce
+        self.start = None  # the grid's first time, s
+        self.next = 0  # the index of the next grid time to produce
         self.irregular = 0
         self.longest = 0.0
 
@@ -295,7 +304,8 @@ class StreamResampler:
         values = np.asarray(values, dtype=float)
         if self.values is None:
             self.values = np.zeros((0, *values.shape[1:]))
-            self.next = float(time[0]) if time.size else None
+        if self.start is None and time.size:
+            self.start = float(time[0])
         steps = np.diff(np.concatenate([self.time[-1:], time]))
         if steps.size:
             off = np.abs(steps - self.interval) > STEP_TOLERANCE * self.interval
@@ -312,13 +322,16 @@ class StreamResampler:
             return self.time, self.values
         limit = self.time[-1] if final else (
             self.time[-self.HOLD] if self.time.size > self.HOLD else -np.inf)
-        if self.next is None or limit < self.next - 0.5 * STEP_TOLERANCE * self.interval:
+        if self.start is None:
             return np.zeros(0), self.values[:0]
-        count = int(math.floor((limit - self.next) / self.interval + 1e-6)) + 1
-        grid = self.next + self.interval * np.arange(count)
+        count = int(math.floor((limit - self.start) / self.interval + 1e-6)) + 1 - self.next
+        if count <= 0:
+            return np.zeros(0), self.values[:0]
+        grid = self.start + self.interval * np.arange(self.next, self.next + count)
         out = on_grid(self.time, self.values, grid, self.interval)
-        self.next = float(grid[-1] + self.interval)
-        keep = max(0, int(np.searchsorted(self.time, self.next) - self.HOLD))
+        self.next += count
+        following = self.start + self.interval * self.next
+        keep = max(0, int(np.searchsorted(self.time, following) - self.HOLD))
         self.time, self.values = self.time[keep:], self.values[keep:]
         return grid, out
 
@@ -431,7 +444,12 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
             amplitude = math.sqrt(2.0 * max(float(np.sum(band - floor)), 0.0) * resolution)
             if amplitude < LINE_AMPLITUDE * spread[c]:
                 continue
-            entry = found.setdefault(i, {"frequency": float(f), "ratio": 0.0,
+            # the peak between bins: a parabola through the log power of three
+            left, mid, right = np.log(column[i - 1:i + 2])
+            curvature = left - 2 * mid + right
+            shift = 0.5 * (left - right) / curvature if curvature < 0 else 0.0
+            entry = found.setdefault(i, {"frequency": float(f + shift * resolution),
+                                         "ratio": 0.0,
                                          "amplitude": 0.0, "gauges": []})
             entry["ratio"] = float(max(entry["ratio"], ratio))
             entry["amplitude"] = float(max(entry["amplitude"], amplitude))
@@ -453,7 +471,7 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
 def line_warning(lines: list[dict], notch=()) -> str:
     """The warning for lines found (see :func:`find_lines`), suggesting the notch key."""
     words = "; ".join(
-        f"{line['frequency']:.4g} Hz" + (" (and " + ", ".join(f"{h:.4g}" for h in
+        f"{line['frequency']:.1f} Hz" + (" (and " + ", ".join(f"{h:.1f}" for h in
                                                             line["harmonics"]) + " Hz)"
                                          if line["harmonics"] else "")
         + f" in {', '.join(line['gauges'])}, {10 * math.log10(line['ratio']):.0f} dB above "

@@ -1,0 +1,271 @@
+"""Field signal conditioning (signal_conditioning.py): offsets and drift, notches, resampling.
+
+Records come from the package's simulator with 6 modes and 2% damping; they are identified
+with 4 modes and 3% damping (no inverse crime), and every conditioned record is compared with
+the clean record's weights identified with the same (mismatched) model.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+from functools import cache
+
+import numpy as np
+import pytest
+
+from movingforce.errors import MovingForceWarning, RecordError, ScenarioError
+from movingforce.identify import identify
+from movingforce.measure import Record
+from movingforce.signal_conditioning import (
+    StreamResampler,
+    condition_record,
+    find_lines,
+    fit_baseline,
+    harmonics,
+    local_cubic,
+    notch_filter,
+    regular_time,
+    sampling_steps,
+)
+from movingforce.simulate import simulate
+from scenarios import table1
+
+RATE = 500.0  # Hz: room for a 50 Hz line and its harmonics up to 200 Hz
+
+
+def _scenario(modes, zeta, entry, after, rate=RATE, **record):
+    sections = {"bridge": {"modes": modes, "damping_ratio": zeta},
+                "vehicle": {"entry_time": entry}}
+    base = table1(**sections, record={"sampling_rate": rate})
+    return table1(**sections, record={"sampling_rate": rate,
+                                      "duration": base.crossing_end() + after, **record})
+
+
+@cache
+def _case(entry, after, rate=RATE):
+    """(identification scenario, clean record, clean weights): simulated with 6 modes and 2%
+    damping, identified with 4 modes and 3% damping, conditioning off for the reference."""
+    record = simulate(_scenario(6, 0.02, entry, after, rate)).record
+    ident = _scenario(4, 0.03, entry, after, rate)
+    clean = identify(ident, record, condition=False).axle_weights
+    return ident, record, clean
+
+
+def _with(scenario, **record):
+    return scenario.with_changes(record=replace(scenario.record, **record))
+
+
+def _offsets(record, factor=10.0, drift=0.2, seed=1):
+    """Per-channel offsets of ``factor`` times each channel's peak and a linear drift of
+    ``drift`` of the peak over the record, signs at random."""
+    rng = np.random.default_rng(seed)
+    peak = np.abs(record.values).max(axis=0)
+    t = (record.time - record.time[0]) / (record.time[-1] - record.time[0])
+    offset = factor * peak * rng.choice([-1.0, 1.0], peak.size)
+    slope = drift * peak * rng.choice([-1.0, 1.0], peak.size)
+    return offset, slope, replace(record, values=record.values + offset + slope * t[:, None])
+
+
+def _relative(weights, reference):
+    return np.max(np.abs(np.asarray(weights) / reference - 1))
+
+
+# --- the pieces, closed forms -------------------------------------------------------------------
+
+def test_notch_removes_its_line_and_harmonics_and_passes_dc_and_the_quasi_static_band():
+    """Oracle: a notch's transfer function - zero at f0 and its multiples, 1 at 0 Hz, ~1 far
+    below f0; zero phase (filtfilt), so a slow sinusoid keeps its phase."""
+    t = np.arange(5000) / RATE
+    slow = np.sin(2 * np.pi * 2.0 * t + 0.3)
+    lines = 0.5 * np.sin(2 * np.pi * 50 * t + 1.0) + 0.2 * np.sin(2 * np.pi * 150 * t)
+    values = np.column_stack([slow + lines, np.full(t.size, 7.0), slow])
+    out, done = notch_filter(values, RATE, [50.0])
+    assert done == (50.0, 100.0, 150.0, 200.0)  # harmonics below Nyquist (250 Hz)
+    interior = slice(1000, -1000)  # 2 s from the edges: the notch's transient has decayed
+    assert np.max(np.abs(out[interior, 0] - slow[interior])) < 1e-4
+    assert np.max(np.abs(out[:, 1] - 7.0)) < 1e-9  # DC exactly
+    assert np.max(np.abs(out[:, 2] - slow)) < 2e-4  # the quasi-static band, whole record
+    assert list(harmonics(98.0, RATE)) == [98.0, 196.0]
+    with pytest.raises(RecordError, match="record.notch: 300 Hz"):
+        notch_filter(values, RATE, [300.0])
+
+
+def test_resampling_keeps_a_band_limited_signal_and_is_exact_for_a_cubic():
+    """Oracle: four-point cubic interpolation is exact for cubics; a band-limited signal (3
+    and 11 Hz at 250 Hz sampling) is kept within 5e-4; a stream resampled in blocks gives the
+    whole record's samples exactly."""
+    rng = np.random.default_rng(0)
+    interval = 0.004
+    t = np.arange(2000) * interval + rng.uniform(-0.3, 0.3, 2000) * interval
+    t[500:] += 0.5 * interval  # steps 1.5 x the interval
+    t[1500:] += 1.0 * interval  # a missing sample
+    signal = np.sin(2 * np.pi * 3 * t) + 0.5 * np.cos(2 * np.pi * 11 * t)
+    cubic = 1.0 + t - 0.3 * t**2 + 0.05 * t**3
+    grid, values, irregular, longest = regular_time(t, np.column_stack([signal, cubic]))
+    assert np.allclose(np.diff(grid), np.diff(grid)[0]) and abs(grid[1] - grid[0] - interval) \
+        < 0.01 * interval  # jittered stamps: their mean step
+    assert irregular > 1000 and longest > 1.5 * interval
+    truth = np.sin(2 * np.pi * 3 * grid) + 0.5 * np.cos(2 * np.pi * 11 * grid)
+    assert np.max(np.abs(values[:, 0] - truth)) < 5e-4
+    exact = np.abs(local_cubic(t, cubic, grid) - (1 + grid - 0.3 * grid**2 + 0.05 * grid**3))
+    assert np.max(exact) < 1e-9
+    stream = StreamResampler(sampling_steps(t)[0])
+    pieces = [stream.feed(t[a:a + 137], values_ := np.column_stack([signal, cubic])[a:a + 137])
+              for a in range(0, t.size, 137)] + [stream.finish()]
+    del values_
+    assert np.array_equal(np.concatenate([p[0] for p in pieces]), grid)
+    assert np.array_equal(np.concatenate([p[1] for p in pieces]), values)
+    uniform = np.arange(100) * interval
+    same = regular_time(uniform, uniform[:, None])
+    assert same[0] is uniform and same[2] == 0  # uniform time: returned as given
+
+
+def test_a_long_gap_is_refused_naming_its_time():
+    t = np.concatenate([np.arange(100), np.arange(110, 200)]) * 0.004
+    with pytest.raises(RecordError, match=r"gap of 0\.044 s .* after t = 0\.396 s"):
+        regular_time(t, t[:, None], source="record")
+
+
+def test_an_offset_and_drift_on_quiet_parts_are_recovered_exactly():
+    """Oracle: an exact polynomial added to a signal that is zero on the quiet samples, and a
+    free vibration of the given mode after the bump, is recovered to round-off."""
+    t = np.linspace(0.0, 4.0, 2001)
+    bump = np.where((t > 1.0) & (t < 2.0), np.sin(np.pi * (t - 1.0))**2, 0.0)
+    omega, zeta = 2 * np.pi * 3.0, 0.02
+    after = t >= 2.5
+    ring = np.where(after, 0.1 * np.exp(-zeta * omega * (t - 2.5))
+                    * np.cos(omega * np.sqrt(1 - zeta**2) * (t - 2.5) + 0.4), 0.0)
+    baseline = np.column_stack([1e3 + 2.0 * t, -50.0 - 0.7 * t])
+    values = np.column_stack([bump + ring, 3 * bump - 2 * ring]) + baseline
+    quiet = (t < 1.0) | after
+    fitted = fit_baseline(t, values, quiet, 1, [omega], [zeta])
+    assert np.max(np.abs(fitted - baseline)) < 1e-9 * 1e3
+
+
+# --- identification: offsets and drift ----------------------------------------------------------
+
+@pytest.mark.parametrize("entry, after, path", [(0.6, 1.0, "quiet"), (0.0, 0.0, "fit")])
+def test_offsets_ten_times_the_peak_and_a_drift_give_the_clean_weights(entry, after, path):
+    """Oracle: the clean record's weights (same mismatched model) - offsets of 10 x the peak
+    and a drift of 20% of it are removed to within 0.5% of the weights (measured: 0.01% with
+    quiet stretches, 0.35% from the constant-load fit of a record that has none)."""
+    ident, record, clean = _case(entry, after)
+    offset, slope, dirty = _offsets(record)
+    result = identify(ident, dirty)
+    report = result.details["conditioning"]
+    assert report["baseline_from"] == path
+    assert report["removed"] == list(record.names)
+    assert _relative(result.axle_weights, clean) < 5e-3
+    peak = np.abs(record.values).max(axis=0)
+    found = np.array([report["offsets"][n] for n in record.names])
+    drift = np.array([report["drifts"][n] for n in record.names])
+    assert np.all(np.abs(found - offset) < 0.01 * peak)
+    assert np.all(np.abs(drift - slope) < 0.01 * peak)
+
+
+@pytest.mark.parametrize("entry, after", [(0.6, 1.0), (0.0, 0.0)])
+def test_a_record_without_offsets_is_identified_as_measured(entry, after):
+    """Oracle: identity - no offset, no conditioning: the weights of conditioning on and off
+    are the same numbers, and the report says nothing was removed."""
+    ident, record, clean = _case(entry, after)
+    result = identify(ident, record)
+    assert np.array_equal(result.axle_weights, clean)
+    assert result.details["conditioning"]["removed"] == []
+    off = identify(_with(ident, remove_offsets=False), _offsets(record)[2])
+    assert off.details["conditioning"]["baseline_from"] == "off"
+    assert _relative(off.axle_weights, clean) > 0.05  # offsets left in do matter
+
+
+# --- mains lines ---------------------------------------------------------------------------------
+
+def _mains(record, base=50.0, share=0.05):
+    peak = np.abs(record.values).max(axis=0)
+    t = record.time
+    line = np.sin(2 * np.pi * base * t + 0.5) + 0.5 * np.sin(2 * np.pi * 2 * base * t + 1.3)
+    return replace(record, values=record.values + share * peak * line[:, None])
+
+
+@pytest.mark.parametrize("base", [50.0, 98.0])
+def test_mains_lines_are_found_and_notched(base):
+    """Oracle: the clean record's weights - lines of 5% of the peak (f0 and 2 f0) are found by
+    the spectral test and named, and with ``notch = [f0]`` the weights are within 1%."""
+    ident, record, clean = _case(0.6, 1.0)
+    polluted = _offsets(_mains(record, base))[2]
+    with pytest.warns(MovingForceWarning, match=rf"lines at no bridge mode: {base:.1f} Hz \(and "
+                      rf"{2 * base:.1f} Hz\) in S1, .* notch = \[{base:g}\]"):
+        identify(ident, polluted, method="static")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MovingForceWarning)  # no line left to report
+        notched = identify(_with(ident, notch=(base,)), polluted)
+    assert notched.details["conditioning"]["notch_hz"][:2] == [base, 2 * base]
+    assert _relative(notched.axle_weights, clean) < 1e-2
+
+
+def test_the_line_test_passes_a_clean_record_and_skips_the_bridge_modes():
+    """Oracle: no line in a simulated record (its modes are no line); a strong line at a mode
+    of the bridge is not reported, one beside it is."""
+    ident, record, _ = _case(0.6, 1.0)
+    modes = ident.bridge.frequencies
+    assert find_lines(record.values, RATE, modes) == []
+    t = record.time[:, None]
+    peak = np.abs(record.values).max()
+    at_mode = record.values + 0.05 * peak * np.sin(2 * np.pi * modes[2] * t)
+    assert find_lines(at_mode, RATE, modes) == []
+    beside = record.values + 0.05 * peak * np.sin(2 * np.pi * 60.0 * t)
+    assert [round(line["frequency"]) for line in find_lines(beside, RATE, modes)] == [60]
+
+
+# --- time stamps ---------------------------------------------------------------------------------
+
+@cache
+def _fine():
+    """The clean case simulated at 4 x the rate: samples for jittered time stamps."""
+    return simulate(_scenario(6, 0.02, 0.6, 1.0, 4 * RATE)).record
+
+
+def _jittered(seed=3):
+    """Samples of the fine record at a logger's jittered stamps: +-1/4 interval, some steps
+    1.5 x the interval, one missing sample (values exact: the simulation's own samples)."""
+    fine = _fine()
+    rng = np.random.default_rng(seed)
+    index = 4 * np.arange(fine.time.size // 4) + rng.integers(-1, 2, fine.time.size // 4)
+    index[1:][rng.random(index.size - 1) < 0.02] += 2  # a 6 ms step after 4 ms ones
+    index = np.unique(np.clip(np.maximum.accumulate(index), 0, fine.time.size - 1))
+    index = np.delete(index, 400)  # a sample lost
+    return Record(fine.time[index], fine.values[index], fine.names, fine.quantity)
+
+
+def test_jittered_time_stamps_are_resampled_with_a_warning():
+    """Oracle: the clean, uniformly sampled record's weights, within 0.5%."""
+    ident, _, clean = _case(0.6, 1.0)
+    record = _jittered()
+    with pytest.warns(MovingForceWarning, match=r"\d+ irregular time steps .* resampled"):
+        result = identify(ident, record)
+    steps = np.diff(result.time)
+    assert np.allclose(steps, steps[0]) and abs(steps[0] * RATE - 1) < 0.02
+    assert result.details["conditioning"]["irregular_steps"] > 100
+    assert _relative(result.axle_weights, clean) < 5e-3
+    with pytest.raises(RecordError, match="not uniform: a gap"):
+        gap = np.concatenate([record.time[:300], record.time[330:]])
+        identify(ident, Record(gap, np.delete(record.values, range(300, 330), axis=0),
+                               record.names, record.quantity))
+
+
+def test_record_keys_are_validated_naming_the_key():
+    for key, value, words in [("notch", [0.0], "'record.notch' must be positive"),
+                              ("notch", "50", "'record.notch' must be a number"),
+                              ("drift_order", 4, "'record.drift_order' must be in"),
+                              ("remove_offsets", "yes", "'record.remove_offsets' must be true"),
+                              ("max_gap_intervals", 1.0, "'record.max_gap_intervals' must be")]:
+        with pytest.raises(ScenarioError, match=words):
+            table1(record={key: value})
+    assert table1(record={"notch": []}).record.notch == ()
+    assert table1(record={"notch": 50}).record.notch == (50.0,)
+
+
+def test_condition_record_leaves_a_clean_uniform_record_untouched():
+    ident, record, _ = _case(0.6, 1.0)
+    same, report = condition_record(ident, record)
+    assert same is record
+    assert report.irregular_steps == 0 and not report.removed.any() and report.lines == ()
