@@ -171,9 +171,9 @@ def sampling_steps(time, max_gap_intervals: float = MAX_GAP_INTERVALS):
     The interval is the median step when at least half the steps are equal to it (a logger's
     exact clock with a few irregular steps), else the mean of the steps within 45% of the
     median (jittered stamps average to the logger's interval; longer steps left out). Step
-    ``i`` goes from ``time[i]`` to ``time[i + 1]``; it is irregular when it differs from the interval by more
-    than ``STEP_TOLERANCE`` of it, a gap when it is longer than ``max_gap_intervals``
-    intervals. Time must increase.
+    ``i`` goes from ``time[i]`` to ``time[i + 1]``; it is irregular when it differs from the
+    interval by more than ``STEP_TOLERANCE`` of it, a gap when it is longer than
+    ``max_gap_intervals`` intervals. Time must increase.
     """
     steps = np.diff(np.asarray(time, dtype=float))
     median = float(np.median(steps))
