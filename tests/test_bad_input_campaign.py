@@ -78,7 +78,7 @@ def folder(tmp_path_factory):
     record("zero.csv", [r.split(",")[0] + ",0" * 7 for r in body])
     record("constant.csv", [r.split(",")[0] + ",1250.5" * 7 for r in body])
     record("backwards.csv", [cell(r, 0, "0.1") if i == 40 else r for i, r in enumerate(body)])
-    record("gappy.csv", body[:30] + body[31:])
+    record("gappy.csv", body[:30] + body[40:])  # 10 intervals: more than max_gap_intervals
     record("nos3.csv", [",".join(r.split(",")[:3]) for r in body], "time,S1,S2")
     record("twice.csv", body, header.replace("S2", "S1"))
     record("notime.csv", body, header.replace("time", "t"))

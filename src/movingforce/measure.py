@@ -176,12 +176,13 @@ def check_time(time: np.ndarray, source: str, lines=None, uniform: bool = True) 
     return interval
 
 
-def check_record(scenario, record: Record) -> tuple[float, list[str]]:
+def check_record(scenario, record: Record, uniform: bool = True) -> tuple[float, list[str]]:
     """Check a record against its scenario; return the sampling interval (s) and warnings.
 
     A record that misses the start or the end of the crossing is identified over what it
     covers, with a warning giving the share covered; one in which an axle is never on the
-    span is refused.
+    span is refused. ``uniform`` False accepts irregular steps (before resampling) and
+    returns the median step.
     """
     if tuple(record.names) != tuple(scenario.sensors.names):
         raise RecordError(
@@ -199,7 +200,7 @@ def check_record(scenario, record: Record) -> tuple[float, list[str]]:
             f"record values have shape {values.shape}, expected "
             f"({record.time.size}, {scenario.sensors.count})"
         )
-    interval = check_time(np.asarray(record.time, dtype=float), "record")
+    interval = check_time(np.asarray(record.time, dtype=float), "record", uniform=uniform)
     if not np.all(np.isfinite(values)):
         row = np.argwhere(~np.isfinite(values))[0, 0]
         raise RecordError(f"record has an empty or NaN sample at t = {record.time[row]:.6g} s "

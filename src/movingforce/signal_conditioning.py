@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .errors import RecordError
-from .measure import Record
+from .measure import Record, check_record
 
 #: Steps longer than this many median intervals are gaps (refused; ``process`` splits there).
 MAX_GAP_INTERVALS = 4.0
@@ -687,6 +687,7 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
         A gap longer than ``max_gap_intervals`` intervals; a notch at or above Nyquist.
     """
     settings = ConditioningSettings.of(scenario) if settings is None else settings
+    check_record(scenario, record, uniform=False)  # columns, NaN, coverage: the usual words
     time, values, irregular, longest = regular_time(record.time, record.values,
                                                     settings.max_gap_intervals, source)
     interval = float((time[-1] - time[0]) / (time.size - 1))
