@@ -269,3 +269,50 @@ def test_condition_record_leaves_a_clean_uniform_record_untouched():
     same, report = condition_record(ident, record)
     assert same is record
     assert report.irregular_steps == 0 and not report.removed.any() and report.lines == ()
+
+
+# --- process: a field record, streamed -----------------------------------------------------------
+
+PAIR = [(20.0, [0.0, 4.0], 9000.0, 0.5), (16.0, [0.0, 5.5], 12000.0, 4.5)]
+
+
+@cache
+def _pair():
+    """Two vehicles one after the other with axle detectors, 1% noise: (scenario, record)."""
+    from scenarios import fleet_scenario
+
+    scenario = fleet_scenario(PAIR, duration=8.0)
+    return scenario, simulate(scenario).record
+
+
+def test_process_removes_offsets_resamples_and_splits_at_a_long_gap(tmp_path):
+    """Oracle: the clean record's rows - offsets of 10 x the peak and a drift of 20% of it
+    over the record, samples lost here and there (steps of 2 intervals, resampled) and a gap
+    of 0.1 s between the vehicles (the record cut into two pieces there) give each vehicle's
+    weights within 0.5%, with its gauges' offsets in the row."""
+    from movingforce.files import write_record
+    from movingforce.process import process
+
+    scenario, record = _pair()
+    clean_path = tmp_path / "clean.csv"
+    write_record(clean_path, record)
+    clean = process(scenario, clean_path, progress=False)
+    offset, _, dirty = _offsets(record)
+    keep = np.ones(record.time.size, dtype=bool)
+    keep[::797] = False  # lost samples
+    keep[3000:3100] = False  # a gap of 0.1 s while the bridge is quiet
+    field = replace(dirty, time=dirty.time[keep], values=dirty.values[keep],
+                    axle_signals=dirty.axle_signals[keep])
+    path = tmp_path / "field.csv"
+    write_record(path, field)
+    with pytest.warns(MovingForceWarning) as caught:
+        rows = process(scenario, path, progress=False)
+    said = " ".join(str(w.message) for w in caught)
+    assert "a gap of 0.101 s" in said and "processed in pieces" in said
+    assert "irregular time steps resampled" in said
+    assert len(rows) == len(clean) == 2
+    for row, reference in zip(rows, clean, strict=True):
+        assert row["entry_time"] == pytest.approx(reference["entry_time"], abs=2e-3)
+        assert _relative(row["axle_weights"], np.array(reference["axle_weights"])) < 5e-3
+        assert np.allclose(row["offsets"], offset, rtol=1e-2)
+        assert reference["offsets"] == [0.0] * len(offset)  # clean: nothing removed

@@ -70,6 +70,7 @@ from .files import (
 from .filtering import lowpass_filter
 from .scenario import Scenario, scenario_from_dict
 from .schema import NUMBER, NUMBERS, POSITIVE, STRING, STRINGS, TABLE, TABLES, Key, Table, validate
+from .signal_conditioning import condition_record, conditioning_warnings
 
 #: The weighted, column-normalised Jacobian's largest condition number for parameters to be
 #: told apart; beyond it a parameter is dropped (default) or refused (given explicitly).
@@ -120,6 +121,8 @@ class Run:
     record : its record (SI, the site's nominal ``scale`` applied).
     axle_weights : (k,) N, static, front to back.
     run_data : dict, the run's scenario TOML layout (its vehicles are used).
+    conditioning : what conditioning did to the record (signal_conditioning.Conditioning
+        summary: offsets and drifts per gauge, lines notched, steps resampled), or None.
     """
 
     name: str
@@ -127,6 +130,7 @@ class Run:
     record: object
     axle_weights: np.ndarray
     run_data: dict
+    conditioning: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -197,10 +201,14 @@ def make_run(site: dict, run_data: dict, record, axle_weights, where: str = "run
         record = read_record(record, scenario)
     else:
         name = where
+    # offsets, drift, lines and irregular steps out before anything is fitted to the record
+    record, conditioning = condition_record(scenario, record, source=name)
+    for note in conditioning_warnings(conditioning, scenario.record.notch, name):
+        warnings.warn(note, MovingForceWarning, stacklevel=2)
     if record.time[-1] < scenario.crossing_end():
         raise RecordError(f"{where}: the record ends at {record.time[-1]:.3g} s, before the "
                           f"truck leaves the span ({scenario.crossing_end():.3g} s)")
-    return Run(name, scenario, record, weights, run_data)
+    return Run(name, scenario, record, weights, run_data, conditioning.summary())
 
 
 def _sensor_names(sensors) -> tuple[str, ...] | None:
@@ -531,6 +539,7 @@ class Calibration:
                 self.residuals_after, "frequencies": self.frequencies,
             "damping_ratios": self.damping_ratios, "damping_std": self.damping_std,
             "leave_one_out": self.leave_one_out, "jackknife": self.jackknife,
+            "conditioning": {r.name: r.conditioning for r in self.runs},
         }
 
 
@@ -800,7 +809,7 @@ def _leave_one_out(calibration: CalibrationInput, names, options) -> list[dict]:
                     continue
                 scenario = scenario_from_dict(with_site(run.run_data, site))
                 record = _rescaled(run, site, calibration.site)
-                result = identify(scenario, record, **options)
+                result = identify(scenario, record, condition=False, **options)
                 row[label] = result.axle_weights.tolist()
         row["note"] = note
         rows.append(row)

@@ -580,6 +580,7 @@ def cmd_influence_lines(args) -> int:
 def cmd_calibrate(args) -> int:
     from .calibration import calibrate, load_calibration, write_report
     from .outputs import write_text
+    from .signal_conditioning import conditioning_line
 
     calibration = load_calibration(args.calibration)
     check_paths(calibration.files, _files_of(args, args.outputs))
@@ -597,6 +598,10 @@ def cmd_calibrate(args) -> int:
         print(f"{name:32s} {value:.5f} +- {result.uncertainties[name]:.5f}")
     for name, reason in result.dropped.items():
         print(f"{name:32s} not fitted: {reason}")
+    for run in result.runs:
+        if run.conditioning and (run.conditioning["removed"] or run.conditioning["notch_hz"]
+                                 or run.conditioning["irregular_steps"]):
+            print(f"{run.name}: {conditioning_line(run.conditioning)}")
     print(f"relative residual RMS {result.residuals_before.mean():.2%} before, "
           f"{result.residuals_after.mean():.2%} after")
     if args.json:

@@ -45,10 +45,24 @@ from .axle_detection import DetectedVehicle, Hits, detect_hits, find_vehicles
 from .errors import MovingForceError, MovingForceWarning, RecordError
 from .files import write_forces, write_rows
 from .identify import DEFAULT_GROUP_SPACING, DEFAULT_METHOD, get_method, identify
-from .identify.windows import SETTLE_TIME, WINDOW_AFTER, WINDOW_BEFORE, Window, windows
+from .identify.windows import (
+    SETTLE_TIME,
+    WINDOW_AFTER,
+    WINDOW_BEFORE,
+    Window,
+    axles_inside,
+    windows,
+)
 from .measure import Record
 from .quality import findings, quality_label
 from .scenario import Scenario, VehicleSpec
+from .signal_conditioning import (
+    StreamResampler,
+    condition_record,
+    gap_message,
+    line_warning,
+    sampling_steps,
+)
 from .vehicles import AxleLayout
 
 CHUNK_SAMPLES = 60_000
@@ -63,7 +77,7 @@ OVERLAP = 4.0  # s of record shared by consecutive chunks when searching for veh
 VEHICLE_COLUMNS = ("record", "vehicle", "entry_time", "entry_time_std", "speed", "speed_std",
                    "axles", "axle_spacings", "axle_spacings_std", "axle_weights",
                    "axle_weights_std", "axle_groups", "group_weights", "gross_weight",
-                   "max_dynamic_factor", "verdict", "quality")
+                   "max_dynamic_factor", "verdict", "quality", "offsets", "drifts")
 
 
 @dataclass(frozen=True)
@@ -86,7 +100,7 @@ class RecordStream:
     """
 
     def __init__(self, source, scenario: Scenario, chunk_samples: int = CHUNK_SAMPLES,
-                 clock=None):
+                 clock=None, span: tuple[float, float] | None = None):
         from .recordio import RecordFile
 
         if isinstance(source, str | os.PathLike):
@@ -109,6 +123,8 @@ class RecordStream:
         self.scale = scale_of(scenario.sensors)
         self.interval = None
         self.samples = 0
+        self.resampler = None  # irregular steps onto the uniform grid (signal_conditioning)
+        self.span = span  # [from, to) s: the samples read (a piece between gaps), or None
 
     def chunks(self):
         """Yield (time (n,) s, values (n, l), axle signals (n, 2) or None) chunk by chunk."""
@@ -120,6 +136,14 @@ class RecordStream:
             for raw, table in file.read(self.names + self.axle_names, piece.start, piece.stop,
                                         self.chunk_samples):
                 time = file.seconds(raw, self.clock)
+                if self.span is not None:
+                    if time.size and time[0] >= self.span[1]:
+                        break
+                    inside = (time >= self.span[0]) & (time < self.span[1])
+                    row += int(np.argmax(inside)) if inside.any() else time.size
+                    time, table = time[inside], table[inside]
+                    if not time.size:
+                        continue
                 if not np.all(np.isfinite(table)):
                     bad = int(np.argmax(~np.all(np.isfinite(table), axis=1)))
                     raise RecordError(f"{file.source}: NaN near sample {row + bad + 1}")
@@ -127,14 +151,21 @@ class RecordStream:
                 previous = time[-1]
                 row += time.size
                 self.samples += time.size
+                time, table = self.resampler.feed(time, table)
                 held.append((time, table))
                 count += time.size
                 while count >= self.chunk_samples:
                     time, table = _take(held, self.chunk_samples)
                     count -= self.chunk_samples
                     yield self._split(time, table, sensors)
-        if count:
-            yield self._split(*_take(held, count), sensors)
+        if self.resampler is not None:
+            time, table = self.resampler.finish()
+            held.append((time, table))
+            count += time.size
+        while count:
+            take = min(count, self.chunk_samples)
+            count -= take
+            yield self._split(*_take(held, take), sensors)
 
     def _split(self, time, table, sensors):
         values = table[:, :sensors]
@@ -159,13 +190,10 @@ class RecordStream:
                               f"{first + bad + 2} ({self._when(stitched[bad + 1])} after "
                               f"{self._when(stitched[bad])})")
         if self.interval is None:
-            self.interval = float(np.median(steps))
-        off = np.abs(steps - self.interval) > 1e-3 * self.interval
-        if np.any(off):
-            bad = int(np.argmax(off))
-            raise RecordError(f"{file.source}: sampling is not uniform near t = "
-                              f"{self._when(stitched[bad])} (a step of {steps[bad]:.6g} s, "
-                              f"the record's {self.interval:.6g} s)")
+            self.interval = sampling_steps(stitched)[0]
+            self.resampler = StreamResampler(self.interval,
+                                             self.scenario.record.max_gap_intervals,
+                                             file.source)
 
 
 def _take(held: list, count: int):
@@ -281,6 +309,11 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
             scale = np.abs(responses).max(axis=0)
             weights = signs / np.where(scale > 0, scale, 1.0)
             template = responses @ weights
+            if scenario.record.remove_offsets:
+                # blind to each gauge's zero and a drift: the template less its straight-line
+                # fit correlates to zero with any offset plus linear drift
+                trend = np.vander(np.linspace(-1.0, 1.0, template.size), 2)
+                template = template - trend @ np.linalg.lstsq(trend, template, rcond=None)[0]
             separation = max(1, int(0.8 * template.size))
         combined = values @ weights
         if tail is not None:
@@ -332,8 +365,8 @@ def refine_entry_times(scenario: Scenario, window: Window, time, values) -> None
                    for v in window.vehicles]
         local = scenario.with_changes(vehicles=tuple(VehicleSpec(x) for x in layouts))
         try:
-            return identify(local, record, method="static",
-                            at_rest=window.at_rest).details["static_fit_residual"]
+            return identify(local, record, method="static", at_rest=window.at_rest,
+                            condition=False).details["static_fit_residual"]
         except MovingForceError:
             return UNFIT  # finite: the bounded search interpolates between its samples
 
@@ -373,7 +406,7 @@ def _identify_cut(scenario: Scenario, window: Window, time, values, settings: di
     def run(refine_kinematics):
         return identify(local, record, method=settings["method"], lowpass=settings["lowpass"],
                         group_spacing=settings["group_spacing"], options=options,
-                        refine_kinematics=refine_kinematics)
+                        refine_kinematics=refine_kinematics, condition=False)
 
     # without detectors the kinematics are nominal: refine them; with detectors, only where
     # the bridge response disagrees with them (a kinematics finding)
@@ -437,7 +470,8 @@ def _join_margin(scenario: Scenario) -> float:
     else:  # the matched filter's template and its search tail
         layout = scenario.vehicles[0].layout
         reach = 3 * (span + layout.length) / layout.speed
-    return reach + SETTLE_TIME + WINDOW_BEFORE + WINDOW_AFTER + 2 * OVERLAP
+    return (reach + SETTLE_TIME + WINDOW_BEFORE + WINDOW_AFTER + 2 * OVERLAP
+            + CONDITIONING_CONTEXT)
 
 
 def _labels(paths: list[Path]) -> list[str]:
@@ -530,11 +564,12 @@ def process_record(scenario: Scenario, job: RecordJob, settings: dict, *, forces
     """Find and identify the vehicles of one record (with its joined neighbours around it).
 
     Returns one row per vehicle whose entry is in the record (see :class:`RecordJob`), with
-    the ``record`` column; ``settings`` holds method, options, lowpass and group_spacing.
+    the ``record`` column; ``settings`` holds method, options, lowpass and group_spacing. A
+    record with gaps longer than ``record.max_gap_intervals`` sampling intervals is cut
+    there and its pieces are processed one after the other (:func:`split_at_gaps`).
     """
-    stream = RecordStream(job.pieces, scenario, chunk_samples,
-                          clock=_own_clock(job))
-    clock = stream.clock
+    clock = _own_clock(job)
+    stream = RecordStream(job.pieces, scenario, chunk_samples, clock=clock)
     own_file = stream.files[job.own]
     low = float(own_file.seconds([own_file.first], clock)[0]) if job.joined_before else -np.inf
     if job.joined_after:
@@ -542,9 +577,73 @@ def process_record(scenario: Scenario, job: RecordJob, settings: dict, *, forces
         high = float(following.seconds([following.first], clock)[0])
     else:
         high = np.inf
+    rows: list[dict] = []
+    lines: dict[float, dict] = {}
+    spans = split_at_gaps(scenario, job.pieces, clock, chunk_samples)
+    for span in spans:
+        rows += _process_pieces(scenario, job, span if len(spans) > 1 else None, low, high,
+                                settings, forces_dir, chunk_samples, progress, clock,
+                                len(rows) + 1, lines)
+    if lines:
+        warnings.warn(f"{job.label}: " + line_warning(list(lines.values()),
+                                                       scenario.record.notch),
+                      MovingForceWarning, stacklevel=2)
+    return rows
+
+
+def split_at_gaps(scenario: Scenario, pieces, clock, chunk_samples: int = CHUNK_SAMPLES):
+    """The time spans [from, to) s of ``pieces`` between steps longer than
+    ``record.max_gap_intervals`` sampling intervals.
+
+    One pass over the time column alone. Returns a list of spans (one when there is no gap);
+    each gap is warned about with its time: a vehicle on the span then is lost, the spans are
+    processed separately. Shorter irregular steps are resampled as the record is read
+    (:class:`RecordStream`), with one warning giving their count.
+    """
+    from .recordio import RecordFile
+
+    limit = scenario.record.max_gap_intervals
+    cuts = [-np.inf]
+    previous, interval, irregular, source = None, None, 0, None
+    for piece in pieces:
+        file = RecordFile(piece.path)
+        source = source or file.source
+        for raw, _ in file.read([], piece.start, piece.stop, chunk_samples):
+            time = file.seconds(raw, clock)
+            stitched = time if previous is None else np.concatenate([[previous], time])
+            if interval is None and stitched.size > 1:
+                interval = sampling_steps(stitched)[0]
+            if interval is not None and stitched.size > 1:
+                steps = np.diff(stitched)
+                gaps = np.flatnonzero(steps > limit * interval)
+                irregular += int(np.sum(np.abs(steps - interval) > 1e-3 * interval)) - gaps.size
+                for index in gaps:
+                    warnings.warn(gap_message(file.source, stitched, int(index), interval, limit)
+                                  .split("; steps up to")[0] + ": the record is processed in "
+                                  "pieces, a vehicle on the span then is not weighed",
+                                  MovingForceWarning, stacklevel=2)
+                    cuts.append(float(stitched[index + 1]))
+            previous = time[-1] if time.size else previous
+    if irregular:
+        warnings.warn(f"{source}: {irregular} irregular time steps resampled onto the uniform "
+                      f"grid of {interval:.6g} s by cubic interpolation", MovingForceWarning,
+                      stacklevel=2)
+    return list(zip(cuts, [*cuts[1:], np.inf], strict=True))
+
+
+#: Record read around a window to condition it (offsets and drift from the quiet stretches
+#: beside it, notch transients away from it), s.
+CONDITIONING_CONTEXT = SETTLE_TIME
+
+
+def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_samples,
+                    progress, clock, first: int, lines: dict) -> list[dict]:
+    """The rows of the vehicles entering in [low, high) of the job's record within ``span``
+    (s, between gaps; None: all of it), numbered from ``first``."""
+    stream = RecordStream(job.pieces, scenario, chunk_samples, clock=clock, span=span)
     if scenario.axle_sensors is not None:
-        first, second, start, end = _stream_hits(stream, progress)
-        vehicles = find_vehicles(first, second, scenario.axle_sensors)
+        first_hits, second_hits, start, end = _stream_hits(stream, progress)
+        vehicles = find_vehicles(first_hits, second_hits, scenario.axle_sensors)
     else:
         vehicles, start, end = _matched_filter(stream, progress)
     own = [v for v in vehicles if low <= _entry_key(v) < high]
@@ -555,30 +654,64 @@ def process_record(scenario: Scenario, job: RecordJob, settings: dict, *, forces
     if forces_dir:
         folder = Path(forces_dir) / job.forces_name if job.forces_name else Path(forces_dir)
         folder.mkdir(parents=True, exist_ok=True)
-        forces = {v.index: folder / f"vehicle_{n:04d}.csv" for n, v in enumerate(own, 1)}
+        forces = {v.index: folder / f"vehicle_{n:04d}.csv" for n, v in enumerate(own, first)}
     results: dict[int, dict] = {}
     pending = list(groups)
     buffer_time, buffer_values = np.zeros(0), np.zeros((0, scenario.sensors.count))
-    stream = RecordStream(job.pieces, scenario, chunk_samples, clock=clock)
+    stream = RecordStream(job.pieces, scenario, chunk_samples, clock=clock, span=span)
     bar = tqdm(total=len(groups), desc="identifying", unit="window",
                disable=_disable(progress), leave=False)
+    context = CONDITIONING_CONTEXT
+
+    def report(window):
+        _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values,
+                              settings, results, forces, clock, lines)
+        bar.update(1)
+
     for time, values, _ in stream.chunks():
         if not pending:
             break
         buffer_time = np.concatenate([buffer_time, time])
         buffer_values = np.concatenate([buffer_values, values])
-        while pending and pending[0].end <= buffer_time[-1]:
-            window = pending.pop(0)
-            inside = (buffer_time >= window.start) & (buffer_time <= window.end)
-            _report_window(scenario, window, buffer_time[inside], buffer_values[inside],
-                           settings, results, forces, clock)
-            bar.update(1)
+        while pending and pending[0].end + context <= buffer_time[-1]:
+            report(pending.pop(0))
         # keep only what a pending window may still need
-        keep_from = pending[0].start if pending else buffer_time[-1]
+        keep_from = pending[0].start - context if pending else buffer_time[-1]
         keep = buffer_time >= keep_from
         buffer_time, buffer_values = buffer_time[keep], buffer_values[keep]
+    while pending and buffer_time.size:  # the record ends within their context
+        report(pending.pop(0))
     bar.close()
-    return [_row(v, results.get(v.index), n, job.label, clock) for n, v in enumerate(own, 1)]
+    return [_row(v, results.get(v.index), n, job.label, clock) for n, v in enumerate(own, first)]
+
+
+def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values, settings,
+                          results, forces, clock, lines: dict) -> None:
+    """Condition the record around a window (signal_conditioning.condition_record, with every
+    vehicle found on the span in it), then identify and report the window."""
+    context = CONDITIONING_CONTEXT
+    inside = (buffer_time >= window.start - context) & (buffer_time <= window.end + context)
+    time, values = buffer_time[inside], buffer_values[inside]
+    near = [axles_inside(v, scenario.bridge.span, time[0], time[-1]) for v in vehicles
+            if np.isfinite(v.entry_time)]
+    local = scenario.with_changes(vehicles=tuple(
+        VehicleSpec(AxleLayout(v.speed, v.axle_offsets, v.entry_time))
+        for v in near if v is not None))
+    try:
+        record, done = condition_record(local, Record(time, values, scenario.sensors.names,
+                                                      scenario.sensors.quantity))
+    except MovingForceError as error:
+        for vehicle in window.report:
+            vehicle.problems.append(f"conditioning failed: {error}")
+        return
+    for line in done.lines:
+        lines.setdefault(round(line["frequency"], 1), line)
+    cut = (record.time >= window.start - 1e-9) & (record.time <= window.end + 1e-9)
+    _report_window(scenario, window, record.time[cut], record.values[cut], settings, results,
+                   forces, clock)
+    for vehicle in window.report:
+        if vehicle.index in results:
+            results[vehicle.index].update(offsets=done.offsets, drifts=done.drifts)
 
 
 def _own_clock(job: RecordJob):
@@ -712,7 +845,8 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
 def _failed_row(label: str, message: str) -> dict:
     row = {column: None for column in VEHICLE_COLUMNS}
     row.update(record=label, axle_spacings=[], axle_spacings_std=[], axle_weights=[],
-               axle_weights_std=[], axle_groups=[], group_weights=[], gross_weight=np.nan,
+               axle_weights_std=[], axle_groups=[], group_weights=[], offsets=[], drifts=[],
+               gross_weight=np.nan,
                max_dynamic_factor=np.nan, verdict="failed",
                quality=f"record not processed: {message}")
     return row
@@ -735,7 +869,7 @@ class _Resume:
     version or the new one.
     """
 
-    VERSION = 2  # 2: rows have a verdict column
+    VERSION = 3  # 2: rows have a verdict column; 3: offsets and drifts columns
 
     def __init__(self, output: Path, settings: str):
         self.output = output
@@ -879,6 +1013,7 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
         "axle_weights": [], "axle_weights_std": [], "axle_groups": [], "group_weights": [],
         "gross_weight": np.nan,
         "max_dynamic_factor": np.nan,
+        "offsets": [], "drifts": [],
     }
     quality = list(vehicle.problems)
     if result is not None:
@@ -887,7 +1022,9 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
                    axle_groups=result["axle_groups"],
                    group_weights=listing(result["group_weights"], 1),
                    gross_weight=float(np.sum(result["axle_weights"])),
-                   max_dynamic_factor=result["max_dynamic_factor"])
+                   max_dynamic_factor=result["max_dynamic_factor"],
+                   offsets=[float(f"{v:.6g}") for v in result.get("offsets", ())],
+                   drifts=[float(f"{v:.6g}") for v in result.get("drifts", ())])
         quality[:0] = [f"residual {100 * result['residual']:.2f}%"
                        + (" (identified with the other vehicles on the span)"
                           if result["shared"] else ""), *result.get("checks", ())]
