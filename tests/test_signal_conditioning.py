@@ -282,6 +282,7 @@ def _pair():
     from scenarios import fleet_scenario
 
     scenario = fleet_scenario(PAIR, duration=8.0)
+    scenario = _with(scenario, sampling_rate=500.0)
     return scenario, simulate(scenario).record
 
 
@@ -300,7 +301,7 @@ def test_process_removes_offsets_resamples_and_splits_at_a_long_gap(tmp_path):
     offset, _, dirty = _offsets(record)
     keep = np.ones(record.time.size, dtype=bool)
     keep[::797] = False  # lost samples
-    keep[3000:3100] = False  # a gap of 0.1 s while the bridge is quiet
+    keep[1500:1550] = False  # a gap of 0.1 s while the bridge is quiet
     field = replace(dirty, time=dirty.time[keep], values=dirty.values[keep],
                     axle_signals=dirty.axle_signals[keep])
     path = tmp_path / "field.csv"
@@ -308,7 +309,7 @@ def test_process_removes_offsets_resamples_and_splits_at_a_long_gap(tmp_path):
     with pytest.warns(MovingForceWarning) as caught:
         rows = process(scenario, path, progress=False)
     said = " ".join(str(w.message) for w in caught)
-    assert "a gap of 0.101 s" in said and "processed in pieces" in said
+    assert "a gap of 0.102 s" in said and "processed in pieces" in said
     assert "irregular time steps resampled" in said
     assert len(rows) == len(clean) == 2
     for row, reference in zip(rows, clean, strict=True):
