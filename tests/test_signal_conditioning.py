@@ -317,3 +317,41 @@ def test_process_removes_offsets_resamples_and_splits_at_a_long_gap(tmp_path):
         assert _relative(row["axle_weights"], np.array(reference["axle_weights"])) < 5e-3
         assert np.allclose(row["offsets"], offset, rtol=1e-2)
         assert reference["offsets"] == [0.0] * len(offset)  # clean: nothing removed
+
+
+# --- the CLI, end to end -------------------------------------------------------------------------
+
+def test_identify_cli_weighs_a_raw_logger_record_without_manual_steps(tmp_path, capsys):
+    """Oracle: the clean, uniformly sampled record's weights (same mismatched model), within
+    1% - a CSV with offsets of 10 x the peak, a 20% drift, 50 + 100 Hz mains of 5% and a
+    jittered, gappy time column is weighed by ``identify`` with ``notch = [50.0]``; the
+    summary line and the JSON say what was done."""
+    import json
+
+    from movingforce.calibration import toml_text
+    from movingforce.cli import main
+    from movingforce.files import write_record
+    from scenarios import table1_dict
+
+    _, _, clean = _case(0.6, 1.0)
+    raw = _offsets(_mains(_jittered()))[2]
+    record_path = tmp_path / "logger.csv"
+    write_record(record_path, raw)
+    base = _scenario(4, 0.03, 0.6, 1.0)
+    data = table1_dict(bridge={"modes": 4, "damping_ratio": 0.03}, vehicle={"entry_time": 0.6},
+                       record={"sampling_rate": RATE, "duration": base.record.duration,
+                               "notch": [50.0]})
+    scenario_path = tmp_path / "site.toml"
+    scenario_path.write_text(toml_text(data))
+    with pytest.raises(SystemExit) as exit_info:
+        main([str(a) for a in ("identify", scenario_path, record_path, "-o",
+                               tmp_path / "forces.csv", "--json", tmp_path / "out.json")])
+    out, err = capsys.readouterr()
+    assert exit_info.value.code == 0, err
+    assert "irregular time steps" in err
+    line = next(text for text in out.splitlines() if text.startswith("conditioning:"))
+    assert "offset and drift removed (quiet): S1 " in line
+    assert "notched 50, 100, 150, 200" in line and "irregular time steps resampled" in line
+    summary = json.loads((tmp_path / "out.json").read_text())
+    assert summary["conditioning"]["removed"] == list(raw.names)
+    assert _relative(summary["axle_weights"], clean) < 1e-2

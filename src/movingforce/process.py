@@ -262,7 +262,10 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
 
     The template is the response to unit constant axle loads of the scenario's first vehicle
     (its speed and offsets), summed over sensors with signs that make it positive; entry times
-    are the peaks of the cross-correlation with the record, at least one crossing apart.
+    are the peaks of the cross-correlation with the record, at least one crossing apart. With
+    ``record.remove_offsets`` the peaks are weighed by the correlation with the template less
+    its straight-line fit, which is blind to each gauge's zero offset and a linear drift (an
+    offset moves no peak of the plain correlation; it only lifts them all).
     """
     from scipy import signal as sp_signal
 
@@ -273,7 +276,7 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
     peaks, heights = [], []
     tail = None
     start = end = None
-    template = None
+    template = blind = None
     searched_until = -np.inf
 
     def search(time, combined, final):
@@ -282,7 +285,13 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
         if combined.size < template.size:
             return searched_until
         correlation = sp_signal.correlate(combined, template, mode="valid")
-        found, props = sp_signal.find_peaks(correlation, distance=separation, height=0.0)
+        if blind is None:
+            found, props = sp_signal.find_peaks(correlation, distance=separation, height=0.0)
+        else:
+            found, _ = sp_signal.find_peaks(correlation, distance=separation)
+            strength = sp_signal.correlate(combined, blind, mode="valid")[found]
+            found = found[strength > 0]
+            props = {"peak_heights": strength[strength > 0]}
         until = np.inf if final else time[correlation.size - 1] - separation * stream.interval
         for index, height in zip(found, props["peak_heights"], strict=True):
             if searched_until <= time[index] < until:
@@ -310,10 +319,10 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
             weights = signs / np.where(scale > 0, scale, 1.0)
             template = responses @ weights
             if scenario.record.remove_offsets:
-                # blind to each gauge's zero and a drift: the template less its straight-line
-                # fit correlates to zero with any offset plus linear drift
+                # the template less its straight-line fit correlates to zero with any offset
+                # plus linear drift
                 trend = np.vander(np.linspace(-1.0, 1.0, template.size), 2)
-                template = template - trend @ np.linalg.lstsq(trend, template, rcond=None)[0]
+                blind = template - trend @ np.linalg.lstsq(trend, template, rcond=None)[0]
             separation = max(1, int(0.8 * template.size))
         combined = values @ weights
         if tail is not None:
