@@ -355,3 +355,24 @@ def test_identify_cli_weighs_a_raw_logger_record_without_manual_steps(tmp_path, 
     summary = json.loads((tmp_path / "out.json").read_text())
     assert summary["conditioning"]["removed"] == list(raw.names)
     assert _relative(summary["axle_weights"], clean) < 1e-2
+
+
+def test_process_without_detectors_finds_and_weighs_vehicles_through_offsets(tmp_path):
+    """Oracle: the clean record's rows - without axle detectors the matched filter finds the
+    three crossings through offsets of 10 x the peak and a 20% drift (the same entry times
+    within a sample) and their gross weights are within 0.5%."""
+    from movingforce.files import write_record
+    from movingforce.process import process
+    from scenarios import fleet_scenario
+
+    same = [(20.0, [0.0, 4.0], m, t) for m, t in ((9000.0, 0.5), (14000.0, 4.0), (7000.0, 8.0))]
+    scenario = _with(fleet_scenario(same, duration=10.5, detectors=False), sampling_rate=RATE)
+    record = simulate(scenario).record
+    write_record(tmp_path / "plain.csv", record)
+    write_record(tmp_path / "field.csv", _offsets(record)[2])
+    clean = process(scenario, tmp_path / "plain.csv", progress=False)
+    field = process(scenario, tmp_path / "field.csv", progress=False)
+    assert len(field) == len(clean) == 3
+    for row, reference in zip(field, clean, strict=True):
+        assert row["entry_time"] == pytest.approx(reference["entry_time"], abs=1 / RATE)
+        assert row["gross_weight"] == pytest.approx(reference["gross_weight"], rel=5e-3)
