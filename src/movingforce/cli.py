@@ -416,7 +416,12 @@ def cmd_identify(args) -> int:
     if args.rebuilt_plot:
         from .report import plot_rebuilt
 
-        plot_rebuilt(result, record, args.rebuilt_plot)
+        from .signal_conditioning import condition_record
+
+        with warnings.catch_warnings():  # said once already, by identify
+            warnings.simplefilter("ignore", MovingForceWarning)
+            measured = condition_record(scenario, record, detect_lines=False)[0]
+        plot_rebuilt(result, measured, args.rebuilt_plot)
     return 0
 
 
