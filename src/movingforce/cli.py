@@ -415,7 +415,6 @@ def cmd_identify(args) -> int:
         plot_identification(result, args.plot, truth)
     if args.rebuilt_plot:
         from .report import plot_rebuilt
-
         from .signal_conditioning import condition_record
 
         with warnings.catch_warnings():  # said once already, by identify
