@@ -45,8 +45,9 @@ def _scenario(modes, zeta, entry, after, rate=RATE, **record):
 @cache
 def _case(entry, after, rate=RATE):
     """(identification scenario, clean record, clean weights): simulated with 6 modes and 2%
-    damping, identified with 4 modes and 3% damping, conditioning off for the reference."""
-    record = simulate(_scenario(6, 0.02, entry, after, rate)).record
+    damping and 0.5% additive noise, identified with 4 modes and 3% damping, conditioning off
+    for the reference."""
+    record = simulate(_scenario(6, 0.02, entry, after, rate, rms_noise_percent=0.5)).record
     ident = _scenario(4, 0.03, entry, after, rate)
     clean = identify(ident, record, condition=False).axle_weights
     return ident, record, clean
@@ -221,7 +222,7 @@ def test_the_line_test_passes_a_clean_record_and_skips_the_bridge_modes():
 @cache
 def _fine():
     """The clean case simulated at 4 x the rate: samples for jittered time stamps."""
-    return simulate(_scenario(6, 0.02, 0.6, 1.0, 4 * RATE)).record
+    return simulate(_scenario(6, 0.02, 0.6, 1.0, 4 * RATE, rms_noise_percent=0.5)).record
 
 
 def _jittered(seed=3):

@@ -202,7 +202,7 @@ def make_run(site: dict, run_data: dict, record, axle_weights, where: str = "run
     else:
         name = where
     # offsets, drift, lines and irregular steps out before anything is fitted to the record
-    record, conditioning = condition_record(scenario, record, source=name)
+    record, conditioning = condition_record(scenario, record, source=name, with_loads=False)
     for note in conditioning_warnings(conditioning, scenario.record.notch, name):
         warnings.warn(note, MovingForceWarning, stacklevel=2)
     if record.time[-1] < scenario.crossing_end():

@@ -20,10 +20,11 @@ signal, and the time stamps jitter or skip a sample. :func:`condition_record` (c
    (:func:`fit_baseline` on the quiet samples before the first axle enters and after the last
    leaves, with the bridge's free vibration fitted there too; or, when the record has no
    quiet stretch on both sides, :func:`fit_baseline_with_loads`, the baseline as nuisance
-   columns of the constant-load least-squares fit) is removed. A baseline below
-   ``NEGLIGIBLE_BASELINE`` of a gauge's response range is left in the record (it moves the
-   weights by less than about that fraction), so a record without offsets is identified as
-   measured.
+   columns of the constant-load least-squares fit) is removed. A baseline within its
+   resolution (``NEGLIGIBLE_BASELINE`` of a gauge's response range; for the constant-load fit
+   at least ``MISFIT_MULTIPLE`` times its misfit) is left in the record, one far beyond it
+   removed whole, with a share ``1 - (resolution / size)^2`` between (continuous in the
+   data), so a record without offsets is identified as measured.
 
 The :class:`Conditioning` result says what was done (per gauge offset and drift, lines,
 resampled steps) and goes into the identification's summary.
@@ -49,6 +50,9 @@ NOTCH_QUALITY = 30.0
 #: A baseline whose largest magnitude is below this fraction of the gauge's response range is
 #: left in the record: it would change the weights by about as little.
 NEGLIGIBLE_BASELINE = 1e-3
+#: A baseline from the constant-load fit is told from the model's misfit when it exceeds this
+#: many times the fit's RMS misfit on the gauge.
+MISFIT_MULTIPLE = 3.0
 #: A quiet stretch is used for the baseline when it lasts at least this many periods of the
 #: bridge's fundamental mode (shorter, its free vibration cannot be told from a drift) ...
 MIN_QUIET_PERIODS = 2.0
@@ -103,7 +107,8 @@ class Conditioning:
     largest_step : the longest measured step, s.
     notch_hz : every frequency notched (harmonics included), Hz.
     baseline_from : "quiet" (fitted on the quiet stretches), "fit" (nuisance columns of the
-        constant-load fit), "off" (``remove_offsets = false``).
+        constant-load fit), "none" (no quiet stretches, no fit asked), "off"
+        (``remove_offsets = false``).
     offsets : (l,) removed baseline at the first sample, SI (0 where left in).
     drifts : (l,) its change from the first to the last sample, SI.
     removed : (l,) True where the baseline was removed (False: negligible, or off).
@@ -151,6 +156,8 @@ def conditioning_line(summary: dict) -> str:
         gauges = ", ".join(f"{n} {summary['offsets'][n]:.4g} {summary['drifts'][n]:+.3g}"
                            for n in removed)
         parts.append(f"offset and drift removed ({summary['baseline_from']}): {gauges}")
+    elif summary["baseline_from"] == "none":
+        parts.append("offsets not estimated (no quiet stretch before and after the vehicles)")
     elif summary["baseline_from"] != "off":
         parts.append("offsets negligible, none removed")
     else:
@@ -424,6 +431,8 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     found: dict[int, dict] = {}
     for c in range(values.shape[1]):
         column = power[:, c]
+        if not spread[c] > 0 or not np.all(column > 0):  # a flat gauge: no spectrum to judge
+            continue
         for i in range(3, freq.size - 3):
             f = freq[i]
             if f < LINE_SEARCH_FROM or column[i] < column[i - 1] or column[i] < column[i + 1]:
@@ -618,8 +627,8 @@ def usable_quiet(scenario, time, quiet) -> tuple[np.ndarray, bool, bool]:
     return kept, before, after
 
 
-def estimate_baseline(scenario, record: Record, order: int = 1,
-                      at_rest: bool | None = None) -> tuple[np.ndarray, str, np.ndarray]:
+def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None = None,
+                      with_loads: bool = True) -> tuple[np.ndarray, str, np.ndarray]:
     """Each gauge's zero offset and drift over the record.
 
     "quiet": from the quiet stretches before the first axle and after the last
@@ -632,8 +641,9 @@ def estimate_baseline(scenario, record: Record, order: int = 1,
     (baseline (N, l) SI, how, resolution (l,) SI)
         ``resolution``: below it a baseline is not told from what the estimate cannot
         separate from it - ``NEGLIGIBLE_BASELINE`` of the gauge's response range, and for
-        "fit" at least the RMS misfit of the constant-load model (the vehicles' dynamic
-        loads and the model's own error).
+        "fit" at least ``MISFIT_MULTIPLE`` times the RMS misfit of the constant-load model
+        (the vehicles' dynamic loads and the model's own error). "none": ``with_loads``
+        False and no quiet stretch on both sides; nothing estimated.
     """
     from .operator import make_operator
 
@@ -645,11 +655,13 @@ def estimate_baseline(scenario, record: Record, order: int = 1,
         baseline = fit_baseline(time, values, kept, order, bridge.angular_frequencies,
                                 bridge.damping_ratios)
         return baseline, "quiet", NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
+    if not with_loads:
+        return np.zeros_like(values), "none", np.full(values.shape[1], np.inf)
     operator = make_operator(scenario, record)
     baseline, misfit = fit_baseline_with_loads(operator, values, order, at_rest,
                                                scenario.sensors.quantities)
     floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
-    return baseline, "fit", np.maximum(floor, misfit)
+    return baseline, "fit", np.maximum(floor, MISFIT_MULTIPLE * misfit)
 
 
 # --- the whole record -------------------------------------------------------------------------
@@ -657,7 +669,8 @@ def estimate_baseline(scenario, record: Record, order: int = 1,
 
 def condition_record(scenario, record: Record, settings: ConditioningSettings | None = None,
                      at_rest: bool | None = None, source: str = "record",
-                     detect_lines: bool = True) -> tuple[Record, Conditioning]:
+                     detect_lines: bool = True,
+                     with_loads: bool = True) -> tuple[Record, Conditioning]:
     """The record resampled, notched and freed of its offsets and drift, and what was done.
 
     Parameters
@@ -674,6 +687,9 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
         (None: when no axle is on the span then).
     source : what to name in messages.
     detect_lines : look for strong lines not notched (:func:`find_lines`).
+    with_loads : without quiet stretches on both sides, estimate the baseline with the
+        constant-load model (:func:`fit_baseline_with_loads`); False leaves it (calibration:
+        the model is what is being fitted, its errors must not go into the offsets).
 
     Returns
     -------
@@ -704,13 +720,19 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
     conditioned = replace(record, time=time, values=values) if changed else record
     if settings.remove_offsets and scenario.vehicles:
         baseline, how, resolution = estimate_baseline(scenario, conditioned,
-                                                      settings.drift_order, at_rest)
-        removed = np.max(np.abs(baseline), axis=0) > resolution
+                                                      settings.drift_order, at_rest, with_loads)
+        # a soft threshold: nothing of a baseline within the resolution, all of one far
+        # beyond it, continuously between (a record rounded differently is weighed the same)
+        size = np.max(np.abs(baseline), axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.clip(1.0 - (resolution / size) ** 2, 0.0, 1.0)
+        share = np.where(size > 0, share, 0.0)
+        removed = share > 0
+        baseline = baseline * share
         if removed.any():
-            values = values - np.where(removed, baseline, 0.0)
+            values = values - baseline
             conditioned = replace(record, time=time, values=values)
-        offsets = np.where(removed, baseline[0], 0.0)
-        drifts = np.where(removed, baseline[-1] - baseline[0], 0.0)
+        offsets, drifts = baseline[0], baseline[-1] - baseline[0]
     report = Conditioning(tuple(record.names), interval, irregular, longest, notched, how,
                           offsets, drifts, removed, tuple(lines))
     return conditioned, report
