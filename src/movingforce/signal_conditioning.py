@@ -529,21 +529,29 @@ def fit_baseline(time, values, quiet, order: int = 1, angular_frequencies=(),
     values = np.asarray(values, dtype=float).reshape(time.size, -1)
     quiet = np.asarray(quiet, dtype=bool)
     poly = polynomial_columns(time, order, time[0], time[-1])
-    blocks = [poly[quiet]]
+    centre = values[quiet].mean(axis=0)  # about the mean: a large offset costs no precision
     edges = np.flatnonzero(np.diff(np.concatenate([[0], quiet.astype(int), [0]])))
-    if len(angular_frequencies):
-        for begin in edges[::2]:
-            blocks.append(np.where(quiet[:, None],
-                                   decay_columns(time, time[begin], angular_frequencies,
-                                                 damping_ratios), 0.0)[quiet])
-    design = np.concatenate(blocks, axis=1)
+    # each run's free vibration projected out of its rows (its amplitudes are the run's own),
+    # so memory is one run's columns at a time however many runs a long record has
+    designs, targets = [], []
+    for begin, stop in zip(edges[::2], edges[1::2], strict=True):
+        block = np.concatenate([poly[begin:stop], values[begin:stop] - centre], axis=1)
+        if len(angular_frequencies):
+            ring = decay_columns(time[begin:stop], time[begin], angular_frequencies,
+                                 damping_ratios)
+            block = block - ring @ np.linalg.lstsq(ring, block, rcond=None)[0]
+        designs.append(block[:, :order + 1])
+        targets.append(block[:, order + 1:])
+    design, target = np.concatenate(designs), np.concatenate(targets)
     scale = np.linalg.norm(design, axis=0)
     scale = np.where(scale > 0, scale, 1.0)
-    target = values[quiet]
-    centre = target.mean(axis=0)  # fitted about the mean: a large offset costs no precision
-    solution = np.linalg.lstsq(design / scale, target - centre, rcond=None)[0] / scale[:, None]
-    # the mean goes back into the constant term (column 0 of the Legendre basis is 1)
-    return poly @ solution[:order + 1] + centre
+    solution = np.linalg.lstsq(design / scale, target, rcond=None)[0] / scale[:, None]
+    return poly @ solution + centre
+
+
+#: The constant-load fit of the baseline is not attempted above this many bytes of design
+#: (a long record with many vehicles and no quiet stretch: identify windows it instead).
+FIT_MEMORY = 256e6
 
 
 def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | None = None,
@@ -642,8 +650,9 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
         ``resolution``: below it a baseline is not told from what the estimate cannot
         separate from it - ``NEGLIGIBLE_BASELINE`` of the gauge's response range, and for
         "fit" at least ``MISFIT_MULTIPLE`` times the RMS misfit of the constant-load model
-        (the vehicles' dynamic loads and the model's own error). "none": ``with_loads``
-        False and no quiet stretch on both sides; nothing estimated.
+        (the vehicles' dynamic loads and the model's own error). "none": no quiet stretch on
+        both sides and ``with_loads`` False (or the fit larger than ``FIT_MEMORY``); nothing
+        estimated.
     """
     from .operator import make_operator
 
@@ -655,7 +664,8 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
         baseline = fit_baseline(time, values, kept, order, bridge.angular_frequencies,
                                 bridge.damping_ratios)
         return baseline, "quiet", NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
-    if not with_loads:
+    columns = scenario.axles + 2 * scenario.bridge.modes + values.shape[1] * (order + 1)
+    if not with_loads or 8.0 * values.size * columns > FIT_MEMORY:
         return np.zeros_like(values), "none", np.full(values.shape[1], np.inf)
     operator = make_operator(scenario, record)
     baseline, misfit = fit_baseline_with_loads(operator, values, order, at_rest,
