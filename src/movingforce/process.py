@@ -11,12 +11,18 @@ the span:
    together, a chain of them in overlapping windows of at most ``WINDOW_CROSSINGS``
    crossings, each vehicle reported from the window holding its whole crossing.
 
+The record is conditioned on the way (signal_conditioning, the scenario's ``[record]``
+keys): irregular time steps are resampled as it streams, gaps longer than
+``max_gap_intervals`` cut it into spans processed separately, and every window is freed of
+its gauges' offsets, drift and ``notch`` lines with 3 s of record around it.
+
 One row per vehicle: entry time, speed, axles, spacings, axle weights, gross weight, the
 largest dynamic factor (identified force over identified static weight), a verdict column (one
 word of quality.quality_label: good, fair, poor, suspect, implausible; "failed" for a vehicle
 not identified) and a quality column (the rebuilt-response residual, the checks' findings -
 gauges left out, gain outliers, implausible weights - and every problem found; a vehicle that
-cannot be identified keeps its row with the reason).
+cannot be identified keeps its row with the reason), and the offsets and drifts removed from
+its gauges.
 
 Many records are sorted by time and consecutive files joined: each record is processed with
 the edges of its neighbours (:class:`RecordJob`), so records are independent jobs, run in
