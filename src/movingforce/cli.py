@@ -46,7 +46,8 @@ from .identify import (
     method_names,
 )
 from .metrics import score_forces
-from .outputs import output_lock
+from .outputs import output_lock, standard_output
+from .paths import check_output, is_stdout, kind_of
 from .text_report import format_identification, format_scores
 
 EXIT_USER_ERROR = 2
@@ -217,7 +218,7 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
-def check_paths(inputs, outputs, folders=()) -> None:
+def check_paths(inputs, outputs, folders=(), stdout=()) -> None:
     """Refuse, in one line, outputs that would overwrite an input or another output.
 
     Parameters
@@ -226,17 +227,27 @@ def check_paths(inputs, outputs, folders=()) -> None:
         Files read and files written; the label names the option (``-o``, ``--json``, ...).
     folders : sequence of (label, path, pattern)
         Output folders and the regular expression of the file names written into them.
+    stdout : labels of the outputs that may be ``-`` (standard output: a CSV table or JSON).
 
     Raises
     ------
     MovingForceError
-        An output is an input, two outputs are one file, an output is an existing folder
-        (or a folder output an existing file), or an input lies in an output folder under a
-        name that would be written there.
+        An output is an input, two outputs are one file, an output is an existing folder,
+        device, FIFO or socket (or a folder output an existing file), ``-`` for an output
+        that is not a table or JSON, or an input lies in an output folder under a name that
+        would be written there.
     """
     inputs = [(label, Path(path)) for label, path in inputs if path is not None]
     outputs = [(label, Path(path)) for label, path in outputs if path is not None]
     for i, (label, path) in enumerate(outputs):
+        if is_stdout(path):
+            if label not in stdout:
+                raise MovingForceError(f"{label} -: standard output takes a CSV table or JSON "
+                                       f"only; give {label} a file name")
+            if any(is_stdout(given) for _, given in outputs[:i]):
+                raise MovingForceError(f"two outputs name '-' (standard output): give "
+                                       f"{label} a file name")
+            continue
         for source, given in inputs:
             if _same_file(path, given):
                 raise MovingForceError(f"{label} '{path}' is the input {source} '{given}': "
@@ -247,12 +258,17 @@ def check_paths(inputs, outputs, folders=()) -> None:
                                        "output its own file")
         if path.is_dir():
             raise MovingForceError(f"{label} '{path}' is a folder, not a file")
+        try:
+            check_output(path)
+        except MovingForceError as error:
+            raise MovingForceError(f"{label}: {error}") from None
     for label, folder, pattern in folders:
         if folder is None:
             continue
         folder = Path(folder)
         if folder.exists() and not folder.is_dir():
-            raise MovingForceError(f"{label} '{folder}' is a file, not a folder")
+            kind = "a file" if folder.is_file() else kind_of(folder.stat().st_mode)
+            raise MovingForceError(f"{label} '{folder}' is {kind}, not a folder")
         for source, given in [*inputs, *outputs]:
             if (given.resolve().parent == folder.resolve()
                     and pattern.fullmatch(given.name)):
@@ -264,6 +280,11 @@ def _files_of(args, names) -> list:
     return [(label, getattr(args, dest, None)) for dest, label in names]
 
 
+def _stdout_labels(args) -> list:
+    """The labels of the command's outputs that may be ``-`` (standard output)."""
+    return [label for dest, label in args.outputs if dest in args.stdout]
+
+
 @contextlib.contextmanager
 def _guarded(args, extra_inputs=()):
     """Check the command's paths (:func:`check_paths`) and lock its outputs for the block."""
@@ -271,7 +292,7 @@ def _guarded(args, extra_inputs=()):
     outputs = _files_of(args, args.outputs)
     folders = [(label, getattr(args, dest, None), pattern)
                for dest, label, pattern in args.folders]
-    check_paths(inputs, outputs, folders)
+    check_paths(inputs, outputs, folders, _stdout_labels(args))
     with contextlib.ExitStack() as stack:
         for label, path in [*outputs, *((label, path) for label, path, _ in folders)]:
             if path is not None:
@@ -330,6 +351,9 @@ def cmd_simulate(args) -> int:
     samples = int(np.ceil(duration * scenario.record.sampling_rate - 1e-9)) + 1
     axles = sum(v.layout.axles for v in scenario.vehicles)
     collected = None
+    if args.plot and is_stdout(args.output):
+        raise MovingForceError("--plot reads the record back from -o: give -o a file name, "
+                               "not '-'")
     if args.plot:
         cells = samples * (scenario.sensors.count + axles)
         if cells > MAX_PLOT_CELLS:
@@ -555,7 +579,8 @@ def cmd_influence_lines(args) -> int:
     from .influence_lines import measure_influence_lines
 
     calibration = load_calibration(args.calibration)
-    check_paths(calibration.files, _files_of(args, args.outputs))
+    check_paths(calibration.files, _files_of(args, args.outputs),
+                stdout=_stdout_labels(args))
     runs = [(run.scenario, run.record, tuple(run.axle_weights)) for run in calibration.runs]
     fit = measure_influence_lines(runs,
                                   spacing=args.spacing, beyond_supports=args.beyond_supports,
@@ -582,7 +607,8 @@ def cmd_calibrate(args) -> int:
     from .outputs import write_text
 
     calibration = load_calibration(args.calibration)
-    check_paths(calibration.files, _files_of(args, args.outputs))
+    check_paths(calibration.files, _files_of(args, args.outputs),
+                stdout=_stdout_labels(args))
     result = calibrate(calibration, leave_one_out=bool(args.report or args.json))
     lines = None
     if args.influence_lines:
@@ -644,7 +670,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="integration step, s (divides 1/fs)")
     _site_option(sim)
     sim.set_defaults(handler=cmd_simulate, inputs=["scenario", "site"],
-                     outputs=["output", "forces", "plot"])
+                     outputs=["output", "forces", "plot"], stdout=["output", "forces"])
 
     ide = commands.add_parser("identify", parents=[method],
                               help="identify axle forces from a record")
@@ -663,7 +689,8 @@ def _parser() -> argparse.ArgumentParser:
                           "and identify with them")
     _site_option(ide)
     ide.set_defaults(handler=cmd_identify, inputs=["scenario", "record", "truth", "site"],
-                     outputs=["output", "json", "std", "plot", "rebuilt_plot"])
+                     outputs=["output", "json", "std", "plot", "rebuilt_plot"],
+                     stdout=["output", "json", "std"])
 
     cmp_ = commands.add_parser("compare", help="score identified forces against true ones")
     cmp_.add_argument("forces", type=Path, help="identified axle forces CSV")
@@ -672,7 +699,8 @@ def _parser() -> argparse.ArgumentParser:
                       help="well-posed part: axles at least this fraction of the span from "
                            "the supports (default 0.05)")
     cmp_.add_argument("--json", type=Path, help="scores JSON to write")
-    cmp_.set_defaults(handler=cmd_compare, inputs=["forces", "truth"], outputs=["json"])
+    cmp_.set_defaults(handler=cmd_compare, inputs=["forces", "truth"], outputs=["json"],
+                      stdout=["json"])
 
     demo = commands.add_parser("demo", help="the paper's Table 1 case end to end")
     demo.add_argument("--out", type=Path, default=Path("demo-output"), help="output folder")
@@ -712,7 +740,8 @@ def _parser() -> argparse.ArgumentParser:
     pla.add_argument("--seeds", type=_whole(MAX_SEEDS), default=3, help="noise seeds per case")
     pla.add_argument("--json", type=Path, help="plan JSON to write")
     _site_option(pla)
-    pla.set_defaults(handler=cmd_plan, inputs=["scenario", "site"], outputs=["json"])
+    pla.set_defaults(handler=cmd_plan, inputs=["scenario", "site"], outputs=["json"],
+                     stdout=["json"])
 
     pro = commands.add_parser("process", parents=[method],
                               help="every vehicle of field records (any length, any number)")
@@ -741,7 +770,7 @@ def _parser() -> argparse.ArgumentParser:
     _site_option(pro)
     pro.set_defaults(handler=cmd_process, inputs=["scenario", "site"],
                      outputs=["output", "json"],
-                     folders=[("forces_dir", VEHICLE_FORCES.pattern)])
+                     folders=[("forces_dir", VEHICLE_FORCES.pattern)], stdout=["json"])
 
     acc = commands.add_parser("accuracy", help="COST 323 accuracy class of weighed vehicles "
                               "against their reference (static) weights")
@@ -758,7 +787,8 @@ def _parser() -> argparse.ArgumentParser:
                      help=f"axles closer than this form a group (default "
                           f"{DEFAULT_GROUP_SPACING:g} m)")
     acc.add_argument("--json", type=Path, help="classes JSON to write")
-    acc.set_defaults(handler=cmd_accuracy, inputs=["measured", "reference"], outputs=["json"])
+    acc.set_defaults(handler=cmd_accuracy, inputs=["measured", "reference"], outputs=["json"],
+                     stdout=["json"])
 
     inf = commands.add_parser("influence-lines", help="measure the gauges' influence lines "
                               "from calibration crossings of trucks of known axle weights")
@@ -776,7 +806,8 @@ def _parser() -> argparse.ArgumentParser:
     inf.add_argument("--plot", type=Path, help="PNG figure of the influence lines")
     inf.add_argument("--json", type=Path, help="summary JSON (lambda, misfit per gauge)")
     inf.set_defaults(handler=cmd_influence_lines, inputs=["calibration"],
-                     outputs=["output", "json", "plot"])
+                     outputs=["output", "json", "plot"],
+                     stdout=["output", "json"])
 
     cal = commands.add_parser("calibrate", help="fit the site's model (EI, weaker zones, "
                               "gauge factors, damping) to runs of pre-weighed trucks")
@@ -792,7 +823,7 @@ def _parser() -> argparse.ArgumentParser:
                           "here and name them in the site's [influence_lines] (for --method "
                           "influence_line)")
     cal.set_defaults(handler=cmd_calibrate, inputs=["calibration"],
-                     outputs=["output", "influence_lines", "json", "report"])
+                     outputs=["output", "influence_lines", "json", "report"], stdout=["json"])
 
     ex = commands.add_parser("example", help="print a built-in example scenario (TOML)")
     ex.add_argument("name", nargs="?", default="table1", choices=EXAMPLES)
@@ -818,8 +849,9 @@ def _label_paths(command: argparse.ArgumentParser) -> None:
     labels = {action.dest: (action.option_strings[0] if action.option_strings else action.dest)
               for action in command._actions}
     defaults = {name: command.get_default(name) or [] for name in ("inputs", "outputs",
-                                                                    "folders")}
+                                                                    "folders", "stdout")}
     command.set_defaults(
+        stdout=set(defaults["stdout"]),
         inputs=[(dest, labels[dest]) for dest in defaults["inputs"]],
         outputs=[(dest, labels[dest]) for dest in defaults["outputs"]],
         folders=[(dest, labels[dest], re.compile(pattern))
@@ -865,7 +897,11 @@ def run(argv=None) -> int:
         extra = [("REC", Path(path)) for path in expand(args.records)]
     with _guarded(args, extra):
         compiling_notice(args.command)
-        return args.handler(args)
+        if not any(is_stdout(getattr(args, dest, None)) for dest, _ in args.outputs):
+            return args.handler(args)
+        # an output on standard output: the command's own report goes to standard error
+        with standard_output(sys.stdout), contextlib.redirect_stdout(sys.stderr):
+            return args.handler(args)
 
 
 def _print_warning(message, category, filename, lineno, file=None, line=None):

@@ -590,22 +590,24 @@ def read_record(path, scenario) -> TimedRecord:
 # --- writing ------------------------------------------------------------------------------------
 
 def temporary_beside(path: Path) -> Path:
-    """A file name beside ``path`` for writing before an atomic rename (same file system)."""
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    """A file name beside ``path`` for writing before an atomic rename (same file system),
+    tagged with this process's id (outputs.remove_leftovers clears those of killed runs);
+    ``path`` must be a regular file or a new path (paths.check_output)."""
+    from .outputs import temporary_prefix
+    from .paths import check_output
+
+    path = Path(path)
+    check_output(path)
+    return path.with_name(f"{temporary_prefix(path)}tmp")
 
 
 def replace_atomically(path, write) -> None:
-    """Call ``write(temporary_path)``, then rename it to ``path``: never a half-written file."""
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True)
-    temporary = temporary_beside(path)
-    try:
+    """Call ``write(temporary_path)``, then rename it to ``path``: never a half-written file
+    (outputs.atomic_path: the temporary file is removed on every error)."""
+    from .outputs import atomic_path
+
+    with atomic_path(path) as temporary:
         write(temporary)
-        os.replace(temporary, path)
-    finally:
-        if temporary.exists():
-            temporary.unlink()
 
 
 def write_record(path, record: Record, clock: Clock | None = None) -> None:
