@@ -56,12 +56,12 @@ import csv
 import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy import optimize, stats
 
 from .errors import MovingForceError, RecordError
+from .paths import check_input
 
 #: The accuracy classes, best first; a criterion that misses D(25) is class E.
 CLASSES = ("A(5)", "B+(7)", "B(10)", "C(15)", "D+(20)", "D(25)")
@@ -417,7 +417,7 @@ def read_vehicle_table(path) -> list[dict]:
         Unreadable file, missing ``vehicle``/``axle_weights`` column, duplicate vehicle, or a
         malformed cell (the message names the row).
     """
-    path = Path(path)
+    path = check_input(path, error=RecordError)
     try:
         with path.open(newline="") as handle:
             reader = csv.DictReader(handle)

@@ -210,7 +210,7 @@ def method_settings(args) -> tuple[str, dict]:
 
 def _same_file(a: Path, b: Path) -> bool:
     """Whether two paths name one file: resolved (symbolic links) or one inode (hard links)."""
-    if a.resolve() == b.resolve():
+    if os.path.realpath(a) == os.path.realpath(b):  # (a symbolic link loop resolves too)
         return True
     try:
         return os.path.samefile(a, b)
@@ -270,7 +270,7 @@ def check_paths(inputs, outputs, folders=(), stdout=()) -> None:
             kind = "a file" if folder.is_file() else kind_of(folder.stat().st_mode)
             raise MovingForceError(f"{label} '{folder}' is {kind}, not a folder")
         for source, given in [*inputs, *outputs]:
-            if (given.resolve().parent == folder.resolve()
+            if (Path(os.path.realpath(given)).parent == Path(os.path.realpath(folder))
                     and pattern.fullmatch(given.name)):
                 raise MovingForceError(f"{label} '{folder}' would receive a file named like "
                                        f"{source} '{given}': refusing to overwrite it")

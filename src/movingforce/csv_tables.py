@@ -7,7 +7,9 @@ wrong width (records, axle forces, influence lines all come through here).
 from __future__ import annotations
 
 import csv
+import unicodedata
 import warnings
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,31 +17,79 @@ import numpy as np
 
 from .errors import RecordError
 from .outputs import atomic_output
+from .paths import check_input
+
+MAX_COLUMNS = 10_000
+"""Most columns a CSV file may have: a bridge carries tens to hundreds of gauges; a header far
+wider is not a record (and parsing it would take minutes)."""
+
+MAX_HEADER_BYTES = 1 << 20
+"""Longest header line read, bytes (MAX_COLUMNS names of up to 100 characters)."""
+
+
+def column_name(text: str) -> str:
+    """A column or sensor name as compared: stripped and in Unicode normal form NFC, so that
+    a name typed with combining accents (NFD, as some systems save it) matches the same name
+    typed precomposed."""
+    return unicodedata.normalize("NFC", text.strip())
+
+
+def comment_error(path, where) -> RecordError:
+    """The refusal of a comment line (``where``: its line number, or words): CSV records and
+    tables have none (a comment's numbers would otherwise be read as samples or blamed as bad
+    cells)."""
+    where = f"line {where}" if isinstance(where, int | np.integer) else where
+    return RecordError(f"'{path}' {where} is a comment line ('#'): comment lines are not "
+                       "allowed in a CSV file; remove them (or move the notes elsewhere)")
+
+
+def header_names(path, line: bytes) -> list[str]:
+    """The column names of a CSV header line (bytes, as read), bounded and checked.
+
+    The line is at most :data:`MAX_HEADER_BYTES` long with at most :data:`MAX_COLUMNS`
+    names (counted before parsing); names are :func:`column_name`-normalised; a comment line
+    or repeated names are refused (RecordError naming the file).
+    """
+    if len(line) > MAX_HEADER_BYTES:
+        raise RecordError(f"'{path}': the header line is longer than {MAX_HEADER_BYTES >> 20} "
+                          "MiB (not a CSV record or table)")
+    if line.count(b",") + 1 > MAX_COLUMNS:
+        raise RecordError(f"'{path}': the header has {line.count(b',') + 1} columns, more "
+                          f"than {MAX_COLUMNS} (not a CSV record or table)")
+    try:
+        text = line.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise RecordError(f"'{path}' is not a UTF-8 text CSV file") from None
+    if text.lstrip().startswith("#"):
+        raise comment_error(path, 1)
+    try:
+        header = next(csv.reader([text.rstrip("\r\n")]), [])
+    except csv.Error as error:
+        raise RecordError(f"'{path}' is not a CSV file: {error}") from None
+    if not header or not "".join(header).strip():
+        raise RecordError(f"'{path}' is empty")
+    header = [column_name(column) for column in header]
+    repeated = sorted(name for name, count in Counter(header).items() if count > 1)
+    if repeated:
+        raise RecordError(f"'{path}': column {repeated[0]!r} appears more than once in the "
+                          "header")
+    return header
 
 
 def read_header(path: Path) -> list[str]:
     """The column names of a CSV file's first row (RecordError if unreadable or empty).
 
-    A UTF-8 byte-order mark is dropped; repeated column names are refused.
+    The file must be a regular file (a FIFO would block: paths.check_input). A UTF-8
+    byte-order mark is dropped; names are NFC-normalised (:func:`column_name`); a header
+    wider than :data:`MAX_COLUMNS`, a comment line and repeated column names are refused.
     """
-    path = Path(path)
+    path = check_input(path, error=RecordError)
     try:
-        with path.open(newline="", encoding="utf-8-sig") as handle:
-            header = next(csv.reader(handle), None)
+        with path.open("rb") as handle:
+            line = handle.readline(MAX_HEADER_BYTES + 1)
     except OSError as error:
         raise RecordError(f"cannot read '{path}': {error.strerror}") from None
-    except UnicodeDecodeError:
-        raise RecordError(f"'{path}' is not a UTF-8 text CSV file") from None
-    except csv.Error as error:
-        raise RecordError(f"'{path}' is not a CSV file: {error}") from None
-    if not header:
-        raise RecordError(f"'{path}' is empty")
-    header = [column.strip() for column in header]
-    repeated = sorted({c for c in header if header.count(c) > 1})
-    if repeated:
-        raise RecordError(f"'{path}': column {repeated[0]!r} appears more than once in the "
-                          "header")
-    return header
+    return header_names(path, line)
 
 
 @dataclass(frozen=True)
@@ -70,6 +120,7 @@ class Table:
 
 def read_table(path: Path, columns: int) -> Table:
     """Numeric body of a CSV file, NaN for empty cells; a row of the wrong width is named."""
+    path = check_input(path, error=RecordError)
     try:
         with path.open(encoding="utf-8-sig") as handle:
             rows = handle.read().split("\n")[1:]
@@ -83,6 +134,9 @@ def read_table(path: Path, columns: int) -> Table:
 
 
 def _table(path, text: list[str], lines: np.ndarray, columns: int) -> Table:
+    comments = [i for i, row in enumerate(text) if row.lstrip().startswith("#")]
+    if comments:
+        raise comment_error(path, lines[comments[0]])
     widths = np.fromiter((row.count(",") + 1 for row in text), dtype=np.int64, count=len(text))
     wrong = np.flatnonzero(widths != columns)
     if wrong.size:
@@ -90,11 +144,12 @@ def _table(path, text: list[str], lines: np.ndarray, columns: int) -> Table:
         raise RecordError(f"'{path}' line {lines[first]} has {widths[first]} values for the "
                           f"{columns} columns of the header")
     try:  # the fast reader; it refuses empty cells, which the slow one reads as NaN
-        body = np.loadtxt(text, delimiter=",", dtype=float, ndmin=2)
+        body = np.loadtxt(text, delimiter=",", dtype=float, ndmin=2, comments=None)
     except ValueError:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            body = np.genfromtxt(text, delimiter=",", dtype=float, ndmin=2, loose=True)
+            body = np.genfromtxt(text, delimiter=",", dtype=float, ndmin=2, loose=True,
+                                 comments=None)
     return Table(body.reshape(len(text), columns), lines, text)
 
 

@@ -17,6 +17,7 @@ import csv
 import io
 import json
 import math
+import re
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -29,6 +30,7 @@ except ImportError:  # pragma: no cover - Windows
 import numpy as np
 
 from .csv_tables import (
+    MAX_HEADER_BYTES,
     axle_names,
     describe_cell,
     first_bad_cell,
@@ -40,6 +42,7 @@ from .csv_tables import (
 from .errors import RecordError, ScenarioError
 from .measure import Record, check_time
 from .outputs import atomic_output, write_text
+from .paths import check_input
 from .scenario import Scenario, resolve_paths, scenario_from_dict
 
 EXAMPLES = ("table1", "articulated")
@@ -116,20 +119,58 @@ def with_site(data: dict, site: dict) -> dict:
     return merged
 
 
+MAX_TOML_BYTES = 16 << 20
+"""Largest TOML file read (16 MiB): a scenario is a few kilobytes, a study grid of 100 000
+values about one megabyte; beyond, the parse alone takes tens of seconds."""
+
+MAX_TOML_DEPTH = 32
+"""Deepest nesting of arrays and inline tables in a TOML file (scenarios nest three deep);
+Python's TOML parser recurses once per level and fails with a RecursionError at about a
+thousand."""
+
+#: TOML strings and comments, whose brackets do not nest (removed before counting depth)
+_TOML_TEXT = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"'
+                        r"|'[^'\n]*'|#[^\n]*")
+
+
+def toml_depth(text: str) -> int:
+    """The deepest nesting of ``[`` and ``{`` in TOML text outside its strings and comments
+    (a table header ``[a]`` counts 1, ``[[a]]`` 2): a linear scan, before any parse."""
+    code = np.frombuffer(_TOML_TEXT.sub("", text).encode("utf-8", "replace"), dtype=np.uint8)
+    steps = (np.isin(code, (ord("["), ord("{"))).astype(np.int64)
+             - np.isin(code, (ord("]"), ord("}"))))
+    return int(np.cumsum(steps).max(initial=0))
+
+
 def read_toml(path, what: str) -> dict:
     """The plain dictionary of a TOML file; ScenarioError naming ``what`` ("scenario",
-    "site", "calibration", "study") and the file if it cannot be read, is not UTF-8 or not
-    TOML. File names in a scenario or site are made relative to it by the callers that read
-    those (:func:`read_scenario_data`, :func:`read_site_data`)."""
-    path = Path(path)
+    "site", "calibration", "study") and the file if it is not a regular file, cannot be read,
+    is larger than :data:`MAX_TOML_BYTES` or nested deeper than :data:`MAX_TOML_DEPTH`, is
+    not UTF-8 or not TOML. File names in a scenario or site are made relative to it by the
+    callers that read those (:func:`read_scenario_data`, :func:`read_site_data`)."""
+    path = check_input(path, what, ScenarioError)
     try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
+        with path.open("rb") as handle:
+            raw = handle.read(MAX_TOML_BYTES + 1)
     except OSError as error:
         raise ScenarioError(f"cannot read {what} '{path}': {error.strerror}") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{what} '{path}' is not valid TOML: {error}") from None
+    if len(raw) > MAX_TOML_BYTES:
+        raise ScenarioError(f"{what} '{path}' is larger than {MAX_TOML_BYTES >> 20} MiB "
+                            "(not a scenario, study or site file)")
+    try:
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise ScenarioError(f"{what} '{path}' is not a UTF-8 text file") from None
+    depth = toml_depth(text)
+    if depth > MAX_TOML_DEPTH:
+        raise ScenarioError(f"{what} '{path}' nests arrays or tables {depth} deep (at most "
+                            f"{MAX_TOML_DEPTH})")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{what} '{path}' is not valid TOML: {error}") from None
+    except RecursionError:  # a nesting the scan above did not see
+        raise ScenarioError(f"{what} '{path}' nests too deeply to be read") from None
     return data
 
 
@@ -157,9 +198,7 @@ def read_record(path, scenario: Scenario) -> Record:
     (read as seconds from the first sample, the epoch kept in ``record.clock``), are read by
     :mod:`movingforce.recordio`.
     """
-    path = Path(path)
-    if path.is_dir():
-        raise RecordError(f"cannot read '{path}': it is a folder, not a record file")
+    path = check_input(path, "record", RecordError)
     if path.suffix.lower() != ".csv" or not _seconds_in_first_row(path):
         from .recordio import read_record as read_any
 
@@ -195,23 +234,25 @@ def read_record(path, scenario: Scenario) -> Record:
 
 def _seconds_in_first_row(path: Path) -> bool:
     """True when a CSV record's first time cell is a number (float seconds), not a timestamp;
-    also for a file with no data row (the reader then says what is wrong)."""
+    also for a file with no data row, or one the CSV reader refuses (it then says what is
+    wrong). Reads two lines, each at most MAX_HEADER_BYTES."""
     try:
-        with path.open(newline="", encoding="utf-8-sig") as handle:
-            rows = csv.reader(handle)
-            next(rows, None)
-            first = next(rows, None)
-    except (OSError, UnicodeDecodeError):
-        return True  # the CSV reader names the problem
-    if not first or not first[0].strip():
+        with path.open("rb") as handle:
+            lines = [handle.readline(MAX_HEADER_BYTES + 1) for _ in range(2)]
+            while lines[1] and not lines[1].strip():  # blank lines before the first sample
+                lines[1] = handle.readline(MAX_HEADER_BYTES + 1)
+    except OSError:
+        return True
+    if any(len(line) > MAX_HEADER_BYTES for line in lines):
+        return True
+    cell = lines[1].split(b",", 1)[0].decode("utf-8", errors="replace").strip().strip('"')
+    if not cell or cell.startswith("#"):
         return True
     try:
-        float(first[0])
+        float(cell)
     except ValueError:
         return False
     return True
-
-
 
 
 def write_record(path, record: Record) -> None:

@@ -196,7 +196,7 @@ _HELD_LOCKS: dict[str, list] = {}
 
 def lock_path(path) -> Path:
     """The lock file of an output (file or folder): ``.<name>.lock`` beside it."""
-    resolved = Path(path).resolve()
+    resolved = Path(os.path.realpath(path))
     return resolved.parent / f".{resolved.name}.lock"
 
 

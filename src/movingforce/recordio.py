@@ -23,7 +23,6 @@ so memory stays bounded by a chunk whatever the length of the file.
 
 from __future__ import annotations
 
-import csv
 import glob
 import math
 import os
@@ -34,8 +33,17 @@ from pathlib import Path
 
 import numpy as np
 
+from .csv_tables import (
+    MAX_COLUMNS,
+    MAX_HEADER_BYTES,
+    column_name,
+    comment_error,
+    header_names,
+)
 from .errors import RecordError
 from .measure import Record, check_time
+from .outputs import atomic_path, temporary_prefix
+from .paths import check_input, check_output
 
 FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet", ".h5": "hdf5",
            ".hdf5": "hdf5"}
@@ -84,9 +92,7 @@ def expand(patterns: Sequence) -> list[Path]:
         else:
             found = [text]
         for name in found:
-            path = Path(name)
-            if not path.is_file():
-                raise RecordError(f"cannot read '{path}': no such file")
+            path = check_input(name, "record", RecordError)
             if path.resolve() not in {p.resolve() for p in paths}:
                 paths.append(path)
     if not paths:
@@ -211,7 +217,8 @@ class RecordFile:
     """
 
     def __init__(self, path, required: Sequence[tuple[Sequence[str], str]] = ()):
-        self.path = Path(path)
+        self.path = check_input(path, "record", RecordError)
+        self._stored: dict[str, str] = {}  # column name (NFC) -> as the file spells it
         self.required = required
         self.format = record_format(self.path)
         self.source = f"'{self.path}'"
@@ -236,28 +243,37 @@ class RecordFile:
 
     def _open_csv(self) -> None:
         with self.path.open("rb") as handle:
+            first = handle.readline(MAX_HEADER_BYTES + 1)
+            while first and not first.strip():  # blank lines before the header
+                first = handle.readline(MAX_HEADER_BYTES + 1)
+            start = handle.tell()
             head = handle.read(1 << 16)
             size = handle.seek(0, os.SEEK_END)
-            handle.seek(max(0, size - (1 << 16)))
+            handle.seek(max(start, size - (1 << 16)))
             tail = handle.read()
-        try:
-            text = head.decode("utf-8-sig")  # Excel's "CSV UTF-8" starts with a mark
-        except UnicodeDecodeError:
-            raise RecordError(f"{self.source} is not a text CSV file") from None
-        lines = [line for line in text.splitlines() if line.strip()]
-        if not lines:
+        if not first:
             raise RecordError(f"{self.source} is empty")
-        self.names = tuple(c.strip() for c in next(csv.reader([lines[0]])))
+        self.names = tuple(header_names(self.path, first))
         if self.names[0] != "time":
             raise RecordError(f"{self.source}: the first column must be 'time', got "
                               f"{self.names[0]!r}")
         self._check_required()
-        body = lines[1:3] if len(head) == size else lines[1:-1][:2]
+        # the body's first lines (a character cut at the end of the block is replaced)
+        numbered = [(number + 2, line) for number, line in
+                    enumerate(head.decode("utf-8", errors="replace").splitlines())
+                    if line.strip()]
+        comments = [number for number, line in numbered if line.lstrip().startswith("#")]
+        if comments:
+            raise comment_error(self.path, comments[0])
+        lines = [line for _, line in numbered]
+        body = lines[:2] if start + len(head) == size else lines[:-1][:2]
         if not body:
             raise RecordError(f"{self.source} has a header but no samples")
         if len(body) < 2:
             raise RecordError(f"{self.source}: a record needs at least two samples")
         last = [line for line in tail.decode(errors="replace").splitlines() if line.strip()]
+        if last[-1].lstrip().startswith("#"):
+            raise comment_error(self.path, "its last line")
         cells = [line.split(",", 1)[0].strip() for line in (*body, last[-1])]
         self._set_times(cells)
         self.size = size
@@ -283,11 +299,11 @@ class RecordFile:
             raise RecordError(f"{self.source} is not a Parquet file "
                               f"({_arrow_message(error)})") from None
         schema = self._parquet.schema_arrow
-        self.names = tuple(schema.names)
+        self._name_columns(schema.names)
         self._require_time()
         self.rows = self._parquet.metadata.num_rows
         self._check_rows()
-        kind = schema.field("time").type
+        kind = schema.field(self._stored["time"]).type
         if pa.types.is_timestamp(kind):
             self.kind, self.utc = ISO, kind.tz is not None
         elif pa.types.is_string(kind) or pa.types.is_large_string(kind):
@@ -304,7 +320,7 @@ class RecordFile:
 
     def _parquet_times(self, group: int) -> np.ndarray:
         """Raw times of one row group (the time column alone)."""
-        time = self._parquet.read_row_group(group, columns=["time"]).column(0)
+        time = self._parquet.read_row_group(group, columns=[self._stored["time"]]).column(0)
         return self._parquet_raw(time.combine_chunks())
 
     def _open_hdf5(self) -> None:
@@ -315,9 +331,10 @@ class RecordFile:
         except OSError as error:
             raise RecordError(f"{self.source} is not an HDF5 file ({error})") from None
         with handle:
-            columns = {name: item for name, item in handle.items()
-                       if isinstance(item, h5py.Dataset) and item.ndim == 1}
-            self.names = tuple(columns)
+            stored = {name: item for name, item in handle.items()
+                      if isinstance(item, h5py.Dataset) and item.ndim == 1}
+            self._name_columns(list(stored))
+            columns = {name: stored[self._stored[name]] for name in self.names}
             self._require_time()
             lengths = {name: item.shape[0] for name, item in columns.items()}
             self.rows = lengths["time"]
@@ -338,6 +355,31 @@ class RecordFile:
             self.first, self.second, self.last = (int(s) for s in stamps)
         else:
             self.first, self.second, self.last = (float(c) for c in cells)
+
+    def _name_columns(self, stored: Sequence[str]) -> None:
+        """The names of a Parquet or HDF5 file's columns, NFC-normalised (csv_tables.column_name)
+        as the scenario's are, and how the file spells each; two that normalise alike are
+        refused."""
+        if len(stored) > MAX_COLUMNS:
+            raise RecordError(f"{self.source} has {len(stored)} columns, more than "
+                              f"{MAX_COLUMNS} (not a record)")
+        self.names = tuple(column_name(str(name)) for name in stored)
+        repeated = sorted({n for n in self.names if self.names.count(n) > 1})
+        if repeated:
+            raise RecordError(f"{self.source}: column {repeated[0]!r} appears more than once")
+        self._stored = dict(zip(self.names, stored, strict=True))
+
+    def _numeric(self, names: Sequence[str]) -> None:
+        """Refuse a channel of a Parquet file that does not hold plain numbers (lists, text,
+        booleans) before any is read; integers of any width are numbers."""
+        import pyarrow as pa
+
+        schema = self._parquet.schema_arrow
+        for name in names:
+            kind = schema.field(self._stored[name]).type
+            if not (pa.types.is_integer(kind) or pa.types.is_floating(kind)
+                    or pa.types.is_decimal(kind)):
+                raise RecordError(f"{self.source}: column {name!r} holds {kind}, not numbers")
 
     def _require_time(self) -> None:
         if "time" not in self.names:
@@ -491,7 +533,7 @@ class RecordFile:
         """The named float columns of a batch as an (n, k) array; an empty cell is an error."""
         values = np.empty((take, len(names)))
         for j, name in enumerate(names):
-            column = batch.column(name).slice(0, take)
+            column = batch.column(self._stored.get(name, name)).slice(0, take)
             if column.null_count:
                 at = row + int(np.argmax(column.is_null().to_numpy(zero_copy_only=False)))
                 raise RecordError(f"{self.source}: empty or non-numeric sample in column "
@@ -509,6 +551,8 @@ class RecordFile:
         return time.to_numpy(zero_copy_only=False).astype(float)
 
     def _read_parquet(self, names, start, stop, chunk):
+        self._numeric(names)
+        stored = [self._stored[n] for n in ("time", *names)]
         metadata = self._parquet.metadata
         begin = 0
         for group in range(metadata.num_row_groups):
@@ -517,7 +561,7 @@ class RecordFile:
             if end > start and begin < stop:
                 row = begin
                 for batch in self._parquet.iter_batches(batch_size=chunk, row_groups=[group],
-                                                        columns=["time", *names]):
+                                                        columns=stored):
                     low, high = max(start, row), min(stop, row + batch.num_rows)
                     if high > low:
                         piece = batch.slice(low - row, high - low)
@@ -534,8 +578,8 @@ class RecordFile:
         import h5py
 
         with h5py.File(self.path, "r") as handle:
-            datasets = [handle[n] for n in names]
-            time = handle["time"]
+            datasets = [handle[self._stored[n]] for n in names]
+            time = handle[self._stored["time"]]
             for low in range(start, stop, chunk):
                 high = min(stop, low + chunk)
                 if self.kind == ISO:
@@ -593,9 +637,6 @@ def temporary_beside(path: Path) -> Path:
     """A file name beside ``path`` for writing before an atomic rename (same file system),
     tagged with this process's id (outputs.remove_leftovers clears those of killed runs);
     ``path`` must be a regular file or a new path (paths.check_output)."""
-    from .outputs import temporary_prefix
-    from .paths import check_output
-
     path = Path(path)
     check_output(path)
     return path.with_name(f"{temporary_prefix(path)}tmp")
@@ -604,8 +645,6 @@ def temporary_beside(path: Path) -> Path:
 def replace_atomically(path, write) -> None:
     """Call ``write(temporary_path)``, then rename it to ``path``: never a half-written file
     (outputs.atomic_path: the temporary file is removed on every error)."""
-    from .outputs import atomic_path
-
     with atomic_path(path) as temporary:
         write(temporary)
 

@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from .bridge import DERIVATIVE_ORDER, RESPONSE_QUANTITIES, Beam
+from .csv_tables import column_name
 from .errors import ScenarioError
 from .finite_elements import FIXED as FIXED_SUPPORT
 from .finite_elements import (
@@ -515,7 +516,12 @@ def _sensors(values: dict, bridge) -> Sensors:
     quantity, per_sensor = values["quantity"], values["quantities"]
     if per_sensor is not None:
         quantity = per_sensor[0] if len(set(per_sensor)) == 1 else MIXED
-    names = values["names"] or tuple(f"S{i + 1}" for i in range(len(positions)))
+    # compared with a record's header as csv_tables.column_name reads it (NFC, stripped)
+    names = tuple(column_name(n) for n in values["names"] or
+                  (f"S{i + 1}" for i in range(len(positions))))
+    if len(set(names)) != len(names):
+        raise ScenarioError("scenario: 'sensors.names' must be unique (two differ only in "
+                            "their Unicode form or surrounding spaces)")
     # a deck-motion gauge on a rigid support reads zero whatever crosses: refuse it
     rigid = [p for p, s in zip(bridge.supports_positions,
                                getattr(bridge, "supports", None) or (), strict=False)
@@ -574,6 +580,7 @@ def _simulation(values: dict) -> SimulationSettings:
 
 
 def _axle_sensors(values: dict, sensor_names) -> AxleSensors:
+    values = {**values, "names": tuple(column_name(n) for n in values["names"])}
     clash = set(values["names"]) & (set(sensor_names) | {"time"})
     if clash:
         raise ScenarioError(f"scenario: axle sensor name {sorted(clash)[0]!r} is taken")
