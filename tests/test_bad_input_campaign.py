@@ -1,7 +1,7 @@
 """Bad-input campaign: every bad command line gets one line, a non-zero exit, and no damage.
 
 Each case runs ``movingforce.cli.main`` in-process (a few also as a real subprocess) on tiny
-files (0.525 s at 200 Hz). The contract checked for every case (issue 14):
+files (0.628 s at 200 Hz). The contract checked for every case (issue 14):
 
 * exit status != 0 (2 for user errors);
 * stderr is exactly one line, starting ``movingforce: error:``, naming the key, row or option;
@@ -35,9 +35,9 @@ CASE_SECONDS = 20  # far above any case's run time; a hang fails instead of bloc
 
 
 def tiny_scenario_text() -> str:
-    """Table 1 at 60 m/s sampled at 200 Hz: 106 samples, 0.525 s."""
+    """Table 1 at 50 m/s sampled at 200 Hz: 127 samples, 0.628 s."""
     text = example_text("table1")
-    for old, new in (("speed = 20.0 ", "speed = 60.0 "),
+    for old, new in (("speed = 20.0 ", "speed = 50.0 "),
                      ("sampling_rate = 1000.0 ", "sampling_rate = 200.0 ")):
         assert old in text
         text = text.replace(old, new)
@@ -105,8 +105,8 @@ def folder(tmp_path_factory):
         "rate": _variant(text, "sampling_rate = 200.0 ", "sampling_rate = 1e12 "),
         "duration": _variant(text, "sampling_rate = 200.0 ",
                              "duration = 1e9\nsampling_rate = 200.0 "),
-        "speedtext": _variant(text, "speed = 60.0 ", "speed = \"fast\" "),
-        "speedzero": _variant(text, "speed = 60.0 ", "speed = 0.0 "),
+        "speedtext": _variant(text, "speed = 50.0 ", "speed = \"fast\" "),
+        "speedzero": _variant(text, "speed = 50.0 ", "speed = 0.0 "),
         "unknown": _variant(text, "modes = 3", "modes = 3\ncolour = \"red\""),
         "empty": "",
         "noise": _variant(text, "noise_percent = 0.0 ", "noise_percent = -1.0 "),

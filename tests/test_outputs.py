@@ -47,8 +47,8 @@ from movingforce.studies import Study, read_study_output, run_study
 
 
 def tiny_scenario_text() -> str:
-    """Table 1 at 60 m/s sampled at 200 Hz: 106 samples, 0.525 s."""
-    return (example_text("table1").replace("speed = 20.0 ", "speed = 60.0 ")
+    """Table 1 at 50 m/s sampled at 200 Hz: 127 samples, 0.628 s."""
+    return (example_text("table1").replace("speed = 20.0 ", "speed = 50.0 ")
             .replace("sampling_rate = 1000.0 ", "sampling_rate = 200.0 "))
 
 

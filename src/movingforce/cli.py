@@ -342,7 +342,12 @@ def cmd_simulate(args) -> int:
     import numpy as np
 
     from .report import plot_simulation
-    from .simulate import default_time_step, write_simulation
+    from .simulate import (
+        check_resources,
+        default_time_step,
+        estimate_simulation,
+        write_simulation,
+    )
 
     scenario = _simulation_scenario(args.scenario, args.time_step, args.site)
     step = scenario.simulation.time_step or default_time_step(scenario)
@@ -367,6 +372,10 @@ def cmd_simulate(args) -> int:
         rows = np.rint(time * scenario.record.sampling_rate).astype(np.int64)
         collected[rows[:, None], columns[None, :]] = forces
 
+    if long:  # minutes of work: say what is coming (write_simulation refuses the impossible)
+        estimate = estimate_simulation(scenario, args.output, args.forces)
+        check_resources(estimate)
+        print(f"movingforce: simulating {estimate.text()}", file=sys.stderr)
     # streamed: memory bounded whatever the length and the number of vehicles
     written = write_simulation(scenario, args.output, args.forces,
                                progress=True if long else None,

@@ -119,9 +119,10 @@ def with_site(data: dict, site: dict) -> dict:
     return merged
 
 
-MAX_TOML_BYTES = 16 << 20
-"""Largest TOML file read (16 MiB): a scenario is a few kilobytes, a study grid of 100 000
-values about one megabyte; beyond, the parse alone takes tens of seconds."""
+MAX_TOML_BYTES = 4 << 20
+"""Largest TOML file read (4 MiB): a scenario is a few kilobytes, a thousand [[vehicles]]
+about 300 kB; Python's TOML parser reads about a megabyte a second, so a larger file would
+keep a command busy before any check could refuse it."""
 
 MAX_TOML_DEPTH = 32
 """Deepest nesting of arrays and inline tables in a TOML file (scenarios nest three deep);

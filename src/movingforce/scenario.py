@@ -50,6 +50,7 @@ written in (:func:`resolve_paths`, applied by ``files.read_scenario_data``). The
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -58,7 +59,7 @@ import numpy as np
 
 from .bridge import DERIVATIVE_ORDER, RESPONSE_QUANTITIES, Beam
 from .csv_tables import column_name
-from .errors import ScenarioError
+from .errors import MovingForceWarning, ScenarioError
 from .finite_elements import FIXED as FIXED_SUPPORT
 from .finite_elements import (
     MAX_ELEMENTS,
@@ -118,6 +119,30 @@ MAX_STEPS = 1e10
 by chunk with only the vehicles on the bridge integrated (simulate.write_simulation), so this
 bounds run time, not memory: a day of record at 1 kHz with ten steps per sample is 8.6e8
 steps (tens of minutes); 1e10 is the order of a day's work."""
+
+MAX_SENSORS = 1000
+"""Most sensors a scenario may have: a bridge carries tens to hundreds of gauges; far more
+only multiplies the memory of every step (each sensor is a column of every chunk)."""
+
+PLAUSIBLE_SPEED = 50.0
+"""Fastest plausible vehicle speed, m/s (180 km/h): a faster one is warned about, as a speed
+in km/h given as m/s (80 for 80 km/h) would be."""
+
+MAX_SPEED = 200.0
+"""Fastest speed accepted, m/s (720 km/h): beyond any road or rail vehicle."""
+
+MIN_AXLE_SPACING = 0.5
+"""Shortest distance between two axles, m: no wheels fit closer (a small trailer wheel is
+about 0.5 m across; truck tandems are 1.2-1.4 m apart)."""
+
+MAX_STATIC_DEFLECTION = 0.1
+"""Largest static deflection under a vehicle's weight, as a fraction of the span
+(``W L^3 / (48 EI)``): bridges deflect L/800 or less; beyond L/10 the small-deflection beam
+model has no meaning (a flexural rigidity in the wrong unit)."""
+
+MIN_FIRST_FREQUENCY = 0.01
+"""Lowest first bridge frequency, Hz (a period of 100 s): the longest suspension bridges sway
+at about 0.05 Hz."""
 
 #: The simulator's default step keeps omega_max * h below this (about 60 steps per period of
 #: the highest frequency; simulate.default_time_step), and the size check below with it.
@@ -278,6 +303,18 @@ def _increasing(values) -> bool:
 
 
 @dataclass(frozen=True)
+class AtMost:
+    """A schema constraint: a list of at most ``count`` items (``noun``: what they are)."""
+
+    count: int
+    noun: str
+
+    def check(self, value, scope) -> None:
+        if len(value) > self.count:
+            raise Invalid(f"must list at most {self.count} {self.noun}", len(value))
+
+
+@dataclass(frozen=True)
 class NonZero:
     """A schema constraint: no item of the list of numbers is zero (``text`` says why)."""
 
@@ -349,8 +386,9 @@ SENSORS = Table(
         Key("neutral_axis_distance", NUMBERS, None, (  # m below the neutral axis
             NonZero("must not be 0 (a gauge on the neutral axis reads no bending strain)"),
             Per("positions", "gauge"))),
-        Key("positions", NUMBERS, None, Rule(lambda x: len(set(x)) == len(x),
-                                             "has repeated positions"), True),  # m
+        Key("positions", NUMBERS, None, (
+            AtMost(MAX_SENSORS, "sensors"),
+            Rule(lambda x: len(set(x)) == len(x), "has repeated positions")), True),  # m
         Key("names", STRINGS, None, (
             PER_POSITION,
             Rule(lambda n: len(set(n)) == len(n), "must be unique"),
@@ -379,11 +417,25 @@ BODY = (
 TRACTOR = Table((Key("axles", INTEGER, None, Range(1), True), *BODY))  # the first `axles` axles
 TRAILER = Table(BODY)
 
+@dataclass(frozen=True)
+class MinSpacing:
+    """A schema constraint: consecutive axle offsets at least MIN_AXLE_SPACING apart."""
+
+    def check(self, value, scope) -> None:
+        for i, (a, b) in enumerate(zip(value, value[1:], strict=False)):
+            if b - a < MIN_AXLE_SPACING:
+                raise Invalid(f"puts axles {i + 1} and {i + 2} {show(b - a)} m apart, closer "
+                              f"than {show(MIN_AXLE_SPACING)} m (no wheels fit closer; "
+                              "offsets are in m)", b, f"[{i + 1}]")
+
+
 VEHICLE = Table((
-    Key("speed", NUMBER, None, POSITIVE, True),  # m/s, left to right
+    Key("speed", NUMBER, None, (POSITIVE, Range(high=MAX_SPEED,  # m/s, left to right
+                                                note="m/s; faster is no vehicle")), True),
     Key("axle_offsets", NUMBERS, None, (  # m behind the first axle
         Rule(lambda x: x == 0, "must be 0 (the first axle)", index=0),
         Rule(_increasing, "must be strictly increasing"),
+        MinSpacing(),
     ), True),
     Key("entry_time", NUMBER, 0.0),  # s
     Key("model", STRING, None, OneOf(VEHICLE_MODELS)),
@@ -672,6 +724,70 @@ def _check_simulation_size(scenario: Scenario, paths) -> None:
         )
 
 
+def _check_physics(scenario: Scenario, paths, bridge: dict) -> None:
+    """Refuse a bridge no model can carry: a first mode slower than MIN_FIRST_FREQUENCY, a
+    vehicle deflecting it more than MAX_STATIC_DEFLECTION of a span."""
+    first = scenario.bridge.angular_frequencies[0] / (2 * np.pi)
+    if not first >= MIN_FIRST_FREQUENCY:
+        raise ScenarioError(
+            f"scenario: the first bridge frequency is {first:.3g} Hz, below "
+            f"{MIN_FIRST_FREQUENCY:g} Hz (no bridge sways that slowly): check "
+            "'bridge.flexural_rigidity' (N m^2) and 'bridge.mass_per_length' (kg/m)")
+    span = max(bridge["spans"] or (bridge["span"],))
+    for path, spec in zip(paths, scenario.vehicles, strict=True):
+        weights = getattr(spec.model, "static_axle_weights", None)
+        if weights is not None:
+            deflection = (float(np.sum(np.abs(weights))) * span**3
+                          / (48 * bridge["flexural_rigidity"]))
+            if not deflection <= MAX_STATIC_DEFLECTION * span:
+                raise ScenarioError(
+                    f"scenario: the weight of '{path}' would deflect a {show(span)} m span by "
+                    f"{deflection:.3g} m (W L^3 / 48 EI), more than {MAX_STATIC_DEFLECTION:g} of "
+                    "it: beyond the small-deflection beam model (check "
+                    "'bridge.flexural_rigidity', N m^2, and the weights, N)")
+
+
+def _warn_implausible(scenario: Scenario, paths) -> None:
+    """Warn about an implausible speed, a vehicle outside the record's duration, axle
+    detectors on the span (after every refusal, so a refused scenario says one line)."""
+    for path, spec in zip(paths, scenario.vehicles, strict=True):
+        layout = spec.layout
+        if layout.speed > PLAUSIBLE_SPEED:
+            warnings.warn(f"scenario: '{path}.speed' = {show(layout.speed)} m/s "
+                          f"({3.6 * layout.speed:.0f} km/h) is faster than "
+                          f"{PLAUSIBLE_SPEED:g} m/s: a speed in km/h? (m/s expected)",
+                          MovingForceWarning, stacklevel=3)
+        duration = scenario.record.duration
+        if duration is not None and layout.entry_time > duration:
+            warnings.warn(f"scenario: '{path}.entry_time' = {show(layout.entry_time)} s is "
+                          f"after the end of the record ('record.duration' = {show(duration)} "
+                          "s): the vehicle is not in it", MovingForceWarning, stacklevel=3)
+        elif layout.exit_times(scenario.bridge.span)[-1] < 0:
+            warnings.warn(f"scenario: '{path}.entry_time' = {show(layout.entry_time)} s: the "
+                          "vehicle has left the bridge before the record starts (t = 0)",
+                          MovingForceWarning, stacklevel=3)
+    detectors = scenario.axle_sensors
+    if detectors is not None:
+        inside = [x for x in detectors.positions if 0 < x < scenario.bridge.span]
+        if inside:
+            warnings.warn(f"scenario: 'axle_sensors.positions' {show(list(detectors.positions))}"
+                          f" m: {show(inside[0])} m is on the bridge (0, "
+                          f"{show(scenario.bridge.span)}) m; axle detectors lie on the approach "
+                          "(negative positions, the left support at 0)", MovingForceWarning,
+                          stacklevel=3)
+
+
+def warn_undersampled(scenario: Scenario, sampling_rate: float, what: str) -> None:
+    """Warn (MovingForceWarning) when ``sampling_rate`` (Hz) is below twice the first bridge
+    frequency: every mode of the model is then aliased in the record. ``what`` names where
+    the rate comes from ("'record.sampling_rate'", "the record")."""
+    first = scenario.bridge.angular_frequencies[0] / (2 * np.pi)
+    if sampling_rate < 2 * first:
+        warnings.warn(f"{what}: sampling at {sampling_rate:.4g} Hz, below twice the first "
+                      f"bridge frequency ({first:.4g} Hz): every mode of the model is aliased "
+                      "in the record", MovingForceWarning, stacklevel=3)
+
+
 def scenario_from_dict(data: dict) -> Scenario:
     """Validate a scenario dictionary (the TOML layout) and build a :class:`Scenario`.
 
@@ -716,6 +832,8 @@ def scenario_from_dict(data: dict) -> Scenario:
                       else _axle_sensors(values["axle_sensors"], sensors.names)),
         influence_lines=_influence_lines(values["influence_lines"], sensors),
     )
+    _check_physics(scenario, paths, values["bridge"])
     if vehicles:
         _check_simulation_size(scenario, paths)
+    _warn_implausible(scenario, paths)
     return scenario

@@ -24,7 +24,7 @@ from .errors import ScenarioError
 from .measure import Record, measure
 from .numerics import coupled_newmark_sweep
 from .road import RoadProfile
-from .scenario import PHASE_STEP, Scenario, VehicleSpec
+from .scenario import PHASE_STEP, Scenario, VehicleSpec, warn_undersampled
 from .vehicles import ForcedVehicle, VehicleDynamics
 
 #: The default step keeps omega_max * h below PHASE_STEP (scenario.py, whose size check uses
@@ -307,10 +307,15 @@ class _CoupledSystem:
         for index, spec in enumerate(self.vehicles):
             model = spec.model
             x = spec.layout.axle_positions(time)
-            phi = self.bridge.mode_shapes(x)  # (T, k, n)
-            if isinstance(model, ForcedVehicle):
-                load[:, :n] += factor * np.einsum("tk,tkn->tn", model.forces(time), phi)
+            if isinstance(model, ForcedVehicle):  # the axles on the span in these steps only
+                ends = x[[0, -1]]
+                near = np.flatnonzero((ends.max(axis=0) >= 0.0)
+                                      & (ends.min(axis=0) <= self.bridge.span))
+                phi = self.bridge.mode_shapes(x[:, near])  # (T, k on the span, n)
+                load[:, :n] += factor * np.einsum("tk,tkn->tn", model.forces(time)[:, near],
+                                                  phi)
                 continue
+            phi = self.bridge.mode_shapes(x)  # (T, k, n)
             load[:, :n] += factor * (model.static_axle_weights @ phi)
             if self.rough:
                 first, dynamics = self.sprung[index]
@@ -412,6 +417,7 @@ def simulate(
                          for v in scenario.vehicles])
     interval, step, substeps, samples = _sampling(scenario, time_step)
     _check_memory(scenario, samples)
+    warn_undersampled(scenario, scenario.record.sampling_rate, "'record.sampling_rate'")
     time = interval * np.arange(samples)
 
     # start early enough that every vehicle covers its road approach before the bridge
@@ -781,6 +787,8 @@ class _ForceWriter:
 
     def _write(self, time, columns, forces) -> None:
         lines = _text(time)
+        present = np.isfinite(forces).any(axis=0)  # axles off the span: empty cells alone
+        columns, forces = columns[present], forces[:, present]
         if columns.size:
             order = np.argsort(columns)
             columns, forces = columns[order], forces[:, order]
@@ -925,6 +933,13 @@ def write_simulation(scenario: Scenario, output, forces=None, *, time_step: floa
     if scenario.axle_sensors is not None:
         detectors = _DetectorSignals(scenario.axle_sensors, scenario, scenario.record.seed)
         names.extend(scenario.axle_sensors.names)
+    for index, spec in enumerate(scenario.vehicles):  # before the estimate reads them
+        if spec.model is None:
+            raise ScenarioError(
+                f"scenario: vehicle {index + 1} has no model; set vehicle.model to "
+                "\"rigid\", \"articulated\" or \"forces\" to simulate")
+    check_resources(estimate_simulation(scenario, output, forces, time_step=time_step))
+    warn_undersampled(scenario, scenario.record.sampling_rate, "'record.sampling_rate'")
     stream = simulate_chunks(scenario, time_step=time_step, progress=progress)
     weights = np.concatenate([np.asarray(s.model.static_axle_weights, dtype=float)
                               if s.model is not None else np.zeros(s.layout.axles)
@@ -984,6 +999,172 @@ def write_simulation(scenario: Scenario, output, forces=None, *, time_step: floa
     if force_file is not None:
         force_file.close()
     return StreamedSimulation(samples, step, weights, peaks, chunks, largest)
+
+
+# --- up front: what a streamed simulation will cost ------------------------------------------
+
+#: Bytes of one CSV cell as written (``%.10g`` and its comma: about ten digits, a sign, a point
+#: and an exponent); a Parquet or HDF5 cell is a float64.
+CSV_CELL_BYTES, BINARY_CELL_BYTES = 14, 8
+#: The work model of a streamed simulation, seconds on one core (measured: a 2-axle crossing
+#: sampled at 50 kHz, a 1000-axle train of prescribed forces; good to a factor of about 2):
+#: per record sample (responses, noise, CSV), per integration step, per axle and step.
+SECONDS_PER_SAMPLE, SECONDS_PER_STEP, SECONDS_PER_AXLE_STEP = 2e-5, 1e-6, 2e-8
+MAX_SIMULATION_HOURS = 24.0
+"""Longest simulation started, hours of estimated work (a day): a longer one is refused up
+front with the estimate (split the record with 'record.duration' and the vehicles'
+entry times)."""
+
+
+@dataclass(frozen=True)
+class SimulationEstimate:
+    """What a streamed simulation (:func:`write_simulation`) will cost, estimated before it
+    starts.
+
+    Attributes
+    ----------
+    samples : record samples; steps : integration steps.
+    disk : {folder: bytes} written to each folder (record, forces, the RMS noise's spool).
+    memory : bytes held at once (a chunk of steps and the vehicles then on the bridge).
+    seconds : estimated run time on one core, s (:data:`SECONDS_PER_SAMPLE` and co.).
+    """
+
+    samples: int
+    steps: int
+    disk: dict
+    memory: float
+    seconds: float
+
+    def text(self) -> str:
+        """One line: samples, bytes written, memory and time."""
+        return (f"{self.samples:.3g} samples, {self.steps:.3g} steps: about "
+                f"{_size(sum(self.disk.values()))} written, {_size(self.memory)} of memory and "
+                f"{_duration(self.seconds)} of work")
+
+
+def _size(value: float) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if value >= scale:
+            return f"{value / scale:.3g} {unit}"
+    return f"{value / 1e3:.3g} kB"
+
+
+def _duration(seconds: float) -> str:
+    for unit, scale in (("days", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= scale:
+            return f"{seconds / scale:.3g} {unit}"
+    return f"{seconds:.2g} s"
+
+
+def _existing(folder):
+    """The nearest existing folder of a path (where its files will be written)."""
+    from pathlib import Path
+
+    folder = Path(folder).absolute()
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
+
+
+def estimate_simulation(scenario: Scenario, output, forces=None, *,
+                        time_step: float | None = None) -> SimulationEstimate:
+    """Estimate samples, steps, disk, memory and time of :func:`write_simulation` without
+    simulating (a few array operations on the vehicles).
+
+    Parameters
+    ----------
+    scenario, output, forces, time_step
+        As for :func:`write_simulation` (``output``'s extension sets the cell size; ``-``,
+        standard output, takes no disk).
+    """
+    from pathlib import Path
+
+    interval, step, substeps, samples = _sampling(scenario, time_step)
+    vehicles = scenario.vehicles
+    approach, span = scenario.road.approach, scenario.bridge.span
+    starts = np.array([v.layout.entry_time - approach / v.layout.speed for v in vehicles])
+    ends = np.array([v.layout.entry_time + (span + v.layout.length) / v.layout.speed
+                     for v in vehicles])
+    lead = np.ceil(-min(0.0, starts.min()) / interval - 1e-9)
+    steps = int((lead + samples - 1) * substeps)
+    t0, t1 = -lead * interval, (samples - 1) * interval
+    axles = np.array([v.layout.axles for v in vehicles], dtype=float)
+    dofs = np.array([0 if isinstance(v.model, ForcedVehicle) or v.model is None
+                     else v.model.dynamics.size for v in vehicles], dtype=float)
+    active = np.clip(np.minimum(ends, t1) - np.maximum(starts, t0), 0.0, None)
+    axle_steps = float(np.sum(axles * active)) / step
+    # the most axles and coordinates integrated at once: a sweep over entries and exits
+    order = np.argsort(np.concatenate([starts, ends]), kind="stable")
+    sign = np.concatenate([np.ones(len(vehicles)), -np.ones(len(vehicles))])[order]
+    peak_axles = float(np.max(np.cumsum(sign * np.tile(axles, 2)[order]), initial=0.0))
+    peak_dofs = float(np.max(np.cumsum(sign * np.tile(dofs, 2)[order]), initial=0.0))
+    sensors, modes = scenario.sensors.count, scenario.bridge.modes
+    detectors = 2 if scenario.axle_sensors is not None else 0
+    chunk = max(CHUNK_STEPS - CHUNK_STEPS % substeps, substeps)
+    per_chunk = chunk / substeps + 1
+    coordinates = modes + peak_dofs
+    memory = 8.0 * (chunk * (2 * peak_axles * modes + 6 * coordinates)
+                    + per_chunk * (2 * sensors * peak_axles + 4 * (sensors + peak_axles))
+                    + 3 * sensors * modes)
+    binary = Path(str(output)).suffix.lower() in (".parquet", ".pq", ".h5", ".hdf5")
+    disk: dict = {}
+
+    def add(path, size):
+        if path is not None and str(path) != "-":
+            folder = _existing(Path(path).parent)
+            disk[folder] = disk.get(folder, 0.0) + size
+
+    cell = BINARY_CELL_BYTES if binary else CSV_CELL_BYTES
+    add(output, samples * (1 + sensors + detectors) * cell)
+    if scenario.record.rms_noise_percent:  # the spool of the noise-free responses
+        add(output, samples * (1 + sensors) * 8.0)
+    if forces is not None:  # empty cells (a comma) where an axle is off the span
+        on_span = float(np.sum(axles * np.minimum(span / np.array(
+            [v.layout.speed for v in vehicles]) / interval + 1, samples)))
+        add(forces, samples * (CSV_CELL_BYTES + axles.sum()) + on_span * (CSV_CELL_BYTES - 1))
+    cells = samples * (1 + sensors + detectors)
+    seconds = (samples * SECONDS_PER_SAMPLE + steps * SECONDS_PER_STEP
+               + axle_steps * SECONDS_PER_AXLE_STEP + cells * 1e-7)
+    return SimulationEstimate(samples, steps, disk, memory, seconds)
+
+
+def _available_memory() -> float:
+    """Bytes of memory available to a new allocation (MemAvailable, else the RAM)."""
+    try:
+        with open("/proc/meminfo") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return _physical_memory()
+
+
+def check_resources(estimate: SimulationEstimate) -> None:
+    """Refuse, in one line with the estimate, a simulation this machine cannot serve: more
+    bytes than a folder's free space (shutil.disk_usage), more memory than is available, or
+    more than :data:`MAX_SIMULATION_HOURS` of work."""
+    import shutil
+
+    for folder, need in estimate.disk.items():
+        try:
+            free = shutil.disk_usage(folder).free
+        except OSError:
+            continue
+        if need > free:
+            raise ScenarioError(f"scenario: the simulation would write about {_size(need)} to "
+                                f"'{folder}', which has {_size(free)} free ({estimate.text()})"
+                                ": lower 'record.sampling_rate' or 'record.duration'")
+    available = _available_memory()
+    if estimate.memory > available:
+        raise ScenarioError(f"scenario: the simulation would need about "
+                            f"{_size(estimate.memory)} of memory, {_size(available)} is "
+                            f"available ({estimate.text()}): fewer sensors or axles at once")
+    if estimate.seconds > MAX_SIMULATION_HOURS * 3600:
+        raise ScenarioError(f"scenario: the simulation would take about "
+                            f"{_duration(estimate.seconds)}, more than "
+                            f"{MAX_SIMULATION_HOURS:g} h ({estimate.text()}): lower "
+                            "'record.sampling_rate' or 'record.duration', or split the record")
 
 
 def _samples(scenario: Scenario) -> int:

@@ -11,7 +11,7 @@ import warnings
 
 from ..errors import IdentificationError, MovingForceWarning
 from ..measure import Record
-from ..scenario import Scenario
+from ..scenario import Scenario, warn_undersampled
 from ..sensor_checks import keep_gauges, screen_gauges
 from .frame import Identification, identify_record
 from .kinematics import kinematic_findings
@@ -66,6 +66,9 @@ def identify(
                                   f"{check_kinematics!r}")
     spec = get_method(method)
     settings = spec.resolve_options({**(options or {}), **method_options})
+    interval = float(record.time[1] - record.time[0]) if len(record.time) > 1 else 0.0
+    if interval > 0:
+        warn_undersampled(scenario, 1.0 / interval, "the record")
     at_rest = settings.get("at_rest")
     report = None
     if refine_kinematics:
