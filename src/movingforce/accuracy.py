@@ -55,12 +55,13 @@ from __future__ import annotations
 import csv
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import optimize, stats
 
-from .errors import MovingForceError, RecordError
+from .errors import MovingForceError, MovingForceWarning, RecordError
 from .paths import check_input
 
 #: The accuracy classes, best first; a criterion that misses D(25) is class E.
@@ -564,6 +565,11 @@ def relative_errors(measured_rows, reference_rows, group_spacing: float = 2.5) -
         found["group_of_axles"].append(_relative(
             [weights[g].sum() for g in groups], [true_weights[g].sum() for g in groups],
             "group weights", where))
+    weighed = len(reference) - len(unweighed)
+    if weighed < 2:
+        warnings.warn(f"accuracy: only {weighed} vehicle{'' if weighed == 1 else 's'} "
+                      "weighed: a COST 323 class rests on tens of vehicles (the gross weight "
+                      "criterion needs at least 2)", MovingForceWarning, stacklevel=2)
     errors = {name: np.concatenate(found[name]) if found[name] else np.empty(0)
               for name in _WEIGHT_CRITERIA}
     for name in ("speed", "axle_spacing"):

@@ -144,7 +144,60 @@ def load_study(path) -> Study:
     """Read a study TOML file (see the README)."""
     path = Path(path)
     data = read_toml(path, "study")
-    return study_from_dict(data, path.parent)
+    return study_from_dict(data, path.parent, source=path)
+
+
+MAX_STUDY_RUNS = 100_000
+"""Most runs (grid points x seeds x variants) a study may have: each is a row of the output and
+seconds of work; beyond, split the study (the output of one resumes into another's)."""
+
+MAX_STUDY_HOURS = 168.0
+"""Longest study started, hours of estimated work on the workers given (a week)."""
+
+SECONDS_PER_RUN_SAMPLE = 1e-3
+"""Estimated work of one run per record sample, s on one core (the smoother identifies the
+Table 1 crossing, 1571 samples, in about 1 s; tikhonov takes about three times that)."""
+
+
+def _count(lists) -> int:
+    """The number of combinations of a grid of lists, without listing them."""
+    return int(np.prod([len(v) for v in lists], dtype=object)) if lists else 1
+
+
+def study_size(study: Study, workers: int | None = None) -> tuple[int, int, int, float]:
+    """(points, variants, runs, estimated seconds) of a study, from the lengths of its lists
+    and the base scenario's first point (nothing is listed, simulated or identified).
+
+    The estimate is per record sample (:data:`SECONDS_PER_RUN_SAMPLE`) on ``workers``
+    processes (default: every CPU); variants are counted before duplicates are merged.
+    """
+    from .simulate import estimate_simulation
+
+    points = _count(list(study.grid.values()))
+    variants = _count(list(study.identify.values()))
+    runs = points * study.seeds * variants
+    first = {key: values[0] for key, values in study.grid.items()}
+    samples = estimate_simulation(build_scenario(study.base, first), None).samples
+    seconds = runs * samples * SECONDS_PER_RUN_SAMPLE / (workers or os.cpu_count() or 1)
+    return points, variants, runs, seconds
+
+
+def check_study_size(study: Study, workers: int | None = None) -> None:
+    """Refuse, before any work, a study of more than :data:`MAX_STUDY_RUNS` runs or
+    :data:`MAX_STUDY_HOURS` of estimated work, in one line with the estimate."""
+    points = _count(list(study.grid.values()))
+    runs = points * study.seeds * _count(list(study.identify.values()))
+    if runs > MAX_STUDY_RUNS:  # said without building a scenario: the count alone is enough
+        raise ScenarioError(
+            f"study: {points:.3g} grid points x {study.seeds:.3g} seeds x "
+            f"{_count(list(study.identify.values())):.3g} variants = {runs:.3g} runs, more "
+            f"than {MAX_STUDY_RUNS}: split the study (rerun into the same output resumes it)")
+    points, variants, runs, seconds = study_size(study, workers)
+    if seconds > MAX_STUDY_HOURS * 3600:
+        raise ScenarioError(
+            f"study: {runs} runs ({points} points x {study.seeds} seeds x {variants} variants) "
+            f"would take about {seconds / 3600:.3g} h on {workers or os.cpu_count() or 1} "
+            f"workers, more than {MAX_STUDY_HOURS:g} h: split the study")
 
 
 STUDY_SETTINGS = Table((
@@ -169,8 +222,13 @@ STUDY = Table(
 """The study document: [study] settings, [grid] overrides, [identify] options, [scenario]."""
 
 
-def study_from_dict(data: dict, folder: Path = Path(".")) -> Study:
-    """Validate a study dictionary: [study] settings, [grid] overrides, [identify] options."""
+def study_from_dict(data: dict, folder: Path = Path("."), source=None) -> Study:
+    """Validate a study dictionary: [study] settings, [grid] overrides, [identify] options.
+
+    ``folder`` is where a ``base`` scenario file is looked for; ``source`` is the study
+    file itself (a base naming it is refused). Its size is checked (:func:`check_study_size`)
+    before each grid point is built; an empty ``[grid]`` is warned about.
+    """
     values = validate(data, STUDY, "study")
     settings = values["study"]
     if values["scenario"] is not None:
@@ -180,6 +238,10 @@ def study_from_dict(data: dict, folder: Path = Path(".")) -> Study:
         if name in EXAMPLES:
             base = tomllib.loads(example_text(name))
         else:
+            if source is not None and _same_path(Path(folder) / name, Path(source)):
+                raise ScenarioError(f"study: 'study.base' = {name!r} names the study file "
+                                    "itself; give a scenario file (or a built-in example: "
+                                    f"{', '.join(EXAMPLES)})")
             try:  # as every scenario file is read (its file names relative to it)
                 base = read_scenario_data(folder / name)
             except ScenarioError as error:
@@ -187,9 +249,21 @@ def study_from_dict(data: dict, folder: Path = Path(".")) -> Study:
     options = {k: v for k, v in values["identify"].items() if v is not None}
     study = Study(base=base, grid=values["grid"], identify=options, seeds=settings["seeds"],
                   first_seed=settings["first_seed"], margin=settings["margin"])
+    check_study_size(study)
     for point in study.points():  # fail early, with the key, on any invalid combination
         build_scenario(study.base, point)
+    if not study.grid:
+        warnings.warn("study: [grid] is empty: the study runs its base scenario alone (one "
+                      "point)", MovingForceWarning, stacklevel=2)
     return study
+
+
+def _same_path(a: Path, b: Path) -> bool:
+    """Whether two paths name one file (through links; False if either cannot be read)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
 
 
 def _bridge_length(bridge) -> float | None:
@@ -216,6 +290,13 @@ def build_scenario(base: dict, overrides: dict) -> Scenario:
     overrides = dict(overrides)
     spacings = overrides.pop("vehicle.axle_spacings", None)
     count = overrides.pop("sensors.count", None)
+    for section, why in (("bridge", True), ("vehicle", spacings is not None),
+                         ("sensors", count is not None)):
+        if why and not isinstance(data.get(section), dict):
+            raise ScenarioError(f"study: the base scenario has no [{section}] table"
+                                + ("" if section == "bridge" else
+                                   f" for the grid key '{section}."
+                                   f"{'axle_spacings' if section == 'vehicle' else 'count'}'"))
     old_length = _bridge_length(data["bridge"])
     for key, value in overrides.items():
         section, _, name = key.partition(".")
@@ -235,7 +316,8 @@ def build_scenario(base: dict, overrides: dict) -> Scenario:
         data["sensors"]["positions"] = [length * (i + 1) / (count + 1) for i in range(count)]
         data["sensors"].pop("names", None)
     elif (length is not None and old_length is not None and length != old_length
-          and "sensors.positions" not in overrides):
+          and "sensors.positions" not in overrides and isinstance(data.get("sensors"), dict)
+          and isinstance(data["sensors"].get("positions"), list | tuple)):
         data["sensors"]["positions"] = [x * length / old_length
                                         for x in data["sensors"]["positions"]]
     return scenario_from_dict(data)
@@ -440,7 +522,7 @@ def read_study_output(path) -> tuple[list[dict], list[str] | None, bool]:
     reader = csv.reader(io.StringIO(text, newline=""))
     try:
         header = next(reader, None)
-        if header is None:
+        if not header:  # empty, or the bare line an interrupted run without rows once left
             return [], None, repaired
         missing = [c for c in (*KEY_COLUMNS, "status") if c not in header]
         if missing:
@@ -500,6 +582,7 @@ def run_study(study: Study, output=None, *, workers: int | None = None,
         On KeyboardInterrupt: the workers are stopped and the finished rows are in ``output``.
     """
     workers = _check_workers(workers)
+    check_study_size(study, None if scheduler is not None else workers)
     if output is None:
         return _run_study(study, None, workers, progress, scheduler)
     with output_lock(output):
@@ -549,7 +632,7 @@ def _run_study(study: Study, output: Path | None, workers: int, progress,
     except KeyboardInterrupt:
         with _signals_ignored():
             bar.close()
-            if output is not None:
+            if output is not None and rows:
                 write_rows(output, _sorted(rows, keys))
             kept = (f"kept in '{output}'; run the same command again to resume"
                     if output is not None else "no output file")
@@ -648,11 +731,19 @@ def _save_rows(path: Path, rows: list[dict], new_rows: list[dict], state: dict) 
         return
     data = rows_text(new_rows, columns, header=False).encode()
     descriptor = os.open(path, os.O_WRONLY | os.O_APPEND)
+    kept = os.fstat(descriptor).st_size
     try:
         view = memoryview(data)
         while view:
             view = view[os.write(descriptor, view):]
         os.fsync(descriptor)
+    except OSError as error:  # a full disk: cut the rows half written, keep the finished ones
+        with contextlib.suppress(OSError):
+            os.ftruncate(descriptor, kept)
+        raise MovingForceError(
+            f"cannot write '{path}': {error.strerror or error}; the {len(rows) - len(new_rows)} "
+            "rows finished before are kept in it (run the same command again to resume)"
+        ) from None
     finally:
         os.close(descriptor)
 
