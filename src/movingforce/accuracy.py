@@ -55,13 +55,14 @@ from __future__ import annotations
 import csv
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy import optimize, stats
 
-from .errors import MovingForceError, RecordError
+from .errors import MovingForceError, MovingForceWarning, RecordError
+from .paths import check_input
 
 #: The accuracy classes, best first; a criterion that misses D(25) is class E.
 CLASSES = ("A(5)", "B+(7)", "B(10)", "C(15)", "D+(20)", "D(25)")
@@ -417,7 +418,7 @@ def read_vehicle_table(path) -> list[dict]:
         Unreadable file, missing ``vehicle``/``axle_weights`` column, duplicate vehicle, or a
         malformed cell (the message names the row).
     """
-    path = Path(path)
+    path = check_input(path, error=RecordError)
     try:
         with path.open(newline="") as handle:
             reader = csv.DictReader(handle)
@@ -564,6 +565,11 @@ def relative_errors(measured_rows, reference_rows, group_spacing: float = 2.5) -
         found["group_of_axles"].append(_relative(
             [weights[g].sum() for g in groups], [true_weights[g].sum() for g in groups],
             "group weights", where))
+    weighed = len(reference) - len(unweighed)
+    if weighed < 2:
+        warnings.warn(f"accuracy: only {weighed} vehicle{'' if weighed == 1 else 's'} "
+                      "weighed: a COST 323 class rests on tens of vehicles (the gross weight "
+                      "criterion needs at least 2)", MovingForceWarning, stacklevel=2)
     errors = {name: np.concatenate(found[name]) if found[name] else np.empty(0)
               for name in _WEIGHT_CRITERIA}
     for name in ("speed", "axle_spacing"):

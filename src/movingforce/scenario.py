@@ -54,6 +54,7 @@ written in (:func:`resolve_paths`, applied by ``files.read_scenario_data``). The
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -61,7 +62,8 @@ from typing import Any
 import numpy as np
 
 from .bridge import DERIVATIVE_ORDER, RESPONSE_QUANTITIES, Beam
-from .errors import ScenarioError
+from .csv_tables import column_name
+from .errors import MovingForceWarning, ScenarioError
 from .finite_elements import FIXED as FIXED_SUPPORT
 from .finite_elements import (
     MAX_ELEMENTS,
@@ -127,6 +129,30 @@ MAX_STEPS = 1e10
 by chunk with only the vehicles on the bridge integrated (simulate.write_simulation), so this
 bounds run time, not memory: a day of record at 1 kHz with ten steps per sample is 8.6e8
 steps (tens of minutes); 1e10 is the order of a day's work."""
+
+MAX_SENSORS = 1000
+"""Most sensors a scenario may have: a bridge carries tens to hundreds of gauges; far more
+only multiplies the memory of every step (each sensor is a column of every chunk)."""
+
+PLAUSIBLE_SPEED = 50.0
+"""Fastest plausible vehicle speed, m/s (180 km/h): a faster one is warned about, as a speed
+in km/h given as m/s (80 for 80 km/h) would be."""
+
+MAX_SPEED = 200.0
+"""Fastest speed accepted, m/s (720 km/h): beyond any road or rail vehicle."""
+
+MIN_AXLE_SPACING = 0.5
+"""Shortest distance between two axles, m: no wheels fit closer (a small trailer wheel is
+about 0.5 m across; truck tandems are 1.2-1.4 m apart)."""
+
+MAX_STATIC_DEFLECTION = 0.1
+"""Largest static deflection under a vehicle's weight, as a fraction of the span
+(``W L^3 / (48 EI)``): bridges deflect L/800 or less; beyond L/10 the small-deflection beam
+model has no meaning (a flexural rigidity in the wrong unit)."""
+
+MIN_FIRST_FREQUENCY = 0.01
+"""Lowest first bridge frequency, Hz (a period of 100 s): the longest suspension bridges sway
+at about 0.05 Hz."""
 
 #: The simulator's default step keeps omega_max * h below this (about 60 steps per period of
 #: the highest frequency; simulate.default_time_step), and the size check below with it.
@@ -305,6 +331,18 @@ def _increasing(values) -> bool:
     return all(b > a for a, b in zip(values, values[1:], strict=False))
 
 
+@dataclass(frozen=True)
+class AtMost:
+    """A schema constraint: a list of at most ``count`` items (``noun``: what they are)."""
+
+    count: int
+    noun: str
+
+    def check(self, value, scope) -> None:
+        if len(value) > self.count:
+            raise Invalid(f"must list at most {self.count} {self.noun}", len(value))
+
+
 def _restraint(word: str, unit: str) -> Type:
     """A support restraint: ``word`` ("rigid", "fixed") or a spring stiffness >= 0 in ``unit``."""
     text = f'must be "{word}" or a stiffness >= 0 ({unit})'
@@ -366,7 +404,7 @@ SENSORS = Table(
         # the quantities), any value for the others in a per-gauge list
         Key("neutral_axis_distance", NUMBERS, None, Per("positions", "gauge")),
         # m; several gauges may share a position (the same member of two trusses or girders)
-        Key("positions", NUMBERS, None, required=True),
+        Key("positions", NUMBERS, None, AtMost(MAX_SENSORS, "sensors"), True),
         Key("names", STRINGS, None, (
             PER_POSITION,
             Rule(lambda n: len(set(n)) == len(n), "must be unique"),
@@ -395,11 +433,25 @@ BODY = (
 TRACTOR = Table((Key("axles", INTEGER, None, Range(1), True), *BODY))  # the first `axles` axles
 TRAILER = Table(BODY)
 
+@dataclass(frozen=True)
+class MinSpacing:
+    """A schema constraint: consecutive axle offsets at least MIN_AXLE_SPACING apart."""
+
+    def check(self, value, scope) -> None:
+        for i, (a, b) in enumerate(zip(value, value[1:], strict=False)):
+            if b - a < MIN_AXLE_SPACING:
+                raise Invalid(f"puts axles {i + 1} and {i + 2} {show(b - a)} m apart, closer "
+                              f"than {show(MIN_AXLE_SPACING)} m (no wheels fit closer; "
+                              "offsets are in m)", b, f"[{i + 1}]")
+
+
 VEHICLE = Table((
-    Key("speed", NUMBER, None, POSITIVE, True),  # m/s, in the direction of travel
+    Key("speed", NUMBER, None, (POSITIVE, Range(high=MAX_SPEED,  # m/s, direction of travel
+                                                note="m/s; faster is no vehicle")), True),
     Key("axle_offsets", NUMBERS, None, (  # m behind the first axle
         Rule(lambda x: x == 0, "must be 0 (the first axle)", index=0),
         Rule(_increasing, "must be strictly increasing"),
+        MinSpacing(),
     ), True),
     Key("entry_time", NUMBER, 0.0),  # s, first axle over the support it enters over
     Key("direction", STRING, DIRECTIONS[0], OneOf(DIRECTIONS)),
@@ -556,7 +608,12 @@ def _sensors(values: dict, bridge) -> Sensors:
     quantity, per_sensor = values["quantity"], values["quantities"]
     if per_sensor is not None:
         quantity = per_sensor[0] if len(set(per_sensor)) == 1 else MIXED
-    names = values["names"] or tuple(f"S{i + 1}" for i in range(len(positions)))
+    # compared with a record's header as csv_tables.column_name reads it (NFC, stripped)
+    names = tuple(column_name(n) for n in values["names"] or
+                  (f"S{i + 1}" for i in range(len(positions))))
+    if len(set(names)) != len(names):
+        raise ScenarioError("scenario: 'sensors.names' must be unique (two differ only in "
+                            "their Unicode form or surrounding spaces)")
     # a deck-motion gauge on a rigid support reads zero whatever crosses: refuse it
     rigid = [p for p, s in zip(bridge.supports_positions,
                                getattr(bridge, "supports", None) or (), strict=False)
@@ -625,6 +682,7 @@ def _simulation(values: dict) -> SimulationSettings:
 
 
 def _axle_sensors(values: dict, sensor_names) -> AxleSensors:
+    values = {**values, "names": tuple(column_name(n) for n in values["names"])}
     clash = set(values["names"]) & (set(sensor_names) | {"time"})
     if clash:
         raise ScenarioError(f"scenario: axle sensor name {sorted(clash)[0]!r} is taken")
@@ -733,6 +791,70 @@ def _traffic(traffic: dict, checks: dict) -> Traffic:
     return limits
 
 
+def _check_physics(scenario: Scenario, paths, bridge: dict) -> None:
+    """Refuse a bridge no model can carry: a first mode slower than MIN_FIRST_FREQUENCY, a
+    vehicle deflecting it more than MAX_STATIC_DEFLECTION of a span."""
+    first = scenario.bridge.angular_frequencies[0] / (2 * np.pi)
+    if not first >= MIN_FIRST_FREQUENCY:
+        raise ScenarioError(
+            f"scenario: the first bridge frequency is {first:.3g} Hz, below "
+            f"{MIN_FIRST_FREQUENCY:g} Hz (no bridge sways that slowly): check "
+            "'bridge.flexural_rigidity' (N m^2) and 'bridge.mass_per_length' (kg/m)")
+    span = max(bridge["spans"] or (bridge["span"],))
+    for path, spec in zip(paths, scenario.vehicles, strict=True):
+        weights = getattr(spec.model, "static_axle_weights", None)
+        if weights is not None:
+            deflection = (float(np.sum(np.abs(weights))) * span**3
+                          / (48 * bridge["flexural_rigidity"]))
+            if not deflection <= MAX_STATIC_DEFLECTION * span:
+                raise ScenarioError(
+                    f"scenario: the weight of '{path}' would deflect a {show(span)} m span by "
+                    f"{deflection:.3g} m (W L^3 / 48 EI), more than {MAX_STATIC_DEFLECTION:g} of "
+                    "it: beyond the small-deflection beam model (check "
+                    "'bridge.flexural_rigidity', N m^2, and the weights, N)")
+
+
+def _warn_implausible(scenario: Scenario, paths) -> None:
+    """Warn about an implausible speed, a vehicle outside the record's duration, axle
+    detectors on the span (after every refusal, so a refused scenario says one line)."""
+    for path, spec in zip(paths, scenario.vehicles, strict=True):
+        layout = spec.layout
+        if layout.speed > PLAUSIBLE_SPEED:
+            warnings.warn(f"scenario: '{path}.speed' = {show(layout.speed)} m/s "
+                          f"({3.6 * layout.speed:.0f} km/h) is faster than "
+                          f"{PLAUSIBLE_SPEED:g} m/s: a speed in km/h? (m/s expected)",
+                          MovingForceWarning, stacklevel=3)
+        duration = scenario.record.duration
+        if duration is not None and layout.entry_time > duration:
+            warnings.warn(f"scenario: '{path}.entry_time' = {show(layout.entry_time)} s is "
+                          f"after the end of the record ('record.duration' = {show(duration)} "
+                          "s): the vehicle is not in it", MovingForceWarning, stacklevel=3)
+        elif layout.exit_times(scenario.bridge.span)[-1] < 0:
+            warnings.warn(f"scenario: '{path}.entry_time' = {show(layout.entry_time)} s: the "
+                          "vehicle has left the bridge before the record starts (t = 0)",
+                          MovingForceWarning, stacklevel=3)
+    detectors = scenario.axle_sensors
+    if detectors is not None:
+        inside = [x for x in detectors.positions if 0 < x < scenario.bridge.span]
+        if inside:
+            warnings.warn(f"scenario: 'axle_sensors.positions' {show(list(detectors.positions))}"
+                          f" m: {show(inside[0])} m is on the bridge (0, "
+                          f"{show(scenario.bridge.span)}) m; axle detectors lie on the approach "
+                          "(negative positions, the left support at 0)", MovingForceWarning,
+                          stacklevel=3)
+
+
+def warn_undersampled(scenario: Scenario, sampling_rate: float, what: str) -> None:
+    """Warn (MovingForceWarning) when ``sampling_rate`` (Hz) is below twice the first bridge
+    frequency: every mode of the model is then aliased in the record. ``what`` names where
+    the rate comes from ("'record.sampling_rate'", "the record")."""
+    first = scenario.bridge.angular_frequencies[0] / (2 * np.pi)
+    if sampling_rate < 2 * first:
+        warnings.warn(f"{what}: sampling at {sampling_rate:.4g} Hz, below twice the first "
+                      f"bridge frequency ({first:.4g} Hz): every mode of the model is aliased "
+                      "in the record", MovingForceWarning, stacklevel=3)
+
+
 def scenario_from_dict(data: dict) -> Scenario:
     """Validate a scenario dictionary (the TOML layout) and build a :class:`Scenario`.
 
@@ -778,6 +900,8 @@ def scenario_from_dict(data: dict) -> Scenario:
         influence_lines=_influence_lines(values["influence_lines"], sensors),
         traffic=_traffic(values["traffic"], values["checks"]),
     )
+    _check_physics(scenario, paths, values["bridge"])
     if vehicles:
         _check_simulation_size(scenario, paths)
+    _warn_implausible(scenario, paths)
     return scenario
