@@ -465,3 +465,25 @@ def test_a_study_grid_varies_the_direction():
     with pytest.raises(ScenarioError, match="'vehicle.direction' must be one of"):
         bad = study_from_dict({"scenario": base, "grid": {"vehicle.direction": ["north"]}})
         run_study(bad, workers=1, progress=False)
+
+
+def test_without_detectors_right_to_left_crossings_are_found_from_the_bridge(tmp_path):
+    """Oracle: the scenario's entry times (0.5 and 4.0 s, over the right end) and gross
+    weights (within 5%) - a site without detectors whose nominal [vehicle] travels right to
+    left finds its crossings from the bridge response alone, reported right to left."""
+    data = table1("right_to_left")
+    body = data.pop("vehicle")
+    data["vehicles"] = [dict(body, entry_time=0.5), dict(body, entry_time=4.0, mass=12000.0,
+                                                          pitch_inertia=16000.0)]
+    data["record"] = {"sampling_rate": 250.0, "duration": 6.5, "noise_percent": 1.0}
+    scenario = scenario_from_dict(data)
+    sim = simulate(scenario)
+    path = tmp_path / "plain.csv"
+    write_record(path, sim.record)
+    site = {**{k: v for k, v in data.items() if k != "vehicles"}, "vehicle": body}
+    rows = process(scenario_from_dict(site), path, progress=False)
+    assert [r["direction"] for r in rows] == ["right_to_left"] * 2
+    assert [round(r["entry_time"], 2) for r in rows] == [0.5, 4.0]
+    gross = sim.static_axle_weights.reshape(2, 2).sum(axis=1)
+    for row, true in zip(rows, gross, strict=True):
+        assert row["gross_weight"] == pytest.approx(true, rel=0.05)

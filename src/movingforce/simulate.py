@@ -226,10 +226,9 @@ class _CoupledSystem:
         generalised force      f_a P_a,        f_a = (2 phi(x_a) / (mu L), -t_a)
         convective deck rate   h_a . q,        h_a = (dx_a/dt phi'(x_a), 0)
 
-(dx_a/dt = c left to right, -c right to left).
-
-    so C(t) = C0 - sum_a C_a f_a g_a^T and K(t) = K0 - sum_a K_a f_a g_a^T + sum_a C_a f_a h_a^T.
-    The matrices are never formed: the compiled sweep reads phi, phi' and the sparse rows t_a of
+    (dx_a/dt = c left to right, -c right to left), so C(t) = C0 - sum_a C_a f_a g_a^T and
+    K(t) = K0 - sum_a K_a f_a g_a^T + sum_a C_a f_a h_a^T. The matrices are never formed: the
+    compiled sweep reads phi, phi' and the sparse rows t_a of
     every contact and the links of every vehicle.
     """
 

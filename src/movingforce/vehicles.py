@@ -124,19 +124,9 @@ class AxleLayout:
         return self.direction == "right_to_left"
 
     @property
-    def sense(self) -> float:
-        """dx/ds along the road: +1 left to right, -1 right to left."""
-        return -1.0 if self.leftward else 1.0
-
-    @property
     def velocity(self) -> float:
         """dx/dt of every axle, m/s: the speed, negative right to left."""
         return -self.speed if self.leftward else self.speed
-
-    @property
-    def entry_position(self) -> float:
-        """x (m) of the support the vehicle enters over: 0, or the bridge's length."""
-        return self.bridge_length if self.leftward else 0.0
 
     def travelled(self, time) -> np.ndarray:
         """Distance s_i(t) (m) each axle has driven past the entry support (negative on the
