@@ -53,18 +53,18 @@ def test_a_right_to_left_layout_is_the_mirror_of_a_left_to_right_one(speed, entr
     the same vehicle left to right are, mirrored; it is over x when the other is over L - x;
     the entry and exit times (over the entry and exit supports) are the same."""
     offsets = tuple(np.concatenate([[0.0], np.cumsum(spacings)]))
-    right = AxleLayout(speed, offsets, entry)
-    left = AxleLayout(speed, offsets, entry, "right_to_left", length)
+    forth = AxleLayout(speed, offsets, entry)
+    back = AxleLayout(speed, offsets, entry, "right_to_left", length)
     time = np.linspace(entry - 3.0, entry + 10.0, 7)
-    assert left.axle_positions(time) == pytest.approx(length - right.axle_positions(time),
+    assert back.axle_positions(time) == pytest.approx(length - forth.axle_positions(time),
                                                       abs=1e-9)
-    assert left.times_at(x) == pytest.approx(right.times_at(length - x), abs=1e-9)
-    assert left.times_at(length) == pytest.approx(left.entry_times(), abs=1e-9)
-    assert left.times_at(0.0) == pytest.approx(left.exit_times(length), abs=1e-9)
-    assert left.entry_times() == pytest.approx(right.entry_times())
-    assert left.velocity == -speed and right.velocity == speed
+    assert back.times_at(x) == pytest.approx(forth.times_at(length - x), abs=1e-9)
+    assert back.times_at(length) == pytest.approx(back.entry_times(), abs=1e-9)
+    assert back.times_at(0.0) == pytest.approx(back.exit_times(length), abs=1e-9)
+    assert back.entry_times() == pytest.approx(forth.entry_times())
+    assert back.velocity == -speed and forth.velocity == speed
     # x decreases as the vehicle drives: the first axle is the leftmost one
-    later = left.axle_positions(np.array([entry + 1.0, entry + 2.0]))
+    later = back.axle_positions(np.array([entry + 1.0, entry + 2.0]))
     assert np.all(np.diff(later, axis=0) < 0) and np.all(np.diff(later[0]) > 0)
 
 
