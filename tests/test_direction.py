@@ -18,7 +18,7 @@ import movingforce as mf
 from movingforce import closed_form
 from movingforce.axle_detection import Hits, find_vehicles
 from movingforce.cli import main
-from movingforce.errors import ScenarioError
+from movingforce.errors import MovingForceWarning, ScenarioError
 from movingforce.files import example_text, write_record
 from movingforce.process import process
 from movingforce.scenario import AxleSensors, scenario_from_dict
@@ -278,7 +278,8 @@ def test_kinematics_are_refined_right_to_left():
     model, sim = mismatched_record("right_to_left", rate=250.0)
     spec = model.vehicle
     fast = model.with_changes(vehicles=(replace(spec, layout=replace(spec.layout, speed=20.4)),))
-    flagged = mf.identify(fast, sim.record)
+    with pytest.warns(MovingForceWarning, match="speed: the record prefers"):
+        flagged = mf.identify(fast, sim.record)
     assert any(c["check"] == "kinematics" for c in flagged.details["checks"])
     refined = mf.identify(fast, sim.record, refine_kinematics=True)
     found = {p["parameter"]: p["refined"] for p in refined.details["kinematics"]["parameters"]}
@@ -332,19 +333,19 @@ def test_process_weighs_one_vehicle_each_way(tmp_path):
     after it has left the bridge), recorded at 1% noise from a bridge of 8 modes and 3%
     damping and processed with the site's 3 modes and 1%: process finds both directions,
     speeds within 1%, entry times (over the left support, then the right end) within 5 ms,
-    spacings within 2%, gross weights within 2% and axles within 5% (measured: gross +0.01 /
-    -0.21%, axles -0.9 / +0.9% and -0.4 / -3.0 / +3.2%, the tandem's split); the CSV has the
-    direction column."""
+    spacings within 2%, gross weights within 2% and axles within 5% (measured: speeds within
+    0.05%, entries within 1.1 ms, gross +0.01 / +0.00%, axles -0.9 / +0.9% and +0.4 / -2.9 /
+    +2.7%, the tandem's split); the CSV has the direction column."""
     data = table1()
     body = data.pop("vehicle")
     data["vehicles"] = [
         dict(body, speed=20.0, axle_offsets=[0.0, 4.0], entry_time=0.5),
-        dict(body, speed=16.0, axle_offsets=[0.0, 3.5, 4.8], entry_time=4.0, mass=14000.0,
+        dict(body, speed=16.0, axle_offsets=[0.0, 3.5, 4.8], entry_time=4.5, mass=14000.0,
              pitch_inertia=28000.0, axle_stiffness=3e5, axle_damping=3e3,
              direction="right_to_left"),
     ]
     data["axle_sensors"] = {"positions": [-9.0, -6.0], "noise_percent": 2.0}
-    data["record"] = {"sampling_rate": 500.0, "duration": 8.0, "noise_percent": 1.0}
+    data["record"] = {"sampling_rate": 500.0, "duration": 8.5, "noise_percent": 1.0}
     truth = scenario_from_dict({**data, "bridge": {**data["bridge"], "modes": 8,
                                                    "damping_ratio": 0.03}})
     sim = simulate(truth)
