@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 import movingforce as mf
 from movingforce.errors import MovingForceWarning, ScenarioError
 from movingforce.identify import identify
+from movingforce.identify.constant_loads import tall_least_squares
 from movingforce.identify.methods.tikhonov import (
     LARGEST_PROBLEM,
     LARGEST_WORK,
@@ -311,3 +312,24 @@ def test_influence_lines_record_their_scales(tmp_path):
     old = InfluenceLines.load(tmp_path / "old.csv", "strain")
     assert old.scale is None
     old.check_scale(["S1"], 5.0)  # nothing recorded, nothing to compare
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 8), st.floats(1e-9, 1.0), st.integers(0, 2**31 - 1))
+def test_tall_least_squares_matches_the_svd(columns, spread, seed):
+    """Oracle: numpy's SVD least squares - the normal-equation path agrees with it to 1e-9
+    where the columns are well apart, and nearly dependent columns (spread -> 0) take the SVD
+    path, whose condition number is s_max / s_min."""
+    rng = np.random.default_rng(seed)
+    design = rng.normal(size=(400, columns))
+    if columns > 1:
+        design[:, -1] = design[:, 0] + spread * design[:, -1]
+    design /= np.linalg.norm(design, axis=0)
+    target = design @ rng.normal(size=columns) + 0.01 * rng.normal(size=400)
+    solution, condition = tall_least_squares(design, target)
+    expected, _, _, singular = np.linalg.lstsq(design, target, rcond=None)
+    assert condition == pytest.approx(singular[0] / singular[-1], rel=1e-6)
+    residual = np.linalg.norm(design @ solution - target)
+    assert residual <= np.linalg.norm(design @ expected - target) * (1 + 1e-9)
+    if condition < 1e4:
+        np.testing.assert_allclose(solution, expected, rtol=1e-8, atol=1e-10)

@@ -19,7 +19,7 @@ import numpy as np
 from ...errors import IdentificationError
 from ...influence_lines import entered
 from ..base import Method, Problem, Solution
-from ..constant_loads import SINGULAR_CONDITION
+from ..constant_loads import SINGULAR_CONDITION, tall_least_squares
 
 
 def _lines_for(problem: Problem):
@@ -84,8 +84,7 @@ class InfluenceLineMethod(Method):
             axle = int(np.argmin(scale)) + 1
             raise IdentificationError(f"method 'influence_line': axle {axle} is never seen by "
                                       "the gauges' influence lines in this record")
-        solution, _, _, singular = np.linalg.lstsq(design / scale, target, rcond=None)
-        condition = float(singular[0] / singular[-1])
+        solution, condition = tall_least_squares(design / scale, target)
         if not np.isfinite(condition) or condition > SINGULAR_CONDITION:
             raise IdentificationError("method 'influence_line': the axles cannot be told apart "
                                       "from this record (singular least squares)")
