@@ -674,6 +674,50 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     return baseline, "fit", np.maximum(floor, MISFIT_MULTIPLE * misfit)
 
 
+def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None = None,
+                  with_loads: bool = True) -> tuple[np.ndarray, str]:
+    """The baseline (N, l) to remove from each gauge, and how it was estimated.
+
+    :func:`estimate_baseline` over the live gauges only: a dead, stuck or clipped gauge (on
+    the record as measured) and a flat one (on the record with the others' baselines removed,
+    sensor_checks.find_faulty_gauges) keep their record, so that the identification names
+    and leaves them out as it would without conditioning, and they do not bend the others'
+    constant-load fit. A soft threshold: nothing of a baseline within its resolution, all of
+    one far beyond it, a share ``1 - (resolution / size)^2`` between (continuous in the data:
+    a record rounded differently is weighed the same).
+    """
+    from .operator import make_operator
+    from .sensor_checks import find_faulty_gauges, keep_gauges
+
+    count = len(record.names)
+    baseline = np.zeros((record.time.size, count))
+    faults = {j for j, reason in find_faulty_gauges(scenario, record,
+                                                    make_operator(scenario, record)).items()
+              if not reason.startswith("flat")}  # flat is judged with the offsets out
+    how = "none"
+    for _ in range(2):
+        live = [j for j in range(count) if j not in faults]
+        if not live:
+            return np.zeros_like(baseline), how
+        local, part = keep_gauges(scenario, record, live)
+        estimate, how, resolution = estimate_baseline(local, part, order, at_rest, with_loads)
+        size = np.max(np.abs(estimate), axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.where(size > 0, np.clip(1.0 - (resolution / size) ** 2, 0.0, 1.0), 0.0)
+        baseline[:] = 0.0
+        baseline[:, live] = estimate * share
+        if len(live) < 2:
+            break
+        cleaned = replace(part, values=part.values - baseline[:, live])
+        flat = {live[j] for j in find_faulty_gauges(local, cleaned,
+                                                   make_operator(local, cleaned))}
+        if not flat:
+            break
+        faults |= flat
+        baseline[:, sorted(flat)] = 0.0
+    return baseline, how
+
+
 # --- the whole record -------------------------------------------------------------------------
 
 
@@ -729,16 +773,9 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
     how = "off"
     conditioned = replace(record, time=time, values=values) if changed else record
     if settings.remove_offsets and scenario.vehicles:
-        baseline, how, resolution = estimate_baseline(scenario, conditioned,
-                                                      settings.drift_order, at_rest, with_loads)
-        # a soft threshold: nothing of a baseline within the resolution, all of one far
-        # beyond it, continuously between (a record rounded differently is weighed the same)
-        size = np.max(np.abs(baseline), axis=0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            share = np.clip(1.0 - (resolution / size) ** 2, 0.0, 1.0)
-        share = np.where(size > 0, share, 0.0)
-        removed = share > 0
-        baseline = baseline * share
+        baseline, how = live_baseline(scenario, conditioned, settings.drift_order, at_rest,
+                                      with_loads)
+        removed = np.any(baseline != 0, axis=0)
         if removed.any():
             values = values - baseline
             conditioned = replace(record, time=time, values=values)
