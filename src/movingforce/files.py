@@ -228,7 +228,9 @@ def read_record(path, scenario: Scenario) -> Record:
     scale = np.asarray(getattr(scenario.sensors, "scale", (1.0,)), dtype=float)
     if np.any(scale != 1.0):
         values = values * scale
-    from .recordio import TimedRecord  # float seconds: no clock
+    from .recordio import TimedRecord, check_magnitudes  # float seconds: no clock
+
+    check_magnitudes(values, scenario.sensors.names, f"'{path}'")
 
     return TimedRecord(time, values, scenario.sensors.names, scenario.sensors.quantity)
 

@@ -29,7 +29,9 @@ def lowpass_filter(values: np.ndarray, cutoff_hz: float, sampling_rate: float) -
     cutoff_hz : cut-off frequency, Hz (0 < cut-off < Nyquist).
     sampling_rate : Hz.
 
-    NaN gaps are respected: every finite run of samples is filtered on its own.
+    NaN gaps are respected: every finite run of samples is filtered on its own (a short
+    run with a shorter edge padding); a gapless record of no more samples than the filter's
+    edge padding (15) raises IdentificationError.
     """
     from scipy import signal  # scipy.signal pulls in scipy.stats: import it only when used
 
@@ -38,6 +40,12 @@ def lowpass_filter(values: np.ndarray, cutoff_hz: float, sampling_rate: float) -
     sos = signal.butter(FILTER_ORDER, cutoff_hz / nyquist, output="sos")
     values = np.asarray(values, dtype=float)
     if np.all(np.isfinite(values)):
+        # sosfiltfilt's own edge padding, which the record must be longer than
+        padlen = 3 * (2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
+        if values.shape[0] <= padlen:
+            raise IdentificationError(
+                f"lowpass: the zero-phase filter needs more than {padlen} samples, the record "
+                f"has {values.shape[0]} (use lowpass 'none', or a longer record)")
         return signal.sosfiltfilt(sos, values, axis=0)
     out = np.full_like(values, np.nan)
     columns = values.reshape(values.shape[0], -1)

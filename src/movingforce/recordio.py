@@ -432,14 +432,24 @@ class RecordFile:
              chunk: int = 60_000) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """Yield (raw time (n,), values (n, len(names)) float) for rows [start, stop).
 
-        Raw time is float seconds, or int64 ns for timestamps. Empty or non-numeric cells and
-        short rows raise RecordError naming the file and the sample.
+        Raw time is float seconds, or int64 ns for timestamps. Empty or non-numeric cells,
+        short rows and samples beyond :data:`MAX_MAGNITUDE` raise RecordError naming the file
+        and the sample or channel.
         """
         if self.format != "csv":  # a CSV file is read to its end: its length is estimated
             stop = self.rows if stop is None else min(stop, self.rows)
         if stop is not None and start >= stop:
             return
-        yield from getattr(self, f"_read_{self.format}")(list(names), start, stop, chunk)
+        for raw, values in getattr(self, f"_read_{self.format}")(list(names), start, stop,
+                                                                 chunk):
+            with np.errstate(invalid="ignore"):
+                beyond = np.abs(values) > MAX_MAGNITUDE  # in the file's units: no gauge's scale
+            if beyond.any():  # brings such numbers back (check_magnitudes says it in SI)
+                row, column = np.argwhere(beyond)[0]
+                raise RecordError(f"{self.source}: column {names[column]!r} reaches "
+                                  f"{values[row, column]:.3g}, beyond the {MAX_MAGNITUDE:.0e} a "
+                                  "sample may be (check its units)")
+            yield raw, values
 
     def _read_csv(self, names, start, stop, chunk):
         import pyarrow as pa
@@ -595,6 +605,40 @@ class RecordFile:
                 yield raw, values
 
 
+MAX_MAGNITUDE = 1e100
+"""Largest magnitude of a sample in SI (after ``sensors.scale``), and the inverse of the smallest
+non-zero peak of a channel: the model squares samples and multiplies them by stiffnesses and
+influence coefficients, so samples beyond 1e100 (or a channel peaking below 1e-100) overflow or
+underflow a double on the way; no gauge reads such numbers in SI."""
+
+
+def check_magnitudes(values, names: Sequence[str], source: str) -> None:
+    """Refuse, naming the channel, samples that a double cannot carry through the model: a
+    magnitude above :data:`MAX_MAGNITUDE` or a channel whose non-zero peak is below its
+    inverse (values in SI, one column per name; ``source`` names the file or record).
+
+    Raises
+    ------
+    RecordError
+        One line naming the channel, its peak and the bound.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return
+    with np.errstate(invalid="ignore"):
+        peaks = np.nanmax(np.abs(values), axis=0) if values.ndim == 2 else np.array(
+            [np.nanmax(np.abs(values))])
+    for name, peak in zip(names, peaks, strict=False):
+        if peak > MAX_MAGNITUDE:
+            raise RecordError(f"{source}: column {name!r} reaches {peak:.3g}, beyond the "
+                              f"{MAX_MAGNITUDE:.0e} a sample may be in SI (check its units and "
+                              "sensors.scale)")
+        if 0 < peak < 1 / MAX_MAGNITUDE:
+            raise RecordError(f"{source}: column {name!r} peaks at {peak:.3g}, below the "
+                              f"{1 / MAX_MAGNITUDE:.0e} a live channel reads in SI (check its "
+                              "units and sensors.scale)")
+
+
 def scale_of(sensors) -> np.ndarray | None:
     """The per-channel factors into SI of a scenario's sensors, or None when all are 1."""
     scale = np.asarray(getattr(sensors, "scale", (1.0,)), dtype=float)
@@ -628,6 +672,7 @@ def read_record(path, scenario) -> TimedRecord:
     scale = scale_of(scenario.sensors)
     if scale is not None:
         values *= scale
+    check_magnitudes(values, names, record.source)
     return TimedRecord(time, values, tuple(names), scenario.sensors.quantity, clock=clock)
 
 
@@ -764,6 +809,7 @@ def read_table(path) -> list[dict]:
     return pq.read_table(path).to_pylist()
 
 
-__all__ = ["FORMATS", "Clock", "RecordFile", "TimedRecord", "expand", "parse_stamps",
+__all__ = ["FORMATS", "MAX_MAGNITUDE", "Clock", "RecordFile", "TimedRecord", "check_magnitudes",
+           "expand", "parse_stamps",
            "read_record", "read_table", "record_format", "replace_atomically", "scale_of",
            "time_unit", "write_record", "write_table"]

@@ -11,6 +11,7 @@ import warnings
 
 from ..errors import IdentificationError, MovingForceWarning
 from ..measure import Record
+from ..recordio import check_magnitudes
 from ..scenario import Scenario, warn_undersampled
 from ..sensor_checks import keep_gauges, screen_gauges
 from .frame import Identification, identify_record
@@ -66,6 +67,7 @@ def identify(
                                   f"{check_kinematics!r}")
     spec = get_method(method)
     settings = spec.resolve_options({**(options or {}), **method_options})
+    check_magnitudes(record.values, record.names, "record")
     interval = float(record.time[1] - record.time[0]) if len(record.time) > 1 else 0.0
     if interval > 0:
         warn_undersampled(scenario, 1.0 / interval, "the record")
