@@ -139,7 +139,53 @@ def folder(tmp_path_factory):
     (d / "held" / "vehicle_0001.csv").write_text((d / "rec.csv").read_text())
     os.symlink(d / "s.toml", d / "link.png")
     os.link(d / "s.toml", d / "hard.csv")
+    robustness_files(d, text, header, body, record, study)
     return d
+
+
+def robustness_files(d: Path, text: str, header: str, body: list, record, study: str) -> None:
+    """The robustness campaign's inputs: numbers a double cannot carry, nesting, loops, ..."""
+    def scaled(factor):
+        return [",".join([r.split(",")[0], *(repr(float(c) * factor) for c in r.split(",")[1:])])
+                for r in body]
+
+    record("e308.csv", [",".join([*r.split(",")[:3], "1e308", *r.split(",")[4:]])
+                        if i == 60 else r for i, r in enumerate(body)])
+    record("times1e300.csv", scaled(1e300))
+    record("times1e-300.csv", scaled(1e-300))
+    record("comment.csv", [*body[:20], "# gauge factor 2.1, offset 1.57", *body[20:]])
+    record("wide.csv", body, header + "".join(f",extra{i}" for i in range(20_000)))
+    (d / "ei_tiny.toml").write_text(_variant(text, "flexural_rigidity = 2.6581e10",
+                                             "flexural_rigidity = 1e-300"))
+    (d / "deep.toml").write_text(_variant(text, "modes = 3", "modes = 3\nx = " + "[" * 50_000
+                                          + "]" * 50_000))
+    (d / "deep_table.toml").write_text(text + "\n[extra]\na = " + "{b = " * 20_000 + "1"
+                                       + "}" * 20_000 + "\n")
+    (d / "speed1e6.toml").write_text(_variant(text, "speed = 50.0 ", "speed = 1e6 "))
+    (d / "axles1e-9.toml").write_text(_variant(text, "axle_offsets = [0.0, 4.0]",
+                                               "axle_offsets = [0.0, 1e-9]"))
+    positions = ", ".join(f"{27.4 * (i + 1) / 2001:.6f}" for i in range(2000))
+    (d / "sensors2000.toml").write_text(text.replace(
+        "positions = [3.425, 6.85, 10.275, 13.7, 17.125, 20.55, 23.975]",
+        f"positions = [{positions}]"))
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    rows = [[float(c) for c in r.split(",")] for r in body]
+    columns = {name: pa.array([row[j] for row in rows])
+               for j, name in enumerate(header.split(","))}
+    columns["S3"] = pa.array([[row[3], row[3]] for row in rows])
+    pq.write_table(pa.table(columns), d / "lists.parquet")
+    os.symlink(d / "loop_b.csv", d / "loop_a.csv")
+    os.symlink(d / "loop_a.csv", d / "loop_b.csv")
+    (d / "records").mkdir()
+    (d / "itself.toml").write_text(study.replace('base = "s.toml"', 'base = "itself.toml"'))
+    (d / "million.toml").write_text(study.replace(
+        '"record.noise_percent" = [1.0]',
+        '"record.noise_percent" = [' + ", ".join(["1.0"] * 1000) + ']\n'
+        '"record.rms_noise_percent" = [' + ", ".join(["1.0"] * 1000) + "]"))
+    (d / "seeds1e12.toml").write_text(study.replace("seeds = 1", "seeds = 1000000000000"))
+    (d / "huge.toml").write_text(study.replace("[1.0]", "[" + "1," * 1_000_000 + "1]"))
 
 
 S, R, T = "{d}/s.toml", "{d}/rec.csv", "{d}/truth.csv"
@@ -278,6 +324,37 @@ CASES = [
                         "r9"], "--conditions"),
     ("acc-group-spacing-negative", ["accuracy", "{d}/vehicles.csv", "{d}/vehicles.csv",
                                     "--group-spacing", "-2"], "--group-spacing"),
+    # robustness: numbers a double cannot carry, nesting, bounds, special files, wording
+    ("id-record-cell-1e308", ["identify", S, "{d}/e308.csv", "-o", OUT], "column 'S3'"),
+    ("id-record-times-1e300", ["identify", S, "{d}/times1e300.csv", "-o", OUT], "column 'S1'"),
+    ("id-record-times-1e-300", ["identify", S, "{d}/times1e-300.csv", "-o", OUT],
+     "column 'S1'"),
+    ("id-record-comment-line", ["identify", S, "{d}/comment.csv", "-o", OUT],
+     "line 22 is a comment line"),
+    ("id-record-20000-extra-columns", ["identify", S, "{d}/wide.csv", "-o", OUT], "columns"),
+    ("id-record-parquet-lists", ["identify", S, "{d}/lists.parquet", "-o", OUT],
+     "column 'S3' holds list"),
+    ("id-record-symlink-loop", ["identify", S, "{d}/loop_a.csv", "-o", OUT],
+     "symbolic link loop"),
+    ("sim-scenario-symlink-loop", ["simulate", "{d}/loop_a.csv", "-o", OUT],
+     "symbolic link loop"),
+    ("sim-EI-1e-300", ["simulate", "{d}/ei_tiny.toml", "-o", OUT], "flexural_rigidity"),
+    ("sim-array-50000-deep", ["simulate", "{d}/deep.toml", "-o", OUT], "50000 deep"),
+    ("sim-inline-table-20000-deep", ["simulate", "{d}/deep_table.toml", "-o", OUT],
+     "20000 deep"),
+    ("sim-speed-1e6", ["simulate", "{d}/speed1e6.toml", "-o", OUT], "'vehicle.speed'"),
+    ("sim-axles-1e-9-apart", ["simulate", "{d}/axles1e-9.toml", "-o", OUT],
+     "'vehicle.axle_offsets[1]'"),
+    ("sim-2000-sensors", ["simulate", "{d}/sensors2000.toml", "-o", OUT], "at most 1000"),
+    ("sim-output-dev-null", ["simulate", S, "-o", "/dev/null"], "character device"),
+    ("id-json-dev-null", [*IDENTIFY, "--json", "/dev/null"], "--json"),
+    ("id-plot-stdout", [*IDENTIFY, "--plot", "-"], "standard output"),
+    ("study-output-stdout", ["study", "{d}/grid.toml", "-o", "-"], "standard output"),
+    ("study-base-is-itself", ["study", "{d}/itself.toml", "-o", OUT], "study file itself"),
+    ("study-grid-1e6-points", ["study", "{d}/million.toml", "-o", OUT], "1e+06 runs"),
+    ("study-seeds-1e12", ["study", "{d}/seeds1e12.toml", "-o", OUT], "1e+12 runs"),
+    ("study-grid-1e6-values", ["study", "{d}/huge.toml", "-o", OUT], "larger than 1 MiB"),
+    ("proc-record-is-directory", ["process", S, "{d}/records", "-o", OUT], "is a directory"),
     # everything else
     ("no-command", [], "required"),
     ("unknown-command", ["simulat", S], "invalid choice"),

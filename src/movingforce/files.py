@@ -119,8 +119,8 @@ def with_site(data: dict, site: dict) -> dict:
     return merged
 
 
-MAX_TOML_BYTES = 4 << 20
-"""Largest TOML file read (4 MiB): a scenario is a few kilobytes, a thousand [[vehicles]]
+MAX_TOML_BYTES = 1 << 20
+"""Largest TOML file read (1 MiB): a scenario is a few kilobytes, a thousand [[vehicles]]
 about 300 kB; Python's TOML parser reads about a megabyte a second, so a larger file would
 keep a command busy before any check could refuse it."""
 
