@@ -918,6 +918,12 @@ def write_simulation(scenario: Scenario, output, forces=None, *, time_step: floa
     -------
     StreamedSimulation
         Samples, step, static axle weights and peak responses.
+
+    Raises
+    ------
+    ScenarioError
+        Before any work, when the estimate (:func:`estimate_simulation`) exceeds a folder's
+        free space, the available memory or :data:`MAX_SIMULATION_HOURS` (:func:`check_resources`).
     """
     import tempfile
     from pathlib import Path
@@ -988,9 +994,11 @@ def write_simulation(scenario: Scenario, output, forces=None, *, time_step: floa
                 table = np.frombuffer(raw, dtype=float).reshape(-1, width)
                 record.write(_row_block(table[:, 0], noise(table[:, 1:]), detectors))
     except BaseException as error:
-        record.close(error)
-        if force_file is not None:
-            force_file.close(error)
+        try:  # both temporary files go, whatever closing the first raises
+            record.close(error)
+        finally:
+            if force_file is not None:
+                force_file.close(error)
         raise
     finally:
         if spool is not None:

@@ -62,6 +62,7 @@ from .identify import DEFAULT_METHOD, all_options, get_method, identify, method_
 from .measure import measure
 from .metrics import coverage, dynamic_error, identification_error, well_posed_mask
 from .outputs import output_lock
+from .paths import check_input
 from .scenario import SCENARIO, Scenario, scenario_from_dict
 from .schema import INTEGER, LIST, NUMBER, STRING, TABLE, Key, OneOf, Range, Table, validate
 
@@ -507,7 +508,7 @@ def read_study_output(path) -> tuple[list[dict], list[str] | None, bool]:
         a row that is not a study row) or is damaged before its last row: one line with the
         file line.
     """
-    path = Path(path)
+    path = check_input(path, "study output", MovingForceError)  # a FIFO would block
     hint = "choose another output, or move the file away to start afresh"
     try:
         text = path.read_bytes().decode("utf-8")
