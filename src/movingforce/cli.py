@@ -7,9 +7,11 @@ prints one line ``movingforce: error: ...`` and exits with status 2.
 
 Before a handler runs, its output paths are checked against its input paths and against each
 other (resolved, through symbolic and hard links): a command never overwrites its own input
-or one of its outputs with another. Every output is then locked for the run (a second run
-into it is refused) and written atomically (files.atomic_output). Ctrl-C or SIGTERM stops a
-command with one line and status 130 or 143 (a study keeps its finished rows).
+or one of its outputs with another, and outputs go to regular files or new paths only (``-``
+is standard output, for a CSV table or JSON; the report then goes to stderr). Every output is
+then locked for the run (a second run into it is refused) and written atomically
+(files.atomic_output). Ctrl-C or SIGTERM stops a command with one line and status 130 or 143
+(a study keeps its finished rows).
 """
 
 from __future__ import annotations
