@@ -119,8 +119,8 @@ def with_site(data: dict, site: dict) -> dict:
     return merged
 
 
-MAX_TOML_BYTES = 4 << 20
-"""Largest TOML file read (4 MiB): a scenario is a few kilobytes, a thousand [[vehicles]]
+MAX_TOML_BYTES = 1 << 20
+"""Largest TOML file read (1 MiB): a scenario is a few kilobytes, a thousand [[vehicles]]
 about 300 kB; Python's TOML parser reads about a megabyte a second, so a larger file would
 keep a command busy before any check could refuse it."""
 
@@ -228,7 +228,9 @@ def read_record(path, scenario: Scenario) -> Record:
     scale = np.asarray(getattr(scenario.sensors, "scale", (1.0,)), dtype=float)
     if np.any(scale != 1.0):
         values = values * scale
-    from .recordio import TimedRecord  # float seconds: no clock
+    from .recordio import TimedRecord, check_magnitudes  # float seconds: no clock
+
+    check_magnitudes(values, scenario.sensors.names, f"'{path}'")
 
     return TimedRecord(time, values, scenario.sensors.names, scenario.sensors.quantity)
 
