@@ -154,8 +154,10 @@ def test_supports_segments_and_elements_reach_the_beam():
          "'bridge.rayleigh_damping' must be two numbers"),
         (lambda d: d["bridge"].update(rayleigh_damping=[1.0, -1e-5]),
          "'bridge.rayleigh_damping[1]' must be >= 0"),
-        (lambda d: d["bridge"].update(rayleigh_damping=[0.0, 1e-3], modes=20),
-         "'bridge.rayleigh_damping' makes mode"),
+        # an overdamped first mode (modes above it may be overdamped: a warning, see
+        # test_measured_records.py); alpha / (2 omega_1) >= 1 here
+        (lambda d: d["bridge"].update(rayleigh_damping=[500.0, 0.0]),
+         "'bridge.rayleigh_damping' makes mode 1 critically damped"),
         (lambda d: (d["bridge"].pop("rayleigh_damping"),
                     d["bridge"].update(damping_ratio=[0.01, 0.02])),
          "'bridge.damping_ratio' has 2 values but bridge.modes = 6"),

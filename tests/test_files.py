@@ -67,7 +67,7 @@ def test_record_columns_are_matched_by_name(tmp_path):
         ("bridge", {"spam": 1}, "unknown key 'bridge.spam'"),
         ("bridge", {"modes": 2.5}, "bridge.modes' must be an integer"),
         ("sensors", {"positions": [3.0, 30.0]}, "outside the span"),
-        ("sensors", {"positions": [3.0, 3.0]}, "repeated"),
+        ("sensors", {"positions": [3.0, 3.0], "names": ["a", "a"]}, "must be unique"),
         ("sensors", {"quantity": "temperature"}, "sensors.quantity"),
         ("sensors", {"names": ["a"]}, "names"),
         ("vehicle", {"axle_offsets": [0.0, 4.0, 2.0]}, "strictly increasing"),

@@ -57,6 +57,7 @@ from .identify.windows import (
     WINDOW_AFTER,
     WINDOW_BEFORE,
     Window,
+    axle_times,
     axles_inside,
     windows,
 )
@@ -706,9 +707,23 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
 def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values, settings,
                           results, forces, clock, lines: dict) -> None:
     """Condition the record around a window (signal_conditioning.condition_record, with every
-    vehicle found on the span in it), then identify and report the window."""
-    context = CONDITIONING_CONTEXT
-    inside = (buffer_time >= window.start - context) & (buffer_time <= window.end + context)
+    vehicle found on the span in it), then identify and report the window.
+
+    The record around it reaches CONDITIONING_CONTEXT beyond the window, but never into the
+    crossing of another window's vehicle: a vehicle whose kinematics are wrong (swapped
+    detectors) would otherwise bend the baseline of its neighbours' windows."""
+    span = scenario.bridge.span
+    low, high = window.start - CONDITIONING_CONTEXT, window.end + CONDITIONING_CONTEXT
+    own = {id(v) for v in window.vehicles}
+    for other in vehicles:
+        if id(other) in own or not np.isfinite(other.entry_time):
+            continue
+        entries, exits = axle_times(other, span)
+        if exits.max() <= window.start:
+            low = max(low, float(exits.max()))
+        elif entries.min() >= window.end:
+            high = min(high, float(entries.min()))
+    inside = (buffer_time >= low) & (buffer_time <= high)
     time, values = buffer_time[inside], buffer_values[inside]
     near = [axles_inside(v, scenario.bridge.span, time[0], time[-1]) for v in vehicles
             if np.isfinite(v.entry_time)]

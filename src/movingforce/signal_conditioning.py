@@ -549,6 +549,27 @@ def fit_baseline(time, values, quiet, order: int = 1, angular_frequencies=(),
     return poly @ solution + centre
 
 
+def quiet_misfit(time, values, quiet, baseline, angular_frequencies=(),
+                 damping_ratios=()) -> np.ndarray:
+    """(l,) RMS of what the baseline and each quiet run's free vibration leave of the quiet
+    samples: the noise where the stretches are quiet, a vehicle's response where the
+    kinematics that called them quiet are wrong."""
+    time = np.asarray(time, dtype=float)
+    rest = (np.asarray(values, dtype=float).reshape(time.size, -1) - baseline)
+    quiet = np.asarray(quiet, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], quiet.astype(int), [0]])))
+    total, count = np.zeros(rest.shape[1]), 0
+    for begin, stop in zip(edges[::2], edges[1::2], strict=True):
+        block = rest[begin:stop]
+        if len(angular_frequencies):
+            ring = decay_columns(time[begin:stop], time[begin], angular_frequencies,
+                                 damping_ratios)
+            block = block - ring @ np.linalg.lstsq(ring, block, rcond=None)[0]
+        total += np.sum(block**2, axis=0)
+        count += stop - begin
+    return np.sqrt(total / max(count, 1))
+
+
 #: The constant-load fit of the baseline is not attempted above this many bytes of design
 #: (a long record with many vehicles and no quiet stretch: identify windows it instead).
 FIT_MEMORY = 256e6
@@ -648,9 +669,11 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     -------
     (baseline (N, l) SI, how, resolution (l,) SI)
         ``resolution``: below it a baseline is not told from what the estimate cannot
-        separate from it - ``NEGLIGIBLE_BASELINE`` of the gauge's response range, and for
-        "fit" at least ``MISFIT_MULTIPLE`` times the RMS misfit of the constant-load model
-        (the vehicles' dynamic loads and the model's own error). "none": no quiet stretch on
+        separate from it - ``NEGLIGIBLE_BASELINE`` of the gauge's response range, and at
+        least ``MISFIT_MULTIPLE`` times the RMS misfit of the model it was fitted with: the
+        quiet stretches' residual for "quiet" (noise, or a vehicle the kinematics missed),
+        the constant-load model's for "fit" (the vehicles' dynamic loads and the model's own
+        error). "none": no quiet stretch on
         both sides and ``with_loads`` False (or the fit larger than ``FIT_MEMORY``); nothing
         estimated.
     """
@@ -663,7 +686,12 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
         bridge = scenario.bridge
         baseline = fit_baseline(time, values, kept, order, bridge.angular_frequencies,
                                 bridge.damping_ratios)
-        return baseline, "quiet", NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
+        # a baseline no larger than a few times what it leaves of the quiet stretches is
+        # not told from a vehicle that wrong kinematics put elsewhere (swapped detectors)
+        misfit = quiet_misfit(time, values, kept, baseline, bridge.angular_frequencies,
+                              bridge.damping_ratios)
+        floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
+        return baseline, "quiet", np.maximum(floor, MISFIT_MULTIPLE * misfit)
     columns = scenario.axles + 2 * scenario.bridge.modes + values.shape[1] * (order + 1)
     if not with_loads or 8.0 * values.size * columns > FIT_MEMORY:
         return np.zeros_like(values), "none", np.full(values.shape[1], np.inf)
