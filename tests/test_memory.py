@@ -20,6 +20,7 @@ from movingforce.axle_detection import DetectedVehicle
 from movingforce.files import read_forces, write_forces, write_record
 from movingforce.identify import identify
 from movingforce.identify.windows import (
+    COMPLETE_TOLERANCE,
     MIN_COVER,
     SETTLE_TIME,
     WINDOW_AFTER,
@@ -135,7 +136,7 @@ def test_every_vehicle_is_reported_once_from_a_window_holding_its_crossing(traff
     def crossing(v):
         return v.entry_time, v.entry_time + (SPAN + v.axle_offsets[-1]) / v.speed
 
-    complete = [v for v in vehicles if crossing(v)[1] <= record_end]
+    complete = [v for v in vehicles if crossing(v)[1] <= record_end + COMPLETE_TOLERANCE]
     cuts = windows(vehicles, SPAN, record_start, record_end)
     reported = [v.index for w in cuts for v in w.report]
     assert sorted(reported) == [v.index for v in complete]

@@ -702,6 +702,14 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     return baseline, "fit", np.maximum(floor, MISFIT_MULTIPLE * misfit)
 
 
+def _share(estimate: np.ndarray, resolution: np.ndarray) -> np.ndarray:
+    """(l,) the share of each gauge's baseline estimate (N, l) removed: none within its
+    resolution, all far beyond it, ``1 - (resolution / size)^2`` between."""
+    size = np.max(np.abs(estimate), axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(size > 0, np.clip(1.0 - (resolution / size) ** 2, 0.0, 1.0), 0.0)
+
+
 def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None = None,
                   with_loads: bool = True) -> tuple[np.ndarray, str]:
     """The baseline (N, l) to remove from each gauge, and how it was estimated.
@@ -719,6 +727,12 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
 
     count = len(record.names)
     baseline = np.zeros((record.time.size, count))
+    if not with_loads:
+        # quiet stretches only: each gauge's baseline is its own, a faulty gauge bends no
+        # other's, and the model's responses of the whole record (memory growing with its
+        # vehicles) are not needed
+        estimate, how, resolution = estimate_baseline(scenario, record, order, at_rest, False)
+        return estimate * _share(estimate, resolution), how
     faults = {j for j, reason in find_faulty_gauges(scenario, record,
                                                     make_operator(scenario, record)).items()
               if not reason.startswith("flat")}  # flat is judged with the offsets out
@@ -729,11 +743,8 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
             return np.zeros_like(baseline), how
         local, part = keep_gauges(scenario, record, live)
         estimate, how, resolution = estimate_baseline(local, part, order, at_rest, with_loads)
-        size = np.max(np.abs(estimate), axis=0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            share = np.where(size > 0, np.clip(1.0 - (resolution / size) ** 2, 0.0, 1.0), 0.0)
         baseline[:] = 0.0
-        baseline[:, live] = estimate * share
+        baseline[:, live] = estimate * _share(estimate, resolution)
         if len(live) < 2:
             break
         cleaned = replace(part, values=part.values - baseline[:, live])

@@ -15,7 +15,7 @@ from ..recordio import check_magnitudes
 from ..scenario import Scenario, warn_undersampled
 from ..sensor_checks import keep_gauges, screen_gauges
 from ..signal_conditioning import condition_record, conditioning_warnings
-from .frame import Identification, identify_record
+from .frame import IDENTIFY_MEMORY, Identification, identify_record, one_shot_memory
 from .kinematics import kinematic_findings
 from .kinematics import refine_kinematics as refine
 from .registry import DEFAULT_METHOD, get_method
@@ -84,7 +84,16 @@ def identify(
     if not isinstance(condition, bool):
         raise IdentificationError(f"condition must be true or false, got {condition!r}")
     if condition:
-        record, conditioning = condition_record(scenario, record, at_rest=at_rest)
+        # a record identified window by window keeps the memory of a window: its baseline
+        # then comes from its quiet stretches only, never from one constant-load fit of
+        # every vehicle at once
+        in_windows = windowed is True or (windowed is None and len(scenario.vehicles) > 1
+                                          and one_shot_memory(
+                                              record.time.size, scenario.bridge.modes,
+                                              scenario.axles, scenario.sensors.count)
+                                          > IDENTIFY_MEMORY)
+        record, conditioning = condition_record(scenario, record, at_rest=at_rest,
+                                                with_loads=not in_windows)
         for note in conditioning_warnings(conditioning, scenario.record.notch):
             warnings.warn(note, MovingForceWarning, stacklevel=2)
     report = None

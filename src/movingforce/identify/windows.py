@@ -50,6 +50,9 @@ class Window:
 WINDOW_CROSSINGS = 3.0
 #: Every axle in a window is on the span in it for at least this long, s (its load is seen).
 MIN_COVER = 0.05
+#: A crossing within this of the record's ends (s) counts as complete in it: the times of a
+#: crossing's ends carry the rounding of entry + (span + offset) / speed.
+COMPLETE_TOLERANCE = 1e-3
 
 
 def axle_times(vehicle: DetectedVehicle, span: float) -> tuple[np.ndarray, np.ndarray]:
@@ -112,7 +115,7 @@ def windows(vehicles: list[DetectedVehicle], span: float, record_start: float,
     exits = np.array([t[1][-1] for t in times])
     axle_in = np.concatenate([t[0] for t in times])
     axle_out = np.concatenate([t[1] for t in times])
-    tolerance = 1e-3
+    tolerance = COMPLETE_TOLERANCE
     complete = (entries >= record_start - tolerance) & (exits <= record_end + tolerance)
     for vehicle, whole in zip(usable, complete, strict=True):
         if not whole:
