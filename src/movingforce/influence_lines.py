@@ -442,6 +442,8 @@ def measure_influence_lines(runs, *, spacing: float | None = None, margin: float
         raise MovingForceError(f"influence lines: regularisation must be a number >= 0, got "
                                f"{regularisation!r}")
     checked, names, quantity, length = _check_runs(runs)
+    for scenario, _, _ in checked:
+        scenario.require_kinematics("measuring influence lines")
     spacing = length * SPACING_FRACTION if spacing is None else spacing
     if margin is None:  # the front axle's travel beyond the bridge while the last is on
         margin = max(max(v.layout.length for v in scenario.vehicles)

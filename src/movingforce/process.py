@@ -804,6 +804,8 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
     """
     from .engine import Engine
 
+    if scenario.axle_sensors is None:  # the matched filter needs the nominal vehicle's speed
+        scenario.require_kinematics("process without [axle_sensors] (its matched filter)")
     settings = {"method": method, "lowpass": lowpass, "options": dict(options or {}),
                 "group_spacing": group_spacing}
     if refine_kinematics:  # only when set: earlier outputs keep their settings key

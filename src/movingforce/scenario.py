@@ -39,6 +39,15 @@ Vehicles (``[vehicle]`` or ``[[vehicles]]``) travel ``direction = "left_to_right
 or ``"right_to_left"``; positions stay in the bridge's frame and ``entry_time`` is when the first
 axle is over the support the vehicle enters over (the right end, x = L, right to left).
 
+Unknown kinematics: a vehicle without ``speed`` (or ``speed = "unknown"``) has an unknown speed,
+and then, unless ``entry_time`` is given, an unknown entry time; ``entry_time = "unknown"`` marks
+the entry time alone. A speed given without an entry time keeps the entry time 0. The vehicle's
+:class:`VehicleSpec` lists them in ``unknown`` (("speed", "entry_time")) and its layout holds
+placeholders (:data:`PLACEHOLDER_SPEED`, entry time 0) that nothing reads:
+:meth:`Scenario.require_kinematics` refuses them wherever a crossing is computed (simulation,
+the forward operator, the crossing's end), and ``identify`` and ``calibrate`` estimate them
+from the record first (identify.kinematic_search).
+
 Sensors (``[sensors]``) lie inside the whole beam (0, total length); strain gauges
 (``quantity = "strain"``, or ``"strain"`` in ``quantities``) need ``neutral_axis_distance``
 (m below the neutral axis, one value or one per gauge; negative above it) and read
@@ -112,6 +121,14 @@ VEHICLE_MODELS = ("rigid", "articulated", "forces")
 
 #: The keys of a vehicle table that place its axles (an AxleLayout); the rest is its model.
 LAYOUT_KEYS = ("speed", "axle_offsets", "entry_time", "direction")
+
+#: The kinematics a scenario may leave unknown, to be estimated from a record.
+KINEMATICS = ("speed", "entry_time")
+#: How a scenario writes an unknown speed or entry time (or leaves ``speed`` out).
+UNKNOWN = "unknown"
+#: Speed (m/s) held by the layout of a vehicle whose speed is unknown: a placeholder that keeps
+#: the AxleLayout valid; :meth:`Scenario.require_kinematics` keeps anything from reading it.
+PLACEHOLDER_SPEED = 1.0
 
 MIXED = "mixed"
 
@@ -197,12 +214,25 @@ class Sensors:
 
 @dataclass(frozen=True)
 class VehicleSpec:
-    """One vehicle of a scenario: its axle layout and, for simulation, its model."""
+    """One vehicle of a scenario: its axle layout and, for simulation, its model.
+
+    ``unknown`` names the kinematics not known (a subset of :data:`KINEMATICS`, "speed" and
+    "entry_time"): the layout holds placeholders for them, to be estimated from a record
+    (identify.kinematic_search.find_kinematics) before anything reads them.
+    """
 
     layout: AxleLayout
     model: RigidVehicle | ArticulatedVehicle | ForcedVehicle | None = None
     convective_velocity: bool = False
     roughness_rate: bool = False
+    unknown: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        unknown = tuple(self.unknown)
+        if not set(unknown) <= set(KINEMATICS):
+            raise ScenarioError(f"vehicle: unknown kinematics must be among "
+                                f"{', '.join(KINEMATICS)}, got {list(unknown)}")
+        object.__setattr__(self, "unknown", tuple(k for k in KINEMATICS if k in unknown))
 
 
 @dataclass(frozen=True)
@@ -305,12 +335,29 @@ class Scenario:
         """Total number of axles over all vehicles."""
         return sum(v.layout.axles for v in self.vehicles)
 
+    @property
+    def unknown_kinematics(self) -> tuple[tuple[int, str], ...]:
+        """(vehicle index from 0, "speed" or "entry_time") of every kinematic not known."""
+        return tuple((i, kind) for i, v in enumerate(self.vehicles) for kind in v.unknown)
+
+    def require_kinematics(self, purpose: str) -> None:
+        """Refuse (ScenarioError, one line) a vehicle whose speed or entry time is unknown:
+        ``purpose`` (what needs them, e.g. "simulate") is named in the message."""
+        if not self.unknown_kinematics:
+            return
+        index, kind = self.unknown_kinematics[0]
+        path = "vehicle" if len(self.vehicles) == 1 else f"vehicles[{index}]"
+        raise ScenarioError(
+            f"scenario: '{path}.{kind}' is not given: {purpose} needs every vehicle's speed "
+            "and entry time (identify and calibrate estimate them from the record)")
+
     def crossing_end(self) -> float:
         """Record time at which the last axle leaves the span, s."""
         if not self.vehicles:
             raise ScenarioError("scenario: no vehicle is described (a site with [axle_sensors] "
                                 "only): give [vehicle] or [[vehicles]] to simulate or identify "
                                 "a crossing")
+        self.require_kinematics("the end of the crossing")
         return max(v.layout.exit_times(self.bridge.span)[-1] for v in self.vehicles)
 
     def with_changes(self, **changes: Any) -> Scenario:
@@ -329,6 +376,33 @@ AT_LEAST_0 = Range(0)
 
 def _increasing(values) -> bool:
     return all(b > a for a, b in zip(values, values[1:], strict=False))
+
+
+def _number_or_unknown(value):
+    if isinstance(value, str):
+        if value == UNKNOWN:
+            return UNKNOWN
+        raise Invalid(f'must be a number or "{UNKNOWN}"', value)
+    try:
+        return NUMBER.convert(value)
+    except Invalid:
+        raise Invalid(f'must be a number or "{UNKNOWN}"', value) from None
+
+
+#: A number, or "unknown" (a kinematic to estimate from the record).
+NUMBER_OR_UNKNOWN = Type(f'number or "{UNKNOWN}"', _number_or_unknown)
+
+
+@dataclass(frozen=True)
+class Known:
+    """A schema constraint: ``constraints`` checked unless the value is "unknown"."""
+
+    constraints: tuple
+
+    def check(self, value, scope) -> None:
+        if value != UNKNOWN:
+            for constraint in self.constraints:
+                constraint.check(value, scope)
 
 
 @dataclass(frozen=True)
@@ -446,14 +520,16 @@ class MinSpacing:
 
 
 VEHICLE = Table((
-    Key("speed", NUMBER, None, (POSITIVE, Range(high=MAX_SPEED,  # m/s, direction of travel
-                                                note="m/s; faster is no vehicle")), True),
+    # m/s, direction of travel; absent or "unknown": estimated from the record (identify)
+    Key("speed", NUMBER_OR_UNKNOWN, None, Known((POSITIVE, Range(
+        high=MAX_SPEED, note="m/s; faster is no vehicle")))),
     Key("axle_offsets", NUMBERS, None, (  # m behind the first axle
         Rule(lambda x: x == 0, "must be 0 (the first axle)", index=0),
         Rule(_increasing, "must be strictly increasing"),
         MinSpacing(),
     ), True),
-    Key("entry_time", NUMBER, 0.0),  # s, first axle over the support it enters over
+    # s, first axle over the support it enters over; absent: 0, or unknown with the speed
+    Key("entry_time", NUMBER_OR_UNKNOWN, None),
     Key("direction", STRING, DIRECTIONS[0], OneOf(DIRECTIONS)),
     Key("model", STRING, None, OneOf(VEHICLE_MODELS)),
     Key("convective_velocity", BOOLEAN, False),
@@ -648,10 +724,26 @@ def _sensors(values: dict, bridge) -> Sensors:
     return Sensors(quantity, positions, names, per_sensor, distances, values["scale"])
 
 
+def _kinematics(v: dict) -> tuple[float, float, tuple[str, ...]]:
+    """(speed, entry time, unknown kinematics) of a validated vehicle table: an absent or
+    "unknown" value is unknown, held by a placeholder; an absent entry time is 0 when the
+    speed is given (the default since entry times exist), unknown with the speed otherwise."""
+    speed, entry = v["speed"], v["entry_time"]
+    unknown = []
+    if speed is None or speed == UNKNOWN:
+        unknown.append("speed")
+        speed = PLACEHOLDER_SPEED
+    if entry == UNKNOWN or (entry is None and unknown):
+        unknown.append("entry_time")
+        entry = 0.0
+    return speed, 0.0 if entry is None else entry, tuple(unknown)
+
+
 def _vehicle(v: dict, path: str, bridge) -> VehicleSpec:
     # a right_to_left vehicle enters over the right end: its layout holds the bridge's length
     length = bridge.span if v["direction"] != DIRECTIONS[0] else None
-    layout = _built(path, "vehicle", AxleLayout, v["speed"], v["axle_offsets"], v["entry_time"],
+    speed, entry, unknown = _kinematics(v)
+    layout = _built(path, "vehicle", AxleLayout, speed, v["axle_offsets"], entry,
                     v["direction"], length)
     model = None
     unsprung = {name: v[name] for name in ("axle_masses", "tyre_stiffness", "tyre_damping")}
@@ -668,7 +760,7 @@ def _vehicle(v: dict, path: str, bridge) -> VehicleSpec:
         harmonics = tuple(Harmonic(h["amplitude"], h["frequency"], h["phase"])
                           for h in v["harmonics"])
         model = _built(path, "vehicle", ForcedVehicle, layout, v["axle_weights"], harmonics)
-    return VehicleSpec(layout, model, v["convective_velocity"], v["roughness_rate"])
+    return VehicleSpec(layout, model, v["convective_velocity"], v["roughness_rate"], unknown)
 
 
 def _simulation(values: dict) -> SimulationSettings:
@@ -819,12 +911,14 @@ def _warn_implausible(scenario: Scenario, paths) -> None:
     detectors on the span (after every refusal, so a refused scenario says one line)."""
     for path, spec in zip(paths, scenario.vehicles, strict=True):
         layout = spec.layout
-        if layout.speed > PLAUSIBLE_SPEED:
+        if "speed" not in spec.unknown and layout.speed > PLAUSIBLE_SPEED:
             warnings.warn(f"scenario: '{path}.speed' = {show(layout.speed)} m/s "
                           f"({3.6 * layout.speed:.0f} km/h) is faster than "
                           f"{PLAUSIBLE_SPEED:g} m/s: a speed in km/h? (m/s expected)",
                           MovingForceWarning, stacklevel=3)
         duration = scenario.record.duration
+        if spec.unknown:  # placeholders, estimated later from the record
+            continue
         if duration is not None and layout.entry_time > duration:
             warnings.warn(f"scenario: '{path}.entry_time' = {show(layout.entry_time)} s is "
                           f"after the end of the record ('record.duration' = {show(duration)} "
@@ -901,7 +995,7 @@ def scenario_from_dict(data: dict) -> Scenario:
         traffic=_traffic(values["traffic"], values["checks"]),
     )
     _check_physics(scenario, paths, values["bridge"])
-    if vehicles:
+    if vehicles and not scenario.unknown_kinematics:  # no simulation without them
         _check_simulation_size(scenario, paths)
     _warn_implausible(scenario, paths)
     return scenario

@@ -124,6 +124,7 @@ def default_time_step(scenario: Scenario) -> float:
        its forces after that, off the span, are not held to the rule), stays below
        ``PHASE_DRIFT`` radians.
     """
+    scenario.require_kinematics("simulate")
     interval = scenario.record.sampling_interval
     end = scenario.record.duration or scenario.crossing_end()
     loaded_time = end - min(0.0, min(s.layout.entry_time for s in scenario.vehicles))
@@ -420,6 +421,7 @@ def simulate(
         Record-time samples of responses, axle forces, modal and vehicle states, and the noisy
         record (scenario.record noise settings).
     """
+    scenario.require_kinematics("simulate")
     settings = scenario.record
     approach = scenario.road.approach
     start = min([0.0] + [v.layout.entry_time - approach / v.layout.speed
@@ -600,6 +602,7 @@ def simulate_chunks(scenario: Scenario, *, time_step: float | None = None,
         axles of all vehicles, in order), NaN off the span; the other axles are off the span.
         The last item is the time step used (a float).
     """
+    scenario.require_kinematics("simulate")
     for index, spec in enumerate(scenario.vehicles):  # before any work: vehicles join late
         if spec.model is None:
             raise ScenarioError(
@@ -935,6 +938,7 @@ def write_simulation(scenario: Scenario, output, forces=None, *, time_step: floa
 
     from .recordio import record_format
 
+    scenario.require_kinematics("simulate")
     output = Path(output)
     kind = record_format(output) if output.suffix.lower() in (".parquet", ".pq", ".h5",
                                                               ".hdf5") else "csv"
@@ -1090,6 +1094,7 @@ def estimate_simulation(scenario: Scenario, output, forces=None, *,
     """
     from pathlib import Path
 
+    scenario.require_kinematics("simulate")
     interval, step, substeps, samples = _sampling(scenario, time_step)
     vehicles = scenario.vehicles
     approach, span = scenario.road.approach, scenario.bridge.span
