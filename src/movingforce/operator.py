@@ -26,6 +26,10 @@ from .bridge import Beam
 from .numerics import modal_state_filter
 from .vehicles import AxleLayout
 
+#: Most discretisations kept by :func:`modal_discretisation` (each a few hundred bytes).
+DISCRETISATIONS_KEPT = 64
+_discretisations: dict = {}
+
 
 def modal_discretisation(beam: Beam, interval: float):
     """Exact discretisation of every mode for a modal input linear between samples.
@@ -33,8 +37,20 @@ def modal_discretisation(beam: Beam, interval: float):
     For mode j with state s = (V_j, V_j') and input u_j,
     ``s_{t+1} = transition s_t + (hold - ramp) u_t + ramp u_{t+1}``.
 
-    Returns ``transition`` (n, 2, 2), ``hold`` (n, 2) and ``ramp`` (n, 2).
+    Returns ``transition`` (n, 2, 2), ``hold`` (n, 2) and ``ramp`` (n, 2) (fresh arrays).
+    The matrix exponentials are kept per (frequencies, damping ratios, interval): every
+    operator on one bridge and record shares them, and a search over layouts builds many.
     """
+    key = (np.asarray(beam.angular_frequencies, dtype=float).tobytes(),
+           np.asarray(beam.damping_ratios, dtype=float).tobytes(), float(interval))
+    if key not in _discretisations:
+        if len(_discretisations) >= DISCRETISATIONS_KEPT:
+            _discretisations.clear()
+        _discretisations[key] = _discretise(beam, interval)
+    return tuple(a.copy() for a in _discretisations[key])
+
+
+def _discretise(beam: Beam, interval: float):
     transition = np.empty((beam.modes, 2, 2))
     hold = np.empty((beam.modes, 2))
     ramp = np.empty((beam.modes, 2))
@@ -252,6 +268,21 @@ class MovingForceOperator:
         """Responses (N, l) at the sensors of the axle forces (N, k), in SI units: the modal
         response plus the static correction of the modes left out."""
         return self.stacked_modal(forces) @ self.observation.T + self.direct_response(forces)
+
+    def responses_of(self, forces) -> np.ndarray:
+        """(N, l, K) responses to K axle-force histories at once, ``forces`` (N, k, K) in N:
+        each column as ``self(forces[:, :, c])``, with one pass of the modal filters over all
+        columns (a search over many load patterns of one layout)."""
+        forces = np.nan_to_num(np.asarray(forces, dtype=float))
+        u = np.ascontiguousarray(np.einsum("tkc,tkn->tnc", forces, self._axle_influence))
+        displacement, velocity = self.modal_state_columns(u)
+        modal = {0: displacement, 1: velocity}
+        if 2 in self.orders:
+            omega, zeta = self.beam.angular_frequencies, self.beam.damping_ratios
+            modal[2] = (u - (2 * zeta * omega)[:, None] * velocity
+                        - (omega**2)[:, None] * displacement)
+        out = sum(np.einsum("ln,tnc->tlc", self.matrices[o], modal[o]) for o in self.orders)
+        return out + np.einsum("tlk,tkc->tlc", self.direct, forces)
 
     def unit_responses(self) -> np.ndarray:
         """(N, l, k) responses to a constant unit force (1 N) on each axle in turn."""
