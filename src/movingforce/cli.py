@@ -350,6 +350,7 @@ def cmd_simulate(args) -> int:
     )
 
     scenario = _simulation_scenario(args.scenario, args.time_step, args.site)
+    scenario.require_kinematics("simulate")
     step = scenario.simulation.time_step or default_time_step(scenario)
     duration = scenario.record.duration or scenario.crossing_end()
     long = duration / step > LONG_SIMULATION_STEPS  # minutes of work: show it, even off a tty
@@ -538,6 +539,8 @@ def cmd_plan(args) -> int:
     method, _ = method_settings(args)
     data = read_scenario_data(args.scenario, args.site)
     scenario = scenario_from_dict(data)  # validates the file, with the key named
+    if not args.speeds:
+        scenario.require_kinematics("plan (without --speeds)")
     speeds = args.speeds or [scenario.vehicle.layout.speed]
     rate = args.sampling_rate or scenario.record.sampling_rate
     result = plan_sensors(data, speeds, rate, counts=args.counts,
@@ -642,6 +645,8 @@ def cmd_calibrate(args) -> int:
         if run.conditioning and (run.conditioning["removed"] or run.conditioning["notch_hz"]
                                  or run.conditioning["irregular_steps"]):
             print(f"{run.name}: {conditioning_line(run.conditioning)}")
+        if run.kinematics:
+            print(f"{run.name}: kinematics {run.kinematics_line()}")
     print(f"relative residual RMS {result.residuals_before.mean():.2%} before, "
           f"{result.residuals_after.mean():.2%} after")
     if args.json:

@@ -1,5 +1,6 @@
 """The public :func:`identify`: the frame (:func:`frame.identify_record`) with the kinematics
-around it - refined from the record first when asked, checked against the record after.
+around it - found from the record first when not given, refined when asked, checked against
+the record after.
 
 The kinematics module fits the smoother through the frame, so the composition lives here,
 above both, rather than inside the frame.
@@ -15,6 +16,7 @@ from ..scenario import Scenario, warn_undersampled
 from ..sensor_checks import keep_gauges, screen_gauges
 from ..signal_conditioning import condition_record, conditioning_warnings
 from .frame import Identification, identify_record
+from .kinematic_search import find_kinematics
 from .kinematics import kinematic_findings
 from .kinematics import refine_kinematics as refine
 from .registry import DEFAULT_METHOD, get_method
@@ -48,6 +50,13 @@ def identify(
         First estimate speed, entry time and axle spacings of every vehicle from the record
         (maximum likelihood around the given values, identify.kinematics.refine_kinematics)
         and identify with them; the estimates are in ``details["kinematics"]``.
+
+        A speed or entry time the scenario does not give (``VehicleSpec.unknown``) is always
+        estimated first, whatever this switch (identify.kinematic_search.find_kinematics: a
+        global search, then maximum likelihood), and reported the same way with its search
+        under ``details["kinematics"]["search"]``; with the switch the spacings and the
+        given values are refined too. An estimate at the limit of its search adds a
+        "suspect" finding to ``details["checks"]``.
     check_kinematics : bool, optional
         Test the given kinematics against the record (identify.kinematics.kinematic_findings)
         and add what is suspect to ``details["checks"]``. Default: for the smoother, without
@@ -81,27 +90,46 @@ def identify(
     conditioning = None
     if not isinstance(condition, bool):
         raise IdentificationError(f"condition must be true or false, got {condition!r}")
-    if condition:
+    report = found = None
+    if scenario.unknown_kinematics:  # found from the record, conditioned with them
+        found = find_kinematics(scenario, record, refine_spacings=refine_kinematics,
+                                at_rest=at_rest, group_spacing=group_spacing,
+                                condition=condition)
+        scenario = scenario.with_changes(vehicles=found.vehicles)
+        record, conditioning, report = found.record, found.conditioning, found.report
+    elif condition:
         record, conditioning = condition_record(scenario, record, at_rest=at_rest)
+    if conditioning is not None:
         for note in conditioning_warnings(conditioning, scenario.record.notch):
             warnings.warn(note, MovingForceWarning, stacklevel=2)
-    report = None
-    if refine_kinematics:
+    if refine_kinematics and found is None:
         with warnings.catch_warnings():  # the frame says them, once, below
             warnings.simplefilter("ignore", MovingForceWarning)
             screening = screen_gauges(scenario, record)  # judge the live gauges only
             refined, report = refine(screening.scenario, screening.record, at_rest=at_rest,
                                      group_spacing=group_spacing)
         scenario = scenario.with_changes(vehicles=refined.vehicles)
-    result = identify_record(scenario, record, method, lowpass, filter_target=filter_target,
-                             group_spacing=group_spacing, options=settings, windowed=windowed)
+    try:
+        result = identify_record(scenario, record, method, lowpass, filter_target=filter_target,
+                                 group_spacing=group_spacing, options=settings,
+                                 windowed=windowed)
+    except IdentificationError as error:
+        if not (found and found.findings):
+            raise
+        # kinematics found at the limit of their search: say so with what failed
+        raise IdentificationError(f"{error} ({found.findings[0]['message']})") from None
     if report is not None:
-        result.details["kinematics"] = report.summary()
+        result.details["kinematics"] = found.summary() if found else report.summary()
+        limits = list(found.findings) if found else report.findings()
+        if limits:
+            result.details.setdefault("checks", []).extend(limits)
+        for item in limits:
+            warnings.warn(item["message"], MovingForceWarning, stacklevel=2)
     if conditioning is not None:
         result.details["conditioning"] = conditioning.summary()
     filtered = result.lowpass_hz is not None and result.lowpass_target == "responses"
     if check_kinematics is None:
-        check_kinematics = (spec.name == "smoother" and not refine_kinematics and not filtered
+        check_kinematics = (spec.name == "smoother" and report is None and not filtered
                             and "windows" not in result.details)
     if check_kinematics:
         if result.details.get("dropped_gauges"):  # judge the gauges the frame kept

@@ -209,7 +209,8 @@ class Parameter:
 
     kind : "speed" (m/s), "entry_time" (s) or "spacing" (m, between axle ``axle`` - 1 and
     ``axle``, from 1); ``vehicle`` from 0; ``step`` the probe step and the search's unit;
-    ``low``, ``high`` the search bounds (SI units).
+    ``low``, ``high`` the search bounds (SI units); ``estimated``: not given, ``given`` is
+    the start found from the record (identify.kinematic_search), never kept.
     """
 
     vehicle: int
@@ -219,6 +220,7 @@ class Parameter:
     step: float
     low: float
     high: float
+    estimated: bool = False
 
     @property
     def label(self) -> str:
@@ -243,16 +245,24 @@ KINDS = ("speed", "entry_time", "spacing")
 
 def kinematic_parameters(scenario: Scenario, kinds=KINDS, *, speed_bound: float = SPEED_BOUND,
                          entry_bound: float = ENTRY_BOUND,
-                         spacing_bound: float = SPACING_BOUND) -> list[Parameter]:
+                         spacing_bound: float = SPACING_BOUND,
+                         estimated=()) -> list[Parameter]:
     """The parameters of every vehicle's layout, with their search bounds.
 
-    ``kinds`` a subset of ("speed", "entry_time", "spacing"); ``speed_bound`` relative (0.05:
-    +-5%), ``entry_bound`` s, ``spacing_bound`` m.
+    ``kinds`` a subset of ("speed", "entry_time", "spacing"), for every vehicle;
+    ``estimated`` pairs (vehicle from 0, "speed" or "entry_time") whose values in the
+    scenario are starts found from the record (included whatever ``kinds``, flagged
+    ``estimated``); ``speed_bound`` relative (0.05: +-5%), ``entry_bound`` s,
+    ``spacing_bound`` m.
     """
     unknown = set(kinds) - set(KINDS)
-    if unknown or not kinds:
+    estimated = {(int(i), str(k)) for i, k in estimated}
+    if unknown or not (kinds or estimated):
         raise IdentificationError(
             f"kinematic parameters must be among {', '.join(KINDS)}, got {sorted(kinds)}")
+    if any(k not in KINDS[:2] or not 0 <= i < len(scenario.vehicles) for i, k in estimated):
+        raise IdentificationError(f"estimated kinematics must be (vehicle, speed or "
+                                  f"entry_time) pairs, got {sorted(estimated)}")
     for name, value in (("speed_bound", speed_bound), ("entry_bound", entry_bound),
                         ("spacing_bound", spacing_bound)):
         if not (np.isfinite(value) and value > 0):
@@ -263,13 +273,13 @@ def kinematic_parameters(scenario: Scenario, kinds=KINDS, *, speed_bound: float 
     for index, vehicle in enumerate(scenario.vehicles):
         layout = vehicle.layout
         v = float(layout.speed)
-        if "speed" in kinds:
+        if "speed" in kinds or (index, "speed") in estimated:
             out.append(Parameter(index, "speed", 0, v, SPEED_STEP * v, v * (1 - speed_bound),
-                                 v * (1 + speed_bound)))
-        if "entry_time" in kinds:
+                                 v * (1 + speed_bound), (index, "speed") in estimated))
+        if "entry_time" in kinds or (index, "entry_time") in estimated:
             t = float(layout.entry_time)
             out.append(Parameter(index, "entry_time", 0, t, ENTRY_TRAVEL / v, t - entry_bound,
-                                 t + entry_bound))
+                                 t + entry_bound, (index, "entry_time") in estimated))
         if "spacing" in kinds:
             for axle, spacing in enumerate(np.diff(layout.offsets), start=1):
                 d = float(spacing)
@@ -300,9 +310,10 @@ def apply_parameters(layouts, parameters, values) -> list[AxleLayout]:
 
 
 def with_layouts(scenario: Scenario, layouts) -> Scenario:
-    """The scenario with every vehicle's axle layout replaced."""
+    """The scenario with every vehicle's axle layout replaced (its kinematics then known)."""
     return scenario.with_changes(vehicles=tuple(
-        replace(v, layout=layout) for v, layout in zip(scenario.vehicles, layouts, strict=True)))
+        replace(v, layout=layout, unknown=())
+        for v, layout in zip(scenario.vehicles, layouts, strict=True)))
 
 
 def _smoother_fit(scenario: Scenario, record, at_rest, group_spacing):
@@ -431,7 +442,8 @@ class KinematicsReport:
     given layouts (noise levels of the last fit), deflated like the std; evaluations :
     likelihood evaluations spent; weights_std : per axle (all vehicles in order), the
     standard deviation of its weight that the kinematics' uncertainty carries, N
-    (:func:`kinematic_weights_std`).
+    (:func:`kinematic_weights_std`). A parameter ``estimated`` (not given) has its search
+    start as ``given``.
     """
 
     parameters: tuple[Parameter, ...]
@@ -443,8 +455,32 @@ class KinematicsReport:
     kept: np.ndarray
     weights_std: np.ndarray
 
+    @property
+    def at_limit(self) -> np.ndarray:
+        """Per parameter: the estimate ended at a bound of its search (within a twentieth of
+        a probe step), so the likelihood's peak may lie beyond it."""
+        return np.array([not kept and (value - p.low < 0.05 * p.step
+                                       or p.high - value < 0.05 * p.step)
+                         for p, value, kept in zip(self.parameters, self.refined, self.kept,
+                                                   strict=True)], dtype=bool)
+
+    def findings(self) -> list[dict]:
+        """One "suspect" finding per estimate at the limit of its search: never graded good,
+        since the record may prefer a value beyond the bound."""
+        out = []
+        for p, value, limit in zip(self.parameters, self.refined, self.at_limit, strict=True):
+            if limit:
+                side = "lower" if value - p.low < p.high - value else "upper"
+                out.append({"check": "kinematics", "severity": "suspect", "message": (
+                    f"{p.label} at the search limit: {p.show(value)}, the {side} bound of "
+                    f"{p.show(p.low)} to {p.show(p.high)} around "
+                    f"{'the start found' if p.estimated else 'the given'} "
+                    f"{p.show(p.given)}; the record may prefer a value beyond it")})
+        return out
+
     def summary(self) -> dict:
-        """JSON-ready: one entry per parameter (SI units)."""
+        """JSON-ready: one entry per parameter (SI units); an estimated parameter has
+        ``given`` None, ``estimated`` true and its search ``start``."""
         return {
             "log_likelihood_gain": float(self.gain),
             "evaluations": int(self.evaluations),
@@ -452,10 +488,13 @@ class KinematicsReport:
             "parameters": [
                 {"vehicle": p.vehicle + 1, "parameter": p.kind,
                  **({"axles": [p.axle, p.axle + 1]} if p.kind == "spacing" else {}),
-                 "given": float(g), "refined": float(r), "std": float(s), "kept": bool(k),
-                 "unit": p.unit}
-                for p, g, r, s, k in zip(self.parameters, self.given, self.refined, self.std,
-                                         self.kept, strict=True)],
+                 "given": None if p.estimated else float(g), "refined": float(r),
+                 "std": float(s), "kept": bool(k), "unit": p.unit,
+                 **({"estimated": True, "start": float(g)} if p.estimated else {}),
+                 **({"at_limit": True} if limit else {})}
+                for p, g, r, s, k, limit in zip(self.parameters, self.given, self.refined,
+                                                self.std, self.kept, self.at_limit,
+                                                strict=True)],
         }
 
     def lines(self) -> list[str]:
@@ -465,8 +504,9 @@ class KinematicsReport:
 
 def kinematics_lines(summary: dict) -> list[str]:
     """Printable lines of a :meth:`KinematicsReport.summary` (as in ``details["kinematics"]``):
-    refined value +- standard deviation (given value), entry times in ms; a value kept as
-    given says so; then the axle weights' spread that the kinematics' uncertainty carries."""
+    refined value +- standard deviation (given value, or the search start of a value not
+    given), entry times in ms; a value kept as given says so, one at the limit of its search
+    too; then the axle weights' spread that the kinematics' uncertainty carries."""
     out = []
     for entry in summary["parameters"]:
         kind = entry["parameter"]
@@ -480,9 +520,21 @@ def kinematics_lines(summary: dict) -> list[str]:
             scale, unit, digits = 1.0, entry["unit"], 3
         line = f"{label}: {scale * refined:.{digits}f} +- {scale * std:.{digits}f} {unit} "
         if entry.get("kept"):
-            out.append(line + "(kept as given: the record does not reject it)")
+            line += "(kept as given: the record does not reject it)"
+        elif entry.get("estimated"):
+            line += (f"(not given: estimated from the record, search start "
+                     f"{scale * entry['start']:.{digits}f} {unit})")
         else:
-            out.append(line + f"(given {scale * given:.{digits}f} {unit})")
+            line += f"(given {scale * given:.{digits}f} {unit})"
+        out.append(line + (" AT THE SEARCH LIMIT" if entry.get("at_limit") else ""))
+    for search in summary.get("search", ()):
+        prefix = f"vehicle {search['vehicle']} " if search["vehicle"] > 1 else ""
+        low, high = search["speed_range"]
+        out.append(f"{prefix}search: {low:g}-{high:g} m/s, {search['speeds']} speeds tried, "
+                   f"start {search['start_speed']:.2f} m/s at "
+                   f"{1e3 * search['start_entry_time']:.1f} ms (constant loads explain "
+                   f"{100 * search['explained']:.1f}% of the record)"
+                   + (" AT THE SEARCH LIMIT" if search["at_limit"] else ""))
     spread = summary.get("axle_weights_std")
     if spread:
         out.append("axle weights' spread from the kinematics: " + ", ".join(
@@ -553,7 +605,7 @@ def refine_kinematics(scenario: Scenario, record, fit=None, *, kinds=KINDS,
                       speed_bound: float = SPEED_BOUND, entry_bound: float = ENTRY_BOUND,
                       spacing_bound: float = SPACING_BOUND, at_rest=None,
                       group_spacing: float = DEFAULT_GROUP_SPACING,
-                      rounds: int = 2) -> tuple[Scenario, KinematicsReport]:
+                      rounds: int = 2, estimated=()) -> tuple[Scenario, KinematicsReport]:
     """Speed, entry time and axle spacings of every vehicle by maximum likelihood.
 
     The smoother's profile likelihood (:func:`likelihood_profile`) is maximised over the
@@ -579,6 +631,9 @@ def refine_kinematics(scenario: Scenario, record, fit=None, *, kinds=KINDS,
         As for the smoother.
     rounds : int
         Fits of the noise levels, each followed by a search (>= 1).
+    estimated : pairs (vehicle from 0, "speed" or "entry_time")
+        Values of the scenario that are starts found from the record, not given
+        (identify.kinematic_search): refined whatever ``kinds``, never kept.
 
     Returns
     -------
@@ -588,7 +643,8 @@ def refine_kinematics(scenario: Scenario, record, fit=None, *, kinds=KINDS,
     if int(rounds) != rounds or rounds < 1:
         raise IdentificationError(f"rounds must be an integer >= 1, got {rounds!r}")
     parameters = kinematic_parameters(scenario, kinds, speed_bound=speed_bound,
-                                      entry_bound=entry_bound, spacing_bound=spacing_bound)
+                                      entry_bound=entry_bound, spacing_bound=spacing_bound,
+                                      estimated=estimated)
     layouts = [v.layout for v in scenario.vehicles]
     given = np.array([p.given for p in parameters])
     if fit is None:
@@ -736,8 +792,11 @@ def _keep_unrejected(profile, layouts, parameters, best, best_value, tau, group_
         return (best_value - held_maximum(mask)[1]) / tau <= rejection_level(int(mask.sum()))
 
     kept = np.zeros(len(parameters), bool)
+    measured = np.array([not p.estimated for p in parameters])  # a start is no measurement
     for vehicle in sorted({p.vehicle for p in parameters}):
-        block = np.array([p.vehicle == vehicle for p in parameters])
+        block = np.array([p.vehicle == vehicle for p in parameters]) & measured
+        if not block.any():
+            continue
         within = block & np.array([p.kind == "spacing" and p.given < group_spacing
                                    for p in parameters])
         if not_rejected(block):
