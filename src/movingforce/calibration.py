@@ -13,7 +13,13 @@ and the runs of trucks of known static axle weights::
     record = "run1.csv"
     axle_weights = [90252.0, 90252.0]   # N
 
-Paths are relative to the calibration file. Two kinds of information are used:
+Paths are relative to the calibration file. A run's scenario may give only the axle layout
+(``axle_offsets``, ``direction``): a speed or entry time it leaves out is found from the run's
+record on the nominal site before anything is fitted (identify.kinematic_search: a global
+search, then the smoother's maximum likelihood), and reported per run (``Run.kinematics``, the
+site's comments, the JSON and the report). The static response that calibrates the site is
+shaped by the influence lines, not by EI or the gauges' gains, so the nominal site places the
+truck as well as the calibrated one would. Two kinds of information are used:
 
 * The quasi-static response. Below the bridge's first frequency a record is the influence
   lines of its gauges times the axle loads, whose mean over a crossing is the static weight.
@@ -53,7 +59,7 @@ from __future__ import annotations
 
 import copy
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -121,9 +127,12 @@ class Run:
     scenario : the site with the run's vehicle layout.
     record : its record (SI, the site's nominal ``scale`` applied).
     axle_weights : (k,) N, static, front to back.
-    run_data : dict, the run's scenario TOML layout (its vehicles are used).
+    run_data : dict, the run's scenario TOML layout (its vehicles are used), with any speed
+        and entry time found from the record filled in.
     conditioning : what conditioning did to the record (signal_conditioning.Conditioning
         summary: offsets and drifts per gauge, lines notched, steps resampled), or None.
+    kinematics : the kinematics found from the record when the run did not give them (the
+        ``details["kinematics"]`` summary of identify, with ``"findings"``), or None.
     """
 
     name: str
@@ -132,6 +141,26 @@ class Run:
     axle_weights: np.ndarray
     run_data: dict
     conditioning: dict | None = None
+    kinematics: dict | None = None
+
+    def kinematics_line(self) -> str | None:
+        """One line of the kinematics found from the record (None: all given)."""
+        if self.kinematics is None:
+            return None
+        parts = []
+        for entry in self.kinematics["parameters"]:
+            if not entry.get("estimated"):
+                continue
+            prefix = f"vehicle {entry['vehicle']} " if entry["vehicle"] > 1 else ""
+            if entry["parameter"] == "speed":
+                parts.append(f"{prefix}speed {entry['refined']:.3f} +- {entry['std']:.3f} m/s")
+            else:
+                parts.append(f"{prefix}entry time {1e3 * entry['refined']:.1f} +- "
+                             f"{1e3 * entry['std']:.1f} ms")
+        line = "estimated from the record: " + ", ".join(parts)
+        for item in self.kinematics.get("findings", ()):
+            line += f" ({item['message']})"
+        return line
 
 
 @dataclass(frozen=True)
@@ -202,14 +231,38 @@ def make_run(site: dict, run_data: dict, record, axle_weights, where: str = "run
         record = read_record(record, scenario)
     else:
         name = where
-    # offsets, drift, lines and irregular steps out before anything is fitted to the record
-    record, conditioning = condition_record(scenario, record, source=name, with_loads=False)
+    kinematics = None
+    if scenario.unknown_kinematics:  # found on the nominal site, the record conditioned
+        from .identify.kinematic_search import find_kinematics
+
+        with warnings.catch_warnings():  # the conditioning's are said below, once
+            warnings.simplefilter("ignore", MovingForceWarning)
+            found = find_kinematics(scenario, record, with_loads=False, source=name)
+        scenario = scenario.with_changes(vehicles=found.vehicles)
+        record, conditioning = found.record, found.conditioning
+        kinematics = {**found.summary(), "findings": list(found.findings)}
+        run_data = _with_kinematics(run_data, found.vehicles)
+        for item in found.findings:
+            warnings.warn(f"{where}: {item['message']}", MovingForceWarning, stacklevel=2)
+    else:  # offsets, drift, lines and irregular steps out before anything is fitted
+        record, conditioning = condition_record(scenario, record, source=name,
+                                                with_loads=False)
     for note in conditioning_warnings(conditioning, scenario.record.notch, name):
         warnings.warn(note, MovingForceWarning, stacklevel=2)
     if record.time[-1] < scenario.crossing_end():
         raise RecordError(f"{where}: the record ends at {record.time[-1]:.3g} s, before the "
                           f"truck leaves the span ({scenario.crossing_end():.3g} s)")
-    return Run(name, scenario, record, weights, run_data, conditioning.summary())
+    return Run(name, scenario, record, weights, run_data, conditioning.summary(), kinematics)
+
+
+def _with_kinematics(run_data: dict, vehicles) -> dict:
+    """The run's scenario layout with every vehicle's speed and entry time (s) as found."""
+    data = copy.deepcopy(run_data)
+    tables = data["vehicles"] if "vehicles" in data else [data["vehicle"]]
+    for table, spec in zip(tables, vehicles, strict=True):
+        table["speed"] = float(spec.layout.speed)
+        table["entry_time"] = float(spec.layout.entry_time)
+    return data
 
 
 def _sensor_names(sensors) -> tuple[str, ...] | None:
@@ -511,6 +564,9 @@ class Calibration:
                          f"{self.uncertainties[name]:.5f} (1 sd{spread})")
         for name, reason in self.dropped.items():
             lines.append(f"# not fitted {name}: {reason}")
+        for run in self.runs:
+            if run.kinematics_line():
+                lines.append(f"# {run.name}: {run.kinematics_line()}")
         if np.any(np.isfinite(self.damping_ratios)):
             lines.append("# damping ratios from the free vibration after the trucks left: "
                          + ", ".join(f"mode {j + 1} {z:.4f} +- {s:.4f}" for j, (z, s) in
@@ -540,6 +596,7 @@ class Calibration:
             "damping_ratios": self.damping_ratios, "damping_std": self.damping_std,
             "leave_one_out": self.leave_one_out, "jackknife": self.jackknife,
             "conditioning": {r.name: r.conditioning for r in self.runs},
+            "kinematics": {r.name: r.kinematics for r in self.runs if r.kinematics},
         }
 
 
@@ -570,10 +627,63 @@ def calibrate(calibration: CalibrationInput, parameters=None, *, leave_one_out: 
     IdentificationError
         Parameters the runs cannot determine (given explicitly), nothing to fit, or a fit
         that does not converge: one line.
+
+    Notes
+    -----
+    Runs whose kinematics were found from their records (``Run.kinematics``) were placed on
+    the nominal site, whose model error pulls the likelihood's peak (a nominal EI 10% high
+    moved a 15 m/s run's speed 0.5% low, with displacement gauges): the site is fitted once,
+    those runs' speeds and entry times are refined again on the fitted site (maximum
+    likelihood from where they are), and the site is fitted again with them.
     """
-    runs = calibration.runs
-    if not runs:
+    if not calibration.runs:
         raise IdentificationError("calibration: no runs")
+    if any(run.kinematics for run in calibration.runs):
+        with warnings.catch_warnings():  # the final fit says them
+            warnings.simplefilter("ignore", MovingForceWarning)
+            first = _calibrate(calibration, parameters)
+        calibration = replace(calibration, runs=tuple(
+            _refound(run, first.site, calibration.site) if run.kinematics else run
+            for run in calibration.runs))
+    result = _calibrate(calibration, parameters)
+    if leave_one_out and len(calibration.runs) > 1:
+        result.leave_one_out = _leave_one_out(calibration, list(result.parameters),
+                                              identify_options or {})
+        fits = [row["parameters"] for row in result.leave_one_out if row["parameters"]]
+        if len(fits) >= 3 and len(fits) == len(calibration.runs):
+            n = len(fits)
+            for name in result.parameters:
+                values = np.array([f.get(name, np.nan) for f in fits])
+                if np.all(np.isfinite(values)):
+                    result.jackknife[name] = float(np.sqrt((n - 1) / n * np.sum(
+                        (values - values.mean())**2)))
+    return result
+
+
+def _refound(run: Run, site: dict, nominal: dict) -> Run:
+    """The run with the kinematics found from its record refined again on ``site`` (its
+    record read as that site's ``scale`` reads it), from where they are."""
+    from .identify.kinematics import refine_kinematics
+
+    estimated = [(entry["vehicle"] - 1, entry["parameter"])
+                 for entry in run.kinematics["parameters"] if entry.get("estimated")]
+    scenario = scenario_from_dict(with_site(run.run_data, site))
+    record = _rescaled(run, site, nominal)[1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MovingForceWarning)
+        refined, report = refine_kinematics(scenario, record, kinds=(), estimated=estimated)
+    vehicles = tuple(replace(v, layout=new.layout) for v, new in
+                     zip(run.scenario.vehicles, refined.vehicles, strict=True))
+    kinematics = {**report.summary(), "search": run.kinematics.get("search", []),
+                  "findings": [*run.kinematics.get("findings", ()), *report.findings()],
+                  "refined_on": "the calibrated site"}
+    return replace(run, scenario=run.scenario.with_changes(vehicles=vehicles),
+                   run_data=_with_kinematics(run.run_data, vehicles), kinematics=kinematics)
+
+
+def _calibrate(calibration: CalibrationInput, parameters=None) -> Calibration:
+    """:func:`calibrate` of the runs as they are, without the leave-one-out weighing."""
+    runs = calibration.runs
     explicit = parameters if parameters is not None else calibration.parameters
     site = calibration.site
     nominal = _bridge_of(site, {})
@@ -645,16 +755,6 @@ def calibrate(calibration: CalibrationInput, parameters=None, *, leave_one_out: 
         frequencies=frequencies, damping_ratios=zetas, damping_std=zeta_std,
         free_vibration=tails, runs=runs, condition=condition, lowpass=cutoff,
         static_sensors=tuple(sensors.names[i] for i in static), _problem=problem)
-    if leave_one_out and len(runs) > 1:
-        result.leave_one_out = _leave_one_out(calibration, names, identify_options or {})
-        fits = [row["parameters"] for row in result.leave_one_out if row["parameters"]]
-        if len(fits) >= 3 and len(fits) == len(runs):
-            n = len(fits)
-            for name in names:
-                values = np.array([f.get(name, np.nan) for f in fits])
-                if np.all(np.isfinite(values)):
-                    result.jackknife[name] = float(np.sqrt((n - 1) / n * np.sum(
-                        (values - values.mean())**2)))
     return result
 
 
@@ -796,7 +896,7 @@ def _leave_one_out(calibration: CalibrationInput, names, options) -> list[dict]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", MovingForceWarning)
             try:
-                fit = calibrate(others, leave_one_out=False)
+                fit = _calibrate(others)  # the runs' kinematics as the full fit left them
                 note = ""
             except IdentificationError as error:
                 fit, note = None, str(error)
@@ -843,8 +943,6 @@ def measured_influence_lines(result: Calibration, **options):
 def _rescaled(run: Run, site: dict, nominal: dict):
     """(scenario, record) of the run as the site's ``scale`` reads it (it was read with the
     nominal one): the lines measured from them record that scale."""
-    from dataclasses import replace
-
     names = run.scenario.sensors.names
     old = np.broadcast_to(np.asarray(nominal["sensors"].get("scale", 1.0), float), (len(names),))
     new = np.broadcast_to(np.asarray(site["sensors"].get("scale", 1.0), float), (len(names),))
@@ -939,6 +1037,13 @@ def write_report(result: Calibration, path, influence_lines=None) -> None:
     parts += [f"<tr><td>{html.escape(n)}</td><td colspan=2>not fitted: {html.escape(r)}</td>"
               "</tr>" for n, r in result.dropped.items()]
     parts.append("</table>")
+    found = [(run.name, run.kinematics_line()) for run in result.runs if run.kinematics]
+    if found:
+        parts.append("<h2>Kinematics found from the records</h2><p>Runs without speed or "
+                     "entry time: found on the nominal site (a global search, then maximum "
+                     "likelihood), before the fit.</p><ul>" + "".join(
+                         f"<li>{html.escape(name)}: {html.escape(line)}</li>"
+                         for name, line in found) + "</ul>")
     if np.any(np.isfinite(result.damping_ratios)):
         parts.append("<p>Damping ratios from the free vibration: " + ", ".join(
             f"mode {j + 1}: {z:.4f} &plusmn; {s:.4f}" for j, (z, s) in enumerate(
