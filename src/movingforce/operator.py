@@ -292,7 +292,9 @@ class MovingForceOperator:
 
 
 def make_operator(scenario, record) -> MovingForceOperator:
-    """The forward operator of the scenario's axle layouts at the record's times."""
+    """The forward operator of the scenario's axle layouts at the record's times (every
+    vehicle's speed and entry time known: ScenarioError otherwise)."""
+    scenario.require_kinematics("the forward operator")
     return MovingForceOperator(
         beam=scenario.bridge,
         layouts=tuple(v.layout for v in scenario.vehicles),
