@@ -366,3 +366,56 @@ def test_calibration_runs_without_kinematics_calibrate_as_well(quantity, paramet
         assert run.run_data["vehicle"]["speed"] == pytest.approx(estimate["refined"])
     assert "estimated from the record" in without.site_toml()
     assert all(run.kinematics is None for run in with_kinematics.runs)
+
+
+# --- several vehicles ---------------------------------------------------------------------------
+
+@cache
+def two_vehicles(second_entry):
+    """A record of a 2-axle truck (18 m/s, entering at 0.5 s) and a 5-axle one (24 m/s,
+    entering at ``second_entry``) by the package's simulator with 8 modes and another damping
+    than the identifying model (4 modes, EI 3% high), 1% + 1% noise."""
+    data = site()
+    data.pop("vehicle")
+    data["bridge"].update(modes=8, flexural_rigidity=EI, damping_ratio=0.02)
+    data["vehicles"] = [
+        {"speed": 18.0, "axle_offsets": list(TWO_AXLES), "entry_time": 0.5, "model": "forces",
+         "axle_weights": [60e3, 90e3]},
+        {"speed": 24.0, "axle_offsets": list(FIVE_AXLES), "entry_time": second_entry,
+         "model": "forces", "axle_weights": [50e3] * 5}]
+    data["record"]["duration"] = second_entry + 2.5
+    truth = mf.scenario_from_dict(data)
+    sim = mf.simulate(truth)
+    record = mf.measure(sim.time, sim.responses, truth.sensors, noise_percent=1.0,
+                        rms_noise_percent=1.0, seed=2)
+    unknown = site()
+    unknown.pop("vehicle")
+    unknown["vehicles"] = [{"axle_offsets": list(TWO_AXLES)}, {"axle_offsets": list(FIVE_AXLES)}]
+    return mf.scenario_from_dict(unknown), record
+
+
+def test_two_vehicles_one_after_the_other_are_both_found():
+    """Oracle: the simulated layouts (18 m/s at 0.5 s, 24 m/s at 2.6 s: off the span before
+    the second enters). Both unknown: each start within 1% and 10 ms, no finding; with the
+    first given, the second's start alike (the first a nuisance column of the fit)."""
+    scenario, record = two_vehicles(2.6)
+    _, results = search_kinematics(scenario, record)
+    for result, (speed, entry) in zip(results, ((18.0, 0.5), (24.0, 2.6)), strict=True):
+        assert abs(result.speed / speed - 1) < 0.01 and abs(result.entry_time - entry) < 0.01
+        assert result.findings() == []
+    first = replace(scenario.vehicles[0], layout=replace(scenario.vehicles[0].layout,
+                                                         speed=18.0, entry_time=0.5),
+                    unknown=())
+    _, (second,) = search_kinematics(scenario.with_changes(
+        vehicles=(first, scenario.vehicles[1])), record)
+    assert abs(second.speed / 24.0 - 1) < 0.01 and abs(second.entry_time - 2.6) < 0.01
+
+
+def test_two_vehicles_found_on_the_span_together_are_suspect():
+    """Oracle: the limitation - the second truck enters (1.2 s) while the first is on the
+    span (until 2.1 s): a single vehicle's template passes for both, so whatever the starts,
+    the search says the two were found on the span at once ("suspect"), never silently."""
+    scenario, record = two_vehicles(1.2)
+    _, results = search_kinematics(scenario, record)
+    messages = [f["message"] for r in results for f in r.findings()]
+    assert any("vehicles 1 and 2 were both found on the span at once" in m for m in messages)

@@ -33,9 +33,11 @@ notched copy of the record for the search (its offsets cannot be estimated befor
 stretches are known), then the full conditioning with the start kinematics, then the
 refinement. ``identify`` and ``calibrate`` call it for every scenario with unknowns.
 
-Several vehicles with unknowns are found one by one, in the order given, each on the record
-less the constant-load fit of the vehicles placed (given or found) before it, twice over
-(the second sweep with every other vehicle placed).
+Several vehicles: the constant-load fit holds the vehicles given (and those placed) as
+nuisance columns; the strongest distinct starts of each unknown one alone are combined and
+judged by the joint fit (a single vehicle's template passes for two vehicles sharing the
+span), the best combination searched again vehicle by vehicle with the others placed;
+vehicles alike (same axles and direction) take the starts in entry order.
 """
 
 from __future__ import annotations
@@ -78,7 +80,8 @@ class SearchResult:
     speed (m/s), entry_time (s) : the start; speed_range : (low, high) m/s searched (the given
     speed twice when it is known); speeds : grid points; at_limit : the best speed is an end
     of the grid; explained : share of the record's energy (after the nuisance columns) the
-    constant-load fit explains there; weights : its group loads, N.
+    constant-load fit explains there; weights : its group loads, N; shares_span : the other
+    vehicles with unknowns (indices from 0) found on the span at the same time.
     """
 
     vehicle: int
@@ -90,6 +93,7 @@ class SearchResult:
     at_limit: bool
     explained: float
     weights: tuple[float, ...]
+    shares_span: tuple[int, ...] = ()
 
     def summary(self) -> dict:
         """JSON-ready (SI units)."""
@@ -97,20 +101,33 @@ class SearchResult:
                 "speed_range": [float(v) for v in self.speed_range], "speeds": self.speeds,
                 "start_speed": float(self.speed), "start_entry_time": float(self.entry_time),
                 "at_limit": bool(self.at_limit), "explained": float(self.explained),
-                "group_weights": [float(w) for w in self.weights]}
+                "group_weights": [float(w) for w in self.weights],
+                "shares_span": [i + 1 for i in self.shares_span]}
 
-    def finding(self) -> dict | None:
-        """The finding of a search ending at an end of its speed range, else None."""
-        if not self.at_limit:
-            return None
-        low, high = self.speed_range
-        side = "lowest" if self.speed <= np.sqrt(low * high) else "highest"
+    def findings(self) -> list[dict]:
+        """"suspect" findings: the search ended at an end of its speed range; the vehicle was
+        found on the span together with another whose kinematics were found too (the search
+        cannot tell two vehicles from one long one: they may be merged or swapped)."""
         prefix = f"vehicle {self.vehicle + 1} " if self.vehicle else ""
-        return {"check": "kinematics", "severity": "suspect",
-                "message": f"{prefix}speed at the search limit: the record fits best at "
-                           f"{self.speed:.2f} m/s, the {side} speed searched ({low:g}-"
-                           f"{high:g} m/s); the true speed may lie beyond it (or the record "
-                           "does not hold the whole crossing)"}
+        out = []
+        if self.at_limit:
+            low, high = self.speed_range
+            side = "lowest" if self.speed <= np.sqrt(low * high) else "highest"
+            out.append({"check": "kinematics", "severity": "suspect",
+                        "message": f"{prefix}speed at the search limit: the record fits best at "
+                                   f"{self.speed:.2f} m/s, the {side} speed searched ({low:g}-"
+                                   f"{high:g} m/s); the true speed may lie beyond it (or the "
+                                   "record does not hold the whole crossing)"})
+        later = [i for i in self.shares_span if i > self.vehicle]  # said once per pair
+        if later:
+            others = ", ".join(str(i + 1) for i in later)
+            out.append({"check": "kinematics", "severity": "suspect",
+                        "message": f"vehicles {self.vehicle + 1} and {others} were both found "
+                                   "on the span at once: from the bridge alone two vehicles "
+                                   "there can pass for one long one, so their speeds and entry "
+                                   "times may be merged or swapped (give their entry times, or "
+                                   "use axle detectors)"})
+        return out
 
 
 def speed_limits(scenario: Scenario) -> tuple[float, float]:
@@ -195,22 +212,29 @@ def _windowed_moments(templates, shifts, samples: int, centre: float, half: floa
 
 @dataclass
 class _Target:
-    """The record prepared for the search: weighted values, their spectra, the nuisance."""
+    """The record prepared for the search, freed of its nuisance: each gauge's offset and
+    drift polynomials (projected out of the values here, and out of the templates through
+    their windowed moments), then the responses of the vehicles already placed (``fixed``,
+    themselves freed of the polynomials), with their Gram matrix inverted once."""
 
     time: np.ndarray
-    values: np.ndarray  # (N, l), channel-weighted
-    order: int | None  # nuisance polynomial order, None: no nuisance
-    polynomials: np.ndarray | None
+    values: np.ndarray  # (N, l), channel-weighted, the polynomials projected out
+    order: int | None  # polynomial order of the offsets and drift, None: none
     centre: float
     half: float
-    nuisance_inverse: np.ndarray | None  # (P+1, P+1)
-    nuisance_rhs: np.ndarray | None  # (l, P+1)
-    energy: float  # record energy after the nuisance, for the explained share
-    spectra: dict = field(default_factory=dict)  # FFT size -> rfft of the values
+    polynomial_inverse: np.ndarray | None  # (P+1, P+1)
+    fixed: np.ndarray | None  # (N, l, q) group responses of the vehicles placed
+    fixed_inverse: np.ndarray | None  # (q, q)
+    fixed_rhs: np.ndarray | None  # (q,) their products with the values
+    energy: float  # record energy the nuisance leaves, for the explained share
+    spectra: dict = field(default_factory=dict)  # FFT size -> rfft of values and fixed
 
-    def spectrum(self, size: int) -> np.ndarray:
+    def spectrum(self, size: int):
+        """rfft of the values (F, l) and of the fixed columns (F, l, q) or None."""
         if size not in self.spectra:
-            self.spectra[size] = np.fft.rfft(self.values, size, axis=0)
+            self.spectra[size] = (
+                np.fft.rfft(self.values, size, axis=0),
+                None if self.fixed is None else np.fft.rfft(self.fixed, size, axis=0))
         return self.spectra[size]
 
     @property
@@ -218,42 +242,58 @@ class _Target:
         return float((self.time[-1] - self.time[0]) / (self.time.size - 1))
 
 
-def _target(scenario: Scenario, time, values) -> _Target:
+def _target(scenario: Scenario, time, values, fixed=None) -> _Target:
+    """``values`` (N, l) on ``time``; ``fixed`` (N, l, q) responses of placed vehicles."""
     values = np.asarray(values, dtype=float)
     if len(set(scenario.sensors.quantities)) > 1:  # mixed units: weigh channels by their RMS
         rms = np.sqrt(np.mean(values**2, axis=0))
-        values = values / np.where(rms > 0, rms, 1.0)
+        weight = 1.0 / np.where(rms > 0, rms, 1.0)
+        values = values * weight
+        fixed = None if fixed is None else fixed * weight[None, :, None]
     order = scenario.record.drift_order if scenario.record.remove_offsets else None
+    centre, half, inverse = 0.0, 1.0, None
+    if order is not None:  # per gauge, projected out of everything the record holds
+        polynomials, centre, half = _polynomials(values.shape[0], order)
+        inverse = np.linalg.inv(polynomials @ polynomials.T)
+        hat = polynomials.T @ inverse  # (N, P+1)
+        values = values - hat @ (polynomials @ values)
+        if fixed is not None:
+            fixed = fixed - np.einsum("np,pm,mlq->nlq", hat, polynomials, fixed)
     energy = float(np.sum(values**2))
-    if order is None:
-        return _Target(time, values, None, None, 0.0, 1.0, None, None, energy)
-    polynomials, centre, half = _polynomials(time.size, order)
-    gram = polynomials @ polynomials.T
-    inverse = np.linalg.inv(gram)
-    rhs = values.T @ polynomials.T  # (l, P+1)
-    energy -= float(np.einsum("jp,pq,jq->", rhs, inverse, rhs))
-    return _Target(time, values, order, polynomials, centre, half, inverse, rhs, energy)
+    if fixed is None or not fixed.shape[2]:
+        return _Target(time, values, order, centre, half, inverse, None, None, None, energy)
+    fixed_inverse = np.linalg.pinv(np.einsum("nlq,nlr->qr", fixed, fixed), rcond=1e-12,
+                                   hermitian=True)
+    rhs = np.einsum("nlq,nl->q", fixed, values)
+    energy -= float(rhs @ fixed_inverse @ rhs)
+    return _Target(time, values, order, centre, half, inverse, fixed, fixed_inverse, rhs,
+                   energy)
 
 
 def _scores(target: _Target, templates, shifts):
-    """(S,) explained energy of the constant-load fit at every shift (-inf where a group load
-    is negative or the fit is singular) and (S, g) the group loads."""
+    """(S,) explained energy of the constant-load fit at every shift, beyond the nuisance
+    (-inf where a group load is negative or the template is all but outside the record),
+    and (S, g) the group loads."""
     samples = target.time.size
     length, channels, groups = templates.shape
     size = int(2 ** np.ceil(np.log2(samples + length)))
-    spectrum = target.spectrum(size)  # (F, l)
-    kernel = np.fft.rfft(templates, size, axis=0)  # (F, l, g)
-    correlation = np.fft.irfft(np.einsum("fl,flg->fg", spectrum, np.conj(kernel)), size,
-                               axis=0)  # (size, g): sum_n y[n] u[n - s] at s mod size
-    b = correlation[shifts % size]  # (S, g)
+    spectrum, fixed = target.spectrum(size)  # (F, l), (F, l, q)
+    kernel = np.conj(np.fft.rfft(templates, size, axis=0))  # (F, l, g)
+    # sum_n y[n] u[n - s] at s mod size (no wrap: size >= samples + length)
+    b = np.fft.irfft(np.einsum("fl,flg->fg", spectrum, kernel), size, axis=0)[shifts % size]
     gram = np.broadcast_to(np.einsum("mlg,mlh->gh", templates, templates),
                            (shifts.size, groups, groups)).copy()
-    if target.order is not None:
+    if target.order is not None:  # the values are free of the polynomials; the templates:
         cross = _windowed_moments(templates, shifts, samples, target.centre, target.half,
                                   target.order)  # (S, g, l, P+1)
-        projected = np.einsum("sglp,pq->sglq", cross, target.nuisance_inverse)
+        projected = np.einsum("sglp,pq->sglq", cross, target.polynomial_inverse)
         gram -= np.einsum("sglq,shlq->sgh", projected, cross)
-        b = b - np.einsum("sglq,lq->sg", projected, target.nuisance_rhs)
+    if fixed is not None:  # fixed columns free of the polynomials: no cross term with them
+        cross = np.fft.irfft(np.einsum("flq,flg->fgq", fixed, kernel), size,
+                             axis=0)[shifts % size]  # (S, g, q)
+        projected = cross @ target.fixed_inverse
+        gram -= np.einsum("sgq,shq->sgh", projected, cross)
+        b = b - projected @ target.fixed_rhs
     scale = np.sqrt(np.einsum("sgg->sg", gram).clip(min=0))
     # a group barely inside the record (or all but its offset) is no candidate
     usable = np.all(scale > 1e-6 * scale.max(initial=0.0), axis=1)
@@ -287,7 +327,9 @@ def _vertex(values, index: int) -> float:
 
 
 def _search_vehicle(scenario: Scenario, target: _Target, index: int, group_spacing: float,
-                    limits) -> SearchResult:
+                    limits, candidates: int = 0):
+    """The best start of vehicle ``index``; with ``candidates`` > 0 also (SearchResult, the
+    ``candidates`` strongest distinct local maxima of the coarse grid as (speed, entry))."""
     spec = scenario.vehicles[index]
     layout = spec.layout
     groups = axle_groups([layout], group_spacing)
@@ -303,6 +345,11 @@ def _search_vehicle(scenario: Scenario, target: _Target, index: int, group_spaci
         fixed = int(np.floor(position))
         offset = position - fixed
     tried: dict[float, tuple] = {}
+    peaks: list[tuple[float, float, float]] = []  # (score, speed, entry) local maxima
+
+    def entry_of(shift, fraction=0.0):
+        return (float(layout.entry_time) if fixed is not None
+                else float(target.time[0]) + (shift + fraction + offset) * interval)
 
     def best_at(speed: float):
         """(score, shift, vertex offset, group loads) of the best entry at this speed."""
@@ -316,6 +363,14 @@ def _search_vehicle(scenario: Scenario, target: _Target, index: int, group_spaci
             k = int(np.argmax(scores))
             tried[speed] = (scores[k], shifts[k], _vertex(scores, k) if fixed is None else 0.0,
                             loads[k])
+            if candidates:
+                inner = scores[1:-1]
+                local = np.flatnonzero(np.isfinite(inner) & (inner >= scores[:-2])
+                                       & (inner > scores[2:])) + 1
+                if scores.size == 1:
+                    local = np.array([0]) if np.isfinite(scores[0]) else local
+                for j in local[np.argsort(scores[local])[::-1][:candidates]]:
+                    peaks.append((float(scores[j]), float(speed), entry_of(shifts[j])))
         return tried[speed]
 
     if "speed" in unknown:
@@ -342,12 +397,22 @@ def _search_vehicle(scenario: Scenario, target: _Target, index: int, group_spaci
         if best_at(polished)[0] >= around[1]:
             speed = polished
     score, shift, fraction, loads = best_at(speed)
-    entry = (float(layout.entry_time) if fixed is not None
-             else float(target.time[0]) + (shift + fraction + offset) * interval)
+    entry = entry_of(shift, fraction)
     explained = score / target.energy if target.energy > 0 else float("nan")
-    return SearchResult(index, unknown, speed, entry, (float(grid[0]), float(grid[-1])),
-                        len(tried), bool(at_limit), float(explained),
-                        tuple(float(w) for w in loads))
+    result = SearchResult(index, unknown, speed, entry, (float(grid[0]), float(grid[-1])),
+                          len(tried), bool(at_limit), float(explained),
+                          tuple(float(w) for w in loads))
+    if not candidates:
+        return result
+    chosen = [(speed, entry)]
+    for _, v, t in sorted(peaks, reverse=True):  # distinct: another speed or another place
+        crossing = (span + layout.length) / v
+        if all(abs(np.log(v / u)) > np.log(CANDIDATE_RATIO) or abs(t - e) > 0.25 * crossing
+               for u, e in chosen):
+            chosen.append((v, t))
+        if len(chosen) == candidates:
+            break
+    return result, chosen
 
 
 def _placed(scenario: Scenario, index: int, result: SearchResult) -> Scenario:
@@ -358,24 +423,51 @@ def _placed(scenario: Scenario, index: int, result: SearchResult) -> Scenario:
     return scenario.with_changes(vehicles=tuple(vehicles))
 
 
-def _less_others(scenario: Scenario, record: Record, index: int, placed) -> np.ndarray:
-    """The record less the constant-load fit of the vehicles ``placed`` (indices) other than
-    ``index``."""
-    from ..operator import make_operator
-    from .constant_loads import fit_constant_loads
+def _placed_responses(scenario: Scenario, time, indices, group_spacing: float):
+    """(N, l, q) responses on ``time`` to unit loads on every axle group of the vehicles
+    ``indices`` (their kinematics known), the beam at rest before ``time[0]``; None if none."""
+    if not indices:
+        return None
+    sensors = scenario.sensors
+    out = []
+    for i in indices:
+        layout = scenario.vehicles[i].layout
+        groups = axle_groups([layout], group_spacing)
+        membership = np.zeros((layout.axles, len(groups)))
+        for g, members in enumerate(groups):
+            membership[list(members), g] = 1.0
+        operator = MovingForceOperator(scenario.bridge, (layout,), time, sensors.quantities,
+                                       sensors.positions, scenario.static_correction,
+                                       sensors.neutral_axis_distances)
+        out.append(operator.responses_of(operator.on_span[:, :, None] * membership[None]))
+    return np.concatenate(out, axis=2)
 
-    values = np.asarray(record.values, dtype=float)
-    others = [i for i in placed if i != index]
-    if not others:
-        return values
-    local = scenario.with_changes(vehicles=tuple(scenario.vehicles[i] for i in others))
-    operator = make_operator(local, record)
-    try:
-        fit = fit_constant_loads(operator, values, local.sensors.quantities, at_rest=True)
-    except IdentificationError:
-        return values
-    forces = np.where(operator.on_span, fit.weights, 0.0)
-    return values - operator(forces)
+
+def _in_entry_order(scenario: Scenario, results: dict) -> dict:
+    """Vehicles alike (same axles, direction and unknowns) told apart by their order: the
+    found kinematics given to them in the order they enter."""
+    alike: dict = {}
+    for i in results:
+        spec = scenario.vehicles[i]
+        alike.setdefault((spec.layout.axle_offsets, spec.layout.direction, spec.unknown),
+                         []).append(i)
+    out = dict(results)
+    for members in alike.values():
+        ordered = sorted((results[i] for i in members), key=lambda r: r.entry_time)
+        for i, result in zip(sorted(members), ordered, strict=True):
+            out[i] = replace(result, vehicle=i)
+    return out
+
+
+#: Several vehicles with unknowns (at most JOINT_VEHICLES): the strongest distinct starts of
+#: each alone (JOINT_CANDIDATES[count]) are combined, every combination judged by the joint
+#: constant-load fit: a single vehicle's template passes for two vehicles on the span at once
+#: (two axle groups far apart), so its best start alone may be no part of the joint one.
+JOINT_VEHICLES = 3
+JOINT_CANDIDATES = {2: 5, 3: 3}
+#: Candidate starts closer than this in speed (ratio) and a quarter crossing in entry time
+#: are one.
+CANDIDATE_RATIO = 1.15
 
 
 def search_kinematics(scenario: Scenario, record: Record, *,
@@ -383,6 +475,13 @@ def search_kinematics(scenario: Scenario, record: Record, *,
                       speeds: tuple[float, float] | None = None
                       ) -> tuple[Scenario, list[SearchResult]]:
     """The global start of every unknown speed and entry time (see the module docstring).
+
+    Several vehicles: the vehicles given are nuisance columns of every fit. Up to
+    ``JOINT_VEHICLES`` with unknowns: the strongest distinct starts of each alone are
+    combined and the combination whose joint constant-load fit leaves least of the record
+    is kept; beyond, they are placed in the order given. Each is then searched again with
+    all the others placed, twice. Vehicles alike (same axles, direction and unknowns) take
+    the starts in the order they enter.
 
     Parameters
     ----------
@@ -401,31 +500,80 @@ def search_kinematics(scenario: Scenario, record: Record, *,
     -------
     (Scenario, list of SearchResult)
         The scenario with every unknown replaced by its start (``unknown`` cleared), and one
-        result per vehicle that had unknowns.
+        result per vehicle that had unknowns, in vehicle order.
     """
+    from itertools import product
+
     limits = speed_limits(scenario) if speeds is None else tuple(map(float, speeds))
     time = np.asarray(record.time, dtype=float)
     if time.size < 3:
         raise IdentificationError("the record is too short to search for the kinematics")
     rate = (time.size - 1) / (time[-1] - time[0])
     wanted_rate = max(SEARCH_RATE, 10.0 * float(scenario.bridge.frequencies[0]))
-    factor = max(1, int(rate // wanted_rate))
-    wanted = [i for i, v in enumerate(scenario.vehicles) if v.unknown]
-    placed = [i for i, v in enumerate(scenario.vehicles) if not v.unknown]
-    results: dict[int, SearchResult] = {}
-    sweeps = 2 if len(scenario.vehicles) > 1 else 1
+    time, values = _averaged(time, np.asarray(record.values, dtype=float),
+                             max(1, int(rate // wanted_rate)))
     original = scenario
-    for _ in range(sweeps):
+    wanted = [i for i, v in enumerate(scenario.vehicles) if v.unknown]
+    given = [i for i, v in enumerate(scenario.vehicles) if not v.unknown]
+
+    def search(current: Scenario, index: int, placed, candidates: int = 0):
+        fixed = _placed_responses(current, time, [i for i in placed if i != index],
+                                  group_spacing)
+        local = current.with_changes(vehicles=tuple(
+            original.vehicles[i] if i == index else v for i, v in enumerate(current.vehicles)))
+        return _search_vehicle(local, _target(current, time, values, fixed), index,
+                               group_spacing, limits, candidates)
+
+    def at(current: Scenario, index: int, speed: float, entry: float) -> Scenario:
+        spec = current.vehicles[index]
+        vehicles = list(current.vehicles)
+        vehicles[index] = replace(spec, layout=replace(spec.layout, speed=speed,
+                                                       entry_time=entry), unknown=())
+        return current.with_changes(vehicles=tuple(vehicles))
+
+    results: dict[int, SearchResult] = {}
+    current = original
+    if len(wanted) == 1:
+        results[wanted[0]] = search(current, wanted[0], given)
+    elif len(wanted) <= JOINT_VEHICLES:
+        count = JOINT_CANDIDATES[len(wanted)]
+        options = {i: search(current, i, given, count)[1] for i in wanted}
+        responses = {}  # (vehicle, candidate) -> its group responses on the record
+        for i in wanted:
+            for c, (speed, entry) in enumerate(options[i]):
+                responses[i, c] = _placed_responses(at(original, i, speed, entry), time, [i],
+                                                    group_spacing)
+        known = _placed_responses(original, time, given, group_spacing)
+
+        def left(combination):
+            columns = [responses[i, c] for i, c in zip(wanted, combination, strict=True)]
+            fixed = np.concatenate(([known] if known is not None else []) + columns, axis=2)
+            return _target(original, time, values, fixed).energy
+
+        best = min(product(*(range(len(options[i])) for i in wanted)), key=left)
+        for i, c in zip(wanted, best, strict=True):
+            current = at(current, i, *options[i][c])
+    else:
+        placed = list(given)
         for index in wanted:
-            values = _less_others(scenario, record, index, placed)
-            target = _target(scenario, *_averaged(time, values, factor))
-            local = scenario.with_changes(vehicles=tuple(
-                original.vehicles[i] if i == index else v
-                for i, v in enumerate(scenario.vehicles)))
-            results[index] = _search_vehicle(local, target, index, group_spacing, limits)
-            scenario = _placed(local, index, results[index])
-            if index not in placed:
-                placed.append(index)
+            current = _placed(current, index, search(current, index, placed))
+            placed.append(index)
+    if len(wanted) > 1:  # each again with all the others placed
+        everyone = list(range(len(current.vehicles)))
+        for _ in range(2):
+            for index in wanted:
+                results[index] = search(current, index, everyone)
+                current = _placed(current, index, results[index])
+    results = _in_entry_order(original, results)
+    for index, result in results.items():
+        scenario = _placed(scenario, index, result)
+    span = scenario.bridge.span
+    crossing = {i: (scenario.vehicles[i].layout.entry_time,
+                    scenario.vehicles[i].layout.exit_times(span)[-1]) for i in wanted}
+    for i in wanted:
+        together = tuple(j for j in wanted if j != i and crossing[i][0] < crossing[j][1]
+                         and crossing[j][0] < crossing[i][1])
+        results[i] = replace(results[i], shares_span=together)
     return scenario, [results[i] for i in wanted]
 
 
@@ -535,7 +683,7 @@ def find_kinematics(scenario: Scenario, record: Record, *, refine_spacings: bool
             local, local_record, kinds=("speed", "entry_time", "spacing")
             if refine_spacings else (), estimated=estimated, entry_bound=entry_bound,
             at_rest=at_rest, group_spacing=group_spacing)
-    findings = [f for f in (s.finding() for s in searches) if f is not None]
+    findings = [f for search in searches for f in search.findings()]
     findings += report.findings()
     return FoundKinematics(refined.vehicles, conditioned, conditioning, report,
                            tuple(searches), tuple(findings))
