@@ -108,8 +108,9 @@ def test_an_omitted_speed_is_an_unknown_one():
 
 def test_simulate_refuses_a_vehicle_without_speed_in_one_line(tmp_path, capsys):
     """Oracle: the rule - simulation needs the kinematics. The API raises one line naming
-    the key and simulate; the CLI exits 2 with that line, writes no record; the forward
-    operator and process without detectors refuse alike (nothing reads the placeholders)."""
+    the key and simulate; the CLI exits 2 with that line, writes no record; plan without
+    --speeds, the forward operator and process without detectors refuse alike (nothing
+    reads the placeholders)."""
     data = site()
     data["vehicle"].update(model="forces", axle_weights=[60e3, 90e3])
     scenario = mf.scenario_from_dict(data)
@@ -125,6 +126,10 @@ def test_simulate_refuses_a_vehicle_without_speed_in_one_line(tmp_path, capsys):
     assert exit_info.value.code == 2 and err.count("\n") == 1
     assert err.startswith("movingforce: error: scenario: 'vehicle.speed' is not given: simulate")
     assert not (tmp_path / "r.csv").exists()
+    with pytest.raises(SystemExit) as exit_info:  # plan reads the speed without --speeds
+        main(["plan", str(path)])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "'vehicle.speed' is not given: plan" in err
     record, _ = fe_record()
     with pytest.raises(ScenarioError, match="forward operator"):
         make_operator(scenario, record)

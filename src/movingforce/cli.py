@@ -710,7 +710,8 @@ def _parser() -> argparse.ArgumentParser:
     ide.add_argument("--refine-kinematics", action="store_true",
                      help="estimate speed, entry time and axle spacings from the record "
                           "(maximum likelihood within 5%%, 50 ms, 1.5 m of the given ones) "
-                          "and identify with them")
+                          "and identify with them (a speed or entry time the scenario does "
+                          "not give is always found from the record)")
     _site_option(ide)
     ide.set_defaults(handler=cmd_identify, inputs=["scenario", "record", "truth", "site"],
                      outputs=["output", "json", "std", "plot", "rebuilt_plot"],
