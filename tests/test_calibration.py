@@ -310,3 +310,28 @@ def test_load_calibration_reads_paths_relative_to_the_file(tmp_path):
     loaded = load_calibration(calibration)
     assert len(loaded.runs) == 2 and loaded.runs[0].axle_weights.tolist() == WEIGHTS
     assert {label for label, _ in loaded.files} >= {"site", "calibration.runs[1].record"}
+
+
+def test_runs_that_disagree_are_named():
+    """Oracle: the runs' own truth (WEIGHTS on a 0.9 EI bridge) - healthy runs give no
+    finding; a run given weights 10x too high, one given its axles' weights swapped (90/60 kN
+    for 60/90), and a run given twice are each named; the fit itself still runs."""
+    truth, nominal = site(ei=0.9 * EI), site()
+    healthy = runs_of(nominal, truth, speeds=(15.0, 20.0, 25.0))
+    clean = calibrate(CalibrationInput(nominal, healthy), ["flexural_rigidity"],
+                      leave_one_out=False)
+    assert clean.findings == []
+    heavy = make_run(nominal, vehicle(18.0), record_of(truth, 18.0),
+                     [10 * w for w in WEIGHTS], "run heavy")
+    swapped = make_run(nominal, vehicle(18.0), record_of(truth, 18.0), WEIGHTS[::-1],
+                       "run swapped")
+    for odd, words in ((heavy, "calibration run heavy: its record is 0.1"),
+                       (swapped, "calibration run swapped: fits the calibrated model far worse"),
+                       (healthy[0], "calibration run 1 and run 1 have the same record")):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", MovingForceWarning)
+            fit = calibrate(CalibrationInput(nominal, (*healthy, odd)), ["flexural_rigidity"],
+                            leave_one_out=False)
+        assert any(f.startswith(words) for f in fit.findings), fit.findings
+        assert any(str(w.message).startswith(words) for w in caught)
+        assert fit.to_dict()["findings"] == fit.findings

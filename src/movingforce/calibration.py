@@ -545,6 +545,8 @@ class Calibration:
     static_sensors: tuple
     leave_one_out: list = field(default_factory=list)
     jackknife: dict = field(default_factory=dict)
+    #: what the runs say against one another (run_agreement): one line each, the run named
+    findings: list = field(default_factory=list)
     _problem: object = None
 
     def site_toml(self, influence_lines: str | None = None) -> str:
@@ -596,6 +598,7 @@ class Calibration:
             "damping_ratios": self.damping_ratios, "damping_std": self.damping_std,
             "leave_one_out": self.leave_one_out, "jackknife": self.jackknife,
             "conditioning": {r.name: r.conditioning for r in self.runs},
+            "findings": list(self.findings),
             "kinematics": {r.name: r.kinematics for r in self.runs if r.kinematics},
         }
 
@@ -755,7 +758,74 @@ def _calibrate(calibration: CalibrationInput, parameters=None) -> Calibration:
         frequencies=frequencies, damping_ratios=zetas, damping_std=zeta_std,
         free_vibration=tails, runs=runs, condition=condition, lowpass=cutoff,
         static_sensors=tuple(sensors.names[i] for i in static), _problem=problem)
+    result.findings = run_agreement(problem, solution.x, fitted)
+    for message in result.findings:
+        warnings.warn(message, MovingForceWarning, stacklevel=3)
     return result
+
+
+#: A run whose record is more than this far (relative) from the calibrated model's response
+#: to its given weights - its own least-squares factor - disagrees with the calibration: its
+#: axle weights (a unit slip: 10x), or its gauges, are not those of the others.
+RUN_FACTOR_TOLERANCE = 0.05
+#: A run fitting the calibrated model this many times worse than the median run (and worse
+#: than RUN_RESIDUAL_FLOOR) disagrees too: weights given to the wrong axles (swapped between
+#: runs) leave the gross right and the shape wrong.
+RUN_RESIDUAL_RATIO, RUN_RESIDUAL_FLOOR = 3.0, 0.02
+#: A fitted factor this far from 1 is far from any nominal model of a bridge.
+FAR_FACTOR = 0.3
+
+
+def run_agreement(problem: _Problem, x, fitted: dict) -> list[str]:
+    """What the runs of a calibration say against one another, one line each naming the run:
+    a run whose record is a factor away from the calibrated model's response to its given
+    weights (beyond RUN_FACTOR_TOLERANCE), a run that fits far worse than the others
+    (RUN_RESIDUAL_RATIO, a shape the weights do not explain), runs with the same record (the
+    between-runs figures then mean nothing), and fitted factors far from nominal."""
+    found = []
+    factors = problem.factors(x)
+    _, model = problem.structure(factors)
+    names = [problem.runs[0].scenario.sensors.names[i] for i in problem.static]
+    sensitivity = np.array([factors.get(GAUGE + n, 1.0) for n in names])
+    implied, misfit = [], []
+    for measured, m, window in zip(problem.measured, model, problem.windows, strict=True):
+        predicted = (sensitivity * m)[window]
+        observed = measured[window]
+        power = float(np.sum(predicted**2))
+        c = float(np.sum(observed * predicted) / power) if power > 0 else float("nan")
+        implied.append(c)
+        norm = float(np.linalg.norm(observed))
+        misfit.append(float(np.linalg.norm(observed - predicted) / norm) if norm > 0
+                      else float("nan"))
+    for run, c in zip(problem.runs, implied, strict=True):
+        if np.isfinite(c) and abs(c - 1.0) > RUN_FACTOR_TOLERANCE:
+            found.append(
+                f"calibration {run.name}: its record is {c:.3g} times the calibrated model's "
+                "response to its given axle weights (a run that agrees with the others reads "
+                "1): check its axle_weights (N, static) and its gauges")
+    if len(problem.runs) > 1:
+        for i, (run, r) in enumerate(zip(problem.runs, misfit, strict=True)):
+            others = [m for j, m in enumerate(misfit) if j != i and np.isfinite(m)]
+            if others and r > max(RUN_RESIDUAL_FLOOR, RUN_RESIDUAL_RATIO * np.median(others)):
+                found.append(
+                    f"calibration {run.name}: fits the calibrated model far worse than the "
+                    f"other runs (residual {r:.1%} against {np.median(others):.1%}): its axle "
+                    "weights may belong to other axles (swapped between runs?), or its "
+                    "layout or kinematics are wrong")
+        for i, a in enumerate(problem.runs):
+            for b in problem.runs[i + 1:]:
+                if (a.record.values.shape == b.record.values.shape
+                        and np.array_equal(a.record.values, b.record.values)):
+                    found.append(
+                        f"calibration {a.name} and {b.name} have the same record: it counts "
+                        "twice, and the figures between runs (jackknife, leave-one-out) mean "
+                        "nothing")
+    for name, value in fitted.items():
+        if abs(value - 1.0) > FAR_FACTOR:
+            found.append(f"calibration: {name} fitted at {value:.3g} times nominal, far from "
+                         "the site's model: check the runs' axle weights (N) and the gauges' "
+                         "scale before using it")
+    return found
 
 
 def _tail(run: Run, bridge) -> FreeVibration | None:
