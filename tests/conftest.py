@@ -7,12 +7,23 @@ import table1``) for the modules that import them this way.
 from __future__ import annotations
 
 import pytest
+import scipy.linalg  # noqa: F401  (loads SciPy's BLAS now, so that the limit below covers it)
+from threadpoolctl import threadpool_limits
 
 from movingforce.files import write_record
 from movingforce.simulate import simulate
 from scenarios import crossing, fleet_scenario, stations, table1, table1_dict
 
 __all__ = ["stations", "table1", "table1_dict"]
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _single_threaded_blas():
+    """One BLAS thread per test process: the matrices here have at most a few hundred rows,
+    and threads on a shared or busy machine (or beside a second pytest-xdist worker) only
+    spin against each other - the reference FE integrations ran ten times slower with two."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
 
 
 @pytest.fixture

@@ -10,7 +10,6 @@ import warnings
 
 import numpy as np
 import pytest
-from threadpoolctl import threadpool_limits
 
 import movingforce as mf
 import reference_fe as ref
@@ -33,12 +32,6 @@ BODY = dict(mass=8613.5, pitch_inertia=11484.67, stiffness=128.5e3, damping=998.
 LOADS = [40e3, 60e3]  # N, the prescribed constant forces
 TYRES = dict(axle_masses=[600.0, 600.0], tyre_stiffness=[1.5e6, 1.5e6], tyre_damping=[500.0, 500.0])
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_threaded_blas():
-    """Matrices of a few hundred rows: BLAS threads only contend."""
-    with threadpool_limits(limits=1, user_api="blas"):
-        yield
 
 
 def two_span(modes=6, gauges=None, vehicle="rigid", **bridge):

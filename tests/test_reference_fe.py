@@ -10,7 +10,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import linalg
 from scipy.optimize import brentq
-from threadpoolctl import threadpool_limits
 
 from reference_fe import (
     GRAVITY,
@@ -27,12 +26,6 @@ P = 100e3
 H48 = L / 48  # element length of the default mesh
 RIGID_EI = 1e15  # near-rigid deck: 1e5 N deflects it by ~1e-8 m
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_threaded_blas():
-    """The simulator's matrices are ~100 x 100: BLAS threads only add overhead (2-3x here)."""
-    with threadpool_limits(limits=1, user_api="blas"):
-        yield
 
 
 def ss_point_load_deflection(x, a, span, EI):
