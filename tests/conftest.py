@@ -46,3 +46,18 @@ def fleet(tmp_path_factory):
     path = tmp_path_factory.mktemp("fleet") / "record.csv"
     write_record(path, sim.record)
     return scenario, sim, path
+
+
+@pytest.fixture(scope="session")
+def cluster():
+    """A Dask cluster of two single-threaded worker processes on 127.0.0.1 that the code under
+    test did not start (an "existing scheduler"), shared by the session; every port is the
+    system's choice, so parallel pytest workers each get their own."""
+    import distributed
+
+    local = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     host="127.0.0.1", dashboard_address=None,
+                                     scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                     silence_logs=50)
+    yield local
+    local.close()

@@ -43,19 +43,6 @@ def die_always(_):
     os._exit(3)
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    """A Dask cluster of two single-threaded worker processes on 127.0.0.1, for the module."""
-    import distributed
-
-    local = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                     host="127.0.0.1", dashboard_address=None,
-                                     scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                                     silence_logs=50)
-    yield local
-    local.close()
-
-
 def test_serial_jobs_report_errors_and_go_on():
     """Oracle: the engine's contract - one outcome per job, in order; a job's error is its
     outcome's message and the other jobs still run."""

@@ -305,6 +305,7 @@ def test_the_covariance_of_a_quadratic_likelihood_is_its_inverse_hessian():
     assert _curvature_covariance(Quadratic(saddle), layouts, parameters, centre, 4.0)[0] is None
 
 
+@pytest.mark.slow  # refines a six-axle truck's seven parameters: `make test-all`
 def test_refinement_keeps_the_spacings_within_axle_groups_unless_rejected():
     """Oracle: the simulated truck's static axle loads and its layout (mismatched record).
     Given a speed 2% high, the record rejects the layout; the tandem's and the tridem's
@@ -324,6 +325,7 @@ def test_refinement_keeps_the_spacings_within_axle_groups_unless_rejected():
     assert np.all(np.abs(result.axle_weights / weights - 1) <= 0.04)
 
 
+@pytest.mark.slow  # refines a six-axle truck's seven parameters: `make test-all`
 def test_a_rejected_group_spacing_is_refined():
     """Oracle: the simulated truck's layout - a tridem spacing given 0.4 m long is rejected
     even when the speed is wrong too: the hold of the group spacings is released and the
@@ -350,6 +352,7 @@ def test_only_spacings_in_groups_to_refine_does_not_break():
     assert abs(report.refined[0] - SPACING) <= 0.05
 
 
+@pytest.mark.slow  # refines two vehicles' six parameters together: `make test-all`
 def test_each_vehicle_keeps_its_own_layout_unless_rejected():
     """Oracle: the simulated layouts of two vehicles on the span together (matched record,
     20 and 16 m/s, 1 s apart) - the second given right, the first 2% fast: the second's
@@ -414,6 +417,7 @@ def test_parameters_and_bounds_of_a_two_vehicle_scenario():
     assert (parameters[3].low, parameters[3].high) == pytest.approx((2.5, 5.5))
 
 
+@pytest.mark.slow  # processes a two-vehicle record with and without refinement: `make test-all`
 def test_process_without_detectors_refines_the_nominal_speed(tmp_path):
     """Oracle: the simulated vehicles (20.4 m/s, 4 m, entries 0.5 and 4.0 s) and their static
     axle loads. The site's nominal vehicle says 20 m/s: without refinement every row is

@@ -94,13 +94,19 @@ def test_without_the_static_correction_the_same_record_is_misread(two_axle):
             > 3 * mf.identification_error(corrected.forces, truth).max())
 
 
+@pytest.fixture(scope="module")
+def tridem():
+    offsets = (0.0, 3.6, 10.0, 11.1, 12.2)
+    fe = fe_record(offsets, {"body": 30000.0, "pitch": 500000.0}, span=35.0)
+    return offsets, fe
+
+
 @pytest.mark.parametrize("noise", [0.0, 2.0])
-def test_five_axle_truck_with_a_tridem_on_35m(noise):
+def test_five_axle_truck_with_a_tridem_on_35m(tridem, noise):
     """Oracle: the independent FE simulator's static axle loads. The issue's targets for a
     5-axle truck with a tridem (1.1 m spacings) on a 35 m bridge, mismatched model: gross
     <= 1%, tridem <= 2%, steer and drive axles <= 3%; the band covers >= 85%."""
-    offsets = (0.0, 3.6, 10.0, 11.1, 12.2)
-    fe = fe_record(offsets, {"body": 30000.0, "pitch": 500000.0}, span=35.0)
+    offsets, fe = tridem
     scenario = nominal_scenario(offsets, span=35.0, modes=5, gauge_error=0.02)
     record = mf.measure(fe.time, fe.moment, scenario.sensors, noise_percent=noise, seed=1)
     result = identify_quietly(scenario, record)

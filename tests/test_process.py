@@ -15,11 +15,19 @@ from movingforce.simulate import simulate
 from scenarios import FLEET, fleet_scenario
 
 
-def test_isolated_vehicles_meet_cost323_class_a5(fleet):
+@pytest.fixture(scope="module")
+def fleet_rows(fleet):
+    """The rows of the fleet record processed whole with the defaults (read-only): the
+    reference several tests compare another way of reading the same record with."""
+    scenario, _, path = fleet
+    return process(scenario, path, progress=False)
+
+
+def test_isolated_vehicles_meet_cost323_class_a5(fleet, fleet_rows):
     """Oracle: the simulator's static axle weights and COST 323 class A(5) (gross within 5%,
     single axles within 8%) for four isolated vehicles at 1% noise."""
-    scenario, sim, path = fleet
-    rows = process(scenario, path, progress=False)
+    _, sim, _ = fleet
+    rows = fleet_rows
     assert len(rows) == len(FLEET)
     weights, start = sim.static_axle_weights, 0
     gross_errors, axle_errors = [], []
@@ -36,11 +44,11 @@ def test_isolated_vehicles_meet_cost323_class_a5(fleet):
     assert accuracy_class(errors).klass == "A(5)"
 
 
-def test_streaming_does_not_change_the_result(fleet):
+def test_streaming_does_not_change_the_result(fleet, fleet_rows):
     """Oracle: the whole-record run - reading in chunks of 700 samples gives the same vehicles,
     weights within 1e-4 and speeds within 1e-5."""
     scenario, _, path = fleet
-    whole = process(scenario, path, progress=False)
+    whole = fleet_rows
     small = process(scenario, path, chunk_samples=700, progress=False)
     assert len(whole) == len(FLEET)
     for a, b in zip(whole, small, strict=True):
@@ -203,7 +211,7 @@ def _same(rows):
             for row in rows]
 
 
-def test_a_vehicle_crossing_from_one_file_to_the_next_is_found_once(fleet, tmp_path):
+def test_a_vehicle_crossing_from_one_file_to_the_next_is_found_once(fleet, fleet_rows, tmp_path):
     """Oracle: the simulation - every vehicle once, entry within 10 ms and gross weight within
     5% of its true static weight, in the file its entry time is in; and joined files read as
     the one record they were cut from (the same rows)."""
@@ -219,13 +227,13 @@ def test_a_vehicle_crossing_from_one_file_to_the_next_is_found_once(fleet, tmp_p
         assert row["entry_time"] == pytest.approx(entry, abs=0.01)
         assert row["gross_weight"] == pytest.approx(true.sum(), rel=0.05)
         assert row["quality"].startswith("residual")
-    whole = process(scenario, path, progress=False)
+    whole = fleet_rows
     drop = ("record", "vehicle")
     assert _same([{k: v for k, v in r.items() if k not in drop} for r in rows]) == \
         _same([{k: v for k, v in r.items() if k not in drop} for r in whole])
 
 
-def test_the_format_does_not_change_the_vehicles(fleet, tmp_path):
+def test_the_format_does_not_change_the_vehicles(fleet, fleet_rows, tmp_path):
     """Oracle: the readers' contract - Parquet and HDF5 hold the same float64 samples, so
     their rows are identical; CSV (10 significant digits) agrees to 1e-6."""
     scenario, sim, path = fleet
@@ -236,7 +244,7 @@ def test_the_format_does_not_change_the_vehicles(fleet, tmp_path):
     strip = [{k: v for k, v in r.items() if k != "record"} for r in rows[".parquet"]]
     assert _same(strip) == _same([{k: v for k, v in r.items() if k != "record"}
                                   for r in rows[".h5"]])
-    csv_rows = process(scenario, path, progress=False)
+    csv_rows = fleet_rows
     for a, b in zip(csv_rows, rows[".h5"], strict=True):
         assert a["gross_weight"] == pytest.approx(b["gross_weight"], rel=1e-6)
 
@@ -371,23 +379,17 @@ def tomllib_dump_fleet() -> str:
         "[axle_sensors]", "positions = [-9.0, -6.0]"]) + "\n"
 
 
-def test_process_cli_on_an_existing_dask_scheduler(fleet, tmp_path, capsys):
+def test_process_cli_on_an_existing_dask_scheduler(fleet, cluster, tmp_path, capsys):
     """Oracle: the CLI contract - --scheduler runs the records on a cluster it did not start
     (the same code as --workers) and writes every vehicle of every record; a NaN in a single
     record is one error line naming the file and the sample."""
-    import distributed
-
     scenario, sim, _ = fleet
     _pieces(sim.record, tmp_path, (".parquet", ".parquet", ".parquet"))
     toml = tmp_path / "site.toml"
     toml.write_text(tomllib_dump_fleet())
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None,
-                                  scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                                  silence_logs=50) as cluster:
-        with pytest.raises(SystemExit) as exit_info:
-            main(["process", str(toml), str(tmp_path / "part*.parquet"), "-o",
-                  str(tmp_path / "v.parquet"), "--scheduler", cluster.scheduler_address])
+    with pytest.raises(SystemExit) as exit_info:
+        main(["process", str(toml), str(tmp_path / "part*.parquet"), "-o",
+              str(tmp_path / "v.parquet"), "--scheduler", cluster.scheduler_address])
     assert exit_info.value.code == 0
     assert "4 vehicles found, 4 identified in 3 records" in capsys.readouterr().out
     from dataclasses import replace

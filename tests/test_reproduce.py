@@ -35,6 +35,7 @@ def grids():
     return {span: error_grid(span, seeds=3, workers=2, progress=False) for span in (27.4, 10.0)}
 
 
+@pytest.mark.slow  # the Tables 2/3 study grids of both spans: `make test-all`
 def test_conclusion_1_static_and_time_varying_loads_are_identified(grids):
     """Oracle: the paper's conclusion (1), with the roadmap's bounds - time-varying forces
     within 10% at 1% noise (well-posed part, 4 and 8 m spacing) and equivalent static axle
@@ -75,6 +76,7 @@ def test_conclusions_2_3_5_both_quantities_work_exact_without_noise_moments_bett
     assert noisy["bending_moment"] < noisy["displacement"]  # (5)
 
 
+@pytest.mark.slow  # the Tables 2/3 study grids of both spans: `make test-all`
 def test_conclusion_4_filtering_is_required(grids):
     """Oracle: the paper's conclusion (4) and Tables 2-3 (bracketed values are 100-1000 times
     the filtered ones): unfiltered errors exceed five times the filtered ones in every cell."""
@@ -86,6 +88,7 @@ def test_conclusion_4_filtering_is_required(grids):
                 assert unfiltered[(s, n, "None", "True")] > 5 * filtered[(s, n, "default", "True")]
 
 
+@pytest.mark.slow  # the Tables 2/3 study grids of both spans: `make test-all`
 def test_conclusion_6_shorter_spans_and_larger_spacings_do_better(grids):
     """Oracle: the paper's conclusion (6) - shorter spans or larger axle spacings give greater
     accuracy; the error is above 10% for spacings below 4 m on 27.4 m, below 5% on 10 m."""
@@ -124,6 +127,7 @@ def report(tmp_path_factory):
     return out, results
 
 
+@pytest.mark.slow  # the quick reproduction, every table and figure: `make test-all`
 def test_report_is_complete_self_contained_and_explains_every_difference(report):
     """Oracle: the report's contract - every table and figure file, six embedded figures,
     nothing fetched from the network, a verdict on each of the 78 compared cells (18 x 2
@@ -157,6 +161,7 @@ def paper_cells_from_file(name):
     return cells
 
 
+@pytest.mark.slow  # the quick reproduction, every table and figure: `make test-all`
 @pytest.mark.parametrize("name", ["table2", "table3"])
 def test_report_tables_carry_the_papers_numbers(report, name):
     """Oracle: data/paper_tables.toml read here with tomllib - the paper column of every one of
@@ -180,6 +185,7 @@ def test_report_tables_carry_the_papers_numbers(report, name):
         assert float(row["paper_unfiltered"]) == pytest.approx(unfiltered, rel=5e-4)
 
 
+@pytest.mark.slow  # the quick reproduction, every table and figure: `make test-all`
 def test_report_tables_4_and_5_carry_the_papers_numbers(report):
     """Oracle: data/paper_tables.toml read here with tomllib (Table 4: the quick run takes
     every third row, one error per axle) and the paper's Table 5 rule read by NOTES.md (sigma
@@ -195,6 +201,7 @@ def test_report_tables_4_and_5_carry_the_papers_numbers(report):
         (0.2, 7), (0.6, 13), (1.3, None)]
 
 
+@pytest.mark.slow  # the quick reproduction, every table and figure: `make test-all`
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="Debian package chromium absent")
 def test_report_renders_in_headless_chromium_with_every_figure(report, tmp_path):
     """Oracle: a real browser - headless Chromium decodes all six embedded figures offline."""

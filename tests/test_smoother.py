@@ -16,14 +16,17 @@ PAPER = paper_tables()
 CELLS = 3 * 3 * 2  # spacings x noise levels x axles in each of the paper's Tables 2 and 3
 
 
-def grid_means(span, method, seeds=10, options=None, noise_key="record.noise_percent"):
-    """Mean eq. 24 error per axle over the Tables 2/3 grid (spacing 2, 4, 8 m; noise 1, 2, 5%)."""
+def grid_means(span, method, seeds=10, options=None, noise_key="record.noise_percent",
+               spacings=(2.0, 4.0, 8.0), noises=(1.0, 2.0, 5.0), workers=2):
+    """Mean eq. 24 error per axle over the Tables 2/3 grid (spacing 2, 4, 8 m; noise 1, 2, 5%)
+    or the cells of it given."""
     identify_grid = {"method": [method], **{k: [v] for k, v in (options or {}).items()}}
     study = Study(base=table1_dict(),
-                  grid={"bridge.span": [span], "vehicle.axle_spacings": [[2.0], [4.0], [8.0]],
-                        noise_key: [1.0, 2.0, 5.0]},
+                  grid={"bridge.span": [span],
+                        "vehicle.axle_spacings": [[spacing] for spacing in spacings],
+                        noise_key: list(noises)},
                   identify=identify_grid, seeds=seeds)
-    rows = run_study(study, workers=2, progress=False)
+    rows = run_study(study, workers=workers, progress=False)
     assert {r["status"] for r in rows} == {"ok"}
     assert all(r["coverage_1"] == 1.0 and r["coverage_2"] == 1.0 for r in rows)  # no gaps
     keys = ["vehicle.axle_spacings", noise_key]
@@ -49,17 +52,32 @@ def assert_every_cell_within(means, table, fraction):
     assert checked == CELLS
 
 
+def test_smoother_is_within_a_fifth_of_the_papers_table2_at_4m_and_2_percent():
+    """Oracle: the paper's Table 2 at 4 m spacing and 2% noise (13.65%, 18.19%): the
+    roadmap's fifth of it for each axle (mean of 10 seeds) - one cell of the grid below,
+    the one the default suite checks."""
+    means = grid_means(27.4, "smoother", spacings=(4.0,), noises=(2.0,), workers=1)
+    table = PAPER["table2"]["spacing_4m"]
+    column = list(PAPER["table2"]["noise_percent"]).index(2.0)
+    for axle in (1, 2):
+        ours = means[axle - 1][("[4.0]", "2.0")][0]
+        assert ours <= table[f"axle{axle}"][column] / 5, (axle, ours)
+
+
+@pytest.mark.slow  # a 9-point grid x seeds on a local cluster: `make test-all`
 def test_smoother_is_within_a_fifth_of_the_papers_table2_in_every_cell():
     """Oracle: the paper's Table 2 (27.4 m, filtered errors); the roadmap's target is a fifth
     of the paper's error in each of the 18 cells (mean of 10 seeds)."""
     assert_every_cell_within(grid_means(27.4, "smoother"), PAPER["table2"], 1 / 5)
 
 
+@pytest.mark.slow  # a 9-point grid x seeds on a local cluster: `make test-all`
 def test_smoother_is_no_worse_than_the_papers_table3_in_any_cell():
     """Oracle: the paper's Table 3 (10 m, filtered errors): no worse in any of the 18 cells."""
     assert_every_cell_within(grid_means(10.0, "smoother"), PAPER["table3"], 1)
 
 
+@pytest.mark.slow  # a 9-point grid x seeds on a local cluster: `make test-all`
 def test_smoother_under_additive_noise_meets_the_same_bound():
     """Oracle: the paper's Table 2, a fifth of it in every cell, with additive noise of the
     same RMS level instead of eq. 23's multiplicative noise."""
