@@ -280,6 +280,7 @@ def test_cli_calibrate_bad_input_is_one_line_and_writes_no_site(tmp_path, capsys
 # --- the benchmark, fast ----------------------------------------------------------------------
 
 
+@pytest.mark.slow  # five FE crossings, a calibration and four identifications: `make test-all`
 def test_calibration_on_reference_fe_records_brings_other_trucks_within_target():
     """Oracle: the issue's target on records of the independent FE simulator
     (tests/reference_fe.py; EI 8 % low, a 2 m zone 25 % weaker, strain gauges, 1 % noise,

@@ -197,6 +197,7 @@ def test_chained_vehicles_are_weighed_as_well_as_isolated_ones(tmp_path):
         assert rms["chained"] <= rms["isolated"] + 0.5
 
 
+@pytest.mark.slow  # processes 35 chained vehicles under tracemalloc: `make test-all`
 def test_process_memory_does_not_grow_with_the_chain(chained_records):
     """Oracle: the bounded-window design - a window holds at most 8 of these vehicles, so the
     peak memory of processing 25 chained vehicles is that of 10 (within a factor 1.3), where

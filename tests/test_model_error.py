@@ -120,6 +120,7 @@ def test_five_axle_truck_with_a_tridem_on_35m(tridem, noise):
     assert band_coverage(result, truth) >= 0.85
 
 
+@pytest.mark.slow  # a 160-element FE crossing of 2 x 20 m: `make test-all`
 def test_five_axle_truck_on_a_two_span_continuous_bridge():
     """Oracle: the independent FE simulator's static axle loads on a 2 x 20 m continuous
     beam (160 elements, Rayleigh damping), the truck with unsprung axle masses; identified with
