@@ -10,9 +10,16 @@ import pytest
 import scipy.linalg  # noqa: F401  (loads SciPy's BLAS now, so that the limit below covers it)
 from threadpoolctl import threadpool_limits
 
-from movingforce.files import write_record
+from movingforce.files import load_scenario, write_forces, write_record
 from movingforce.simulate import simulate
-from scenarios import crossing, fleet_scenario, stations, table1, table1_dict
+from scenarios import (
+    crossing,
+    fleet_scenario,
+    stations,
+    table1,
+    table1_dict,
+    tiny_scenario_text,
+)
 
 __all__ = ["stations", "table1", "table1_dict"]
 
@@ -61,3 +68,24 @@ def cluster():
                                      silence_logs=50)
     yield local
     local.close()
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """The I/O tests' tiny crossing (scenarios.tiny_scenario_text) written to a folder:
+    (folder with s.toml, rec.csv and truth.csv, scenario, simulation)."""
+    d = tmp_path_factory.mktemp("tiny")
+    (d / "s.toml").write_text(tiny_scenario_text())
+    scenario = load_scenario(d / "s.toml")
+    sim = simulate(scenario)
+    write_record(d / "rec.csv", sim.record)
+    write_forces(d / "truth.csv", sim.time, sim.forces_on_span)
+    return d, scenario, sim
+
+
+@pytest.fixture
+def work(tiny, tmp_path):
+    """A fresh copy of the tiny files in the test's own folder."""
+    for name in ("s.toml", "rec.csv", "truth.csv"):
+        (tmp_path / name).write_bytes((tiny[0] / name).read_bytes())
+    return tmp_path

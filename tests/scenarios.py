@@ -115,3 +115,13 @@ def fleet_scenario(fleet=FLEET, duration=15.5, noise=1.0, road="smooth", detecto
     if detectors:
         data["axle_sensors"] = {"positions": [-9.0, -6.0], "noise_percent": detector_noise}
     return scenario_from_dict(data)
+
+
+def tiny_scenario_text() -> str:
+    """Table 1 at 50 m/s sampled at 200 Hz: 127 samples, 0.628 s (the I/O tests' scenario)."""
+    text = example_text("table1")
+    for old, new in (("speed = 20.0 ", "speed = 50.0 "),
+                     ("sampling_rate = 1000.0 ", "sampling_rate = 200.0 ")):
+        assert old in text
+        text = text.replace(old, new)
+    return text

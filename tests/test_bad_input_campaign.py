@@ -24,24 +24,15 @@ import pytest
 
 from movingforce.cli import main
 from movingforce.errors import MovingForceError, RecordError
-from movingforce.files import example_text, load_scenario, read_record, write_forces, write_record
+from movingforce.files import load_scenario, read_record, write_forces, write_record
 from movingforce.identify import identify
 from movingforce.measure import Record, measure
 from movingforce.scenario import scenario_from_dict
 from movingforce.simulate import simulate
 from movingforce.studies import Study, run_study
+from scenarios import tiny_scenario_text
 
 CASE_SECONDS = 20  # far above any case's run time; a hang fails instead of blocking the suite
-
-
-def tiny_scenario_text() -> str:
-    """Table 1 at 50 m/s sampled at 200 Hz: 127 samples, 0.628 s."""
-    text = example_text("table1")
-    for old, new in (("speed = 20.0 ", "speed = 50.0 "),
-                     ("sampling_rate = 1000.0 ", "sampling_rate = 200.0 ")):
-        assert old in text
-        text = text.replace(old, new)
-    return text
 
 
 def _variant(text: str, old: str, new: str) -> str:

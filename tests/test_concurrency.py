@@ -20,8 +20,8 @@ import pytest
 
 from movingforce.cli import main
 from movingforce.errors import MovingForceError
-from movingforce.files import example_text
 from movingforce.outputs import lock_path, output_lock
+from scenarios import tiny_scenario_text
 
 HOLDER = textwrap.dedent("""
     import sys, time
@@ -30,12 +30,6 @@ HOLDER = textwrap.dedent("""
         print("locked", flush=True)
         time.sleep(120)
 """)
-
-
-def tiny_scenario_text() -> str:
-    """Table 1 at 50 m/s sampled at 200 Hz: 127 samples, 0.628 s."""
-    return (example_text("table1").replace("speed = 20.0 ", "speed = 50.0 ")
-            .replace("sampling_rate = 1000.0 ", "sampling_rate = 200.0 "))
 
 
 def run(args, capsys):

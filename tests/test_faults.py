@@ -17,16 +17,10 @@ from pathlib import Path
 
 import pytest
 
-from movingforce.files import example_text
 from movingforce.studies import read_study_output
+from scenarios import tiny_scenario_text
 
 PROMPT_S = 5.0  # an interrupted study must be gone within this
-
-
-def tiny_scenario_text() -> str:
-    """Table 1 at 50 m/s sampled at 200 Hz: 127 samples, 0.628 s."""
-    return (example_text("table1").replace("speed = 20.0 ", "speed = 50.0 ")
-            .replace("sampling_rate = 1000.0 ", "sampling_rate = 200.0 "))
 
 
 def children(pid: int) -> list[int]:

@@ -30,8 +30,6 @@ from movingforce.cli import main
 from movingforce.errors import MovingForceError, MovingForceWarning
 from movingforce.files import (
     atomic_output,
-    example_text,
-    load_scenario,
     read_forces,
     read_record,
     write_forces,
@@ -42,14 +40,8 @@ from movingforce.files import (
 )
 from movingforce.process import staged_forces_dir, write_vehicles
 from movingforce.report import save_figure
-from movingforce.simulate import simulate
 from movingforce.studies import Study, read_study_output, run_study
-
-
-def tiny_scenario_text() -> str:
-    """Table 1 at 50 m/s sampled at 200 Hz: 127 samples, 0.628 s."""
-    return (example_text("table1").replace("speed = 20.0 ", "speed = 50.0 ")
-            .replace("sampling_rate = 1000.0 ", "sampling_rate = 200.0 "))
+from scenarios import tiny_scenario_text
 
 
 def digest(path: Path) -> str:
@@ -61,26 +53,6 @@ def run(args, capsys):
         main([str(a) for a in args])
     captured = capsys.readouterr()
     return exit_info.value.code, captured.out, captured.err
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    d = tmp_path_factory.mktemp("tiny")
-    (d / "s.toml").write_text(tiny_scenario_text())
-    scenario = load_scenario(d / "s.toml")
-    sim = simulate(scenario)
-    write_record(d / "rec.csv", sim.record)
-    write_forces(d / "truth.csv", sim.time, sim.forces_on_span)
-    return d, scenario, sim
-
-
-@pytest.fixture
-def work(tiny, tmp_path):
-    """A fresh copy of the tiny files."""
-    d = tiny[0]
-    for name in ("s.toml", "rec.csv", "truth.csv"):
-        (tmp_path / name).write_bytes((d / name).read_bytes())
-    return tmp_path
 
 
 # --- data loss: the commands of the issue ------------------------------------------------------

@@ -39,41 +39,18 @@ from hypothesis import strategies as st
 from movingforce import outputs, studies
 from movingforce.cli import main
 from movingforce.errors import MovingForceError, MovingForceWarning, ScenarioError
-from movingforce.files import example_text, load_scenario, read_record, write_forces, write_record
+from movingforce.files import example_text, read_record
 from movingforce.filtering import lowpass_filter
 from movingforce.identify import identify
 from movingforce.outputs import atomic_output, lock_path, write_text
 from movingforce.scenario import scenario_from_dict
-from movingforce.simulate import estimate_simulation, simulate
+from movingforce.simulate import estimate_simulation
 from movingforce.studies import read_study_output
+from scenarios import tiny_scenario_text
 
 simulate_module = importlib.import_module("movingforce.simulate")  # the package exports the
 # function simulate under the module's name
 CASE_SECONDS = 20
-
-
-def tiny_scenario_text() -> str:
-    """Table 1 at 50 m/s sampled at 200 Hz: 127 samples, 0.628 s."""
-    return (example_text("table1").replace("speed = 20.0 ", "speed = 50.0 ")
-            .replace("sampling_rate = 1000.0 ", "sampling_rate = 200.0 "))
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    d = tmp_path_factory.mktemp("robust")
-    (d / "s.toml").write_text(tiny_scenario_text())
-    scenario = load_scenario(d / "s.toml")
-    sim = simulate(scenario)
-    write_record(d / "rec.csv", sim.record)
-    write_forces(d / "truth.csv", sim.time, sim.forces_on_span)
-    return d, scenario, sim
-
-
-@pytest.fixture
-def work(tiny, tmp_path):
-    for name in ("s.toml", "rec.csv", "truth.csv"):
-        (tmp_path / name).write_bytes((tiny[0] / name).read_bytes())
-    return tmp_path
 
 
 def run(args, capsys):
