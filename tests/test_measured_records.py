@@ -221,6 +221,10 @@ def test_traffic_and_checks_keys():
         scenario_from_dict(table1_dict(traffic={"kind": "tram"}))
     with pytest.raises(ScenarioError, match="min_axle_weight"):
         scenario_from_dict(table1_dict(checks={"min_axle_weight": 7e5}))
+    with pytest.raises(ScenarioError, match="traffic.kind must be one of road, rail"):
+        Traffic("tram")  # the API says it as the file does
+    with pytest.raises(ScenarioError, match="checks.max_gross_weight must be a positive"):
+        Traffic("rail", max_gross_weight=float("nan"))
 
 
 def test_tikhonov_coarsens_its_knots_to_fit_the_budget():

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .errors import ScenarioError
+
 #: Standard gravity, m/s^2: weights in tonnes <-> newtons.
 GRAVITY = 9.80665
 
@@ -45,12 +47,16 @@ class Traffic:
 
     def __post_init__(self) -> None:
         if self.kind not in TRAFFIC_KINDS:
-            raise ValueError(f"traffic kind must be one of {TRAFFIC_KINDS}, got {self.kind!r}")
+            raise ScenarioError(f"traffic.kind must be one of {', '.join(TRAFFIC_KINDS)}, got "
+                                f"{self.kind!r}")
         defaults = DEFAULT_LIMITS[self.kind]
         for name, default in zip(("min_axle_weight", "max_axle_weight", "max_gross_weight"),
                                  defaults, strict=True):
-            if getattr(self, name) is None:
+            value = getattr(self, name)
+            if value is None:
                 object.__setattr__(self, name, float(default))
+            elif not value > 0:
+                raise ScenarioError(f"checks.{name} must be a positive weight (N), got {value!r}")
 
     @property
     def vehicle_word(self) -> str:
