@@ -525,6 +525,15 @@ def fit_baseline(time, values, quiet, order: int = 1, angular_frequencies=(),
 
     Returns the polynomial at every sample of ``time``.
     """
+    return fit_quiet_baseline(time, values, quiet, order, angular_frequencies,
+                              damping_ratios)[0]
+
+
+def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=(),
+                       damping_ratios=()) -> tuple[np.ndarray, np.ndarray]:
+    """(baseline (N, l), misfit (l,)): :func:`fit_baseline` and the RMS of what it and each
+    quiet run's free vibration leave of the quiet samples - the noise where the stretches are
+    quiet, a vehicle's response where the kinematics that called them quiet are wrong."""
     time = np.asarray(time, dtype=float)
     values = np.asarray(values, dtype=float).reshape(time.size, -1)
     quiet = np.asarray(quiet, dtype=bool)
@@ -546,28 +555,10 @@ def fit_baseline(time, values, quiet, order: int = 1, angular_frequencies=(),
     scale = np.linalg.norm(design, axis=0)
     scale = np.where(scale > 0, scale, 1.0)
     solution = np.linalg.lstsq(design / scale, target, rcond=None)[0] / scale[:, None]
-    return poly @ solution + centre
-
-
-def quiet_misfit(time, values, quiet, baseline, angular_frequencies=(),
-                 damping_ratios=()) -> np.ndarray:
-    """(l,) RMS of what the baseline and each quiet run's free vibration leave of the quiet
-    samples: the noise where the stretches are quiet, a vehicle's response where the
-    kinematics that called them quiet are wrong."""
-    time = np.asarray(time, dtype=float)
-    rest = (np.asarray(values, dtype=float).reshape(time.size, -1) - baseline)
-    quiet = np.asarray(quiet, dtype=bool)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], quiet.astype(int), [0]])))
-    total, count = np.zeros(rest.shape[1]), 0
-    for begin, stop in zip(edges[::2], edges[1::2], strict=True):
-        block = rest[begin:stop]
-        if len(angular_frequencies):
-            ring = decay_columns(time[begin:stop], time[begin], angular_frequencies,
-                                 damping_ratios)
-            block = block - ring @ np.linalg.lstsq(ring, block, rcond=None)[0]
-        total += np.sum(block**2, axis=0)
-        count += stop - begin
-    return np.sqrt(total / max(count, 1))
+    # the projection is linear: the fit's residual is what the baseline and the free
+    # vibration leave of the quiet samples
+    misfit = np.sqrt(np.mean((target - design @ solution) ** 2, axis=0))
+    return poly @ solution + centre, misfit
 
 
 #: The constant-load fit of the baseline is not attempted above this many bytes of design
@@ -684,12 +675,11 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     kept, before, after = usable_quiet(scenario, time, quiet_samples(scenario, time))
     if (before and after) or (order == 0 and (before or after)):
         bridge = scenario.bridge
-        baseline = fit_baseline(time, values, kept, order, bridge.angular_frequencies,
-                                bridge.damping_ratios)
         # a baseline no larger than a few times what it leaves of the quiet stretches is
         # not told from a vehicle that wrong kinematics put elsewhere (swapped detectors)
-        misfit = quiet_misfit(time, values, kept, baseline, bridge.angular_frequencies,
-                              bridge.damping_ratios)
+        baseline, misfit = fit_quiet_baseline(time, values, kept, order,
+                                              bridge.angular_frequencies,
+                                              bridge.damping_ratios)
         floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
         return baseline, "quiet", np.maximum(floor, MISFIT_MULTIPLE * misfit)
     columns = scenario.axles + 2 * scenario.bridge.modes + values.shape[1] * (order + 1)
