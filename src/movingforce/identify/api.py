@@ -16,7 +16,7 @@ from ..recordio import check_magnitudes
 from ..scenario import Scenario, warn_undersampled
 from ..sensor_checks import keep_gauges, screen_gauges
 from ..signal_conditioning import condition_record, conditioning_warnings
-from .frame import IDENTIFY_MEMORY, Identification, identify_record, one_shot_memory
+from .frame import Identification, identify_record, wants_windows
 from .kinematic_search import find_kinematics
 from .kinematics import kinematic_findings
 from .kinematics import refine_kinematics as refine
@@ -103,11 +103,7 @@ def identify(
         # a record identified window by window keeps the memory of a window: its baseline
         # then comes from its quiet stretches only, never from one constant-load fit of
         # every vehicle at once
-        in_windows = windowed is True or (windowed is None and len(scenario.vehicles) > 1
-                                          and one_shot_memory(
-                                              record.time.size, scenario.bridge.modes,
-                                              scenario.axles, scenario.sensors.count)
-                                          > IDENTIFY_MEMORY)
+        in_windows = len(scenario.vehicles) > 1 and wants_windows(scenario, record, windowed)
         record, conditioning = condition_record(scenario, record, at_rest=at_rest,
                                                 with_loads=not in_windows)
     if conditioning is not None:

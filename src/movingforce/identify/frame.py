@@ -227,10 +227,7 @@ def identify_record(
         )
     interval, notes = check_record(scenario, record)
     if windowed is not False:
-        if windowed or one_shot_memory(
-                record.time.size, scenario.bridge.modes,
-                sum(v.layout.axles for v in scenario.vehicles),
-                scenario.sensors.count) > IDENTIFY_MEMORY:
+        if wants_windows(scenario, record, windowed):
             for note in notes:
                 warnings.warn(note, MovingForceWarning, stacklevel=2)
             result = identify_in_windows(scenario, record, method, lowpass, filter_target,
@@ -316,6 +313,16 @@ def identify_record(
 #: once would need more than this (bytes; the smoother's covariances, N (2n + k)^2 doubles
 #: twice, dominate) and the vehicles do not all share one window
 IDENTIFY_MEMORY = 256e6
+
+
+def wants_windows(scenario: Scenario, record: Record, windowed: bool | None) -> bool:
+    """Whether :func:`identify_record` tries windows (identify.windows) for this record:
+    when told to (``windowed`` True), or, with ``windowed`` None, when solving it at once
+    would need more than IDENTIFY_MEMORY."""
+    if windowed is not None:
+        return bool(windowed)
+    return one_shot_memory(record.time.size, scenario.bridge.modes, scenario.axles,
+                           scenario.sensors.count) > IDENTIFY_MEMORY
 
 
 def one_shot_memory(samples: int, modes: int, axles: int, sensors: int) -> float:
