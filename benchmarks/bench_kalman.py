@@ -37,7 +37,7 @@ def make_inputs(path: Path) -> None:
 
     import movingforce as mf
     from bench_process import traffic
-    from movingforce import numerics
+    from movingforce.model import numerics
 
     data = traffic()
     data["vehicles"] = data["vehicles"][:1]

@@ -293,8 +293,8 @@ def test_parallel_runs_resume_and_give_identical_rows(fleet, tmp_path, monkeypat
                        parallel_samples=0)  # a cluster, however small the records
     assert _same(parallel) == _same(serial)
     assert _same(read_table(out)) == _same(serial)
-    manifest = json.loads((tmp_path / "vehicles.parquet.manifest.json").read_text())
-    assert manifest["complete"] and len(manifest["records"]) == 3
+    complete, records = journal(tmp_path / "vehicles.parquet")
+    assert complete and len(records) == 3
 
     def forbidden(*args, **kwargs):
         raise AssertionError("a finished record was processed again")
@@ -317,8 +317,8 @@ def test_parallel_runs_resume_and_give_identical_rows(fleet, tmp_path, monkeypat
     with pytest.raises(KeyboardInterrupt):
         process(scenario, paths, progress=False, output=fresh)
     assert not fresh.exists()
-    manifest = json.loads((tmp_path / "fresh.csv.manifest.json").read_text())
-    assert not manifest["complete"] and list(manifest["records"]) == ["part0.parquet"]
+    complete, records = journal(fresh)
+    assert not complete and records == ["part0.parquet"]
     calls.clear()
     monkeypatch.setattr(module, "process_record", lambda *a, **k: (calls.append(a[1].label),
                                                                     real(*a, **k))[1])
@@ -379,7 +379,7 @@ def test_a_failed_record_is_reported_and_the_others_finish(fleet, tmp_path, monk
     assert [r["record"] for r in rows] == ["part0.csv", "part0.csv", "part1.csv", "part2.csv"]
     assert rows[2]["quality"] == ("record not processed: 'part1.csv': the logger lost its "
                                   "clock")
-    assert not json.loads((tmp_path / "v.csv.manifest.json").read_text())["complete"]
+    assert not journal(out)[0]
     toml = tmp_path / "site.toml"
     toml.write_text(tomllib_dump_fleet())
     with pytest.raises(SystemExit) as exit_info:
@@ -391,7 +391,42 @@ def test_a_failed_record_is_reported_and_the_others_finish(fleet, tmp_path, monk
     done = []
     rows = process(scenario, paths, progress=False, output=out)
     assert done == ["part1.csv"] and len(rows) == len(FLEET)
-    assert json.loads((tmp_path / "v.csv.manifest.json").read_text())["complete"]
+    assert journal(out)[0]
+
+
+def test_a_record_whose_journal_line_was_cut_by_a_kill_runs_again(fleet, tmp_path,
+                                                                   monkeypatch):
+    """Oracle: the journal's contract (formats/journal.py) - a SIGKILL in the middle of the
+    last record's append leaves that line without its newline; the rerun drops it, runs that
+    record alone and writes the same table as the uninterrupted run."""
+    import movingforce.field.process as module
+
+    scenario, sim, _ = fleet
+    paths = _pieces(sim.record, tmp_path, (".csv", ".csv", ".csv"))
+    out = tmp_path / "v.csv"
+    process(scenario, paths, progress=False, output=out, method="static")
+    whole = out.read_text()
+    path = out.with_name(out.name + ".journal.jsonl")
+    lines = path.read_text().split("\n")[:-1]
+    assert lines[-1] == '{"complete": true}' and len(lines) == 5
+    path.write_text("\n".join(lines[:3]) + "\n" + lines[3][:len(lines[3]) // 2])
+    out.unlink()  # a killed run never wrote the table
+    real, calls = module.process_record, []
+    monkeypatch.setattr(module, "process_record",
+                        lambda *a, **k: (calls.append(a[1].label), real(*a, **k))[1])
+    process(scenario, paths, progress=False, output=out, method="static")
+    assert calls == ["part2.csv"] and out.read_text() == whole
+    assert journal(out) == (True, ["part0.csv", "part1.csv", "part2.csv"])
+
+
+def journal(output):
+    """(complete, records journalled) of the documented journal beside a process output: a
+    header line, one JSON line per finished record, ``{"complete": true}`` last when whole."""
+    lines = [json.loads(line) for line in
+             output.with_name(output.name + ".journal.jsonl").read_text().splitlines()]
+    assert lines[0]["journal"] == "movingforce process"
+    records = [line["record"] for line in lines[1:] if "record" in line]
+    return lines[-1] == {"complete": True}, records
 
 
 def tomllib_dump_fleet() -> str:
@@ -429,18 +464,17 @@ def test_process_cli_on_an_existing_dask_scheduler(fleet, cluster, tmp_path, cap
     assert error.count("\n") == 1 and "nan.h5': NaN near sample 7001" in error
 
 
-def test_one_record_leaves_no_manifest_and_small_jobs_run_serially(fleet, tmp_path):
-    """Oracle: the contract of process - one record's table stands alone (no manifest, no
-    parts; one left by an earlier run of several records is removed); the same 3 s cut in
-    two small files and asked for 2 workers runs in this process with a warning saying so,
-    and gives the one file's vehicles (joined files read as the record they were cut from)."""
+def test_one_record_leaves_no_journal_and_small_jobs_run_serially(fleet, tmp_path):
+    """Oracle: the contract of process - one record's table stands alone (no journal; one
+    left by an earlier run of several records is removed); the same 3 s cut in two small
+    files and asked for 2 workers runs in this process with a warning saying so, and gives
+    the one file's vehicles (joined files read as the record they were cut from)."""
     from movingforce.errors import MovingForceWarning
 
     scenario, sim, _ = fleet
     whole = _pieces(sim.record, tmp_path, (".csv",), cuts=(0, 3000))[0]  # the first truck
     out = tmp_path / "v.csv"
-    (tmp_path / "v.csv.manifest.json").write_text("{}")
-    (tmp_path / "v.csv.parts").mkdir()
+    (tmp_path / "v.csv.journal.jsonl").write_text("{}\n")
     single = process(scenario, whole, progress=False, output=out)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["part0.csv", "v.csv"]
     paths = _pieces(sim.record, tmp_path / "cut", (".csv", ".csv"), cuts=(0, 1500, 3000))

@@ -887,7 +887,7 @@ def _add_process(commands, method) -> None:
                           "taken (default 5)")
     pro.add_argument("-o", "--output", type=Path, required=True,
                      help="vehicles table to write, .csv or .parquet (with several records, "
-                          "a rerun skips those it already holds: see OUTPUT.manifest.json)")
+                          "a rerun skips those it already holds: see OUTPUT.journal.jsonl)")
     where = pro.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_positive_int, default=1,
                        help="records in parallel on a local Dask cluster of N processes "

@@ -27,7 +27,8 @@ reason), and the offsets and drifts removed from its gauges.
 
 Many records are sorted by time and consecutive files joined: each record is processed with
 the edges of its neighbours (:class:`RecordJob`), so records are independent jobs, run in
-parallel by :mod:`movingforce.field.engine` and resumed from a manifest beside the output.
+parallel by :mod:`movingforce.field.engine` and resumed from their journal beside the output
+(:class:`RecordJournal`).
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ from ..errors import MovingForceError, MovingForceWarning, RecordError
 from ..formats.extensions import OUTPUT_EXTENSIONS, check_extension
 from ..formats.files import write_forces, write_rows
 from ..formats.frames import rows_frame
+from ..formats.journal import append_journal, read_journal
 from ..formats.outputs import write_text
 from ..identification import DEFAULT_GROUP_SPACING, DEFAULT_METHOD, get_method, identify
 from ..identification.quality import findings, quality_label
@@ -875,8 +877,8 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
         Progress bars (None: on a terminal only): one over records when there are several.
     output : path, optional
         Table to write, ``.csv`` or ``.parquet``, written (atomically) once every record has
-        been tried. With several records a manifest beside it (``OUTPUT.manifest.json``,
-        rows of finished records in ``OUTPUT.parts/``) lets a rerun into the same output
+        been tried. With several records a journal beside it (``OUTPUT.journal.jsonl``,
+        each finished record's rows, :class:`RecordJournal`) lets a rerun into the same output
         skip the records already processed with the same settings, data and neighbours
         (identical rows); one record leaves the table alone.
     workers, scheduler
@@ -917,7 +919,7 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
     jobs = plan_records(scenario, records)
     single = len(jobs) == 1
     # one record has nothing to resume from: its table is written whole or not at all
-    resume = (_Resume(Path(output), _settings_key(scenario, settings, forces_dir,
+    resume = (RecordJournal(Path(output), _settings_key(scenario, settings, forces_dir,
                                                   chunk_samples))
               if output is not None and not single else None)
     done = {job.label: resume.rows(job) for job in jobs} if resume else {}
@@ -966,7 +968,7 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
         if resume:
             resume.finish(jobs, complete=not failures)
         else:
-            _Resume.remove(Path(output))  # left by an earlier run of several records
+            RecordJournal.remove(Path(output))  # left by an earlier run of several records
     if failures and strict:
         label, message = next(iter(failures.items()))
         if single:
@@ -1014,41 +1016,56 @@ def _settings_key(scenario, settings, forces_dir, chunk_samples) -> str:
     return hashlib.sha1(text.encode()).hexdigest()
 
 
-class _Resume:
-    """The manifest beside an output and the finished records' rows (``OUTPUT.parts/``).
+class RecordJournal:
+    """The journal of ``process`` beside its output, ``OUTPUT.journal.jsonl``
+    (:mod:`movingforce.formats.journal`): which records are done, and their rows.
 
-    A record counts as done when its entry names the same job: the same settings, and the
-    same files (path, size, modification time) and rows read for it, its neighbours' too.
-    Every file is written aside and renamed, so an interrupted run leaves either the old
-    version or the new one.
+    Its first line names the settings' fingerprint; each finished record appends one line
+    (its label, its job's key, its rows); a run that ends writes ``{"complete": ...}`` last. A
+    record counts as done when its line names the same job: the same settings, and the same
+    files (path, size, modification time) and rows read for it, its neighbours' too. The
+    journal is rewritten only at the start and the end of a run (aside and renamed); between,
+    it is appended to, so a killed run leaves every record it finished.
     """
 
-    VERSION = 4  # 2: rows have a verdict column; 3: and a direction column; 4: and offsets
+    VERSION = 5  # 2: verdict column; 3: direction; 4: offsets; 5: a journal, not a manifest
 
     def __init__(self, output: Path, settings: str):
         self.output = output
-        self.path = output.with_name(output.name + ".manifest.json")
-        self.parts = output.with_name(output.name + ".parts")
+        self.path = self.path_for(output)
         self.settings = settings
         self.records: dict[str, dict] = {}
+        self.complete = False
         if self.path.exists():
-            try:
-                data = json.loads(self.path.read_text())
-                if data.get("version") == self.VERSION:
-                    self.records = dict(data["records"])
-            except (OSError, ValueError, KeyError, TypeError):
-                raise RecordError(f"manifest '{self.path}' is unreadable: remove it (and "
-                                  f"'{self.parts}') to process every record again") from None
+            self.records, self.complete = self._read()
 
     @staticmethod
-    def remove(output: Path) -> None:
-        """Remove the manifest and parts an earlier run left beside ``output``."""
-        manifest = output.with_name(output.name + ".manifest.json")
-        parts = output.with_name(output.name + ".parts")
-        if manifest.is_file():
-            manifest.unlink()
-        if parts.is_dir():
-            shutil.rmtree(parts, ignore_errors=True)
+    def path_for(output: Path) -> Path:
+        """Where the journal of ``output`` is."""
+        return output.with_name(output.name + ".journal.jsonl")
+
+    @classmethod
+    def remove(cls, output: Path) -> None:
+        """Remove the journal an earlier run of several records left beside ``output``."""
+        cls.path_for(output).unlink(missing_ok=True)
+
+    def _read(self) -> tuple[dict[str, dict], bool]:
+        advice = "remove it to process every record again"
+        text, _ = read_journal(self.path, "process journal", advice)  # a cut line: run again
+        records, complete = {}, False
+        try:
+            lines = [json.loads(line) for line in text.split("\n") if line]
+            header = lines[0] if lines else {}
+            if header.get("version") != self.VERSION or header.get("settings") != self.settings:
+                return {}, False  # other settings or an older layout: every record again
+            for entry in lines[1:]:
+                if "complete" in entry:
+                    complete = bool(entry["complete"])
+                else:
+                    records[str(entry["record"])] = entry
+        except (ValueError, KeyError, TypeError, AttributeError):
+            raise RecordError(f"journal '{self.path}' is unreadable: {advice}") from None
+        return records, complete
 
     def key(self, job: RecordJob) -> str:
         pieces = []
@@ -1060,54 +1077,52 @@ class _Resume:
                            job.joined_after, job.forces_name])
         return hashlib.sha1(text.encode()).hexdigest()
 
-    def _part(self, job: RecordJob) -> Path:
-        return self.parts / (hashlib.sha1(job.label.encode()).hexdigest()[:16] + ".json")
-
     def rows(self, job: RecordJob) -> list[dict] | None:
         """The rows of a record done before with the same job, or None."""
         entry = self.records.get(job.label)
-        part = self._part(job)
-        if not entry or entry.get("job") != self.key(job) or not part.exists():
+        if not entry or entry.get("job") != self.key(job):
             return None
-        try:
-            return json.loads(part.read_text())
-        except (OSError, ValueError):
-            return None  # done again
+        return list(entry["rows"])
 
     def start(self, jobs) -> None:
-        """Mark the output incomplete before any record runs (an old table is removed)."""
-        self._write(complete=False)
+        """Rewrite the journal with the records still valid, marked incomplete, before any
+        record runs (an old table is removed: a partial run never leaves one that looks whole)."""
+        self.records = {job.label: self.records[job.label] for job in jobs
+                        if self.rows(job) is not None}
+        self.complete = False
+        self._write()
         if self.output.exists():
             self.output.unlink()
 
     def save(self, job: RecordJob, rows: list[dict]) -> None:
-        self.parts.mkdir(parents=True, exist_ok=True)
-        part = self._part(job)
-        write_text(part, json.dumps(rows, default=_plain))
-        self.records[job.label] = {"job": self.key(job), "part": part.name, "rows": len(rows)}
-        self._write(complete=False)
+        """Journal a finished record (one forced append)."""
+        entry = {"record": job.label, "job": self.key(job), "rows": rows}
+        self.records[job.label] = entry
+        append_journal(self.path, json.dumps(entry, default=_plain) + "\n",
+                       kept="the records finished before are kept in it")
 
     def finish(self, jobs, complete: bool) -> None:
+        """Keep the entries of this run's records only, and say whether the table is whole."""
         labels = {job.label for job in jobs}
         self.records = {k: v for k, v in self.records.items() if k in labels}
-        kept = {entry["part"] for entry in self.records.values()}
-        if self.parts.exists():
-            for part in self.parts.glob("*.json"):
-                if part.name not in kept:
-                    part.unlink()
-        self._write(complete=complete)
+        self.complete = complete
+        self._write()
 
-    def _write(self, complete: bool) -> None:
-        text = json.dumps({"version": self.VERSION, "output": self.output.name,
-                           "complete": complete, "records": self.records}, indent=1)
-        write_text(self.path, text + "\n")
+    def _write(self) -> None:
+        header = {"journal": "movingforce process", "version": self.VERSION,
+                  "output": self.output.name, "settings": self.settings}
+        lines = [header, *self.records.values()]
+        if self.complete:
+            lines.append({"complete": True})
+        write_text(self.path, "".join(json.dumps(line, default=_plain) + "\n"
+                                      for line in lines))
 
 
 def _plain(value):
     """numpy scalars in rows as JSON numbers."""
     if isinstance(value, np.generic):
         return value.item()
-    raise TypeError(f"cannot store {type(value).__name__} in a manifest part")
+    raise TypeError(f"cannot store {type(value).__name__} in a process journal")
 
 
 def _report_window(scenario, window, time, values, settings, results, forces, clock=None):

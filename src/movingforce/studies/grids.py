@@ -50,6 +50,7 @@ import numpy as np
 
 from ..errors import MovingForceError, MovingForceWarning, ScenarioError
 from ..formats.files import read_toml, rows_text, table_columns, write_rows
+from ..formats.journal import append_journal, read_journal
 from ..formats.outputs import output_lock
 from ..formats.paths import check_input
 from ..identification import DEFAULT_METHOD, all_options, get_method, identify, method_names
@@ -472,16 +473,7 @@ def read_study_output(path) -> tuple[list[dict], list[str] | None, bool]:
     """
     path = check_input(path, "study output", MovingForceError)  # a FIFO would block
     hint = "choose another output, or move the file away to start afresh"
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError:
-        raise MovingForceError(f"'{path}' is not a study output (not UTF-8 text); "
-                               f"{hint}") from None
-    except OSError as error:
-        raise MovingForceError(f"cannot read '{path}': {error.strerror}") from None
-    repaired = bool(text) and not text.endswith("\n")  # every row we write ends with one
-    if repaired:
-        text = text[:text.rfind("\n") + 1]
+    text, repaired = read_journal(path, "study output", hint)
     reader = csv.reader(io.StringIO(text, newline=""))
     try:
         header = next(reader, None)
@@ -654,9 +646,10 @@ def _signals_ignored():
 def _save_rows(path: Path, rows: list[dict], new_rows: list[dict], state: dict) -> None:
     """Keep the output up to date as points finish, so an interrupted study keeps them.
 
-    New rows are appended with one write; if they bring new columns (or the file is new),
-    the whole file is rewritten atomically instead. A write cut by a kill leaves at most a
-    partial last row, which the next resume drops (read_study_output).
+    The output is the study's journal (:mod:`movingforce.formats.journal`): new rows are
+    appended with one forced write; if they bring new columns (or the file is new), the whole
+    file is rewritten atomically instead. A write cut by a kill leaves at most a partial last
+    row, which the next resume drops (read_study_output).
     """
     if not new_rows:
         return
@@ -667,23 +660,9 @@ def _save_rows(path: Path, rows: list[dict], new_rows: list[dict], state: dict) 
                                               if k not in (columns or [])]
         write_rows(path, rows, state["columns"])
         return
-    data = rows_text(new_rows, columns, header=False).encode()
-    descriptor = os.open(path, os.O_WRONLY | os.O_APPEND)
-    kept = os.fstat(descriptor).st_size
-    try:
-        view = memoryview(data)
-        while view:
-            view = view[os.write(descriptor, view):]
-        os.fsync(descriptor)
-    except OSError as error:  # a full disk: cut the rows half written, keep the finished ones
-        with contextlib.suppress(OSError):
-            os.ftruncate(descriptor, kept)
-        raise MovingForceError(
-            f"cannot write '{path}': {error.strerror or error}; the {len(rows) - len(new_rows)} "
-            "rows finished before are kept in it (run the same command again to resume)"
-        ) from None
-    finally:
-        os.close(descriptor)
+    append_journal(path, rows_text(new_rows, columns, header=False),
+                   kept=f"the {len(rows) - len(new_rows)} rows finished before are kept in it "
+                        "(run the same command again to resume)")
 
 
 def summarise(rows: list[dict], by: list[str], value: str) -> dict:
