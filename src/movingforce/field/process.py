@@ -287,6 +287,35 @@ def _stream_hits(stream: RecordStream, progress) -> tuple[Hits, Hits, float, flo
     return first, second, float(start), float(end)
 
 
+def _crossing_template(scenario: Scenario, interval: float):
+    """The matched filter of the scenario's first vehicle: (template, blind, weights).
+
+    ``weights`` combine the gauges into one signal (signs that make each gauge's response to
+    the vehicle positive, scaled by its peak); ``template`` is that combination of the
+    responses to unit constant axle loads over one crossing at ``interval`` s; ``blind`` is
+    the template less its straight-line fit (None without ``record.remove_offsets``), which
+    correlates to zero with any offset plus linear drift.
+    """
+    from ..model.operator import MovingForceOperator
+
+    layout = scenario.vehicles[0].layout
+    duration = (scenario.bridge.span + layout.length) / layout.speed
+    t = np.arange(0.0, duration + interval, interval)
+    operator = MovingForceOperator(scenario.bridge, (replace(layout, entry_time=0.0),), t,
+                                   scenario.sensors.quantities, scenario.sensors.positions,
+                                   neutral_axis_distance=scenario.sensors.neutral_axis_distances)
+    responses = operator(np.where(operator.on_span, 1.0, 0.0))
+    signs = np.sign(responses.sum(axis=0))
+    scale = np.abs(responses).max(axis=0)
+    weights = signs / np.where(scale > 0, scale, 1.0)
+    template = responses @ weights
+    blind = None
+    if scenario.record.remove_offsets:
+        trend = np.vander(np.linspace(-1.0, 1.0, template.size), 2)
+        blind = template - trend @ np.linalg.lstsq(trend, template, rcond=None)[0]
+    return template, blind, weights
+
+
 def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicle], float, float]:
     """Crossings of the scenario's vehicle found in the bridge response alone.
 
@@ -299,8 +328,6 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
     """
     from scipy import signal as sp_signal
     from tqdm.auto import tqdm
-
-    from ..model.operator import MovingForceOperator
 
     scenario = stream.scenario
     layout = scenario.vehicles[0].layout
@@ -335,25 +362,8 @@ def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicl
         start = time[0] if start is None else start
         end = time[-1]
         if template is None:
-            interval = stream.interval or (time[1] - time[0])
-            duration = (scenario.bridge.span + layout.length) / layout.speed
-            t = np.arange(0.0, duration + interval, interval)
-            unit = replace(layout, entry_time=0.0)
-            operator = MovingForceOperator(scenario.bridge, (unit,), t,
-                                           scenario.sensors.quantities,
-                                           scenario.sensors.positions,
-                                           neutral_axis_distance=(
-                                               scenario.sensors.neutral_axis_distances))
-            responses = operator(np.where(operator.on_span, 1.0, 0.0))
-            signs = np.sign(responses.sum(axis=0))
-            scale = np.abs(responses).max(axis=0)
-            weights = signs / np.where(scale > 0, scale, 1.0)
-            template = responses @ weights
-            if scenario.record.remove_offsets:
-                # the template less its straight-line fit correlates to zero with any offset
-                # plus linear drift
-                trend = np.vander(np.linspace(-1.0, 1.0, template.size), 2)
-                blind = template - trend @ np.linalg.lstsq(trend, template, rcond=None)[0]
+            template, blind, weights = _crossing_template(
+                scenario, stream.interval or (time[1] - time[0]))
             separation = max(1, int(0.8 * template.size))
         combined = values @ weights
         if tail is not None:
