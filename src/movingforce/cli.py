@@ -542,6 +542,8 @@ def cmd_plan(args) -> int:
     method, _ = method_settings(args)
     data = read_scenario_data(args.scenario, args.site)
     scenario = scenario_from_dict(data)  # validates the file, with the key named
+    if (data.get("bridge") or {}).get("deck") is not None:
+        return _plan_deck(scenario, args)
     if not args.speeds:
         scenario.require_kinematics("plan (without --speeds)")
     speeds = args.speeds or [scenario.vehicle.layout.speed]
@@ -552,6 +554,17 @@ def cmd_plan(args) -> int:
     print(format_plan(result, scenario.bridge.span, method))
     if args.json:
         write_json(args.json, plan_as_json(result))
+    return 0
+
+
+def _plan_deck(scenario, args) -> int:
+    """``plan`` on a deck: per-lane sensitivity of the gauges, vehicles side by side."""
+    from .studies.deck_planning import format_deck_plan, plan_deck
+
+    result = plan_deck(scenario)
+    print(format_deck_plan(result))
+    if args.json:
+        write_json(args.json, result)
     return 0
 
 

@@ -75,6 +75,7 @@ written in (:func:`resolve_paths`, applied by
 
 from __future__ import annotations
 
+import functools
 import re
 import warnings
 from dataclasses import dataclass, field, replace
@@ -771,6 +772,21 @@ def _bridge(values: dict, modes_given: bool = True) -> Beam | FiniteElementBeam 
     return _built("bridge", "bridge", make_bridge, **keys)
 
 
+def _cached_deck(**keys) -> Deck:
+    """One Deck per set of keys: its eigenproblem and flexibility are solved once however many
+    scenarios (a calibration's runs and trial rigidities) share the deck."""
+    try:
+        hash(tuple(keys.items()))
+    except TypeError:  # a value the schema left as a list: no sharing
+        return Deck(**keys)
+    return _shared_deck(**keys)
+
+
+@functools.lru_cache(maxsize=16)
+def _shared_deck(**keys) -> Deck:
+    return Deck(**keys)
+
+
 def _deck(values: dict, modes_given: bool) -> Deck:
     """The grillage deck of ``[bridge]`` with ``[bridge.deck]``."""
     for key in ("flexural_rigidity", "supports", "segments"):
@@ -790,7 +806,7 @@ def _deck(values: dict, modes_given: bool) -> Deck:
     damping = {"damping_ratio": ratio[0] if ratio is not None and len(ratio) == 1 else ratio,
                "damping_coefficient": values["damping_coefficient"],
                "rayleigh_damping": values["rayleigh_damping"]}
-    return _built("bridge", "bridge", Deck, spans=spans, girders=deck["girders"],
+    return _built("bridge", "bridge", _cached_deck, spans=spans, girders=deck["girders"],
                   slab_flexural_rigidity=deck["slab_flexural_rigidity"],
                   slab_torsional_rigidity=deck["slab_torsional_rigidity"],
                   mass_per_length=values["mass_per_length"],

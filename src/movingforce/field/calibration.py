@@ -69,7 +69,6 @@ from ..formats.files import read_record, read_toml
 from ..identification.filtering import lowpass_filter
 from ..identification.signal_conditioning import condition_record, conditioning_warnings
 from ..model.bridge import QUASI_STATIC_QUANTITIES
-from ..model.deck import refuse_deck
 from ..scenario import LAYOUT_KEYS, Scenario, scenario_from_dict
 from ..scenario_files import SITE_SECTIONS, read_scenario_data, read_site_data, with_site
 from ..schema import NUMBER, NUMBERS, POSITIVE, STRING, STRINGS, TABLE, TABLES, Key, Table, validate
@@ -93,6 +92,12 @@ TAIL_DELAY = 0.05
 STATIC_QUANTITIES = QUASI_STATIC_QUANTITIES
 GAUGE = "gauge."
 GLOBAL = "flexural_rigidity"
+#: Factors of a deck's slab (the transverse distribution), on ``[bridge.deck]``'s keys.
+SLAB = ("slab_flexural_rigidity", "slab_torsional_rigidity")
+#: A run's vehicle keys that place it on a deck.
+LANE_KEYS = ("lane", "track_width", "transverse_offset")
+#: Runs whose vehicles' centre lines lie closer than this (m) drive the same line.
+SAME_LINE = 0.05
 
 
 # --- input ---------------------------------------------------------------------------------------
@@ -209,7 +214,7 @@ def make_run(site: dict, run_data: dict, record, axle_weights, where: str = "run
     axle_weights : (k,) N.
     where : how messages name the run.
     """
-    refuse_deck(site.get("bridge") or {}, "calibrate")
+    check_deck_site(site, where)
     site_names = _sensor_names(site.get("sensors"))
     run_names = _sensor_names(run_data.get("sensors"))
     if run_names is not None and run_names != site_names:
@@ -376,7 +381,10 @@ def _site_with(site: dict, factors: dict) -> dict:
     site = copy.deepcopy(site)
     bridge = site["bridge"]
     overall = factors.get(GLOBAL, 1.0)
-    bridge["flexural_rigidity"] = bridge["flexural_rigidity"] * overall
+    if bridge.get("deck") is not None:
+        scale_deck(bridge["deck"], factors)
+    else:
+        bridge["flexural_rigidity"] = bridge["flexural_rigidity"] * overall
     for i, segment in enumerate(bridge.get("segments") or ()):
         if segment.get("flexural_rigidity") is not None:
             segment["flexural_rigidity"] = (segment["flexural_rigidity"] * overall
@@ -396,6 +404,94 @@ def _segment_name(i: int) -> str:
     return f"segments[{i}].flexural_rigidity"
 
 
+# --- decks ------------------------------------------------------------------------------------
+
+
+def girder_name(i: int) -> str:
+    """The parameter of girder ``i``'s EI (0-based), on top of ``flexural_rigidity``."""
+    return f"girders[{i}].flexural_rigidity"
+
+
+def check_deck_site(site: dict, where: str) -> None:
+    """ScenarioError (one line) for a deck site without its ``[[lanes]]``: the runs name the
+    lanes they drove, and the fitted site keeps them."""
+    bridge = site.get("bridge") or {}
+    if bridge.get("deck") is not None and not site.get("lanes"):
+        raise ScenarioError(f"{where}: the site's [bridge.deck] needs its [[lanes]] in the site "
+                            "file (each run's vehicle names the lane it drove)")
+
+
+def scale_deck(deck: dict, factors: dict) -> None:
+    """Apply rigidity factors to a ``[bridge.deck]`` table (in place): ``flexural_rigidity``
+    and ``girders[i].flexural_rigidity`` on every girder's EI, the slab's on its rigidities."""
+    count = len(deck["girders"])
+    given = deck["girder_flexural_rigidity"]
+    EI = np.broadcast_to(np.asarray(given, dtype=float), (count,))
+    overall = factors.get(GLOBAL, 1.0)
+    scaled = [float(v * overall * factors.get(girder_name(i), 1.0)) for i, v in enumerate(EI)]
+    per_girder = np.ndim(given) > 0 or any(girder_name(i) in factors for i in range(count))
+    deck["girder_flexural_rigidity"] = scaled if per_girder else scaled[0]
+    for key in SLAB:
+        if key in factors:
+            deck[key] = float(deck[key]) * factors[key]
+
+
+def deck_parameters(site: dict) -> list[str]:
+    """The deck's structural parameters beyond ``flexural_rigidity``: the slab's rigidities
+    (the transverse distribution), then every girder's EI."""
+    deck = site["bridge"]["deck"]
+    return [*SLAB, *(girder_name(i) for i in range(len(deck["girders"])))]
+
+
+def run_lines(runs) -> list[float]:
+    """The distinct transverse centre lines (m) the runs' vehicles drove."""
+    centres: list[float] = []
+    for run in runs:
+        for vehicle in run.scenario.vehicles:
+            if vehicle.wheel_lines is None:
+                continue
+            centre = 0.5 * sum(vehicle.wheel_lines)
+            if all(abs(centre - c) > SAME_LINE for c in centres):
+                centres.append(centre)
+    return centres
+
+
+def held_deck_parameters(runs) -> dict:
+    """The deck parameters the runs cannot determine, with why: from runs on one transverse
+    line only, the girders' share of a load is one pattern, which the gauges' factors absorb,
+    so the slab's rigidities and the girders' separate EIs are held at their nominal values."""
+    if not runs or len(run_lines(runs)) > 1:
+        return {}
+    site = {"bridge": {"deck": {"girders": [None] * len(_girders_of(runs[0]))}}}
+    reason = ("held at the nominal value: every run drives one transverse line, whose share "
+              "of the load among the girders the gauge factors absorb (runs in two lanes or "
+              "more determine the transverse distribution)")
+    return dict.fromkeys(deck_parameters(site), reason)
+
+
+def _girders_of(run: Run) -> tuple:
+    bridge = run.scenario.bridge
+    inner = getattr(bridge, "deck", None)
+    return tuple(inner.girders) if inner is not None else ()
+
+
+def refuse_held(explicit, held: dict) -> None:
+    """IdentificationError (one line) for an explicit parameter the runs cannot determine."""
+    for name in explicit:
+        if name in held:
+            raise IdentificationError(f"calibration: the runs cannot determine {name}: "
+                                      f"{held[name].replace('held at the nominal value: ', '')}")
+
+
+def warn_held(held: dict) -> dict:
+    """Warn once for the deck parameters held at nominal; returns them (name -> why)."""
+    if held:
+        names = sorted({n if n in SLAB else "girders[i].flexural_rigidity" for n in held})
+        warnings.warn(f"calibration: {', '.join(names)} {next(iter(held.values()))}",
+                      MovingForceWarning, stacklevel=3)
+    return held
+
+
 #: A vehicle for building a site's scenario when only its bridge is wanted.
 _PROBE = {"vehicle": {"speed": 1.0, "axle_offsets": [0.0]}}
 
@@ -403,7 +499,10 @@ _PROBE = {"vehicle": {"speed": 1.0, "axle_offsets": [0.0]}}
 def _bridge_of(site: dict, factors: dict):
     """The bridge model of the site with rigidity factors applied."""
     data = _site_with(site, {k: v for k, v in factors.items() if not k.startswith(GAUGE)})
-    return scenario_from_dict(with_site(_PROBE, data)).bridge
+    probe = copy.deepcopy(_PROBE)
+    if data.get("lanes"):  # a deck carries its vehicles in lanes
+        probe["vehicle"]["lane"] = data["lanes"][0]["name"]
+    return scenario_from_dict(with_site(probe, data)).bridge
 
 
 def truck_response(site: dict, run: Run) -> np.ndarray:
@@ -418,7 +517,8 @@ def truck_response(site: dict, run: Run) -> np.ndarray:
     forced = []
     for vehicle in vehicles:
         count = len(vehicle["axle_offsets"])
-        forced.append({**{k: vehicle[k] for k in LAYOUT_KEYS if k in vehicle}, "model": "forces",
+        forced.append({**{k: vehicle[k] for k in LAYOUT_KEYS + LANE_KEYS if k in vehicle},
+                       "model": "forces",
                        "axle_weights": [next(weights) for _ in range(count)]})
     time = run.record.time
     data = with_site({"vehicles": forced}, site)
@@ -703,8 +803,10 @@ def _calibrate(calibration: CalibrationInput, parameters=None) -> Calibration:
         start = min(v.layout.entry_time for v in run.scenario.vehicles)
         windows.append((time >= start) & (time <= run.scenario.crossing_end()))
         measured.append(lowpass_filter(run.record.values[:, static], cutoff, rate))
-    candidates = _candidates(site, sensors, static, tails)
+    candidates = _candidates(site, sensors, static, tails, runs)
+    held = held_deck_parameters(runs) if site["bridge"].get("deck") is not None else {}
     if explicit is not None:
+        refuse_held(explicit, held)
         unknown = [p for p in explicit if p not in candidates]
         if unknown:
             raise IdentificationError(
@@ -713,6 +815,7 @@ def _calibrate(calibration: CalibrationInput, parameters=None) -> Calibration:
     problem = _Problem(site, runs, list(candidates), cutoff, tails, static, windows, measured)
     problem.reweigh(np.ones(len(candidates)))
     names, dropped = _select(problem, candidates, explicit)
+    dropped = {**warn_held(held), **dropped}
     problem.names = names
     start = np.ones(len(names))
     before = _relative(problem, np.ones(len(names)))
@@ -841,9 +944,11 @@ def _tail(run: Run, bridge) -> FreeVibration | None:
         return free_vibration(time[tail], run.record.values[tail], modes)
 
 
-def _candidates(site, sensors, static, tails) -> list[str]:
+def _candidates(site, sensors, static, tails, runs=()) -> list[str]:
     names = [GAUGE + sensors.names[i] for i in static]
     names.append(GLOBAL)
+    if site["bridge"].get("deck") is not None:
+        return names + [n for n in deck_parameters(site) if n not in held_deck_parameters(runs)]
     names += [_segment_name(i) for i, s in enumerate(site["bridge"].get("segments") or ())
               if s.get("flexural_rigidity") is not None]
     return names
@@ -937,7 +1042,7 @@ def _apply_damping(site: dict, zetas: np.ndarray) -> None:
     if found.size == 0:
         return
     bridge = site["bridge"]
-    modes = int(bridge.get("modes", 3))
+    modes = int(bridge.get("modes", _bridge_of(site, {}).modes))
     for key in ("damping_ratio", "damping_coefficient", "rayleigh_damping"):
         bridge.pop(key, None)
     if found.size == 1 or modes == 1:
@@ -1056,7 +1161,13 @@ def toml_text(data: dict) -> str:
                     out.append("")
 
     for name, body in data.items():
-        table(name, body)
+        if isinstance(body, list | tuple):  # a top-level array of tables ([[lanes]])
+            for item in body:
+                out.append(f"[[{name}]]")
+                out.extend(f"{a} = {value(b)}" for a, b in item.items() if b is not None)
+                out.append("")
+        else:
+            table(name, body)
     return "\n".join(out)
 
 

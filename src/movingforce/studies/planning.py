@@ -28,7 +28,8 @@ def plan_sensors(base: dict, speeds, sampling_rate: float, counts=(3, 5, 7, 9, 1
     the smallest count that meets ``target`` at all speeds (NaN: the method fails there).
     """
     data = copy.deepcopy(base)
-    refuse_deck(data.get("bridge") or {}, "plan")
+    refuse_deck(data.get("bridge") or {}, "the gauge-count study of plan (plan on a deck reports "
+                "each lane's gauges: studies.deck_planning.plan_deck)")
     if "vehicle" not in data:
         raise ScenarioError("plan: the scenario needs one [vehicle] (the truck to plan for)")
     vehicle = data["vehicle"]
