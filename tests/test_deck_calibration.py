@@ -117,8 +117,10 @@ def run(args, capsys):
 @pytest.mark.slow
 def test_cli_calibrates_a_deck_and_identify_weighs_with_the_fitted_site(tmp_path, capsys):
     """End to end from files: a deck site, one run per lane (record CSVs of the reference,
-    each run naming its lane), `calibrate` writes a site whose [bridge.deck] holds the fitted
-    rigidities and keeps the [[lanes]]; `identify --site` weighs a run within 1.5% gross."""
+    each run naming its lane), `calibrate --influence-lines` writes a site whose [bridge.deck]
+    holds the fitted rigidities and keeps the [[lanes]], and lines per lane (a lane column);
+    `identify --site` weighs a run within 1.5% gross with the static method and with the
+    lane's measured lines; `influence-lines` fits them per lane too."""
     nominal = cases.site()
     (tmp_path / "site.toml").write_text(toml_text(nominal))
     lines = ['[calibration]\nsite = "site.toml"\n'
@@ -136,9 +138,11 @@ def test_cli_calibrates_a_deck_and_identify_weighs_with_the_fitted_site(tmp_path
         lines.append(f'[[calibration.runs]]\nscenario = "lane{lane}.toml"\n'
                      f'record = "lane{lane}.csv"\naxle_weights = {[float(w) for w in weights]}\n')
     (tmp_path / "calibration.toml").write_text("\n".join(lines))
-    out = tmp_path / "calibrated.toml"
-    code, text, err = run(["calibrate", tmp_path / "calibration.toml", "-o", out], capsys)
+    out, lines = tmp_path / "calibrated.toml", tmp_path / "il.csv"
+    code, text, err = run(["calibrate", tmp_path / "calibration.toml", "-o", out,
+                           "--influence-lines", lines], capsys)
     assert code == 0, err
+    assert lines.read_text().startswith("lane,position,S1,")
     assert "slab_flexural_rigidity" in text
     written = tomllib.loads(out.read_text())
     factor = written["bridge"]["deck"]["girder_flexural_rigidity"] / \
@@ -146,9 +150,14 @@ def test_cli_calibrates_a_deck_and_identify_weighs_with_the_fitted_site(tmp_path
     assert factor * cases.GIRDER_ERROR == pytest.approx(1.0, abs=0.01)
     assert written["lanes"] == nominal["lanes"]
     forces = tmp_path / "forces.json"
-    code, _, err = run(["identify", tmp_path / "lane2.toml", tmp_path / "lane2.csv", "--site",
-                        out, "--method", "static", "-o", tmp_path / "f.csv", "--json", forces],
-                       capsys)
+    for method in ("static", "influence_line"):
+        code, _, err = run(["identify", tmp_path / "lane2.toml", tmp_path / "lane2.csv",
+                            "--site", out, "--method", method, "-o", tmp_path / "f.csv",
+                            "--json", forces], capsys)
+        assert code == 0, err
+        assert sum(json.loads(forces.read_text())["axle_weights"]) == pytest.approx(
+            float(np.sum(weights)), rel=0.015)
+    code, text, err = run(["influence-lines", tmp_path / "calibration.toml", "-o",
+                           tmp_path / "il2.csv"], capsys)
     assert code == 0, err
-    assert sum(json.loads(forces.read_text())["axle_weights"]) == pytest.approx(
-        float(np.sum(weights)), rel=0.015)
+    assert "lane 1: influence lines of 5 gauges" in text and "lane 2: " in text

@@ -649,11 +649,13 @@ def cmd_influence_lines(args) -> int:
         from .field.influence_lines import plot_influence_lines
 
         plot_influence_lines(lines, args.plot)
-    print(f"influence lines of {lines.count} gauges on {lines.positions.size} positions "
-          f"({lines.positions[0]:g} to {lines.positions[-1]:g} m) from "
-          f"{len(runs)} runs; lambda ({fit.parameter_choice}) "
-          + ", ".join(f"{v:.3g}" for v in fit.regularisation) + "; relative misfit "
-          + ", ".join(f"{100 * v:.2f}%" for v in fit.residuals))
+    for lane, one in getattr(fit, "fits", {None: fit}).items():
+        where = "" if lane is None else f"lane {lane}: "
+        grid = one.influence_lines.positions
+        print(f"{where}influence lines of {lines.count} gauges on {grid.size} positions "
+              f"({grid[0]:g} to {grid[-1]:g} m) from {len(runs)} runs; lambda "
+              f"({fit.parameter_choice}) " + ", ".join(f"{v:.3g}" for v in one.regularisation)
+              + "; relative misfit " + ", ".join(f"{100 * v:.2f}%" for v in one.residuals))
     print(f"wrote {args.output}" + "".join(f", {p}" for p in (args.json, args.plot) if p))
     return 0
 

@@ -98,7 +98,7 @@ from .model.finite_elements import (
     make_bridge,
 )
 from .model.finite_elements import RIGID as RIGID_SUPPORT
-from .model.influence_lines import InfluenceLines
+from .model.influence_lines import InfluenceLines, LaneInfluenceLines
 from .model.measure import MAX_GAP_INTERVALS
 from .model.road import PROFILES, Road
 from .model.traffic import TRAFFIC_KINDS, Traffic
@@ -353,8 +353,9 @@ class Scenario:
     #: series alone (the paper's VBRIAN and LOADID).
     static_correction: bool = True
     #: Measured influence lines of the gauges (``[influence_lines] file = "il.csv"``), for
-    #: the ``influence_line`` method; None when the site has none.
-    influence_lines: InfluenceLines | None = None
+    #: the ``influence_line`` method (LaneInfluenceLines: measured per lane of a deck);
+    #: None when the site has none.
+    influence_lines: InfluenceLines | LaneInfluenceLines | None = None
     #: The site's traffic (road or rail) and the weights plausible for it.
     traffic: Traffic = field(default_factory=Traffic)
     #: Axles found in the bridge's own gauges (``[axle_detection]``), or None.
@@ -1041,8 +1042,9 @@ def _axle_detection(values: dict | None, sensor_names) -> AxleDetection | None:
     return AxleDetection(names, values["min_speed"], values["max_speed"])
 
 
-def _influence_lines(values: dict | None, sensors: Sensors) -> InfluenceLines | None:
-    """The influence lines of ``[influence_lines]`` (their file read), or None."""
+def _influence_lines(values: dict | None, sensors: Sensors):
+    """The influence lines of ``[influence_lines]`` (their file read: InfluenceLines, or
+    LaneInfluenceLines for a file with a ``lane`` column), or None."""
     if values is None:
         return None
     try:

@@ -1275,11 +1275,14 @@ def _influence_lines_html(fit) -> str:
     """How the measured influence lines were fitted, and their misfit per gauge."""
     from html import escape
 
-    measured = fit.influence_lines
+    misfits = []
+    for lane, one in getattr(fit, "fits", {None: fit}).items():
+        where = "" if lane is None else f"lane {escape(lane)} "
+        misfits += [f"{where}{escape(n)} {r:.2%}" for n, r in
+                    zip(one.influence_lines.names, one.residuals, strict=True)]
     return ("<h2>Measured influence lines</h2><p>From the runs by regularised least squares "
-            f"({escape(fit.parameter_choice)}); relative misfit " + ", ".join(
-                f"{escape(n)} {r:.2%}" for n, r in
-                zip(measured.names, fit.residuals, strict=True)) + ".</p>")
+            f"({escape(fit.parameter_choice)}); relative misfit " + ", ".join(misfits)
+            + ".</p>")
 
 
 def _run_figures(result: Calibration) -> list:

@@ -60,7 +60,7 @@ import numpy as np
 
 from ..errors import MovingForceError, RecordError
 from ..model.bridge import DERIVATIVE_ORDER
-from ..model.influence_lines import InfluenceLines, entered
+from ..model.influence_lines import InfluenceLines, LaneInfluenceLines, entered
 
 #: Default grid spacing as a fraction of the bridge length.
 SPACING_FRACTION = 1 / 200
@@ -198,9 +198,65 @@ def _check_runs(runs) -> tuple:
     return checked, tuple(names), quantity, length
 
 
+@dataclass(frozen=True, eq=False)
+class LaneInfluenceLineFit:
+    """Influence lines measured per lane of a deck (:func:`measure_influence_lines` on runs
+    in lanes): one :class:`InfluenceLineFit` per lane.
+
+    Attributes
+    ----------
+    influence_lines : LaneInfluenceLines
+    fits : dict lane -> InfluenceLineFit, the lane's runs alone.
+    parameter_choice : as InfluenceLineFit's.
+    """
+
+    influence_lines: LaneInfluenceLines
+    fits: dict
+    parameter_choice: str
+
+    @property
+    def regularisation(self) -> np.ndarray:
+        """(lanes * l,) lambda per (lane, gauge), lane by lane."""
+        return np.concatenate([fit.regularisation for fit in self.fits.values()])
+
+    @property
+    def residuals(self) -> np.ndarray:
+        """(lanes * l,) relative misfit per (lane, gauge), lane by lane."""
+        return np.concatenate([fit.residuals for fit in self.fits.values()])
+
+    @property
+    def samples(self) -> int:
+        return sum(fit.samples for fit in self.fits.values())
+
+    def summary(self) -> dict:
+        """A JSON-ready summary: per lane, lambda and residual per gauge."""
+        return {"parameter_choice": self.parameter_choice, "samples": self.samples,
+                "lanes": {lane: fit.summary() for lane, fit in self.fits.items()}}
+
+
+def run_lane(scenario, index: int) -> str | None:
+    """The lane a calibration run drove (None: not on a deck with lanes); ``index`` (from 1)
+    names the run.
+
+    Raises
+    ------
+    MovingForceError
+        A run on a deck with more than one vehicle (a lane's lines are fitted from runs of
+        one vehicle each).
+    """
+    lanes = [v.lane for v in scenario.vehicles]
+    if all(lane is None for lane in lanes):
+        return None
+    if len(lanes) != 1:
+        raise MovingForceError(f"calibration run {index}: influence lines per lane are fitted "
+                               "from runs of one vehicle each (this run has "
+                               f"{len(lanes)} vehicles)")
+    return lanes[0]
+
+
 def measure_influence_lines(runs, *, spacing: float | None = None, margin: float | None = None,
                             beyond_supports: str = "free", parameter_choice: str = "gcv",
-                            regularisation: float | None = None) -> InfluenceLineFit:
+                            regularisation: float | None = None):
     """Influence lines of every gauge from calibration crossings (regularised least squares).
 
     Parameters
@@ -229,7 +285,10 @@ def measure_influence_lines(runs, *, spacing: float | None = None, margin: float
     Returns
     -------
     InfluenceLineFit
-        The lines on the grid, and per gauge the lambda used and the relative RMS misfit.
+        The lines on the grid, and per gauge the lambda used and the relative RMS misfit. On a
+        deck (runs whose vehicle drives a lane, one vehicle per run) a LaneInfluenceLineFit:
+        every lane's lines fitted from that lane's runs alone (the same settings; the default
+        margin the longest vehicle of all runs), so that a vehicle is weighed with its lane's.
 
     Raises
     ------
@@ -238,6 +297,35 @@ def measure_influence_lines(runs, *, spacing: float | None = None, margin: float
         not positive, bad settings, or no sample with an axle on the grid; RecordError when a
         record does not match its scenario.
     """
+    if isinstance(runs, list | tuple) and runs:
+        lanes = [run_lane(run[0], i) if isinstance(run, tuple | list) and len(run) == 3
+                 else None for i, run in enumerate(runs, start=1)]
+        if any(lane is not None for lane in lanes):
+            return _measure_per_lane(runs, lanes, spacing=spacing, margin=margin,
+                                     beyond_supports=beyond_supports,
+                                     parameter_choice=parameter_choice,
+                                     regularisation=regularisation)
+    return _measure(runs, spacing=spacing, margin=margin, beyond_supports=beyond_supports,
+                    parameter_choice=parameter_choice, regularisation=regularisation)
+
+
+def _measure_per_lane(runs, lanes, *, margin, **options) -> LaneInfluenceLineFit:
+    """One fit per lane from that lane's runs."""
+    _check_runs(runs)  # the same gauges and bridge in every run, errors naming the run
+    if margin is None:
+        margin = max(v.layout.length for scenario, _, _ in runs for v in scenario.vehicles)
+    fits = {}
+    for lane in dict.fromkeys(lanes):
+        mine = [run for run, other in zip(runs, lanes, strict=True) if other == lane]
+        fits[lane] = _measure(mine, margin=margin, **options)
+    lines = LaneInfluenceLines(tuple(fits), tuple(f.influence_lines for f in fits.values()))
+    return LaneInfluenceLineFit(lines, fits, next(iter(fits.values())).parameter_choice)
+
+
+def _measure(runs, *, spacing: float | None = None, margin: float | None = None,
+             beyond_supports: str = "free", parameter_choice: str = "gcv",
+             regularisation: float | None = None) -> InfluenceLineFit:
+    """:func:`measure_influence_lines` of runs on one line (no lanes)."""
     if beyond_supports not in BEYOND_SUPPORTS:
         raise MovingForceError(f"influence lines: beyond_supports must be one of "
                                f"{', '.join(BEYOND_SUPPORTS)}, got {beyond_supports!r}")
@@ -393,11 +481,17 @@ def influence_line_figure(lines: InfluenceLines, reference: InfluenceLines | Non
     label, unit, scale = UNITS.get(lines.quantity, (lines.quantity, "SI", 1.0))
     per = f"{unit}/kN" if lines.quantity in UNITS else "per kN"
     figure, ax = plt.subplots(figsize=(8, 4.5))
-    for g, name in enumerate(lines.names):
-        line, = ax.plot(lines.positions, 1e3 * scale * lines.values[:, g], label=name)
-        if reference is not None:
-            ax.plot(reference.positions, 1e3 * scale * reference.select([name]).values[:, 0],
-                    "--", color=line.get_color(), linewidth=0.8)
+    lanes = getattr(lines, "lanes", (None,))
+    for lane, one in zip(lanes, getattr(lines, "lines", (lines,)), strict=True):
+        style = "-" if lane is None or lane == lanes[0] else ("--", ":", "-.")[
+            (lanes.index(lane) - 1) % 3]
+        for g, name in enumerate(one.names):
+            label = name if lane is None else f"lane {lane}, {name}"
+            line, = ax.plot(one.positions, 1e3 * scale * one.values[:, g], style, label=label)
+            if reference is not None:
+                other = reference if lane is None else reference.of_lane(lane)
+                ax.plot(other.positions, 1e3 * scale * other.select([name]).values[:, 0],
+                        "--", color=line.get_color(), linewidth=0.8)
     ax.axvline(0.0, color="0.6", linewidth=0.6)
     ax.set_xlabel("load position x (m from the left support)")
     ax.set_ylabel(f"{label} influence ({per})")

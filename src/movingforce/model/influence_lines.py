@@ -145,6 +145,77 @@ class InfluenceLines:
                     "site the lines were measured with, or measure them again with this one")
 
 
+@dataclass(frozen=True, eq=False)
+class LaneInfluenceLines:
+    """Influence lines of the same gauges measured in every lane of a deck: one
+    :class:`InfluenceLines` per lane (``lanes[i]`` the lane of ``lines[i]``), all of the same
+    gauges, quantity and scales. An axle's response at a gauge is its own lane's line.
+
+    Raises
+    ------
+    ScenarioError
+        No lanes, a lane twice, or lanes whose lines have other gauges, quantity or scales.
+    """
+
+    lanes: tuple[str, ...]
+    lines: tuple[InfluenceLines, ...]
+
+    def __post_init__(self) -> None:
+        lanes = tuple(str(v) for v in self.lanes)
+        lines = tuple(self.lines)
+        if not lanes or len(lanes) != len(lines):
+            raise ScenarioError("influence lines: give one set of lines per lane")
+        if len(set(lanes)) != len(lanes):
+            raise ScenarioError("influence lines: a lane appears twice")
+        first = lines[0]
+        for lane, line in zip(lanes, lines, strict=True):
+            if line.names != first.names or line.quantity != first.quantity \
+                    or line.scale != first.scale:
+                raise ScenarioError(f"influence lines: lane {lane!r} has other gauges, quantity "
+                                    f"or scales than lane {lanes[0]!r}")
+        object.__setattr__(self, "lanes", lanes)
+        object.__setattr__(self, "lines", lines)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Gauge names (every lane's)."""
+        return self.lines[0].names
+
+    @property
+    def quantity(self) -> str:
+        return self.lines[0].quantity
+
+    @property
+    def scale(self) -> tuple[float, ...] | None:
+        return self.lines[0].scale
+
+    @property
+    def count(self) -> int:
+        """Number of gauges."""
+        return self.lines[0].count
+
+    def of_lane(self, lane: str) -> InfluenceLines:
+        """The lines of ``lane``.
+
+        Raises
+        ------
+        ScenarioError
+            No lines were measured in that lane (naming the lanes that have some).
+        """
+        if lane not in self.lanes:
+            raise ScenarioError(f"influence lines: none measured in lane {lane!r} (they cover "
+                                f"lanes {', '.join(self.lanes)})")
+        return self.lines[self.lanes.index(lane)]
+
+    def select(self, names) -> LaneInfluenceLines:
+        """Every lane's lines of the gauges ``names``, in that order."""
+        return LaneInfluenceLines(self.lanes, tuple(line.select(names) for line in self.lines))
+
+    def check_scale(self, names, scale) -> None:
+        """As :meth:`InfluenceLines.check_scale` (the lanes share their scales)."""
+        self.lines[0].check_scale(names, scale)
+
+
 def entered(layouts, time) -> np.ndarray:
     """(N, k) True where an axle has passed the support its vehicle enters over (it is on the
     bridge or has left it), for the vehicles' axle layouts at the record times (s)."""

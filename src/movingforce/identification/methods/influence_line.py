@@ -10,6 +10,9 @@ is applied to the record and, so that both sides stay comparable, to the influen
 columns too. The forces are the constant weights while each axle is on the span; the
 rebuilt responses (and so the residuals and the verdict) are the lines times the weights.
 The lines must have been measured with the site's gauge scales (InfluenceLines.scale).
+On a deck every vehicle's axles are weighed with the lines measured in its lane
+(LaneInfluenceLines); lines of no lane are refused there, as they would weigh a vehicle with
+another lane's transverse distribution.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import IdentificationError
-from ...model.influence_lines import entered
+from ...model.influence_lines import LaneInfluenceLines, entered
 from ...model.least_squares import tall_least_squares
 from ..base import Method, Problem, Solution
 from ..constant_loads import SINGULAR_CONDITION
@@ -42,13 +45,50 @@ def _lines_for(problem: Problem):
         raise IdentificationError(
             f"method 'influence_line': the influence lines are of {lines.quantity}, the "
             f"record's gauges measure {scenario.sensors.quantity}")
+    lanes = [v.lane for v in scenario.vehicles]
+    if isinstance(lines, LaneInfluenceLines):
+        for lane in dict.fromkeys(lanes):
+            if lane not in lines.lanes:
+                raise IdentificationError(
+                    f"method 'influence_line': no influence lines were measured in lane "
+                    f"{lane!r} (they cover lanes {', '.join(lines.lanes)}): calibrate runs in "
+                    "that lane too")
+        sets = [lines.of_lane(lane) for lane in dict.fromkeys(lanes)]
+    elif any(lane is not None for lane in lanes):
+        raise IdentificationError(
+            "method 'influence_line': the influence lines were measured in no lane, and on a "
+            "deck a vehicle is weighed with its own lane's lines (measure them again with "
+            "'movingforce influence-lines' on runs that name their lanes)")
+    else:
+        sets = [lines]
     length = scenario.bridge.span
     tolerance = 1e-6 * length
-    if lines.positions[0] > tolerance or lines.positions[-1] < length - tolerance:
-        raise IdentificationError(
-            f"method 'influence_line': the influence lines cover x = {lines.positions[0]:g} to "
-            f"{lines.positions[-1]:g} m, not the whole bridge (0 to {length:g} m)")
+    for one in sets:
+        if one.positions[0] > tolerance or one.positions[-1] < length - tolerance:
+            raise IdentificationError(
+                f"method 'influence_line': the influence lines cover x = {one.positions[0]:g} "
+                f"to {one.positions[-1]:g} m, not the whole bridge (0 to {length:g} m)")
     return lines.select(names)
+
+
+def _unit_responses(lines, problem: Problem) -> np.ndarray:
+    """(N, k, l): every axle's response per unit weight at every gauge, from its lane's
+    lines on a deck; an axle on its approach loads nothing."""
+    operator = problem.operator
+    positions = operator.axle_positions  # (N, k), m
+    if isinstance(lines, LaneInfluenceLines):
+        parts, first = [], 0
+        for vehicle in problem.scenario.vehicles:
+            count = len(vehicle.layout.axle_offsets)
+            parts.append(lines.of_lane(vehicle.lane).at(positions[:, first:first + count]))
+            first += count
+        units = np.concatenate(parts, axis=1)
+        before = min(line.positions[0] for line in lines.lines)
+    else:
+        units, before = lines.at(positions), lines.positions[0]
+    if before < 0:  # lines measured right to left too: an approach loads nothing
+        units = np.where(entered(operator.layouts, operator.time)[..., None], units, 0.0)
+    return units
 
 
 class InfluenceLineMethod(Method):
@@ -60,12 +100,7 @@ class InfluenceLineMethod(Method):
 
     def solve(self, problem: Problem) -> Solution:
         lines = _lines_for(problem)
-        positions = problem.operator.axle_positions  # (N, k), m
-        units = lines.at(positions)  # (N, k, l): each axle's unit-weight response per gauge
-        if lines.positions[0] < 0:  # lines measured right to left too: an approach loads nothing
-            operator = problem.operator
-            units = np.where(entered(operator.layouts, operator.time)[..., None], units, 0.0)
-        units = np.moveaxis(units, 1, 2)  # (N, l, k)
+        units = np.moveaxis(_unit_responses(lines, problem), 1, 2)  # (N, l, k)
         lines_alone = units
         target = problem.filtered_responses
         if problem.response_filter is not None:
