@@ -41,6 +41,14 @@ Parameters (factors on the nominal values, nominal 1):
   the calibrated ``[sensors] scale`` is the nominal one divided by it, so every command
   that reads records honours it.
 
+On a deck (``[bridge.deck]`` with its ``[[lanes]]`` in the site; each run's vehicle names its
+``lane``): ``flexural_rigidity`` is every girder's EI, ``girders[i].flexural_rigidity`` girder
+i's on top of it, and ``slab_flexural_rigidity``, ``slab_torsional_rigidity`` the slab's
+rigidities (the transverse distribution). Runs on one transverse line only (one lane, no
+offset) give the girders' shares of one load pattern, which the gauge factors absorb: the
+slab and the separate girders are then held at their nominal values with a warning
+(:func:`held_deck_parameters`), and refused when asked for explicitly.
+
 The damping ratios of the fitted modes come from the free vibration alone; the frequencies
 follow from the fitted rigidities (the mass per length is kept nominal).
 
