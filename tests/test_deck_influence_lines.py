@@ -89,7 +89,7 @@ def test_lines_of_no_lane_or_of_another_lane_are_refused_on_a_deck():
                          (lane_lines(), "no influence lines were measured in lane '2'")):
         with pytest.raises(mf.IdentificationError, match=words):
             mf.identify(scenario.with_changes(influence_lines=lines), record,
-                        method="influence_line")
+                        method="influence_line", condition=False)
 
 
 @functools.cache
@@ -144,3 +144,28 @@ def test_lines_fitted_per_lane_match_the_grillage_statics_and_weigh_within_two_p
                     {**cases.THREE_AXLES, "lane": "1", "speed": 21.0}):
         result, weights = weigh(fit.influence_lines, vehicle)
         assert result.gross_weight == pytest.approx(weights.sum(), rel=0.02)
+
+
+def test_one_run_per_lane_gives_each_lane_its_own_lines():
+    """One crossing per lane of the reference (the truck at 18 m/s, lane 2 right to left): each
+    lane's lines come from its own run - lane 1's edge girder S1 reads more than lane 2's, S5
+    the other way round, as the grillage's statics say - and lie within 8% of the lane's
+    largest static ordinate (one run, less averaging than the slow test's two)."""
+    runs = []
+    nominal = cases.site(1.0, 1.0)
+    for lane in ("1", "2"):
+        vehicle = {**cases.TRUCK, "lane": lane, "speed": 18.0}
+        duration = cases.duration_of(vehicle, 0.3)
+        time, strains, weights = cases.reference_record(vehicle, duration)
+        scenario = mf.scenario_from_dict({**cases.run_data(vehicle, duration), **nominal})
+        runs.append((scenario, mf.measure(time, strains, scenario.sensors), tuple(weights)))
+    fit = measure_influence_lines(runs)
+    lines = fit.influence_lines
+    assert lines.lanes == ("1", "2") and set(fit.summary()["lanes"]) == {"1", "2"}
+    assert lines.of_lane("2").positions[0] < 0 <= lines.of_lane("1").positions[0]
+    for lane in LANES:
+        x, static = static_lines(lane["centre"])
+        measured = lines.of_lane(lane["name"]).at(x)
+        assert np.abs(measured - static).max() < 0.08 * np.abs(static).max()
+    first, second = (np.abs(lines.of_lane(n).at(np.array([L / 2]))[0]) for n in ("1", "2"))
+    assert first[0] > 3 * second[0] and second[-1] > 3 * first[-1]
