@@ -444,11 +444,11 @@ def scale_deck(deck: dict, factors: dict) -> None:
             deck[key] = float(deck[key]) * factors[key]
 
 
-def deck_parameters(site: dict) -> list[str]:
-    """The deck's structural parameters beyond ``flexural_rigidity``: the slab's rigidities
-    (the transverse distribution), then every girder's EI."""
-    deck = site["bridge"]["deck"]
-    return [*SLAB, *(girder_name(i) for i in range(len(deck["girders"])))]
+def deck_parameters(girders: int) -> list[str]:
+    """The structural parameters of a deck of ``girders`` girders beyond
+    ``flexural_rigidity``: the slab's rigidities (the transverse distribution), then every
+    girder's EI."""
+    return [*SLAB, *(girder_name(i) for i in range(girders))]
 
 
 def run_lines(runs) -> list[float]:
@@ -470,17 +470,11 @@ def held_deck_parameters(runs) -> dict:
     so the slab's rigidities and the girders' separate EIs are held at their nominal values."""
     if not runs or len(run_lines(runs)) > 1:
         return {}
-    site = {"bridge": {"deck": {"girders": [None] * len(_girders_of(runs[0]))}}}
+    deck = getattr(runs[0].scenario.bridge, "deck", None)
     reason = ("held at the nominal value: every run drives one transverse line, whose share "
               "of the load among the girders the gauge factors absorb (runs in two lanes or "
               "more determine the transverse distribution)")
-    return dict.fromkeys(deck_parameters(site), reason)
-
-
-def _girders_of(run: Run) -> tuple:
-    bridge = run.scenario.bridge
-    inner = getattr(bridge, "deck", None)
-    return tuple(inner.girders) if inner is not None else ()
+    return dict.fromkeys(deck_parameters(0 if deck is None else len(deck.girders)), reason)
 
 
 def refuse_held(explicit, held: dict) -> None:
@@ -956,7 +950,9 @@ def _candidates(site, sensors, static, tails, runs=()) -> list[str]:
     names = [GAUGE + sensors.names[i] for i in static]
     names.append(GLOBAL)
     if site["bridge"].get("deck") is not None:
-        return names + [n for n in deck_parameters(site) if n not in held_deck_parameters(runs)]
+        held = held_deck_parameters(runs)
+        girders = len(site["bridge"]["deck"]["girders"])
+        return names + [n for n in deck_parameters(girders) if n not in held]
     names += [_segment_name(i) for i, s in enumerate(site["bridge"].get("segments") or ())
               if s.get("flexural_rigidity") is not None]
     return names
