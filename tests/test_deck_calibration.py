@@ -139,10 +139,12 @@ def test_cli_calibrates_a_deck_and_identify_weighs_with_the_fitted_site(tmp_path
                      f'record = "lane{lane}.csv"\naxle_weights = {[float(w) for w in weights]}\n')
     (tmp_path / "calibration.toml").write_text("\n".join(lines))
     out, lines = tmp_path / "calibrated.toml", tmp_path / "il.csv"
+    report = tmp_path / "report.html"
     code, text, err = run(["calibrate", tmp_path / "calibration.toml", "-o", out,
-                           "--influence-lines", lines], capsys)
+                           "--influence-lines", lines, "--report", report], capsys)
     assert code == 0, err
     assert lines.read_text().startswith("lane,position,S1,")
+    assert "lane 2 S5" in report.read_text()  # the lines' misfit per (lane, gauge)
     assert "slab_flexural_rigidity" in text
     written = tomllib.loads(out.read_text())
     factor = written["bridge"]["deck"]["girder_flexural_rigidity"] / \
@@ -158,6 +160,9 @@ def test_cli_calibrates_a_deck_and_identify_weighs_with_the_fitted_site(tmp_path
         assert sum(json.loads(forces.read_text())["axle_weights"]) == pytest.approx(
             float(np.sum(weights)), rel=0.015)
     code, text, err = run(["influence-lines", tmp_path / "calibration.toml", "-o",
-                           tmp_path / "il2.csv"], capsys)
+                           tmp_path / "il2.csv", "--plot", tmp_path / "il.png", "--json",
+                           tmp_path / "il.json"], capsys)
     assert code == 0, err
     assert "lane 1: influence lines of 5 gauges" in text and "lane 2: " in text
+    assert set(json.loads((tmp_path / "il.json").read_text())["lanes"]) == {"1", "2"}
+    assert (tmp_path / "il.png").stat().st_size > 0
