@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import movingforce as mf
-from deck_cases import EI, EI_S, GIRDERS, deck_scenario
+from deck_cases import EI, EI_S, GIRDERS, L, deck_scenario
 from movingforce.cli import main
 from movingforce.field.calibration import toml_text
 from movingforce.studies.deck_planning import plan_deck
@@ -82,3 +82,17 @@ def test_cli_plan_on_a_deck_prints_the_lanes_and_writes_json(tmp_path, capsys):
     plan = json.loads((tmp_path / "plan.json").read_text())
     assert plan["lanes"] == ["1", "2"] and len(plan["sensitivity"][0]) == len(GIRDERS)
     assert plan["sensitivity"][0][0] * EI > 0
+
+
+def test_plan_across_a_deck_refuses_gauges_without_a_static_response(tmp_path, capsys):
+    data = scenario([CENTRE - 2.5, CENTRE + 2.5])
+    data["sensors"] = {"quantity": "acceleration", "positions": [L / 2] * 2,
+                       "transverse_positions": [GIRDERS[0], GIRDERS[-1]]}
+    path = tmp_path / "deck.toml"
+    path.write_text(toml_text(data))
+    with pytest.raises(SystemExit) as exit_info:
+        main(["plan", str(path)])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("movingforce: error: plan across the deck: every gauge must measure")
+    assert len(err.strip().splitlines()) == 1
