@@ -75,6 +75,7 @@ written in (:func:`resolve_paths`, applied by
 
 from __future__ import annotations
 
+import functools
 import re
 import warnings
 from dataclasses import dataclass, field, replace
@@ -97,7 +98,7 @@ from .model.finite_elements import (
     make_bridge,
 )
 from .model.finite_elements import RIGID as RIGID_SUPPORT
-from .model.influence_lines import InfluenceLines
+from .model.influence_lines import InfluenceLines, LaneInfluenceLines
 from .model.measure import MAX_GAP_INTERVALS
 from .model.road import PROFILES, Road
 from .model.traffic import TRAFFIC_KINDS, Traffic
@@ -352,8 +353,9 @@ class Scenario:
     #: series alone (the paper's VBRIAN and LOADID).
     static_correction: bool = True
     #: Measured influence lines of the gauges (``[influence_lines] file = "il.csv"``), for
-    #: the ``influence_line`` method; None when the site has none.
-    influence_lines: InfluenceLines | None = None
+    #: the ``influence_line`` method (LaneInfluenceLines: measured per lane of a deck);
+    #: None when the site has none.
+    influence_lines: InfluenceLines | LaneInfluenceLines | None = None
     #: The site's traffic (road or rail) and the weights plausible for it.
     traffic: Traffic = field(default_factory=Traffic)
     #: Axles found in the bridge's own gauges (``[axle_detection]``), or None.
@@ -771,6 +773,21 @@ def _bridge(values: dict, modes_given: bool = True) -> Beam | FiniteElementBeam 
     return _built("bridge", "bridge", make_bridge, **keys)
 
 
+def _cached_deck(**keys) -> Deck:
+    """One Deck per set of keys: its eigenproblem and flexibility are solved once however many
+    scenarios (a calibration's runs and trial rigidities) share the deck."""
+    try:
+        hash(tuple(keys.items()))
+    except TypeError:  # a value the schema left as a list: no sharing
+        return Deck(**keys)
+    return _shared_deck(**keys)
+
+
+@functools.lru_cache(maxsize=16)
+def _shared_deck(**keys) -> Deck:
+    return Deck(**keys)
+
+
 def _deck(values: dict, modes_given: bool) -> Deck:
     """The grillage deck of ``[bridge]`` with ``[bridge.deck]``."""
     for key in ("flexural_rigidity", "supports", "segments"):
@@ -790,7 +807,7 @@ def _deck(values: dict, modes_given: bool) -> Deck:
     damping = {"damping_ratio": ratio[0] if ratio is not None and len(ratio) == 1 else ratio,
                "damping_coefficient": values["damping_coefficient"],
                "rayleigh_damping": values["rayleigh_damping"]}
-    return _built("bridge", "bridge", Deck, spans=spans, girders=deck["girders"],
+    return _built("bridge", "bridge", _cached_deck, spans=spans, girders=deck["girders"],
                   slab_flexural_rigidity=deck["slab_flexural_rigidity"],
                   slab_torsional_rigidity=deck["slab_torsional_rigidity"],
                   mass_per_length=values["mass_per_length"],
@@ -1025,8 +1042,9 @@ def _axle_detection(values: dict | None, sensor_names) -> AxleDetection | None:
     return AxleDetection(names, values["min_speed"], values["max_speed"])
 
 
-def _influence_lines(values: dict | None, sensors: Sensors) -> InfluenceLines | None:
-    """The influence lines of ``[influence_lines]`` (their file read), or None."""
+def _influence_lines(values: dict | None, sensors: Sensors):
+    """The influence lines of ``[influence_lines]`` (their file read: InfluenceLines, or
+    LaneInfluenceLines for a file with a ``lane`` column), or None."""
     if values is None:
         return None
     try:
