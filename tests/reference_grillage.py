@@ -271,7 +271,9 @@ def simulate_grillage(grillage, vehicles, gauges, duration, sampling_rate, subst
         wheel_lines (y_left, y_right) m, and either weights (N per axle, moving forces) or a
         rigid body on axle springs: mass (kg), pitch_inertia (kg m^2), stiffness, damping (per
         axle, N/m and N s/m), centre_of_mass (m behind the first axle), weights computed from
-        static equilibrium (gravity 9.80665 m/s^2) on the springs.
+        static equilibrium (gravity 9.80665 m/s^2) on the springs; optionally
+        left_shares (per axle, the share of its force on wheel_lines[0], default 0.5; the
+        axle's spring sees the deflection under its wheels weighted alike).
     gauges : list of (x, girder index, neutral_axis_distance or None): strain (with a
         distance) or bending moment (without), of that girder at x.
 
@@ -331,13 +333,16 @@ def simulate_grillage(grillage, vehicles, gauges, duration, sampling_rate, subst
                               v["direction"], grillage.length)
         T, k = x.shape
         d, w = grillage.loads(np.repeat(x.ravel(), 2), np.tile(v["wheel_lines"], T * k))
-        d, w = d.reshape(T, k, 24), 0.5 * w.reshape(T, k, 24)
+        left = np.broadcast_to(np.asarray(v.get("left_shares", 0.5), float), (k,))
+        shares = np.stack([left, 1.0 - left], axis=1)  # (k, 2): each wheel's share
+        d = d.reshape(T, k, 24)
+        w = (w.reshape(T, k, 2, 12) * shares[None, :, :, None]).reshape(T, k, 24)
         reduced = index[d]
         tables.append((x, np.maximum(reduced, 0), np.where(reduced >= 0, w, 0.0)))
 
     def contacts(step):
-        """Per axle: (vehicle, axle, position, deck DOFs (reduced), weights): the mean of the
-        two wheels' load vectors."""
+        """Per axle: (vehicle, axle, position, deck DOFs (reduced), weights): the two wheels'
+        load vectors weighted by their shares."""
         return [(vi, a, x[step, a], d[step, a], w[step, a])
                 for vi, (x, d, w) in enumerate(tables) for a in range(x.shape[1])]
 
@@ -361,7 +366,11 @@ def simulate_grillage(grillage, vehicles, gauges, duration, sampling_rate, subst
                     body_rate - w @ vel[d])
             P.append(force if 0 <= xa <= grillage.length else np.nan)
             if 0 <= xa <= grillage.length:
-                loads += [(xa, y, 0.5 * force) for y in v["wheel_lines"]]
+                share = float(np.broadcast_to(np.asarray(v.get("left_shares", 0.5), float),
+                                              (len(v["offsets"]),))[a])
+                loads += [(xa, y, part * force)
+                          for y, part in zip(v["wheel_lines"], (share, 1.0 - share),
+                                             strict=True)]
         values = []
         for x, g, distance in gauges:
             m = grillage.moment(full[:D], x, g, loads)

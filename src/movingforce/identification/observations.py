@@ -15,6 +15,12 @@ from ..model.bridge import DERIVATIVE_ORDER
 #: Running window (samples) of the noise-variance estimate.
 NOISE_WINDOW = 101
 
+#: Gauges within this distance (m) along the span read one cross-section of a deck.
+SECTION_TOLERANCE = 1e-3
+
+#: Quantities whose gauges on a deck's girders add up to the section's total bending moment.
+SECTION_QUANTITIES = ("strain", "bending_moment")
+
 
 def noise_variances(values: np.ndarray, window: int = NOISE_WINDOW) -> np.ndarray:
     """Per-sample noise variance of every channel, from squared fourth differences.
@@ -60,6 +66,82 @@ def observation_rows(beam, quantities, positions, neutral_axis_distance=None):
     return observation, acceleration
 
 
+def section_totals(beam, quantities, positions, neutral_axis_distance=None):
+    """(c, l) combination of a deck's channels that the modal methods read, and the quantity
+    of each combined channel; None on a beam (or a deck with no section read by two girders).
+
+    The girders' bending moments at a cross-section add up to the statics of the whole deck
+    there, whatever the slab's rigidities and the girders' relative stiffness, which decide
+    only how the total is shared across the girders - what a model knows least well. Forces
+    free to vary from sample to sample can bend that share (several axles, or two wheel
+    lines, each load a slightly different transverse distribution), so a model a little off
+    across the deck is explained by forces that swing wildly. The strain (or moment) gauges
+    of one section are therefore read through their total moment alone: each gauged girder's
+    moment (EI_g / d_c times a strain) weighted by the girders it stands for (itself and its
+    share of the ungauged girders, linearly interpolated between gauged neighbours, the
+    nearest one beyond the outermost), a weighted mean with weights summing to 1 (so a strain
+    stays a strain). Every other channel is read as it is. The share across the girders is
+    read by the static fits (lane, transverse offset, wheel loads: identification/lanes.py).
+    """
+    across = getattr(beam, "transverse_positions", None)
+    deck = getattr(beam, "deck", None)
+    quantities = tuple(quantities)
+    positions = np.asarray(positions, dtype=float)
+    if deck is None or not across or len(across) != positions.size:
+        return None
+    girders = np.asarray(deck.girders, dtype=float)
+    rigidities = np.asarray(deck.girder_flexural_rigidity, dtype=float)
+    distances = (np.ones(positions.size) if neutral_axis_distance is None
+                 else np.broadcast_to(np.asarray(neutral_axis_distance, dtype=float),
+                                      positions.shape))
+    line = np.abs(np.asarray(across, dtype=float)[:, None] - girders[None, :]).argmin(axis=1)
+    on_line = np.isclose(np.asarray(across, dtype=float), girders[line], atol=1e-6, rtol=0)
+    rows, kinds, done = [], [], np.zeros(positions.size, bool)
+    for c in range(positions.size):
+        if done[c]:
+            continue
+        members = [c]
+        if quantities[c] in SECTION_QUANTITIES and on_line[c]:
+            members = [j for j in range(c, positions.size)
+                       if not done[j] and quantities[j] == quantities[c] and on_line[j]
+                       and abs(positions[j] - positions[c]) <= SECTION_TOLERANCE]
+        done[members] = True
+        row = np.zeros(positions.size)
+        gauged = np.unique(line[members])
+        if gauged.size < 2:
+            row[members] = 1.0 / len(members)
+        else:
+            stands_for = _girder_shares(girders, gauged)
+            for j in members:
+                per_line = np.count_nonzero(line[members] == line[j])  # repeated gauges share
+                moment = (rigidities[line[j]] / distances[j] if quantities[j] == "strain"
+                          else 1.0)
+                row[j] = stands_for[line[j]] * moment / per_line
+            row /= row.sum()
+        rows.append(row)
+        kinds.append(quantities[c])
+    if len(rows) == positions.size:
+        return None
+    return np.array(rows), tuple(kinds)
+
+
+def _girder_shares(girders: np.ndarray, gauged: np.ndarray) -> dict:
+    """{gauged girder: how many girders its moment stands for}: every girder line split
+    between the gauged lines either side of it by linear interpolation (the nearest beyond
+    the outermost)."""
+    shares = dict.fromkeys(gauged.tolist(), 0.0)
+    y = girders[gauged]
+    for position in girders:
+        right = int(np.searchsorted(y, position))
+        if right == 0 or right == y.size:
+            shares[int(gauged[min(right, y.size - 1)])] += 1.0
+            continue
+        t = (position - y[right - 1]) / (y[right] - y[right - 1])
+        shares[int(gauged[right - 1])] += 1.0 - t
+        shares[int(gauged[right])] += t
+    return shares
+
+
 def lower_triangular_inverse(factor: np.ndarray) -> np.ndarray:
     """The inverses of a stack of lower-triangular matrices (..., n, n), by forward
     substitution row by row over the whole stack: n small batched products instead of a
@@ -92,6 +174,9 @@ def modal_observations(beam, quantities, positions, responses, variances, influe
     as ``pinv @ direct``. ``neutral_axis_distance`` (m, per sensor) is needed by strain
     gauges only; they are grouped with moments and deflections (all built from V).
 
+    On a deck the strain and moment gauges of one section are read through their total
+    moment (:func:`section_totals`), so c may be fewer than the sensors.
+
     Returns values (T, c), rows on (V, V') (T, c, 2n), rows on the axle forces P (T, c, k),
     and the log-Jacobian of the whitening (the log-likelihood of the projected responses is
     that of the returned values plus it, so likelihoods under different variances compare).
@@ -101,6 +186,14 @@ def modal_observations(beam, quantities, positions, responses, variances, influe
     quantities = tuple(quantities)
     rows, accel = observation_rows(beam, quantities, positions, neutral_axis_distance)
     matrices = beam.sensor_matrices(quantities, positions, neutral_axis_distance)
+    totals = section_totals(beam, quantities, positions, neutral_axis_distance)
+    if totals is not None:  # a deck: each section's girders through their total moment
+        combination, quantities = totals
+        responses = responses @ combination.T
+        variances = variances @ (combination**2).T  # the channels' errors independent
+        direct = np.einsum("cl,tlk->tck", combination, direct)
+        rows, accel = combination @ rows, combination @ accel
+        matrices = np.einsum("cl,oln->ocn", combination, matrices)
     values, state_rows, force_rows = [], [], []
     log_jacobian = 0.0
     orders = [DERIVATIVE_ORDER[q] for q in quantities]
