@@ -16,17 +16,18 @@ NEUTRAL_AXIS = 0.75
 
 
 def deck_scenario(vehicles, *, gauges=GIRDERS, rate=200.0, modes=8, elements=None,
-                  rigidity_scale=1.0, duration=None, noise=0.0, seed=0):
-    """A scenario dictionary: strain gauges at mid-span on the girders ``gauges`` (m across)."""
+                  rigidity_scale=1.0, duration=None, noise=0.0, seed=0, span=L):
+    """A scenario dictionary: strain gauges at mid-span on the girders ``gauges`` (m across)
+    of a ``span`` (m) long deck."""
     data = {
-        "bridge": {"span": L, "mass_per_length": MU, "modes": modes,
+        "bridge": {"span": span, "mass_per_length": MU, "modes": modes,
                    "rayleigh_damping": list(RAYLEIGH),
                    "deck": {"girders": list(GIRDERS),
                             "girder_flexural_rigidity": EI * rigidity_scale,
                             "girder_torsional_rigidity": GJ, "slab_flexural_rigidity": EI_S,
                             "slab_torsional_rigidity": GJ_S}},
         "lanes": [dict(lane) for lane in LANES],
-        "sensors": {"quantity": "strain", "positions": [L / 2] * len(gauges),
+        "sensors": {"quantity": "strain", "positions": [span / 2] * len(gauges),
                     "transverse_positions": list(gauges),
                     "neutral_axis_distance": NEUTRAL_AXIS},
         "record": {"sampling_rate": rate, "noise_percent": noise, "seed": seed},

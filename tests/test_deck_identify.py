@@ -66,6 +66,8 @@ def test_a_truck_in_its_lane_is_weighed_from_some_girders(method, gauges):
     girder or on the two edge girders and the middle one only (where one equivalent beam could
     not weigh it: the gauges see the lane, not the deck's total moment)."""
     result, weights = weigh(False, method, gauges)
+    if method == "smoother":  # the model holds across the deck: every girder is read
+        assert result.details["deck_reading"] == "girders"
     assert result.gross_weight == pytest.approx(weights.sum(), rel=0.01)
     np.testing.assert_allclose(result.axle_weights, weights, rtol=0.02)
     (vehicle,) = result.summary()["vehicles"]
@@ -151,3 +153,127 @@ def test_find_lane_needs_a_deck_with_lanes():
     beam = mf.scenario_from_dict(data)
     with pytest.raises(mf.ScenarioError, match="needs a deck with \\[\\[lanes\\]\\]"):
         find_lane(beam, None)
+
+
+def test_a_sections_girders_are_read_through_the_statics_of_the_whole_deck():
+    """The combination the modal methods read a section's girder gauges by: on all five
+    girders the mean strain, whose static response to a unit load anywhere across the deck is
+    the simply supported beam's moment over the five girders (statics: the girders' moments
+    add up to it whatever the slab); on the edge girders and the middle one the ungauged
+    girders are interpolated linearly (weights 1.5, 2, 1.5 of 5)."""
+    from movingforce.identification.observations import section_totals
+
+    for gauges, expected in ((GIRDERS, [0.2] * 5), (EDGES_AND_MIDDLE, [0.3, 0.4, 0.3])):
+        scenario = mf.scenario_from_dict(deck_scenario((TRUCK,), gauges=gauges, rate=RATE,
+                                                       duration=DURATION))
+        sensors = scenario.sensors
+        combination, kinds = section_totals(scenario.bridge, sensors.quantities,
+                                            sensors.positions, sensors.neutral_axis_distances)
+        np.testing.assert_allclose(combination, [expected], atol=1e-12)
+        assert kinds == ("strain",)
+    scenario = mf.scenario_from_dict(deck_scenario((TRUCK,), rate=RATE, duration=DURATION))
+    deck, sensors = scenario.bridge.deck, scenario.sensors
+    combination, _ = section_totals(scenario.bridge, sensors.quantities, sensors.positions,
+                                    sensors.neutral_axis_distances)
+    a = np.array([3.0, 8.0, 12.5, 20.0])[:, None]
+    y = np.array([0.0, 2.1, 5.5, 9.0, 11.0])[None, :]
+    strains = deck.static_responses(sensors.quantities, sensors.positions, GIRDERS, a, y,
+                                    sensors.neutral_axis_distances) @ combination[0]
+    beam = np.minimum(a, L - a) / 2 * NEUTRAL_AXIS / EI / len(GIRDERS)
+    np.testing.assert_allclose(strains, np.broadcast_to(beam, strains.shape), rtol=2e-3)
+    beam = mf.Beam(L, 5 * EI, MU, modes=4)
+    assert section_totals(beam, ("strain",) * 2, (L / 2, L / 2), (0.7, 0.7)) is None
+
+
+def test_the_smoother_weighs_on_a_deck_whose_model_is_off():
+    """6 modes instead of 8, 3% modal damping instead of the Rayleigh pair, the slab 10% soft:
+    the section's total moment (statics) rejects the force dynamics the girders' reading
+    fits, so the smoother reads the section through its total and weighs the truck within 2%
+    gross and 3% per axle (the girders' reading explains the transverse mismatch by forces
+    that swing: +3.2% gross)."""
+    time, strains, weights = grillage_record(False)
+    data = deck_scenario((TRUCK,), rate=RATE, duration=DURATION, modes=6)
+    data["bridge"].pop("rayleigh_damping")
+    data["bridge"]["damping_ratio"] = 0.03
+    for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
+        data["bridge"]["deck"][key] *= 0.9
+    off = mf.scenario_from_dict(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        result = mf.identify(off, mf.measure(time, strains, off.sensors), method="smoother",
+                             check_kinematics=False)
+    assert result.details["deck_reading"] == "section_totals"
+    assert result.gross_weight == pytest.approx(weights.sum(), rel=0.02)
+    np.testing.assert_allclose(result.axle_weights, weights, rtol=0.03)
+
+
+@functools.cache
+def split_record():
+    """(time, strains, static weights) of a two-axle load pair with 55% and 40% of its axles'
+    forces on the left wheels (lane 1)."""
+    grillage = reference.Grillage(L, GIRDERS, EI, GJ, EI_S, GJ_S, MU, 32, RAYLEIGH)
+    gauges = [(L / 2, g, NEUTRAL_AXIS) for g in range(len(GIRDERS))]
+    vehicle = {**reference_vehicle(SPLIT), "left_shares": [0.55, 0.40]}
+    time, strains, _, weights = reference.simulate_grillage(grillage, [vehicle], gauges,
+                                                            DURATION, RATE, substeps=4)
+    return time, strains, weights
+
+
+SPLIT = {"lane": "1", "speed": 20.0, "entry_time": 0.1, "axle_offsets": [0.0, 5.0],
+         "model": "forces", "axle_weights": [60000.0, 110000.0]}
+
+
+@pytest.mark.parametrize("gauges", [GIRDERS, EDGES_AND_MIDDLE, (GIRDERS[2],)],
+                         ids=["5 girders", "3 girders", "1 girder"])
+def test_wheel_loads_come_from_the_gauges_across_the_deck(gauges):
+    """Axles loading their left wheels with 55% and 40% (1% noise): identify's vehicle
+    summary splits every axle within 1.5 points of its share, left + right its weight, and
+    calls the split determined; from one girder it cannot be told: half each, undetermined."""
+    time, strains, weights = split_record()
+    scenario = mf.scenario_from_dict(deck_scenario((SPLIT,), gauges=gauges, rate=RATE,
+                                                   duration=DURATION))
+    columns = [GIRDERS.index(y) for y in gauges]
+    record = mf.measure(time, strains[:, columns], scenario.sensors, noise_percent=1.0, seed=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        result = mf.identify(scenario, record, method="static")
+    (vehicle,) = result.summary()["vehicles"]
+    wheels = vehicle["wheel_loads"]
+    for wheel, weight in zip(wheels, result.axle_weights, strict=True):
+        assert wheel["left"] + wheel["right"] == pytest.approx(weight, rel=1e-12)
+    if len(gauges) == 1:
+        assert not any(w["determined"] for w in wheels)
+        assert all(w["left_share"] == 0.5 and w["left_share_std"] == np.inf for w in wheels)
+        return
+    np.testing.assert_allclose([w["left_share"] for w in wheels], [0.55, 0.40], atol=0.015)
+    assert all(w["determined"] and w["left_share_std"] < 0.01 for w in wheels)
+
+
+def test_a_truck_off_its_lane_centre_on_a_16_m_deck_is_found_and_weighed():
+    """A 16 m deck, the truck 0.5 m off the centre of lane 1, gauges on the edge girders and
+    the middle one, the model off (6 modes, 3% damping, the slab 10% soft): the default
+    method with find_lanes puts it in lane 1 within 0.1 m of its offset (the issue's target:
+    0.25 m) and weighs it within 2%. The offset's spread is statistical (a few mm at 1% noise):
+    the slab's error moves the offset more (about 2 cm) and is not in it."""
+    span, duration = 16.0, 1.5
+    grillage = reference.Grillage(span, GIRDERS, EI, GJ, EI_S, GJ_S, MU, 32, RAYLEIGH)
+    gauges = [(span / 2, g, NEUTRAL_AXIS) for g in (0, 2, 4)]
+    time, strains, _, weights = reference.simulate_grillage(
+        grillage, [reference_vehicle({**TRUCK, "transverse_offset": 0.5})], gauges, duration,
+        RATE, substeps=4)
+    data = deck_scenario((TRUCK,), gauges=EDGES_AND_MIDDLE, rate=RATE, duration=duration,
+                         modes=6, span=span)
+    data["bridge"].pop("rayleigh_damping")
+    data["bridge"]["damping_ratio"] = 0.03
+    for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
+        data["bridge"]["deck"][key] *= 0.9
+    scenario = mf.scenario_from_dict(data)
+    record = mf.measure(time, strains, scenario.sensors, noise_percent=1.0, seed=4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        result = mf.identify(scenario, record, find_lanes=True, check_kinematics=False)
+    (vehicle,) = result.summary()["vehicles"]
+    assert vehicle["lane"] == "1"
+    assert vehicle["transverse_offset"] == pytest.approx(0.5, abs=0.1)
+    assert 0 < vehicle["transverse_offset_std"] < 0.05
+    assert result.gross_weight == pytest.approx(weights.sum(), rel=0.02)

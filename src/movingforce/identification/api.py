@@ -20,7 +20,7 @@ from .frame import Identification, identify_record, wants_windows
 from .kinematic_search import find_kinematics
 from .kinematics import kinematic_findings
 from .kinematics import refine_kinematics as refine
-from .lanes import find_lane
+from .lanes import find_lane, wheel_loads
 from .registry import DEFAULT_METHOD, get_method
 from .sensor_checks import keep_gauges, screen_gauges
 from .signal_conditioning import condition_record, conditioning_warnings
@@ -163,21 +163,34 @@ def identify(
         for item in findings:
             warnings.warn(item["message"], MovingForceWarning, stacklevel=2)
     if len(scenario.vehicles) > 1 or any(v.lane is not None for v in scenario.vehicles):
-        result.details["vehicles"] = vehicle_weights(scenario, result.axle_weights, fits)
+        wheels = None
+        if all(v.wheel_lines is not None for v in scenario.vehicles):
+            kept, kept_record = scenario, record
+            if result.details.get("dropped_gauges"):  # split with the gauges the frame kept
+                names = list(scenario.sensors.names)
+                kept, kept_record = keep_gauges(scenario, record,
+                                                [names.index(n) for n in result.sensor_names])
+            wheels = wheel_loads(kept, kept_record, result.axle_weights)
+        result.details["vehicles"] = vehicle_weights(scenario, result.axle_weights, fits,
+                                                     wheels)
     return result
 
 
-def vehicle_weights(scenario: Scenario, axle_weights, fits=None) -> list[dict]:
+def vehicle_weights(scenario: Scenario, axle_weights, fits=None, wheels=None) -> list[dict]:
     """One entry per vehicle of the scenario, in order: its number (from 1), lane (None off
     a deck), direction, axle weights and gross weight (N) from the identified ``axle_weights``
-    (all vehicles' axles in order), and what ``fits`` ({index: LaneFit}) found of its lane."""
+    (all vehicles' axles in order), what ``fits`` ({index: LaneFit}) found of its lane, and
+    its axles' ``wheel_loads`` from ``wheels`` (all axles in order, as
+    :func:`movingforce.identification.lanes.wheel_loads` gives them)."""
     out, first = [], 0
     for index, vehicle in enumerate(scenario.vehicles):
         weights = [float(w) for w in axle_weights[first:first + vehicle.layout.axles]]
-        first += vehicle.layout.axles
         entry = {"vehicle": index + 1, "lane": vehicle.lane,
                  "direction": vehicle.layout.direction, "axle_weights": weights,
                  "gross_weight": float(sum(weights))}
+        if wheels is not None:
+            entry["wheel_loads"] = list(wheels[first:first + vehicle.layout.axles])
+        first += vehicle.layout.axles
         if fits and index in fits:
             entry.update(fits[index].summary())
         out.append(entry)

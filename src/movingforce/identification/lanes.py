@@ -7,7 +7,12 @@ lane (those running the vehicle's direction) the vehicle's constant axle loads a
 its wheel lines moved across the lane, and the transverse offset that best explains the record
 (least squares over all gauges and samples) is kept; the lane with the smallest misfit is
 the vehicle's. The spread of the offset is read from the curvature of the misfit at its
-minimum (a Gauss-Newton standard error with the residual variance of the fit).
+minimum (a Gauss-Newton standard error with the residual variance of the fit, its samples
+counted by the residuals' correlation time).
+
+The same distribution splits each axle between its wheels (:func:`wheel_loads`): constant
+loads on every wheel line fitted to the record, each axle's left share applied to its
+identified weight.
 """
 
 from __future__ import annotations
@@ -20,12 +25,17 @@ from ..errors import IdentificationError, ScenarioError
 from ..model.deck import vehicle_path
 from ..model.measure import Record
 from ..model.operator import make_operator
+from .methods.smoother import correlation_time
 
 #: Largest transverse offset searched either side of a lane centre, m (about half a lane).
 OFFSET_SEARCH = 1.5
 
 #: Tolerance of the offset search, m.
 OFFSET_TOLERANCE = 0.05
+
+#: Largest standard error of an axle's left share (of its weight) for the split to count as
+#: determined by the gauges.
+SHARE_SPREAD = 0.05
 
 
 @dataclass(frozen=True)
@@ -62,16 +72,20 @@ def _placed(scenario, index: int, lane, offset: float):
     return scenario.with_changes(vehicles=vehicles, bridge=bridge)
 
 
-def _misfit(scenario, record: Record) -> tuple[float, int]:
+def _misfit(scenario, record: Record, residuals: bool = False):
     """Sum of squared misfits of the best constant axle loads (the static method's model:
-    least squares over every sample) over the record's energy, and the number of samples."""
+    least squares over every sample) over the record's energy, and the number of samples
+    (with ``residuals``, the residuals (T, l) as well)."""
     operator = make_operator(scenario, record)
     units = operator.unit_responses()  # (N, l, k)
     measured = np.asarray(record.values, dtype=float)
     design = units.reshape(-1, units.shape[2])
     loads, *_ = np.linalg.lstsq(design, measured.ravel(), rcond=None)
     residual = measured.ravel() - design @ loads
-    return float(residual @ residual / np.sum(measured**2)), measured.size
+    misfit = float(residual @ residual / np.sum(measured**2)), measured.size
+    if residuals:
+        return misfit + (residual.reshape(measured.shape), operator.on_span.any(axis=1))
+    return misfit
 
 
 def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
@@ -123,9 +137,74 @@ def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
     name = min(fits, key=lambda n: fits[n][0])
     misfit, offset, cost, low, high = fits[name]
     lane = next(lane for lane in candidates if lane.name == name)
-    return LaneFit(name, offset, _offset_std(cost, offset, misfit, low, high),
-                   {n: f[0] for n, f in fits.items()},
-                   _placed(scenario, vehicle, lane, offset))
+    placed = _placed(scenario, vehicle, lane, offset)
+    # what the model cannot explain is slow: its samples count by their correlation time
+    *_, residual, on_span = _misfit(placed, record, residuals=True)
+    inflation = np.sqrt(correlation_time(residual, on_span))
+    return LaneFit(name, offset, inflation * _offset_std(cost, offset, misfit, low, high),
+                   {n: f[0] for n, f in fits.items()}, placed)
+
+
+def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
+    """Left and right wheel loads of every axle of a deck scenario's vehicles (in order).
+
+    Constant loads on each wheel line of every axle (2 per axle, the static method's model
+    with the wheels apart) are fitted to the record by least squares over all gauges and
+    samples; an axle's left share L / (L + R) is applied to its identified weight
+    (``axle_weights``, N, all vehicles' axles in order), so left + right is that weight.
+    The share's standard error comes from the fit's covariance (the residual variance, its
+    samples counted by their correlation time). Returns one dict per axle: ``left``,
+    ``right`` (N), ``left_share``, ``left_share_std`` and ``determined`` (the standard
+    error below :data:`SHARE_SPREAD`); an axle the gauges cannot split (gauges on one girder
+    line, or the fit singular) gets half on each wheel, an infinite spread and
+    ``determined`` false.
+    """
+    weights = np.asarray(axle_weights, dtype=float)
+    lines = [spec.wheel_lines for spec in scenario.vehicles]
+    if any(line is None for line in lines):
+        raise ScenarioError("scenario: wheel loads need a deck ([bridge.deck]) and its lanes")
+    measured = np.asarray(record.values, dtype=float)
+    across = set(np.round(getattr(scenario.bridge, "transverse_positions", ()), 6).tolist())
+    columns = []
+    for side in (0, 1):  # every vehicle's wheels on one of its lines, the other line unloaded
+        vehicles = tuple(replace(spec, wheel_lines=(line[side], line[side]))
+                         for spec, line in zip(scenario.vehicles, lines, strict=True))
+        bridge = vehicle_path(scenario.bridge, vehicles[0]) if len(vehicles) == 1 \
+            else scenario.bridge
+        placed = scenario.with_changes(vehicles=vehicles, bridge=bridge)
+        columns.append(make_operator(placed, record).unit_responses())  # (N, l, k)
+    design = np.concatenate(columns, axis=2).reshape(-1, 2 * weights.size)
+    k = weights.size
+    undetermined = [{"left": 0.5 * w, "right": 0.5 * w, "left_share": 0.5,
+                     "left_share_std": float("inf"), "determined": False} for w in weights]
+    if len(across) < 2:
+        return undetermined
+    loads, *_ = np.linalg.lstsq(design, measured.ravel(), rcond=None)
+    residual = measured.ravel() - design @ loads
+    normal = design.T @ design
+    try:
+        covariance = np.linalg.inv(normal)
+    except np.linalg.LinAlgError:
+        return undetermined
+    on = (np.abs(columns[0]).sum(axis=(1, 2)) > 0)
+    tau = correlation_time(residual.reshape(measured.shape), on)
+    variance = float(residual @ residual) / max(residual.size - 2 * k, 1) * tau
+    out = []
+    for axle in range(k):
+        left, right = loads[axle], loads[k + axle]
+        total = left + right
+        if not abs(total) > 0 or not np.isfinite(covariance[axle, axle]):
+            out.append(undetermined[axle])
+            continue
+        share = float(left / total)
+        gradient = np.zeros(2 * k)
+        gradient[axle], gradient[k + axle] = right / total**2, -left / total**2
+        std = float(np.sqrt(max(gradient @ covariance @ gradient * variance, 0.0)))
+        out.append({"left": share * weights[axle], "right": (1 - share) * weights[axle],
+                    "left_share": share, "left_share_std": std,
+                    "determined": bool(std < SHARE_SPREAD)})
+    return [{key: (float(value) if key != "determined" else value)
+             for key, value in wheel.items()} for wheel in out]
 
 
 def _remembered(function):

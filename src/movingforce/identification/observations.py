@@ -67,21 +67,18 @@ def observation_rows(beam, quantities, positions, neutral_axis_distance=None):
 
 
 def section_totals(beam, quantities, positions, neutral_axis_distance=None):
-    """(c, l) combination of a deck's channels that the modal methods read, and the quantity
-    of each combined channel; None on a beam (or a deck with no section read by two girders).
+    """(c, l) combination of a deck's channels reading each cross-section through its total
+    moment, and the quantity of each combined channel; None on a beam (or a deck with no
+    section read by two girders).
 
     The girders' bending moments at a cross-section add up to the statics of the whole deck
     there, whatever the slab's rigidities and the girders' relative stiffness, which decide
-    only how the total is shared across the girders - what a model knows least well. Forces
-    free to vary from sample to sample can bend that share (several axles, or two wheel
-    lines, each load a slightly different transverse distribution), so a model a little off
-    across the deck is explained by forces that swing wildly. The strain (or moment) gauges
-    of one section are therefore read through their total moment alone: each gauged girder's
-    moment (EI_g / d_c times a strain) weighted by the girders it stands for (itself and its
-    share of the ungauged girders, linearly interpolated between gauged neighbours, the
-    nearest one beyond the outermost), a weighted mean with weights summing to 1 (so a strain
-    stays a strain). Every other channel is read as it is. The share across the girders is
-    read by the static fits (lane, transverse offset, wheel loads: identification/lanes.py).
+    only how the total is shared across the girders - what a deck model knows least well.
+    The strain (or moment) gauges of one section combine into their total moment: each
+    gauged girder's moment (EI_g / d_c times a strain) weighted by the girders it stands for
+    (itself and its share of the ungauged girders, linearly interpolated between gauged
+    neighbours, the nearest one beyond the outermost), as a weighted mean with weights
+    summing to 1 (so a strain stays a strain). Every other channel stays as it is.
     """
     across = getattr(beam, "transverse_positions", None)
     deck = getattr(beam, "deck", None)
@@ -158,7 +155,7 @@ def lower_triangular_inverse(factor: np.ndarray) -> np.ndarray:
 
 
 def modal_observations(beam, quantities, positions, responses, variances, influence,
-                       direct, neutral_axis_distance=None):
+                       direct, neutral_axis_distance=None, totals: bool = False):
     """Whitened observations of the state: modal coordinates where the sensors allow it.
 
     Sensors are grouped by the modal coordinate their quantity is built from (V, V' or V'').
@@ -174,8 +171,9 @@ def modal_observations(beam, quantities, positions, responses, variances, influe
     as ``pinv @ direct``. ``neutral_axis_distance`` (m, per sensor) is needed by strain
     gauges only; they are grouped with moments and deflections (all built from V).
 
-    On a deck the strain and moment gauges of one section are read through their total
-    moment (:func:`section_totals`), so c may be fewer than the sensors.
+    With ``totals`` the strain and moment gauges of each section of a deck are read through
+    their total moment (:func:`section_totals`; the channels' variances add), so c may be
+    fewer than the sensors.
 
     Returns values (T, c), rows on (V, V') (T, c, 2n), rows on the axle forces P (T, c, k),
     and the log-Jacobian of the whitening (the log-likelihood of the projected responses is
@@ -186,9 +184,10 @@ def modal_observations(beam, quantities, positions, responses, variances, influe
     quantities = tuple(quantities)
     rows, accel = observation_rows(beam, quantities, positions, neutral_axis_distance)
     matrices = beam.sensor_matrices(quantities, positions, neutral_axis_distance)
-    totals = section_totals(beam, quantities, positions, neutral_axis_distance)
-    if totals is not None:  # a deck: each section's girders through their total moment
-        combination, quantities = totals
+    combined = section_totals(beam, quantities, positions, neutral_axis_distance) \
+        if totals else None
+    if combined is not None:  # a deck: each section's girders through their total moment
+        combination, quantities = combined
         responses = responses @ combination.T
         variances = variances @ (combination**2).T  # the channels' errors independent
         direct = np.einsum("cl,tlk->tck", combination, direct)
