@@ -437,6 +437,11 @@ def cmd_identify(args) -> int:
             where += (f" ({vehicle['transverse_offset']:+.2f} +- "
                       f"{vehicle['transverse_offset_std']:.2f} m from its centre)")
         print(f"vehicle {vehicle['vehicle']}{where}: gross {vehicle['gross_weight'] / 1e3:.2f} kN")
+        wheels = vehicle.get("wheel_loads", ())
+        if any(w["determined"] for w in wheels):  # per axle; "?" where the gauges cannot split it
+            print("  left / right wheels (kN): " + ", ".join(
+                f"{w['left'] / 1e3:.1f} / {w['right'] / 1e3:.1f}" if w["determined"] else "?"
+                for w in wheels))
     if truth is not None:
         padded = np.full_like(result.forces, np.nan)
         n = min(len(truth), len(padded))

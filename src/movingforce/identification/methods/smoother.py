@@ -365,10 +365,11 @@ def _deck_reading(record: _RecordLikelihood, held: dict, force_noise, model_erro
     fitted on the totals as well, and where the totals reject the girders' force random
     walk - the totals' log-likelihood at their own levels above their best at the girders'
     force noise by more than likelihood_ratio.rejection_level(1) at
-    SECTION_TOTALS_FALSE_ALARM - the forces' dynamics
-    came from the distribution and not from the deck's statics: the record is read through
-    its sections' totals. Otherwise (and always on a beam, or with the force noise given)
-    the girders' reading stands: it tells lanes and vehicles apart.
+    SECTION_TOTALS_FALSE_ALARM - the forces' dynamics came from the distribution and not
+    from the deck's statics: the record is read through its sections' totals. Otherwise
+    (and always on a beam, or with the force noise given) the girders' reading stands: it
+    tells vehicles in different lanes apart while they share the span, which the totals
+    tell from their timing only.
     """
     sensors = record.sensors
     if force_noise is not None or section_totals(
@@ -385,7 +386,7 @@ def _deck_reading(record: _RecordLikelihood, held: dict, force_noise, model_erro
                               low, high)
     else:
         error = found[1]
-    gain = float(best - totals(levels[0], totals.observations(error)))
+    gain = max(float(best - totals(levels[0], totals.observations(error))), 0.0)
     if gain > rejection_level(1, SECTION_TOTALS_FALSE_ALARM):
         return totals, found, {"deck_reading": "section_totals", "section_totals_gain": gain}
     return record, levels, {"deck_reading": "girders", "section_totals_gain": gain}
