@@ -8,8 +8,7 @@ model a little off ("model off": 6 modes instead of 8, 3% modal damping instead 
 Rayleigh pair, slab rigidities 10% off), or girders 2% too stiff ("EI +2%"). Prints axle and
 gross weight errors per case, method and model, and for the cases driven off their lane
 centre the transverse offset ``identify(find_lanes=True)`` finds (m, with its standard
-error), and how the smoother read the deck's sections (girders or section totals, with the
-totals' log-likelihood gain that decides it):
+error):
 `.venv/bin/python benchmarks/bench_deck.py [words]` (only the cases whose names contain every
 word given).
 """
@@ -79,9 +78,8 @@ def scenario(vehicles, duration, gauges, model, span=L):
 
 
 def main():
-    print("| case | gauges | model | method | axle weights (%) | gross (%) | offset (m) | "
-          "reading (gain) |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| case | gauges | model | method | axle weights (%) | gross (%) | offset (m) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for name, (vehicles, span) in CASES.items():
         if not all(word in name for word in sys.argv[1:]):
             continue
@@ -112,13 +110,9 @@ def main():
                         (found,) = result.details["vehicles"]
                         offset = (f"{found['transverse_offset']:.3f} +- "
                                   f"{found['transverse_offset_std']:.3f}")
-                    reading = result.details.get("deck_reading", "")
-                    if reading:
-                        reading += f" ({result.details['section_totals_gain']:.1f})"
                     print(f"| {name} | {len(gauges)} | {model_name} | {method} | "
                           f"{', '.join(f'{e:+.1f}' for e in axles)} | "
-                          f"{', '.join(f'{e:+.2f}' for e in gross)} | {offset} | {reading} |",
-                          flush=True)
+                          f"{', '.join(f'{e:+.2f}' for e in gross)} | {offset} |", flush=True)
 
 
 if __name__ == "__main__":

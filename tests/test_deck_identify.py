@@ -66,8 +66,6 @@ def test_a_truck_in_its_lane_is_weighed_from_some_girders(method, gauges):
     girder or on the two edge girders and the middle one only (where one equivalent beam could
     not weigh it: the gauges see the lane, not the deck's total moment)."""
     result, weights = weigh(False, method, gauges)
-    if method == "smoother":  # the model holds across the deck: every girder is read
-        assert result.details["deck_reading"] == "girders"
     assert result.gross_weight == pytest.approx(weights.sum(), rel=0.01)
     np.testing.assert_allclose(result.axle_weights, weights, rtol=0.02)
     (vehicle,) = result.summary()["vehicles"]
@@ -187,10 +185,10 @@ def test_a_sections_girders_are_read_through_the_statics_of_the_whole_deck():
 
 def test_the_smoother_weighs_on_a_deck_whose_model_is_off():
     """6 modes instead of 8, 3% modal damping instead of the Rayleigh pair, the slab 10% soft:
-    the section's total moment (statics) rejects the force dynamics the girders' reading
-    fits, so the smoother reads the section through its total and weighs the truck within 2%
-    gross and 3% per axle (the girders' reading explains the transverse mismatch by forces
-    that swing: +3.2% gross)."""
+    the smoother reads the section through its total moment (statics) and its shares across
+    the girders, these with the slow error the constant-load fit leaves in them, and weighs
+    the truck within 2% gross and 3% per axle (read girder by girder, the transverse
+    mismatch was explained by forces that swing: +3.2% gross)."""
     time, strains, weights = grillage_record(False)
     data = deck_scenario((TRUCK,), rate=RATE, duration=DURATION, modes=6)
     data["bridge"].pop("rayleigh_damping")
@@ -202,7 +200,7 @@ def test_the_smoother_weighs_on_a_deck_whose_model_is_off():
         warnings.simplefilter("ignore", mf.MovingForceWarning)
         result = mf.identify(off, mf.measure(time, strains, off.sensors), method="smoother",
                              check_kinematics=False)
-    assert result.details["deck_reading"] == "section_totals"
+    assert result.details["share_correlation_time"] > 5  # the shares' error is slow
     assert result.gross_weight == pytest.approx(weights.sum(), rel=0.02)
     np.testing.assert_allclose(result.axle_weights, weights, rtol=0.03)
 

@@ -155,13 +155,13 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
     beam, sensors = scenario.bridge, scenario.sensors
     steps, channels, n = responses.shape[0], sensors.count, beam.modes
 
-    # a deck's sections read as the fit read them (the smoother's _deck_reading)
-    totals = fit.details.get("deck_reading") == "section_totals"
+    # a deck's sections read as the fit read them (the smoother's share_errors)
+    shares = fit.details.get("share_variances")
 
     def whitened(influence, direct):
         return modal_observations(beam, sensors.quantities, sensors.positions, responses,
                                   variances, influence, direct, sensors.neutral_axis_distances,
-                                  totals)
+                                  shares)
 
     # unit bases of the direct terms and of the modal input give the linear maps of both
     values, observation, on_direct, jacobian = whitened(

@@ -13,12 +13,12 @@ import numpy as np
 FALSE_ALARM = 1e-3
 
 
-def rejection_level(count: int, false_alarm: float = FALSE_ALARM) -> float:
-    """The chi-square (``count`` degrees of freedom) upper ``false_alarm`` quantile, in
+def rejection_level(count: int) -> float:
+    """The chi-square (``count`` degrees of freedom) upper ``FALSE_ALARM`` quantile, in
     log-likelihood (half the chi-square): the gain beyond which the record rejects ``count``
     parameters held at their given values."""
     from scipy.special import gammainccinv
-    return float(gammainccinv(count / 2.0, false_alarm))
+    return float(gammainccinv(count / 2.0, FALSE_ALARM))
 
 
 def quadratic_gain(loglik, centre, step: float, flat: float, low=None, high=None):

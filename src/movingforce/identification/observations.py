@@ -122,6 +122,27 @@ def section_totals(beam, quantities, positions, neutral_axis_distance=None):
     return np.array(rows), tuple(kinds)
 
 
+def section_shares(beam, quantities, positions, neutral_axis_distance=None):
+    """(r, l) orthonormal rows spanning what each deck section's gauges read beyond their
+    total (:func:`section_totals`): how the moment is shared across the girders, one row
+    fewer than the section's gauges, each orthogonal to its total's row; None where
+    section_totals is None."""
+    combined = section_totals(beam, quantities, positions, neutral_axis_distance)
+    if combined is None:
+        return None
+    rows = []
+    for total in combined[0]:
+        members = np.flatnonzero(total)
+        if members.size < 2:
+            continue
+        basis = np.linalg.qr(np.column_stack([total[members], np.eye(members.size)]))[0]
+        for column in basis[:, 1:members.size].T:
+            row = np.zeros(total.size)
+            row[members] = column
+            rows.append(row)
+    return np.array(rows)
+
+
 def _girder_shares(girders: np.ndarray, gauged: np.ndarray) -> dict:
     """{gauged girder: how many girders its moment stands for}: every girder line split
     between the gauged lines either side of it by linear interpolation (the nearest beyond
@@ -155,7 +176,7 @@ def lower_triangular_inverse(factor: np.ndarray) -> np.ndarray:
 
 
 def modal_observations(beam, quantities, positions, responses, variances, influence,
-                       direct, neutral_axis_distance=None, totals: bool = False):
+                       direct, neutral_axis_distance=None, shares=None):
     """Whitened observations of the state: modal coordinates where the sensors allow it.
 
     Sensors are grouped by the modal coordinate their quantity is built from (V, V' or V'').
@@ -171,9 +192,10 @@ def modal_observations(beam, quantities, positions, responses, variances, influe
     as ``pinv @ direct``. ``neutral_axis_distance`` (m, per sensor) is needed by strain
     gauges only; they are grouped with moments and deflections (all built from V).
 
-    With ``totals`` the strain and moment gauges of each section of a deck are read through
-    their total moment (:func:`section_totals`; the channels' variances add), so c may be
-    fewer than the sensors.
+    With ``shares`` (r,) variances, a deck's strain and moment gauges of each section are read
+    through their total moment (:func:`section_totals`) and how it is shared across the
+    girders (:func:`section_shares`), each combined channel's variance its gauges' and, for
+    the shares, ``shares`` too: what the model's transverse distribution is taken to miss.
 
     Returns values (T, c), rows on (V, V') (T, c, 2n), rows on the axle forces P (T, c, k),
     and the log-Jacobian of the whitening (the log-likelihood of the projected responses is
@@ -184,12 +206,16 @@ def modal_observations(beam, quantities, positions, responses, variances, influe
     quantities = tuple(quantities)
     rows, accel = observation_rows(beam, quantities, positions, neutral_axis_distance)
     matrices = beam.sensor_matrices(quantities, positions, neutral_axis_distance)
-    combined = section_totals(beam, quantities, positions, neutral_axis_distance) \
-        if totals else None
-    if combined is not None:  # a deck: each section's girders through their total moment
-        combination, quantities = combined
+    combined = None if shares is None else section_totals(beam, quantities, positions,
+                                                          neutral_axis_distance)
+    if combined is not None:  # a deck: each section through its total and its shares
+        across = section_shares(beam, quantities, positions, neutral_axis_distance)
+        combination = np.vstack([combined[0], across])
+        quantities = combined[1] + tuple(quantities[int(np.flatnonzero(row)[0])]
+                                         for row in across)
+        extra = np.concatenate([np.zeros(len(combined[1])), np.asarray(shares, dtype=float)])
         responses = responses @ combination.T
-        variances = variances @ (combination**2).T  # the channels' errors independent
+        variances = variances @ (combination**2).T + extra  # the gauges' errors independent
         direct = np.einsum("cl,tlk->tck", combination, direct)
         rows, accel = combination @ rows, combination @ accel
         matrices = np.einsum("cl,oln->ocn", combination, matrices)

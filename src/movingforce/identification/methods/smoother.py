@@ -24,7 +24,7 @@ from ...schema import Range
 from ..base import Method, Option, Problem, Solution
 from ..constant_loads import AT_REST, fit_constant_loads
 from ..likelihood_ratio import quadratic_gain, rejection_level
-from ..observations import modal_observations, noise_variances, section_totals
+from ..observations import modal_observations, noise_variances, section_shares
 from ..state_space import (
     WITHIN_GROUP_SHARES,
     filter_pass,
@@ -54,11 +54,6 @@ PROBE_STEP = 0.25
 NOISE_BRACKET = 1.5
 #: Tolerance (log10) of the force random walk's search that starts the joint one.
 START_TOLERANCE = 0.25
-#: False-alarm probability of the test that reads a deck's sections through their totals
-#: (_deck_reading): no deck model is exactly right, and the totals reject the girders' levels
-#: mildly on records the girders weigh well (log-likelihood gains up to about 10 measured),
-#: so only strong evidence (a gain above 12) switches the reading.
-SECTION_TOTALS_FALSE_ALARM = 1e-6
 
 MODEL_ERROR = Option(
     "model_error", None, "what the model cannot explain, as a fraction of each channel's RMS, "
@@ -109,6 +104,34 @@ def _channel_groups(quantities) -> np.ndarray:
     orders = [DERIVATIVE_ORDER[q] for q in quantities]
     ranks = {order: g for g, order in enumerate(sorted(set(orders)))}
     return np.array([ranks[o] for o in orders])
+
+
+def share_errors(problem: Problem, weights):
+    """(variances (r,) or None, correlation time in samples or None): what a deck model is
+    taken to miss in how each section's moment is shared across its gauged girders
+    (observations.section_shares), None off a deck.
+
+    A deck model a little off across the deck (the slab's rigidities, the girders' relative
+    stiffness) would otherwise be explained by forces that swing: the axles sit at
+    different distances from the gauges, so each has a slightly different transverse
+    distribution, and free forces can bend the share at every sample. The section's total
+    moment is the statics of the deck whatever the share, and keeps the gauges' own noise
+    and model error; the shares get the mean square of what the constant-load fit (the
+    prior's weights, N) leaves in them while a vehicle is on the span, times its correlation
+    time (correlation_time): the samples of a slow error count as that many fewer. Lanes
+    and vehicles far apart across the deck still stand out far above it.
+    """
+    scenario, operator = problem.scenario, problem.operator
+    sensors = scenario.sensors
+    rows = section_shares(scenario.bridge, sensors.quantities, sensors.positions,
+                          sensors.neutral_axis_distances)
+    if rows is None:
+        return None, None
+    constant = np.where(operator.on_span, np.asarray(weights, dtype=float), 0.0)
+    left = (problem.filtered_responses - operator(constant)) @ rows.T
+    on = operator.on_span.any(axis=1)
+    tau = correlation_time(left, on)
+    return tau * np.mean(left[on] ** 2, axis=0), tau
 
 
 def checked_levels(held) -> dict:
@@ -175,10 +198,8 @@ class SmootherMethod(Method):
         weights = fit_constant_loads(operator, problem.filtered_responses,
                                      scenario.sensors.quantities, at_rest).weights
         record = _RecordLikelihood(problem, weights, at_rest)
-        held = checked_levels(problem.held_levels)
-        log_noise, log_error, levels = _noise_levels(record, held, force_noise, model_error)
-        record, (log_noise, log_error, levels), reading = _deck_reading(
-            record, held, force_noise, model_error, (log_noise, log_error, levels))
+        log_noise, log_error, levels = _noise_levels(record, checked_levels(problem.held_levels),
+                                                     force_noise, model_error)
         observed = record.observations(log_error)
         n, k = record.modes, record.axles
         correlation, p0, share = record.correlation, record.p0, None
@@ -225,9 +246,11 @@ class SmootherMethod(Method):
                                  "model_error_fractions": fractions, "source": levels},
                 "model_error_std": dict(zip(scenario.sensors.names, map(float, error_level),
                                             strict=True)),
-                # on a deck: how its sections were read ("girders" or "section_totals",
-                # _deck_reading) and the totals' log-likelihood gain over the girders' levels
-                **reading,
+                **({} if record.shares is None else {
+                    # a deck: the error variance of each section's shares across the girders
+                    # (share_errors), for the kinematics check's reading of the record
+                    "share_variances": [float(v) for v in record.shares],
+                    "share_correlation_time": float(record.share_time)}),
             },
         )
 
@@ -239,9 +262,8 @@ class _RecordLikelihood:
     observations of the last few model-error levels are kept: a probe of the force noise
     reuses them."""
 
-    def __init__(self, problem: Problem, weights, at_rest, totals: bool = False):
+    def __init__(self, problem: Problem, weights, at_rest):
         scenario, operator = problem.scenario, problem.operator
-        self.problem, self.weights, self.at_rest, self.totals = problem, weights, at_rest, totals
         self.beam = beam = scenario.bridge
         self.sensors = scenario.sensors
         self.responses = problem.filtered_responses
@@ -260,6 +282,7 @@ class _RecordLikelihood:
             at_rest = not operator.on_span[0].any()
         self.x0, self.p0, self.correlation = prior(beam, weights, problem.groups, self.scale,
                                                    at_rest, WITHIN_GROUP_SHARES[0])
+        self.shares, self.share_time = share_errors(problem, weights)
         self._built: dict = {}
 
     @property
@@ -278,7 +301,7 @@ class _RecordLikelihood:
             self._built[key] = modal_observations(
                 self.beam, self.sensors.quantities, self.sensors.positions, self.responses,
                 variances, self.influence, self.direct, self.sensors.neutral_axis_distances,
-                self.totals)
+                self.shares)
         return self._built[key]
 
     def __call__(self, log_noise, observed, correlation=None) -> float:
@@ -351,45 +374,5 @@ def _noise_levels(record: _RecordLikelihood, held: dict, force_noise, model_erro
                                                 START_TOLERANCE)], start])
     point = fitted_levels(joint, start, low, high)
     return (float(point[0]) if free_noise else fixed_noise), point[-count:], levels
-
-
-def _deck_reading(record: _RecordLikelihood, held: dict, force_noise, model_error, levels):
-    """(record, levels, details) with the reading of a deck's sections the record supports.
-
-    Every gauge is read on its own girder first. A model a little off across the deck (the
-    slab's rigidities, the girders' relative stiffness) is explained there by forces that
-    swing from sample to sample: the axles sit at different distances from the gauges, so
-    each has a slightly different transverse distribution and free forces can bend the
-    share across the girders. The section's total moment (the girders' sum, statics,
-    observations.section_totals) does not depend on that share. So the noise levels are
-    fitted on the totals as well, and where the totals reject the girders' force random
-    walk - the totals' log-likelihood at their own levels above their best at the girders'
-    force noise by more than likelihood_ratio.rejection_level(1) at
-    SECTION_TOTALS_FALSE_ALARM - the forces' dynamics came from the distribution and not
-    from the deck's statics: the record is read through its sections' totals. Otherwise
-    (and always on a beam, or with the force noise given) the girders' reading stands: it
-    tells vehicles in different lanes apart while they share the span, which the totals
-    tell from their timing only.
-    """
-    sensors = record.sensors
-    if force_noise is not None or section_totals(
-            record.beam, sensors.quantities, sensors.positions,
-            sensors.neutral_axis_distances) is None:
-        return record, levels, {}
-    totals = _RecordLikelihood(record.problem, record.weights, record.at_rest, totals=True)
-    found = _noise_levels(totals, held, None, model_error)
-    best = totals(found[0], totals.observations(found[1]))
-    count = totals.groups_count
-    if model_error is None:
-        low, high = np.full(count, MODEL_ERROR_RANGE[0]), np.full(count, MODEL_ERROR_RANGE[1])
-        error = fitted_levels(lambda e: totals(levels[0], totals.observations(e)), found[1],
-                              low, high)
-    else:
-        error = found[1]
-    gain = max(float(best - totals(levels[0], totals.observations(error))), 0.0)
-    if gain > rejection_level(1, SECTION_TOTALS_FALSE_ALARM):
-        return totals, found, {"deck_reading": "section_totals", "section_totals_gain": gain}
-    return record, levels, {"deck_reading": "girders", "section_totals_gain": gain}
-
 
 METHOD = SmootherMethod()
