@@ -159,7 +159,7 @@ def test_a_sections_girders_are_read_through_the_statics_of_the_whole_deck():
     the simply supported beam's moment over the five girders (statics: the girders' moments
     add up to it whatever the slab); on the edge girders and the middle one the ungauged
     girders are interpolated linearly (weights 1.5, 2, 1.5 of 5)."""
-    from movingforce.identification.observations import section_totals
+    from movingforce.identification.observations import section_shares, section_totals
 
     for gauges, expected in ((GIRDERS, [0.2] * 5), (EDGES_AND_MIDDLE, [0.3, 0.4, 0.3])):
         scenario = mf.scenario_from_dict(deck_scenario((TRUCK,), gauges=gauges, rate=RATE,
@@ -179,6 +179,10 @@ def test_a_sections_girders_are_read_through_the_statics_of_the_whole_deck():
                                     sensors.neutral_axis_distances) @ combination[0]
     beam = np.minimum(a, L - a) / 2 * NEUTRAL_AXIS / EI / len(GIRDERS)
     np.testing.assert_allclose(strains, np.broadcast_to(beam, strains.shape), rtol=2e-3)
+    shares = section_shares(scenario.bridge, sensors.quantities, sensors.positions,
+                            sensors.neutral_axis_distances)
+    np.testing.assert_allclose(shares @ shares.T, np.eye(len(GIRDERS) - 1), atol=1e-12)
+    np.testing.assert_allclose(shares @ combination[0], 0.0, atol=1e-12)
     beam = mf.Beam(L, 5 * EI, MU, modes=4)
     assert section_totals(beam, ("strain",) * 2, (L / 2, L / 2), (0.7, 0.7)) is None
 
