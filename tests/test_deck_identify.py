@@ -279,3 +279,42 @@ def test_a_truck_off_its_lane_centre_on_a_16_m_deck_is_found_and_weighed():
     assert vehicle["transverse_offset"] == pytest.approx(0.5, abs=0.1)
     assert 0 < vehicle["transverse_offset_std"] < 0.05
     assert result.gross_weight == pytest.approx(weights.sum(), rel=0.02)
+
+
+def test_identify_writes_wheel_forces_on_a_deck_and_refuses_them_on_a_beam(tmp_path, capsys):
+    """`identify --wheels` on the example deck: per axle a left and a right column that add up
+    to the axle force of `-o` at every sample, split by the summary's left share; on a beam
+    the option is one error line, exit status 2."""
+    from movingforce.cli import main
+    from movingforce.formats.files import read_forces
+
+    def run(args):
+        with pytest.raises(SystemExit) as exit_info:
+            main(args)
+        return exit_info.value.code
+
+    assert run(["example", "deck", "-o", str(tmp_path / "deck")]) == 0
+    folder = tmp_path / "deck"
+    assert run(["identify", str(folder / "two-trucks.toml"), str(folder / "record.csv"),
+                "--method", "static", "-o", str(tmp_path / "f.csv"), "--wheels",
+                str(tmp_path / "w.csv"), "--json", str(tmp_path / "s.json")]) == 0
+    _, forces = read_forces(tmp_path / "f.csv")
+    wheels = np.genfromtxt(tmp_path / "w.csv", delimiter=",", skip_header=1)[:, 1:]
+    assert (tmp_path / "w.csv").read_text().startswith("time,axle_1_left,axle_1_right,axle_2")
+    np.testing.assert_allclose(wheels[:, 0::2] + wheels[:, 1::2], forces, rtol=1e-9)
+    import json
+
+    summary = json.loads((tmp_path / "s.json").read_text())
+    shares = [w["left_share"] for v in summary["vehicles"] for w in v["wheel_loads"]]
+    on = np.isfinite(forces)
+    np.testing.assert_allclose(wheels[:, 0::2][on], (forces * shares)[on], rtol=1e-6)
+    beam = tmp_path / "beam.toml"
+    beam.write_text('[bridge]\nspan = 20.0\nflexural_rigidity = 1e10\nmass_per_length = 8000.0\n'
+                    '[sensors]\nquantity = "displacement"\npositions = [10.0]\n'
+                    '[[vehicles]]\nspeed = 20.0\naxle_offsets = [0.0]\nmodel = "forces"\n'
+                    'axle_weights = [50000.0]\n')
+    capsys.readouterr()
+    code = run(["identify", str(beam), str(folder / "record.csv"), "-o",
+                str(tmp_path / "g.csv"), "--wheels", str(tmp_path / "v.csv")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--wheels needs a deck" in err

@@ -408,6 +408,9 @@ def cmd_identify(args) -> int:
     if args.std and get_method(method).name != "smoother":
         raise MovingForceError("--std needs --method smoother (posterior deviations)")
     scenario = load_scenario(args.scenario, args.site)
+    if args.wheels and any(v.wheel_lines is None for v in scenario.vehicles):
+        raise MovingForceError("--wheels needs a deck ([bridge.deck] and [[lanes]]): a beam's "
+                               "axles have no wheel lines")
     record = read_record(args.record, scenario)
     truth = None
     if args.truth:
@@ -424,6 +427,13 @@ def cmd_identify(args) -> int:
     write_forces(args.output, result.time, result.forces, clock)
     if args.std:
         write_forces(args.std, result.time, result.force_std, clock)
+    if args.wheels:  # every axle's force split by its left share (the summary's wheel_loads)
+        shares = np.array([w["left_share"] for v in result.details["vehicles"]
+                           for w in v["wheel_loads"]])
+        wheels = np.stack([result.forces * shares, result.forces * (1 - shares)], axis=2)
+        write_forces(args.wheels, result.time, wheels.reshape(len(result.time), -1), clock,
+                     [f"axle_{a + 1}_{side}" for a in range(shares.size)
+                      for side in ("left", "right")])
     summary = result.summary()
     if "kinematics" in result.details:
         from .identification.kinematics import kinematics_lines
@@ -786,6 +796,9 @@ def _add_identify(commands, method) -> None:
     ide.add_argument("--json", type=Path, help="summary JSON to write")
     ide.add_argument("--std", type=Path,
                      help="smoother: CSV of the forces' posterior standard deviations")
+    ide.add_argument("--wheels", type=Path,
+                     help="on a deck: the wheel forces to write (axle_i_left, axle_i_right: "
+                          "each axle's force split by its identified left share)")
     ide.add_argument("--plot", type=Path, help="PNG figure of the identified forces")
     ide.add_argument("--rebuilt-plot", type=Path, help="PNG of measured vs rebuilt response")
     ide.add_argument("--truth", type=Path, help="true forces CSV: overlay and score them")
@@ -799,9 +812,10 @@ def _add_identify(commands, method) -> None:
                           "transverse distribution of the response (summary JSON: vehicles)")
     _site_option(ide)
     ide.set_defaults(handler=cmd_identify, inputs=["scenario", "record", "truth", "site"],
-                     outputs=["output", "json", "std", "plot", "rebuilt_plot"],
+                     outputs=["output", "json", "std", "wheels", "plot", "rebuilt_plot"],
                      stdout=["output", "json", "std"],
                      kinds={"output": "forces", "json": "json", "std": "forces",
+                            "wheels": "forces",
                             "plot": "figure", "rebuilt_plot": "figure"})
 
 

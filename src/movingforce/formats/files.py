@@ -127,15 +127,16 @@ def forces_format(path) -> str:
     return FORCES_FORMATS[suffix]
 
 
-def write_forces(path, time, forces, clock=None) -> None:
+def write_forces(path, time, forces, clock=None, names=None) -> None:
     """Write axle forces (N): ``time,axle_1..axle_k``, CSV (empty cells where a force is NaN)
     or Parquet (float64 columns, NaN kept; time a timestamp column with a clock) by extension.
 
     ``time`` in s; with the ``clock`` of a timestamped record (:class:`recordio.Clock`) the
-    time column is ISO 8601, to the millisecond or finer as the sampling needs.
+    time column is ISO 8601, to the millisecond or finer as the sampling needs. ``names``:
+    other column names than ``axle_1..axle_k`` (one per column of ``forces``).
     """
     forces = np.asarray(forces, dtype=float)
-    header = ["time", *axle_names(forces.shape[1])]
+    header = ["time", *(names if names is not None else axle_names(forces.shape[1]))]
     kind = forces_format(path)
     if kind == "parquet":
         write_columns(path, header, time, forces, clock, "parquet")
