@@ -24,7 +24,7 @@ from ...schema import Range
 from ..base import Method, Option, Problem, Solution
 from ..constant_loads import AT_REST, fit_constant_loads
 from ..likelihood_ratio import quadratic_gain, rejection_level
-from ..observations import modal_observations, noise_variances
+from ..observations import modal_observations, noise_variances, section_shares
 from ..state_space import (
     WITHIN_GROUP_SHARES,
     filter_pass,
@@ -104,6 +104,34 @@ def _channel_groups(quantities) -> np.ndarray:
     orders = [DERIVATIVE_ORDER[q] for q in quantities]
     ranks = {order: g for g, order in enumerate(sorted(set(orders)))}
     return np.array([ranks[o] for o in orders])
+
+
+def share_errors(problem: Problem, weights):
+    """(variances (r,) or None, correlation time in samples or None): what a deck model is
+    taken to miss in how each section's moment is shared across its gauged girders
+    (observations.section_shares), None off a deck.
+
+    A deck model a little off across the deck (the slab's rigidities, the girders' relative
+    stiffness) would otherwise be explained by forces that swing: the axles sit at
+    different distances from the gauges, so each has a slightly different transverse
+    distribution, and free forces can bend the share at every sample. The section's total
+    moment is the statics of the deck whatever the share, and keeps the gauges' own noise
+    and model error; the shares get the mean square of what the constant-load fit (the
+    prior's weights, N) leaves in them while a vehicle is on the span, times its correlation
+    time (correlation_time): the samples of a slow error count as that many fewer. Lanes
+    and vehicles far apart across the deck still stand out far above it.
+    """
+    scenario, operator = problem.scenario, problem.operator
+    sensors = scenario.sensors
+    rows = section_shares(scenario.bridge, sensors.quantities, sensors.positions,
+                          sensors.neutral_axis_distances)
+    if rows is None:
+        return None, None
+    constant = np.where(operator.on_span, np.asarray(weights, dtype=float), 0.0)
+    left = (problem.filtered_responses - operator(constant)) @ rows.T
+    on = operator.on_span.any(axis=1)
+    tau = correlation_time(left, on)
+    return tau * np.mean(left[on] ** 2, axis=0), tau
 
 
 def checked_levels(held) -> dict:
@@ -218,6 +246,11 @@ class SmootherMethod(Method):
                                  "model_error_fractions": fractions, "source": levels},
                 "model_error_std": dict(zip(scenario.sensors.names, map(float, error_level),
                                             strict=True)),
+                **({} if record.shares is None else {
+                    # a deck: the error variance of each section's shares across the girders
+                    # (share_errors), for the kinematics check's reading of the record
+                    "share_variances": [float(v) for v in record.shares],
+                    "share_correlation_time": float(record.share_time)}),
             },
         )
 
@@ -249,6 +282,7 @@ class _RecordLikelihood:
             at_rest = not operator.on_span[0].any()
         self.x0, self.p0, self.correlation = prior(beam, weights, problem.groups, self.scale,
                                                    at_rest, WITHIN_GROUP_SHARES[0])
+        self.shares, self.share_time = share_errors(problem, weights)
         self._built: dict = {}
 
     @property
@@ -266,7 +300,8 @@ class _RecordLikelihood:
                          * self.rms_squared)
             self._built[key] = modal_observations(
                 self.beam, self.sensors.quantities, self.sensors.positions, self.responses,
-                variances, self.influence, self.direct, self.sensors.neutral_axis_distances)
+                variances, self.influence, self.direct, self.sensors.neutral_axis_distances,
+                self.shares)
         return self._built[key]
 
     def __call__(self, log_noise, observed, correlation=None) -> float:
