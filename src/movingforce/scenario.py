@@ -119,6 +119,7 @@ from .schema import (
     STRING,
     STRINGS,
     TABLE,
+    TABLE_OR_TABLES,
     TABLES,
     Invalid,
     Key,
@@ -302,6 +303,8 @@ class AxleSensors:
     contact_length : tyre contact length (m) that sets the simulated pulse width.
     min_speed, max_speed : plausible speeds (m/s); others are reported, not used.
     max_axle_spacing : longest spacing (m) between axles of one vehicle.
+    lane : on a deck, the lane whose vehicles this pair sees (strips across that lane only);
+        None: every vehicle (one pair across the whole road).
     """
 
     positions: tuple[float, float]
@@ -311,6 +314,12 @@ class AxleSensors:
     min_speed: float = 1.0
     max_speed: float = 50.0
     max_axle_spacing: float = 12.0
+    lane: str | None = None
+
+    def sees(self, vehicle) -> bool:
+        """Whether a vehicle (a VehicleSpec) drives over this pair: every vehicle for a pair
+        without a lane, else those of its lane."""
+        return self.lane is None or getattr(vehicle, "lane", None) == self.lane
 
     @property
     def spacing(self) -> float:
@@ -346,6 +355,8 @@ class Scenario:
     road: Road = field(default_factory=Road)
     record: RecordSettings = field(default_factory=RecordSettings)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    #: The axle detectors (``[axle_sensors]``), or the first pair of ``[[axle_sensors]]``
+    #: (one pair per lane of a deck; :attr:`detector_pairs` holds them all); None: none.
     axle_sensors: AxleSensors | None = None
     #: Responses include the quasi-static part of the modes the model leaves out
     #: (static_correction.py), in simulation and identification alike; off: the n-mode
@@ -358,8 +369,15 @@ class Scenario:
     traffic: Traffic = field(default_factory=Traffic)
     #: Axles found in the bridge's own gauges (``[axle_detection]``), or None.
     axle_detection: AxleDetection | None = None
+    #: Every pair of axle detectors: ``(axle_sensors,)`` for one pair, one per lane for
+    #: ``[[axle_sensors]]`` (each with its ``lane``); () without detectors.
+    detector_pairs: tuple[AxleSensors, ...] = ()
 
     def __post_init__(self) -> None:
+        if not self.detector_pairs and self.axle_sensors is not None:
+            object.__setattr__(self, "detector_pairs", (self.axle_sensors,))
+        elif self.detector_pairs and self.axle_sensors is None:
+            object.__setattr__(self, "axle_sensors", self.detector_pairs[0])
         length = self.bridge.span
         for number, spec in enumerate(self.vehicles, start=1):
             held = spec.layout.bridge_length
@@ -676,6 +694,7 @@ AXLE_SENSORS = Table((
     Key("min_speed", NUMBER, 1.0, POSITIVE),  # m/s
     Key("max_speed", NUMBER, 50.0, POSITIVE),  # m/s
     Key("max_axle_spacing", NUMBER, 12.0, POSITIVE),  # m
+    Key("lane", STRING, None),  # on a deck: the lane whose vehicles the pair sees
 ))
 
 TRAFFIC = Table((
@@ -714,7 +733,8 @@ SCENARIO = Table(
         Key("road", TABLE, {}, table=ROAD),
         Key("record", TABLE, {}, table=RECORD),
         Key("simulation", TABLE, {}, table=SIMULATION),
-        Key("axle_sensors", TABLE, None, table=AXLE_SENSORS),
+        # one pair, or (an array) one pair per lane of a deck
+        Key("axle_sensors", TABLE_OR_TABLES, None, table=AXLE_SENSORS),
         Key("axle_detection", TABLE, None, table=AXLE_DETECTION),
         Key("influence_lines", TABLE, None, table=INFLUENCE_LINES),
         Key("traffic", TABLE, {}, table=TRAFFIC),
@@ -1001,14 +1021,49 @@ def _simulation(values: dict) -> SimulationSettings:
     return settings
 
 
-def _axle_sensors(values: dict, sensor_names) -> AxleSensors:
+def _axle_sensors(values: dict, sensor_names, path: str = "axle_sensors") -> AxleSensors:
     values = {**values, "names": tuple(column_name(n) for n in values["names"])}
     clash = set(values["names"]) & (set(sensor_names) | {"time"})
     if clash:
         raise ScenarioError(f"scenario: axle sensor name {sorted(clash)[0]!r} is taken")
     if values["min_speed"] >= values["max_speed"]:
-        raise ScenarioError("scenario: 'axle_sensors.min_speed' must be below 'max_speed'")
+        raise ScenarioError(f"scenario: '{path}.min_speed' must be below 'max_speed'")
     return AxleSensors(**values)
+
+
+def _detector_pairs(values, sensor_names, lanes) -> tuple[AxleSensors, ...]:
+    """The pairs of ``[axle_sensors]`` (one table) or ``[[axle_sensors]]`` (one per lane of a
+    deck, each naming its lane): distinct column names, distinct lanes."""
+    if values is None:
+        return ()
+    tables = (values,) if isinstance(values, dict) else tuple(values)
+    several = not isinstance(values, dict)
+    names = [lane.name for lane in lanes]
+    pairs, taken, seen = [], {}, {}
+    for i, table in enumerate(tables):
+        path = f"axle_sensors[{i}]" if several else "axle_sensors"
+        pair = _axle_sensors(table, sensor_names, path)
+        lane = pair.lane
+        if lane is not None and not lanes:
+            raise ScenarioError(f"scenario: '{path}.lane' is for a deck with [[lanes]]")
+        if lane is not None and lane not in names:
+            raise ScenarioError(f"scenario: '{path}.lane' = {lane!r} is not a lane (lanes: "
+                                f"{', '.join(repr(n) for n in names)})")
+        if several and lane is None and len(tables) > 1:
+            raise ScenarioError(f"scenario: missing key '{path}.lane': several pairs of axle "
+                                "detectors are one per lane (one pair across the whole road "
+                                "is a single [axle_sensors] table)")
+        if lane in seen:
+            raise ScenarioError(f"scenario: '{path}.lane' = {lane!r} has a pair already "
+                                f"(axle_sensors[{seen[lane]}])")
+        seen[lane] = i
+        for name in pair.names:
+            if name in taken:
+                raise ScenarioError(f"scenario: axle sensor name {name!r} of '{path}' is "
+                                    f"taken by '{taken[name]}'")
+            taken[name] = path
+        pairs.append(pair)
+    return tuple(pairs)
 
 
 def _axle_detection(values: dict | None, sensor_names) -> AxleDetection | None:
@@ -1301,8 +1356,7 @@ def scenario_from_dict(data: dict) -> Scenario:
         road=_built("road", "road", Road, **values["road"]),
         record=RecordSettings(**values["record"]),
         simulation=_simulation(values["simulation"]),
-        axle_sensors=(None if values["axle_sensors"] is None
-                      else _axle_sensors(values["axle_sensors"], sensors.names)),
+        detector_pairs=_detector_pairs(values["axle_sensors"], sensors.names, lanes),
         influence_lines=_influence_lines(values["influence_lines"], sensors),
         traffic=_traffic(values["traffic"], values["checks"]),
         axle_detection=_axle_detection(values["axle_detection"], sensors.names),

@@ -55,7 +55,8 @@ from .errors import ScenarioError
 
 __all__ = [
     "BOOLEAN", "INTEGER", "LIST", "NUMBER", "NUMBERS", "POSITIVE", "STRING", "STRINGS", "TABLE",
-    "TABLES", "Key", "OneOf", "Per", "Range", "Rule", "Table", "show", "validate",
+    "TABLES", "TABLE_OR_TABLES", "Key", "OneOf", "Per", "Range", "Rule", "Table", "show",
+    "validate",
 ]
 
 SHOWN_CHARACTERS = 80  # a value longer than this is cut in messages, which stay one line
@@ -230,6 +231,19 @@ TABLE = Type("table", _table, nested=True)
 """A table: read against ``Key.table``, or returned as a dict when the key has no table."""
 TABLES = Type("array of tables", _tables, nested=True)
 """An array of tables, each read against ``Key.table``, returned as a tuple of dicts."""
+
+
+def _table_or_tables(value: Any):
+    if isinstance(value, Mapping):
+        return value
+    if not isinstance(value, list | tuple):
+        raise Invalid("must be a table or an array of tables", value)
+    return _tables(value)
+
+
+TABLE_OR_TABLES = Type("table or array of tables", _table_or_tables, nested=True)
+"""One table (``[x]``) or an array of them (``[[x]]``), each read against ``Key.table``: a
+dict for one table, a tuple of dicts for an array (elements reported as ``x[i].key``)."""
 
 
 # --- constraints --------------------------------------------------------------------------------
@@ -574,7 +588,7 @@ def _nested(label: str, path: str, key: Key, data: Mapping, scope: Scope) -> Any
     else:
         value = key.type.convert(key.default)
     where = _join(path, key.name)
-    if key.type is TABLE:
+    if key.type is TABLE or (key.type is TABLE_OR_TABLES and isinstance(value, Mapping)):
         return dict(value) if key.table is None else validate(value, key.table, label, where,
                                                                scope)
     return tuple(dict(v) if key.table is None else

@@ -458,11 +458,20 @@ def _measured_record(scenario: Scenario, time, responses) -> Record:
 
     from .model.detectors import simulate_signals
 
-    signals = simulate_signals(
-        scenario.axle_sensors, [s.layout for s in scenario.vehicles],
-        [np.asarray(s.model.static_axle_weights) for s in scenario.vehicles], time,
-        seed=settings.seed)
-    return replace(record, axle_signals=signals, axle_names=scenario.axle_sensors.names)
+    signals, names = [], []
+    for number, pair in enumerate(scenario.detector_pairs):  # a lane's pair: its vehicles
+        seen = [s for s in scenario.vehicles if pair.sees(s)]
+        signals.append(simulate_signals(
+            pair, [s.layout for s in seen], [np.asarray(s.model.static_axle_weights)
+                                              for s in seen], time,
+            seed=_pair_seed(settings.seed, number)))
+        names.extend(pair.names)
+    return replace(record, axle_signals=np.concatenate(signals, axis=1), axle_names=tuple(names))
+
+
+def _pair_seed(seed: int, number: int):
+    """The detector noise seed of pair ``number`` (the first pair's is the single pair's)."""
+    return seed if number == 0 else [seed, number]
 
 
 # --- long records: streamed chunk by chunk to the output files ----------------------------------
@@ -828,15 +837,15 @@ class _Noise:
 
 class _DetectorSignals:
     """detectors.simulate_signals block by block (the same pulses, drift and seeded
-    noise, drawn in the same order)."""
+    noise, drawn in the same order) of one pair, from the vehicles it sees."""
 
-    def __init__(self, axle_sensors, scenario: Scenario, seed: int):
+    def __init__(self, axle_sensors, scenario: Scenario, seed):
         from .model.detectors import VOLTS_PER_NEWTON
 
         self.sensors = axle_sensors
-        self._rng = np.random.default_rng([seed, 8608])
+        self._rng = np.random.default_rng([*np.atleast_1d(seed).tolist(), 8608])
         hits, widths, heights = [], [], []
-        for spec in scenario.vehicles:
+        for spec in (s for s in scenario.vehicles if axle_sensors.sees(s)):
             layout = spec.layout
             weights = np.asarray(spec.model.static_axle_weights, dtype=float)
             at = np.column_stack([layout.times_at(x) for x in axle_sensors.positions])
@@ -918,8 +927,10 @@ def write_simulation(scenario: Scenario, output, forces=None, *, time_step: floa
     names = ["time", *sensors.names]
     detectors = None
     if scenario.axle_sensors is not None:
-        detectors = _DetectorSignals(scenario.axle_sensors, scenario, scenario.record.seed)
-        names.extend(scenario.axle_sensors.names)
+        detectors = [_DetectorSignals(pair, scenario, _pair_seed(scenario.record.seed, number))
+                     for number, pair in enumerate(scenario.detector_pairs)]
+        for pair in scenario.detector_pairs:
+            names.extend(pair.names)
     for index, spec in enumerate(scenario.vehicles):  # before the estimate reads them
         if spec.model is None:
             raise ScenarioError(
@@ -1089,7 +1100,7 @@ def estimate_simulation(scenario: Scenario, output, forces=None, *,
     peak_axles = float(np.max(np.cumsum(sign * np.tile(axles, 2)[order]), initial=0.0))
     peak_dofs = float(np.max(np.cumsum(sign * np.tile(dofs, 2)[order]), initial=0.0))
     sensors, modes = scenario.sensors.count, scenario.bridge.modes
-    detectors = 2 if scenario.axle_sensors is not None else 0
+    detectors = 2 * len(scenario.detector_pairs)
     chunk = max(CHUNK_STEPS - CHUNK_STEPS % substeps, substeps)
     per_chunk = chunk / substeps + 1
     coordinates = modes + peak_dofs
@@ -1191,6 +1202,6 @@ def _dofs(scenario: Scenario, columns: np.ndarray) -> int:
 
 def _row_block(time, values, detectors) -> np.ndarray:
     columns = [time, values]
-    if detectors is not None:
-        columns.append(detectors(time))
+    for pair in detectors or ():
+        columns.append(pair(time))
     return np.column_stack(columns)

@@ -69,12 +69,14 @@ from ..identification.windows import (
     axle_times,
     axles_inside,
     windows,
+    with_detected,
 )
 from ..model.deck import refuse_deck
 from ..model.measure import Record
 from ..model.vehicles import DetectedVehicle
-from ..scenario import Scenario, VehicleSpec
-from .axle_detection import Hits, detect_hits, find_vehicles
+from ..scenario import Scenario
+from .axle_detection import Hits, detect_hits
+from .lane_assignment import place_in_lanes, vehicles_of_pairs
 
 CHUNK_SAMPLES = 60_000
 
@@ -85,7 +87,8 @@ def _disable(progress):
 
 OVERLAP = 4.0  # s of record shared by consecutive chunks when searching for vehicles
 
-VEHICLE_COLUMNS = ("record", "vehicle", "direction", "entry_time", "entry_time_std", "speed",
+VEHICLE_COLUMNS = ("record", "vehicle", "direction", "lane", "transverse_offset",
+                   "transverse_offset_std", "entry_time", "entry_time_std", "speed",
                    "speed_std",
                    "axles", "axle_spacings", "axle_spacings_std", "axle_weights",
                    "axle_weights_std", "axle_groups", "group_weights", "gross_weight",
@@ -135,16 +138,13 @@ class RecordStream:
         self.pieces = list(source)
         self.scenario = scenario
         self.chunk_samples = chunk_samples
-        required = [(scenario.sensors.names, "a sensor of the scenario")]
-        if scenario.axle_sensors is not None:
-            required.append((scenario.axle_sensors.names,
-                             "an axle detector of the scenario (axle_sensors.names)"))
+        required = [(scenario.sensors.names, "a sensor of the scenario"),
+                    *_detector_columns(scenario)]
         self.files = [RecordFile(piece.path, required) for piece in self.pieces]
         self.path = self.pieces[0].path
         self.clock = self.files[0].clock() if clock is None else clock
         self.names = list(scenario.sensors.names)
-        self.axle_names = (list(scenario.axle_sensors.names)
-                           if scenario.axle_sensors is not None else [])
+        self.axle_names = [name for pair in scenario.detector_pairs for name in pair.names]
         from ..formats.recordio import scale_of
 
         self.scale = scale_of(scenario.sensors)
@@ -154,7 +154,8 @@ class RecordStream:
         self.span = span  # [from, to) s: the samples read (a piece between gaps), or None
 
     def chunks(self):
-        """Yield (time (n,) s, values (n, l), axle signals (n, 2) or None) chunk by chunk."""
+        """Yield (time (n,) s, values (n, l), axle signals (n, 2 per pair) or None) chunk by
+        chunk."""
         previous = None
         held, count = [], 0
         sensors = len(self.names)
@@ -244,22 +245,30 @@ def _take(held: list, count: int):
 
 # --- pass 1: the vehicles -----------------------------------------------------------------------
 
-def _stream_hits(stream: RecordStream, progress) -> tuple[Hits, Hits, float, float]:
-    """Axle hits of both detectors over the whole record, chunk by chunk with overlap.
+def _detector_columns(scenario: Scenario) -> list[tuple]:
+    """The record columns of the scenario's axle detectors, for RecordFile's check."""
+    return [(pair.names, "an axle detector of the scenario (axle_sensors.names)")
+            for pair in scenario.detector_pairs]
+
+
+def _stream_hits(stream: RecordStream, progress) -> tuple[list[Hits], float, float]:
+    """Axle hits of every detector (two per pair, in the pairs' order) over the whole record,
+    chunk by chunk with overlap.
 
     Each chunk is searched together with the last OVERLAP seconds of the one before; a hit is
     kept once, from the chunk in which it lies at least OVERLAP / 2 from the end.
     """
     from tqdm.auto import tqdm
-    found = ([], []), ([], []), ([], [])
+    columns = 2 * len(stream.scenario.detector_pairs)
+    found = tuple(tuple([] for _ in range(columns)) for _ in range(3))
     tail = None
     start = end = None
     searched_until = -np.inf
-    max_speed = stream.scenario.axle_sensors.max_speed
+    max_speeds = [pair.max_speed for pair in stream.scenario.detector_pairs for _ in (0, 1)]
 
     def search(time, axles, until):
-        for column in (0, 1):
-            hits = detect_hits(time, axles[:, column], max_speed)
+        for column in range(columns):
+            hits = detect_hits(time, axles[:, column], max_speeds[column])
             mask = (hits.times >= searched_until) & (hits.times < until)
             for store, values in zip(found, (hits.times, hits.stds, hits.heights), strict=True):
                 store[column].append(values[mask])
@@ -280,9 +289,9 @@ def _stream_hits(stream: RecordStream, progress) -> tuple[Hits, Hits, float, flo
     if start is None:
         raise RecordError(f"'{stream.path}' has a header but no samples")
     search(*tail, np.inf)  # the end of the record
-    first, second = (Hits(*(np.concatenate(store[column]) for store in found))
-                     for column in (0, 1))
-    return first, second, float(start), float(end)
+    hits = [Hits(*(np.concatenate(store[column]) for store in found))
+            for column in range(columns)]
+    return hits, float(start), float(end)
 
 
 def _matched_filter(stream: RecordStream, progress) -> tuple[list[DetectedVehicle], float, float]:
@@ -397,12 +406,10 @@ def refine_entry_times(scenario: Scenario, window: Window, time, values) -> None
 
     interval = float(time[1] - time[0])
     record = Record(time, values, scenario.sensors.names, scenario.sensors.quantity)
-    length = scenario.bridge.span
 
     def misfit(vehicle, entry):
-        layouts = [replace(v.layout(length), entry_time=entry) if v is vehicle
-                   else v.layout(length) for v in window.vehicles]
-        local = scenario.with_changes(vehicles=tuple(VehicleSpec(x) for x in layouts))
+        local = with_detected(scenario, [replace(v, entry_time=entry) if v is vehicle else v
+                                         for v in window.vehicles])
         try:
             return identify(local, record, method="static", at_rest=window.at_rest,
                             condition=False).details["static_fit_residual"]
@@ -434,8 +441,7 @@ def _identify_window(scenario: Scenario, window: Window, time, values, settings:
 def _identify_cut(scenario: Scenario, window: Window, time, values, settings: dict):
     if scenario.axle_sensors is None:
         refine_entry_times(scenario, window, time, values)
-    layouts = [v.layout(scenario.bridge.span) for v in window.vehicles]
-    local = scenario.with_changes(vehicles=tuple(VehicleSpec(layout) for layout in layouts))
+    local = with_detected(scenario, window.vehicles)  # on a deck: in their lanes
     record = Record(time, values, scenario.sensors.names, scenario.sensors.quantity)
     options = dict(settings["options"])
     if "at_rest" in get_method(settings["method"]).option_names:
@@ -519,9 +525,9 @@ def _join_margin(scenario: Scenario) -> float:
     whether the bridge was at rest, at the slowest plausible speed."""
     span = scenario.bridge.span
     if scenario.axle_sensors is not None:
-        sensors = scenario.axle_sensors
-        reach = (max(span, sensors.positions[1]) - min(0.0, sensors.positions[0])
-                 + sensors.max_axle_spacing) / sensors.min_speed
+        reach = max((max(span, pair.positions[1]) - min(0.0, pair.positions[0])
+                     + pair.max_axle_spacing) / pair.min_speed
+                    for pair in scenario.detector_pairs)
     elif scenario.axle_detection is not None:  # the longest vehicle at the slowest speed
         from ..identification.axle_finding import MAX_AXLE_SPACING, MAX_AXLES
 
@@ -553,10 +559,8 @@ def plan_records(scenario: Scenario, records, margin: float | None = None) -> li
     from ..formats.recordio import NS, RecordFile, expand
 
     paths = expand(records)
-    required = [(scenario.sensors.names, "a sensor of the scenario")]
-    if scenario.axle_sensors is not None:
-        required.append((scenario.axle_sensors.names,
-                         "an axle detector of the scenario (axle_sensors.names)"))
+    required = [(scenario.sensors.names, "a sensor of the scenario"),
+                *_detector_columns(scenario)]
     files = [RecordFile(path, required) for path in paths]
     labels = dict(zip(paths, _labels(paths), strict=True))
     kinds = {f.kind for f in files}
@@ -726,9 +730,8 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
     from tqdm.auto import tqdm
     stream = RecordStream(job.pieces, scenario, chunk_samples, clock=clock, span=span)
     if scenario.axle_sensors is not None:
-        first_hits, second_hits, start, end = _stream_hits(stream, progress)
-        vehicles = find_vehicles(first_hits, second_hits, scenario.axle_sensors,
-                                 scenario.bridge.span)
+        hits, start, end = _stream_hits(stream, progress)
+        vehicles = vehicles_of_pairs(scenario, hits)  # on a deck: a lane's pair, its lane
     elif scenario.axle_detection is not None:  # nothing on the road: the gauges find them
         from .vehicle_finding import find_in_stream
 
@@ -797,12 +800,15 @@ def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values
     time, values = buffer_time[inside], buffer_values[inside]
     near = [axles_inside(v, scenario.bridge.span, time[0], time[-1]) for v in vehicles
             if np.isfinite(v.entry_time)]
-    local = scenario.with_changes(vehicles=tuple(
-        VehicleSpec(v.layout(scenario.bridge.span))
-        for v in near if v is not None))
+    near = [v for v in near if v is not None]
+    raw = Record(time, values, scenario.sensors.names, scenario.sensors.quantity)
     try:
-        record, done = condition_record(local, Record(time, values, scenario.sensors.names,
-                                                      scenario.sensors.quantity))
+        # on a deck the vehicles not placed yet drive their lanes' centres for the baseline,
+        # then their lanes and offsets are found and the baseline estimated again
+        record, done = condition_record(with_detected(scenario, near, provisional=True), raw)
+        if place_in_lanes(scenario, window, record, vehicles):
+            record, done = condition_record(with_detected(scenario, near, provisional=True),
+                                            raw)
     except MovingForceError as error:
         for vehicle in window.report:
             vehicle.problems.append(f"conditioning failed: {error}")
@@ -865,7 +871,10 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
         the record its entry time is in.
     method, options, lowpass, group_spacing
         Those of :func:`movingforce.identification` (``group_spacing`` in m).
-    A deck (``[bridge.deck]``) is refused: its vehicles' lanes are not assigned here yet.
+    On a deck (``[bridge.deck]``, axle detectors needed) each vehicle takes the lane of the
+    pair of ``[[axle_sensors]]`` that saw it, or, from a pair without a lane, the lane its
+    response says (:mod:`movingforce.field.lane_assignment`); the rows carry ``lane`` and
+    ``transverse_offset`` (m from the lane centre) with its ``transverse_offset_std``.
     forces_dir : path, optional
         One axle-force CSV per vehicle (a sub-folder per record when there are several,
         its files numbered within the record).
@@ -902,7 +911,8 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
         (s, or an ISO 8601 string with milliseconds for timestamped records), speed, axles,
         weights and ``quality`` (see ``VEHICLE_COLUMNS``).
     """
-    refuse_deck(scenario.bridge, "process")
+    if scenario.axle_sensors is None:  # a deck's lanes come with its vehicles' detectors
+        refuse_deck(scenario.bridge, "process without [axle_sensors]")
     from .engine import Engine
 
     if scenario.axle_sensors is None and scenario.axle_detection is None:
@@ -998,7 +1008,8 @@ def number_vehicles(rows: list[dict], first: int = 1) -> int:
 
 def _failed_row(label: str, message: str) -> dict:
     row = {column: None for column in VEHICLE_COLUMNS}
-    row.update(record=label, axle_spacings=[], axle_spacings_std=[], axle_weights=[],
+    row.update(record=label, transverse_offset=np.nan, transverse_offset_std=np.nan,
+               axle_spacings=[], axle_spacings_std=[], axle_weights=[],
                axle_weights_std=[], axle_groups=[], group_weights=[], offsets=[], drifts=[],
                gross_weight=np.nan,
                max_dynamic_factor=np.nan, verdict="failed",
@@ -1023,7 +1034,8 @@ class _Resume:
     version or the new one.
     """
 
-    VERSION = 4  # 2: rows have a verdict column; 3: and a direction column; 4: and offsets
+    # 2: rows have a verdict column; 3: and a direction column; 4: and offsets; 5: and lanes
+    VERSION = 5
 
     def __init__(self, output: Path, settings: str):
         self.output = output
@@ -1176,6 +1188,9 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
         "record": label,
         "vehicle": vehicle.index + 1 if number is None else number,
         "direction": vehicle.direction,
+        "lane": vehicle.lane,
+        "transverse_offset": vehicle.transverse_offset,
+        "transverse_offset_std": vehicle.transverse_offset_std,
         "entry_time": (clock.stamp(entry) if np.isfinite(entry) else None) if clock else entry,
         "entry_time_std": vehicle.entry_std,
         "speed": vehicle.speed, "speed_std": vehicle.speed_std,

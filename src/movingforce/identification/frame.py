@@ -8,7 +8,7 @@ and returns an :class:`Identification` with the rebuilt responses and residuals.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from ..model.measure import Record, check_record
 from ..model.modal_subset import identification_model
 from ..model.operator import make_operator
 from ..model.vehicles import DetectedVehicle
-from ..scenario import Scenario, VehicleSpec
+from ..scenario import Scenario
 from .base import Problem, fill_gaps
 from .conditioning import step_condition_numbers
 from .filtering import check_cutoff, lowpass_filter, resolve_lowpass
@@ -26,7 +26,7 @@ from .quality import quality_label, quality_verdict
 from .registry import DEFAULT_METHOD, get_method
 from .sensor_checks import check_identification, keep_gauges, screen_gauges
 from .weights import DEFAULT_GROUP_SPACING, axle_groups
-from .windows import SETTLE_TIME, axles_inside, windows
+from .windows import SETTLE_TIME, axles_inside, windows, with_detected
 
 
 @dataclass(frozen=True)
@@ -407,7 +407,9 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
     time = np.asarray(record.time, dtype=float)
     values = np.asarray(record.values, dtype=float)
     layouts = [v.layout for v in scenario.vehicles]
-    detected = [DetectedVehicle.from_layout(i, x) for i, x in enumerate(layouts)]
+    # a deck's vehicles keep their lanes and wheel lines in every window
+    detected = [replace(DetectedVehicle.from_layout(i, v.layout), lane=v.lane,
+                        wheel_lines=v.wheel_lines) for i, v in enumerate(scenario.vehicles)]
     cuts = windows(detected, span, -np.inf, np.inf)
     if len(cuts) <= 1:
         return None
@@ -436,8 +438,7 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
         members = [v if id(v) in reported else axles_inside(v, span, time[rows[0]], time[rows[-1]])
                    for v in window.vehicles]
         members = [v for v in members if v is not None]
-        local = scenario.with_changes(vehicles=tuple(
-            VehicleSpec(v.layout(span)) for v in members))
+        local = with_detected(scenario, members)
         options = dict(settings)
         if "at_rest" in spec.option_names and (number > 0 or options["at_rest"] is None):
             options["at_rest"] = window.at_rest if number > 0 else None

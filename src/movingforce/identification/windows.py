@@ -13,7 +13,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..model.deck import carrying
 from ..model.vehicles import DetectedVehicle
+from ..scenario import DEFAULT_TRACK_WIDTH, VehicleSpec
 
 #: record kept before a window's first entry and after its last exit, s
 WINDOW_BEFORE, WINDOW_AFTER = 0.3, 0.1
@@ -150,3 +152,27 @@ def windows(vehicles: list[DetectedVehicle], span: float, record_start: float,
         out.append(Window(members, start, end, bool(at_rest), [usable[i] for i in report]))
         todo = [i for i in todo if i not in report]
     return out
+
+
+def with_detected(scenario, vehicles, provisional: bool = False):
+    """The scenario with ``vehicles`` (DetectedVehicle) as its vehicles, each on its wheel
+    lines on a deck (the bridge as they see it, :func:`~movingforce.model.deck.carrying`).
+
+    A vehicle not placed yet (no wheel lines) stays so - the deck then refuses to weigh it in
+    a lane it may not have driven - unless ``provisional``: then it drives the centre of its
+    lane, or of the first lane running its direction (for what needs the vehicles roughly
+    where they are, such as the baseline under a crossing, before their lanes are found).
+    """
+    span = scenario.bridge.span
+    lanes = getattr(scenario.bridge, "lanes", ())
+    specs = []
+    for vehicle in vehicles:
+        lines = vehicle.wheel_lines
+        if lines is None and provisional and lanes:
+            lane = next((x for x in lanes if x.name == vehicle.lane), None) or next(
+                (x for x in lanes if x.direction == vehicle.direction), lanes[0])
+            half = 0.5 * DEFAULT_TRACK_WIDTH
+            lines = (lane.centre - half, lane.centre + half)
+        specs.append(VehicleSpec(vehicle.layout(span), lane=vehicle.lane, wheel_lines=lines))
+    specs = tuple(specs)
+    return scenario.with_changes(vehicles=specs, bridge=carrying(scenario.bridge, specs))

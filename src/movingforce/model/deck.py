@@ -745,6 +745,15 @@ def refuse_deck(bridge_or_data, what: str) -> None:
                             "and identify do)")
 
 
+def carrying(bridge, vehicles):
+    """The bridge of a scenario with ``vehicles`` (VehicleSpecs): on a deck the lanes' view
+    (:class:`DeckLanes`) or, for one vehicle, its own wheel lines; a beam as it is."""
+    if not isinstance(bridge, DeckView):
+        return bridge
+    lanes = DeckLanes(bridge.deck, bridge.transverse_positions, bridge.lanes)
+    return vehicle_path(lanes, vehicles[0]) if len(vehicles) == 1 else lanes
+
+
 def keep_gauge_lines(bridge, keep):
     """The bridge with only the gauges ``keep`` (0-based, in order): a deck view keeps their
     transverse positions; a beam (and a subset of a beam's modes) is returned as it is."""

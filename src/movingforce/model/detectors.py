@@ -13,13 +13,14 @@ import numpy as np
 VOLTS_PER_NEWTON = 1e-4
 
 
-def simulate_signals(axle_sensors, layouts, weights, time, seed: int = 0) -> np.ndarray:
+def simulate_signals(axle_sensors, layouts, weights, time, seed=0) -> np.ndarray:
     """(N, 2) detector signals: a Hann pulse per axle hit, slow baseline drift and noise.
 
     Each pulse lasts ``contact_length / speed`` and its height is proportional to the axle's
     static weight; the noise is ``noise_percent`` of the mean pulse height, the drift 20% of it.
+    ``seed``: an integer or a sequence of them (numpy's SeedSequence entropy).
     """
-    rng = np.random.default_rng([seed, 8608])
+    rng = np.random.default_rng([*np.atleast_1d(seed).tolist(), 8608])
     time = np.asarray(time, dtype=float)
     signals = np.zeros((time.size, 2))
     heights = []

@@ -769,6 +769,13 @@ class DetectedVehicle:
     first_hit: float = float("nan")  # s, first detector it reached, for ordering
     problems: list[str] = field(default_factory=list)
     direction: str | None = DIRECTIONS[0]  # None: not known (hits seen by one detector only)
+    # on a deck: its lane (from its lane's detectors, or found from the response), its
+    # (left, right) wheel lines (m across; None: not placed yet) and its offset from the lane
+    # centre with its standard error (m; NaN where not estimated)
+    lane: str | None = None
+    wheel_lines: tuple[float, float] | None = None
+    transverse_offset: float = float("nan")
+    transverse_offset_std: float = float("nan")
 
     @property
     def axles(self) -> int:
