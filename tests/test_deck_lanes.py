@@ -120,14 +120,15 @@ def test_two_vehicles_in_lanes_agree_with_the_direct_grillage_integration():
 
 
 def test_what_does_not_handle_decks_yet_refuses_them_in_one_line():
-    """process, plan and calibrate would weigh a vehicle in a lane it did not drive: they
-    refuse a deck, naming themselves, instead."""
+    """process without axle detectors, plan and calibrate would weigh a vehicle in a lane it
+    did not drive: they refuse a deck, naming themselves, instead."""
     from movingforce.field.calibration import make_run
     from movingforce.field.process import process
     from movingforce.studies.planning import plan_sensors
 
     data = deck_scenario([TRUCK])
-    with pytest.raises(ScenarioError, match="process does not handle decks"):
+    with pytest.raises(ScenarioError,
+                       match=r"process without \[axle_sensors\] does not handle decks"):
         process(scenario_from_dict(data), [])
     single = {**data, "vehicle": data["vehicles"][0]}
     single.pop("vehicles")

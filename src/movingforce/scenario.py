@@ -428,7 +428,10 @@ class Scenario:
         return max(v.layout.exit_times(self.bridge.span)[-1] for v in self.vehicles)
 
     def with_changes(self, **changes: Any) -> Scenario:
-        """A copy with top-level fields replaced (``bridge=...``, ``record=...``)."""
+        """A copy with top-level fields replaced (``bridge=...``, ``record=...``); new
+        ``axle_sensors`` alone are the scenario's one pair."""
+        if "axle_sensors" in changes and "detector_pairs" not in changes:
+            changes["detector_pairs"] = ()
         return replace(self, **changes)
 
 

@@ -26,6 +26,9 @@ from ..model.measure import Record
 from ..model.vehicles import DetectedVehicle
 from .axle_detection import Hits, find_vehicles
 
+#: Sweeps over a window's vehicles placing each with the others where they are.
+SWEEPS = 2
+
 
 def vehicles_of_pairs(scenario, hits: list[Hits]) -> list[DetectedVehicle]:
     """The vehicles of every pair of axle detectors (``hits``: two per pair, in
@@ -61,9 +64,9 @@ def place_in_lanes(scenario, window: Window, record: Record,
     """Place the vehicles of a window not placed yet on a deck: lane (kept when a lane's
     detectors gave it), wheel lines and transverse offset from ``record`` (the conditioned
     window and its context, s), one vehicle after the other with the others where they are
-    (the placed ones) or at their lanes' centres. Vehicles partly in the window (copies)
-    take what their vehicle (in ``vehicles``, by index) has found. Returns whether any
-    vehicle was placed here; nothing on a beam.
+    (the placed ones) or at their lanes' centres, in :data:`SWEEPS` sweeps. Vehicles partly
+    in the window (copies) take what their vehicle (in ``vehicles``, by index) has found.
+    Returns whether any vehicle was placed here; nothing on a beam.
 
     Raises
     ------
@@ -87,7 +90,10 @@ def place_in_lanes(scenario, window: Window, record: Record,
     inside = (record.time >= window.start - 1e-9) & (record.time <= window.end + 1e-9)
     piece = Record(record.time[inside], record.values[inside], record.names, record.quantity)
     lanes = scenario.bridge.lanes
-    for i in todo:
+    # each placement holds the others where the last one left them: a second sweep frees
+    # the first-placed vehicle of the others' provisional lane centres
+    sweeps = SWEEPS if len(members) > 1 else 1
+    for i in [i for _ in range(sweeps) for i in todo]:
         member = members[i]
         local = with_detected(scenario, members, provisional=True)
         if member.lane is not None:  # its lane's detectors saw it: the offset only

@@ -1,0 +1,119 @@
+"""`process` on a two-lane deck: 120 s of traffic from an independent model, per-lane detectors.
+
+The record comes from tests/deck_traffic.py: twelve trucks of 2 to 6 axles in both directions
+(alone, side by side crossing at mid-span, overlapping in opposite lanes, one close behind
+another in the same lane; transverse offsets up to 0.5 m from the lane centres; rigid bodies on
+axle springs and constant loads) on the full grillage of tests/reference_grillage.py (32
+girder elements, Newmark on the physical DOFs, Rayleigh damping), strain gauges under the five
+girders at mid-span with zero offsets (+-10 microstrain), drift and 1% noise, 200 Hz, one pair
+of axle detectors per lane. ``process`` weighs it on the package's modal deck given the nominal
+values ("matched"), a model a little off ("model off": 6 modes instead of 8, 3% modal damping
+instead of the Rayleigh pair, slab rigidities 10% soft) or girders 2% too stiff ("EI +2%"),
+with the smoother (the default method) and static. Prints, per model and method: trucks found
+in the right lane, transverse offsets, gross weight errors and the COST 323 class of the gross
+weights (field/accuracy.py, r2 / II):
+`.venv/bin/python benchmarks/bench_deck_traffic.py [--methods smoother,static] [--models ...]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time as clock
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import movingforce as mf  # noqa: E402
+from deck_cases import EI, EI_S, GIRDERS, GJ, GJ_S, LANES, MU, NEUTRAL_AXIS, RAYLEIGH, L  # noqa: E402
+from deck_traffic import DETECTORS, TRUCKS, traffic_record  # noqa: E402
+from movingforce.field.accuracy import accuracy_class, relative_errors  # noqa: E402
+from movingforce.field.process import process  # noqa: E402
+from movingforce.formats.recordio import write_record  # noqa: E402
+
+MODELS = {
+    "matched": {},
+    "model off": {"modes": 6, "damping": 0.03, "slab": 0.9},
+    "EI +2%": {"rigidity_scale": 1.02},
+}
+
+
+def site(model, gauges=GIRDERS):
+    """The site's scenario: the deck, its lanes, the gauges and a pair of detectors per lane."""
+    bridge = {"span": L, "mass_per_length": MU, "modes": model.get("modes", 8),
+              "deck": {"girders": list(GIRDERS),
+                       "girder_flexural_rigidity": EI * model.get("rigidity_scale", 1.0),
+                       "girder_torsional_rigidity": GJ,
+                       "slab_flexural_rigidity": EI_S * model.get("slab", 1.0),
+                       "slab_torsional_rigidity": GJ_S * model.get("slab", 1.0)}}
+    if "damping" in model:
+        bridge["damping_ratio"] = model["damping"]
+    else:
+        bridge["rayleigh_damping"] = list(RAYLEIGH)
+    return mf.scenario_from_dict({
+        "bridge": bridge, "lanes": [dict(lane) for lane in LANES],
+        "sensors": {"quantity": "strain", "positions": [L / 2] * len(gauges),
+                    "transverse_positions": list(gauges), "neutral_axis_distance": NEUTRAL_AXIS,
+                    "names": [f"G{GIRDERS.index(y) + 1}" for y in gauges]},
+        "axle_sensors": [dict(pair) for pair in DETECTORS]})
+
+
+def matched_rows(rows, truth):
+    """The found row of every truck (same direction, nearest entry time within 0.2 s), or
+    None; numbered as the truth for field/accuracy."""
+    out = []
+    for true in truth:
+        candidates = [r for r in rows if r["direction"] == true["direction"]
+                      and r["entry_time"] is not None
+                      and abs(r["entry_time"] - true["entry_time"]) < 0.2]
+        row = min(candidates, key=lambda r: abs(r["entry_time"] - true["entry_time"]),
+                  default=None)
+        out.append(None if row is None else {**row, "vehicle": true["vehicle"]})
+    return out
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--methods", default="smoother,static")
+    parser.add_argument("--models", default=",".join(MODELS))
+    args = parser.parse_args()
+    started = clock.perf_counter()
+    time, strains, signals, truth = traffic_record()
+    for true, v in zip(truth, sorted(TRUCKS, key=lambda v: v["entry_time"]), strict=True):
+        true["entry_time"] = v["entry_time"]
+    print(f"record: {time.size} samples, {len(truth)} trucks "
+          f"({clock.perf_counter() - started:.0f} s)", flush=True)
+    folder = Path(tempfile.mkdtemp())
+    path = folder / "traffic.csv"
+    scenario = site({})
+    names = [name for pair in scenario.detector_pairs for name in pair.names]
+    write_record(path, mf.Record(time, strains, scenario.sensors.names, "strain",
+                                 axle_signals=signals, axle_names=names))
+    print("| model | method | found in lane | offsets (m) | gross errors (%) | max | class | s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for model_name in args.models.split(","):
+        for method in args.methods.split(","):
+            begun = clock.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                rows = process(site(MODELS[model_name]), path, method=method, progress=False)
+            found = matched_rows(rows, truth)
+            right = sum(r is not None and r["lane"] == t["lane"]
+                        for r, t in zip(found, truth, strict=True))
+            gross = [100 * (r["gross_weight"] / t["gross_weight"] - 1) if r else np.nan
+                     for r, t in zip(found, truth, strict=True)]
+            offsets = [r["transverse_offset"] - t["transverse_offset"] if r else np.nan
+                       for r, t in zip(found, truth, strict=True)]
+            errors = relative_errors([r for r in found if r], truth)
+            result = accuracy_class({"gross_weight": errors["gross_weight"]})
+            print(f"| {model_name} | {method} | {right}/{len(truth)} (of {len(rows)} rows) | "
+                  f"within {np.nanmax(np.abs(offsets)):.2f} | "
+                  f"{', '.join(f'{e:+.1f}' for e in gross)} | {np.nanmax(np.abs(gross)):.2f} | "
+                  f"{result.klass} | {clock.perf_counter() - begun:.0f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
