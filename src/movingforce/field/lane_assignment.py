@@ -19,15 +19,17 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import MovingForceError
-from ..identification.lanes import find_lane
+from ..identification.lanes import (
+    OFFSET_SEARCH,
+    OFFSET_TOLERANCE,
+    constant_load_misfit,
+    find_lane,
+)
 from ..identification.windows import Window, with_detected
 from ..model.deck import DeckView
 from ..model.measure import Record
 from ..model.vehicles import DetectedVehicle
 from .axle_detection import Hits, find_vehicles
-
-#: Sweeps over a window's vehicles placing each with the others where they are.
-SWEEPS = 2
 
 
 def vehicles_of_pairs(scenario, hits: list[Hits]) -> list[DetectedVehicle]:
@@ -63,10 +65,16 @@ def place_in_lanes(scenario, window: Window, record: Record,
                    vehicles: list[DetectedVehicle]) -> bool:
     """Place the vehicles of a window not placed yet on a deck: lane (kept when a lane's
     detectors gave it), wheel lines and transverse offset from ``record`` (the conditioned
-    window and its context, s), one vehicle after the other with the others where they are
-    (the placed ones) or at their lanes' centres, in :data:`SWEEPS` sweeps. Vehicles partly
-    in the window (copies) take what their vehicle (in ``vehicles``, by index) has found.
-    Returns whether any vehicle was placed here; nothing on a beam.
+    window and its context, s). Vehicles partly in the window (copies) take what their
+    vehicle (in ``vehicles``, by index) has found. Returns whether any vehicle was placed
+    here; nothing on a beam.
+
+    Vehicles sharing the span trade their offsets against each other (weighing the one
+    nearer a gauge heavier explains much of what a wrong offset of the other leaves), so
+    their offsets are fitted jointly: each vehicle's lane first (find_lane, the others at
+    their lanes' centres), then all offsets together (the constant-load misfit minimised by
+    Powell's method within the lanes' search bounds), then once more each with the others
+    at the joint fit, which gives its lane and its offset's standard error.
 
     Raises
     ------
@@ -89,24 +97,62 @@ def place_in_lanes(scenario, window: Window, record: Record,
         return False
     inside = (record.time >= window.start - 1e-9) & (record.time <= window.end + 1e-9)
     piece = Record(record.time[inside], record.values[inside], record.names, record.quantity)
-    lanes = scenario.bridge.lanes
-    # each placement holds the others where the last one left them: a second sweep frees
-    # the first-placed vehicle of the others' provisional lane centres
-    sweeps = SWEEPS if len(members) > 1 else 1
-    for i in [i for _ in range(sweeps) for i in todo]:
-        member = members[i]
-        local = with_detected(scenario, members, provisional=True)
-        if member.lane is not None:  # its lane's detectors saw it: the offset only
-            lane = tuple(x for x in lanes if x.name == member.lane)
-            local = local.with_changes(bridge=replace(local.bridge, lanes=lane))
-        try:
-            fit = find_lane(local, piece, i)
-        except MovingForceError as error:
-            raise type(error)(f"vehicle {member.index + 1}: its lane was not found: "
-                              f"{error}") from None
-        member.lane = fit.lane
-        member.wheel_lines = tuple(float(y) for y in fit.scenario.vehicles[i].wheel_lines)
-        member.transverse_offset = float(fit.transverse_offset)
-        member.transverse_offset_std = float(fit.offset_std) if np.isfinite(
-            fit.offset_std) else float("nan")
+    for i in todo:
+        _place_one(scenario, members, i, piece)
+    if len(members) > 1:
+        _fit_offsets(scenario, members, todo, piece)
+        for i in todo:
+            _place_one(scenario, members, i, piece)
     return True
+
+
+def _place_one(scenario, members, i: int, piece: Record) -> None:
+    """Vehicle ``i`` of ``members`` placed by find_lane, the others where they are (or at
+    their lanes' centres); a lane its detectors gave is kept."""
+    member = members[i]
+    local = with_detected(scenario, members, provisional=True)
+    if member.lane is not None:  # its lane's detectors saw it (or an earlier fit): kept
+        lane = tuple(x for x in scenario.bridge.lanes if x.name == member.lane)
+        local = local.with_changes(bridge=replace(local.bridge, lanes=lane))
+    try:
+        fit = find_lane(local, piece, i)
+    except MovingForceError as error:
+        raise type(error)(f"vehicle {member.index + 1}: its lane was not found: "
+                          f"{error}") from None
+    member.lane = fit.lane
+    member.wheel_lines = tuple(float(y) for y in fit.scenario.vehicles[i].wheel_lines)
+    member.transverse_offset = float(fit.transverse_offset)
+    member.transverse_offset_std = (float(fit.offset_std) if np.isfinite(fit.offset_std)
+                                    else float("nan"))
+
+
+def _fit_offsets(scenario, members, todo, piece: Record) -> None:
+    """The offsets (m) of vehicles ``todo`` of ``members``, in their lanes, fitted together:
+    Powell's method on the constant-load misfit, from where they are, within the bounds
+    find_lane searches (:data:`~movingforce.identification.lanes.OFFSET_SEARCH` either side
+    of the centre, the wheels on the deck)."""
+    from scipy.optimize import minimize
+
+    lanes = {lane.name: lane for lane in scenario.bridge.lanes}
+    left, right = scenario.bridge.deck.edges
+    halves = [0.5 * (members[i].wheel_lines[1] - members[i].wheel_lines[0]) for i in todo]
+    centres = [lanes[members[i].lane].centre for i in todo]
+    bounds = [(max(-OFFSET_SEARCH, left + h - c), min(OFFSET_SEARCH, right - h - c))
+              for h, c in zip(halves, centres, strict=True)]
+
+    def moved(offsets):
+        out = list(members)
+        for i, offset, half, centre in zip(todo, offsets, halves, centres, strict=True):
+            out[i] = replace(members[i], wheel_lines=(centre + offset - half,
+                                                      centre + offset + half))
+        return out
+
+    def misfit(offsets):
+        return constant_load_misfit(with_detected(scenario, moved(offsets)), piece)
+
+    start = [members[i].transverse_offset for i in todo]
+    found = minimize(misfit, start, method="Powell", bounds=bounds,
+                     options={"xtol": OFFSET_TOLERANCE / 5, "ftol": 1e-6})
+    if found.fun <= misfit(start):
+        for i, member in zip(todo, moved(found.x), strict=True):
+            members[i].wheel_lines = member.wheel_lines

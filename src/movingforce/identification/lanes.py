@@ -74,6 +74,13 @@ def _misfit(scenario, record: Record) -> tuple[float, int]:
     return float(residual @ residual / np.sum(measured**2)), measured.size
 
 
+def constant_load_misfit(scenario, record: Record) -> float:
+    """The misfit :func:`find_lane` minimises: the sum of squared misfits of the best
+    constant axle loads of every vehicle where the scenario puts it, over the record's
+    energy (dimensionless)."""
+    return _misfit(scenario, record)[0]
+
+
 def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
     """The lane and transverse offset of vehicle ``vehicle`` (0-based) of a deck scenario.
 
