@@ -184,3 +184,33 @@ def test_windowed_identification_on_a_deck_keeps_every_vehicles_lane():
     np.testing.assert_allclose(windowed.axle_weights, truth, rtol=0.01)
     np.testing.assert_allclose(windowed.axle_weights, whole.axle_weights, rtol=0.01)
     assert [v["lane"] for v in windowed.details["vehicles"]] == ["1", "1", "2"]
+
+
+@pytest.mark.slow
+def test_process_on_a_record_of_the_independent_grillage(tmp_path):
+    """Oracle: the independent grillage (tests/reference_grillage.py, Newmark on the physical
+    DOFs) - a sprung 2-axle truck alone, then a 3-axle sprung truck and a 5-axle one side by
+    side crossing at mid-span, 0.2-0.4 m off their lane centres, gauge offsets, drift and 1%
+    noise, per-lane detectors: the package's modal deck (8 modes, its default mesh) puts each
+    in its lane within 0.1 m of its offset and weighs each within 3% (static and the
+    smoother)."""
+    from deck_traffic import DETECTORS, TRUCKS, traffic_record
+
+    time, strains, signals, truth = traffic_record(TRUCKS[:3], duration=18.0)
+    data = deck_scenario([], gauges=GIRDERS)
+    data.pop("vehicles")
+    data["axle_sensors"] = [dict(pair) for pair in DETECTORS]
+    site = scenario_from_dict(data)
+    path = tmp_path / "grillage.csv"
+    write_record(path, mf.Record(time, strains, site.sensors.names, "strain",
+                                 axle_signals=signals,
+                                 axle_names=("A1", "A2", "B1", "B2")))
+    for method in ("static", "smoother"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rows = process(site, path, method=method, progress=False)
+        assert [r["lane"] for r in rows] == [t["lane"] for t in truth]
+        for row, true in zip(rows, truth, strict=True):
+            assert row["gross_weight"] == pytest.approx(true["gross_weight"], rel=0.03), method
+            assert row["transverse_offset"] == pytest.approx(true["transverse_offset"],
+                                                             abs=0.1)

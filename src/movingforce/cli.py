@@ -585,8 +585,9 @@ def cmd_process(args) -> int:
                      else "       -   ")
             when = row["entry_time"]
             when = f"{when:8.3f} s" if isinstance(when, float) else str(when)
+            lane = f" lane {row['lane']}" if row.get("lane") is not None else ""
             print(f"{row['vehicle']:>4}  t={when}  v={row['speed']:6.2f} m/s"
-                  f" {row['direction'] or '?':<13}  {row['axles']} axles  {gross}"
+                  f" {row['direction'] or '?':<13}{lane}  {row['axles']} axles  {gross}"
                   f"  {row['quality']}")
     if failed:
         first = failed[0]

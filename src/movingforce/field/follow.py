@@ -39,6 +39,7 @@ from ..errors import MovingForceError, MovingForceWarning, RecordError
 from ..formats.outputs import write_text
 from ..formats.recordio import FORMATS
 from ..identification import DEFAULT_GROUP_SPACING, DEFAULT_METHOD, get_method
+from ..model.deck import refuse_deck
 from ..scenario import Scenario
 from .process import CHUNK_SAMPLES, VEHICLE_COLUMNS, number_vehicles, plan_records, process_record
 
@@ -57,6 +58,7 @@ def _schema():
 
     floats = pa.list_(pa.float64())
     kinds = {"record": pa.string(), "vehicle": pa.int64(), "direction": pa.string(),
+             "lane": pa.string(),
              "entry_time": pa.float64(), "axles": pa.int64(), "axle_groups":
              pa.list_(pa.list_(pa.int64())), "verdict": pa.string(), "quality": pa.string()}
     lists = {"axle_spacings", "axle_spacings_std", "axle_weights", "axle_weights_std",
@@ -245,6 +247,7 @@ def follow(scenario: Scenario, folder, output, *, method: str = DEFAULT_METHOD, 
     if not settle >= 0:
         raise MovingForceError(f"settle must be >= 0 s, got {settle}")
     if scenario.axle_sensors is None:
+        refuse_deck(scenario.bridge, "follow without [axle_sensors]")  # lanes need detectors
         scenario.require_kinematics("process without [axle_sensors] (its matched filter)")
     settings = {"method": method, "lowpass": lowpass, "options": dict(options or {}),
                 "group_spacing": group_spacing}
