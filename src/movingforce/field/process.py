@@ -802,16 +802,19 @@ def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values
             if np.isfinite(v.entry_time)]
     near = [v for v in near if v is not None]
     raw = Record(time, values, scenario.sensors.names, scenario.sensors.quantity)
+    step = "conditioning failed"
     try:
         # on a deck the vehicles not placed yet drive their lanes' centres for the baseline,
         # then their lanes and offsets are found and the baseline estimated again
         record, done = condition_record(with_detected(scenario, near, provisional=True), raw)
+        step = "placing in lanes failed"
         if place_in_lanes(scenario, window, record, vehicles):
+            step = "conditioning failed"
             record, done = condition_record(with_detected(scenario, near, provisional=True),
                                             raw)
     except MovingForceError as error:
         for vehicle in window.report:
-            vehicle.problems.append(f"conditioning failed: {error}")
+            vehicle.problems.append(f"{step}: {error}")
         return
     for line in done.lines:
         lines.setdefault(round(line["frequency"], 1), line)
