@@ -9,9 +9,10 @@ girders at mid-span with zero offsets (+-10 microstrain), drift and 1% noise, 20
 of axle detectors per lane. ``process`` weighs it on the package's modal deck given the nominal
 values ("matched"), a model a little off ("model off": 6 modes instead of 8, 3% modal damping
 instead of the Rayleigh pair, slab rigidities 10% soft) or girders 2% too stiff ("EI +2%"),
-with the smoother (the default method) and static. Prints, per model and method: trucks found
-in the right lane, transverse offsets, gross weight errors and the COST 323 class of the gross
-weights (field/accuracy.py, r2 / II):
+with the smoother (the default method) and static (``--one-pair``: one pair of detectors
+across the road on the left approach instead, every lane from the response). Prints, per
+model and method: trucks found in the right lane, transverse offsets, gross weight errors and
+the COST 323 class of the gross weights (field/accuracy.py, r2 / II):
 `.venv/bin/python benchmarks/bench_deck_traffic.py [--methods smoother,static] [--models ...]`.
 """
 
@@ -29,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import movingforce as mf  # noqa: E402
 from deck_cases import EI, EI_S, GIRDERS, GJ, GJ_S, LANES, MU, NEUTRAL_AXIS, RAYLEIGH, L  # noqa: E402
-from deck_traffic import DETECTORS, TRUCKS, traffic_record  # noqa: E402
+from deck_traffic import DETECTORS, ONE_PAIR, TRUCKS, traffic_record  # noqa: E402
 from movingforce.field.accuracy import accuracy_class, relative_errors  # noqa: E402
 from movingforce.field.process import process  # noqa: E402
 from movingforce.formats.recordio import write_record  # noqa: E402
@@ -41,7 +42,7 @@ MODELS = {
 }
 
 
-def site(model, gauges=GIRDERS):
+def site(model, gauges=GIRDERS, detectors=DETECTORS):
     """The site's scenario: the deck, its lanes, the gauges and a pair of detectors per lane."""
     bridge = {"span": L, "mass_per_length": MU, "modes": model.get("modes", 8),
               "deck": {"girders": list(GIRDERS),
@@ -58,7 +59,8 @@ def site(model, gauges=GIRDERS):
         "sensors": {"quantity": "strain", "positions": [L / 2] * len(gauges),
                     "transverse_positions": list(gauges), "neutral_axis_distance": NEUTRAL_AXIS,
                     "names": [f"G{GIRDERS.index(y) + 1}" for y in gauges]},
-        "axle_sensors": [dict(pair) for pair in DETECTORS]})
+        "axle_sensors": ([dict(pair) for pair in detectors] if len(detectors) > 1
+                         else dict(detectors[0]))})
 
 
 def matched_rows(rows, truth):
@@ -79,16 +81,20 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--methods", default="smoother,static")
     parser.add_argument("--models", default=",".join(MODELS))
+    parser.add_argument("--one-pair", action="store_true",
+                        help="one pair of detectors across the road (no lanes): every lane "
+                             "from the response")
     args = parser.parse_args()
+    detectors = ONE_PAIR if args.one_pair else DETECTORS
     started = clock.perf_counter()
-    time, strains, signals, truth = traffic_record()
+    time, strains, signals, truth = traffic_record(detectors=detectors)
     for true, v in zip(truth, sorted(TRUCKS, key=lambda v: v["entry_time"]), strict=True):
         true["entry_time"] = v["entry_time"]
     print(f"record: {time.size} samples, {len(truth)} trucks "
           f"({clock.perf_counter() - started:.0f} s)", flush=True)
     folder = Path(tempfile.mkdtemp())
     path = folder / "traffic.csv"
-    scenario = site({})
+    scenario = site({}, detectors=detectors)
     names = [name for pair in scenario.detector_pairs for name in pair.names]
     write_record(path, mf.Record(time, strains, scenario.sensors.names, "strain",
                                  axle_signals=signals, axle_names=names))
@@ -99,7 +105,8 @@ def main():
             begun = clock.perf_counter()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                rows = process(site(MODELS[model_name]), path, method=method, progress=False)
+                rows = process(site(MODELS[model_name], detectors=detectors), path,
+                               method=method, progress=False)
             found = matched_rows(rows, truth)
             right = sum(r is not None and r["lane"] == t["lane"]
                         for r, t in zip(found, truth, strict=True))

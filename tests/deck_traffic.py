@@ -23,6 +23,8 @@ QUIET = 8.0
 #: Detector pairs: lane 1 (left to right) on the left approach, lane 2 on the right one.
 DETECTORS = ({"lane": "1", "positions": [-9.0, -6.0], "names": ["A1", "A2"]},
              {"lane": "2", "positions": [L + 6.0, L + 9.0], "names": ["B1", "B2"]})
+#: One pair across the whole road, on the left approach: every truck's lane from the response.
+ONE_PAIR = ({"positions": [-9.0, -6.0], "names": ["C1", "C2"]},)
 CONTACT_LENGTH = 0.2  # m, the tyre's contact length: the pulse width times the speed
 
 
@@ -106,13 +108,15 @@ def groups(trucks):
 
 
 def traffic_record(trucks=TRUCKS, duration=120.0, rate=200.0, gauges=GIRDERS, noise=0.01,
-                   seed=7, elements=32, substeps=2):
-    """(time (N,), strains (N, gauges), detector signals (N, 4), truth rows) of ``trucks``.
+                   seed=7, elements=32, substeps=2, detectors=DETECTORS):
+    """(time (N,), strains (N, gauges), detector signals (N, 2 per pair), truth rows) of
+    ``trucks``.
 
     Strain gauges at mid-span under the girders at ``gauges`` (m across), each with a zero
     offset (+-10 microstrain), a linear drift (up to 4 microstrain over the record) and white
     noise of ``noise`` times its peak; the detector signals of each lane's pair (a Hann pulse
-    per axle of its lane's trucks, height 1 per 10 kN, 2% noise, a slow baseline wander). The
+    per axle of its lane's trucks - every truck's for a pair without a lane - height 1 per
+    10 kN, 2% noise, a slow baseline wander; ``detectors`` as in the site). The
     truth: one dict per truck in entry order (vehicle from 1, lane, direction,
     transverse_offset, speed, axle_spacings, axle_weights and gross_weight, N: the static
     weights the reference computed).
@@ -143,10 +147,10 @@ def traffic_record(trucks=TRUCKS, duration=120.0, rate=200.0, gauges=GIRDERS, no
     drifts = rng.uniform(-4e-6, 4e-6, len(gauges)) / duration
     measured = (strains + offsets + drifts * time[:, None]
                 + noise * peak * rng.standard_normal(strains.shape))
-    signals = np.zeros((samples, 2 * len(DETECTORS)))
-    for p, pair in enumerate(DETECTORS):
+    signals = np.zeros((samples, 2 * len(detectors)))
+    for p, pair in enumerate(detectors):
         for v in trucks:
-            if v["lane"] != pair["lane"]:
+            if pair.get("lane") not in (None, v["lane"]):
                 continue
             width = CONTACT_LENGTH / v["speed"]
             right = lane_of(v["lane"])["direction"] == "right_to_left"
