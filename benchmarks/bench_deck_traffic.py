@@ -114,8 +114,13 @@ def main():
                      for r, t in zip(found, truth, strict=True)]
             offsets = [r["transverse_offset"] - t["transverse_offset"] if r else np.nan
                        for r, t in zip(found, truth, strict=True)]
-            errors = relative_errors([r for r in found if r], truth)
+            weighed = [t for r, t in zip(found, truth, strict=True) if r]
+            errors = relative_errors([r for r in found if r], weighed)
             result = accuracy_class({"gross_weight": errors["gross_weight"]})
+            for r in rows:  # what was found and matches no truck
+                if not any(r is f or (f and f["entry_time"] == r["entry_time"]) for f in found):
+                    print(f"  unmatched row: {r['direction']} at {r['entry_time']} s, "
+                          f"{r['axles']} axles: {r['quality']}", flush=True)
             print(f"| {model_name} | {method} | {right}/{len(truth)} (of {len(rows)} rows) | "
                   f"within {np.nanmax(np.abs(offsets)):.2f} | "
                   f"{', '.join(f'{e:+.1f}' for e in gross)} | {np.nanmax(np.abs(gross)):.2f} | "

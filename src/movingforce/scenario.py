@@ -356,7 +356,7 @@ class Scenario:
     record: RecordSettings = field(default_factory=RecordSettings)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     #: The axle detectors (``[axle_sensors]``), or the first pair of ``[[axle_sensors]]``
-    #: (one pair per lane of a deck; :attr:`detector_pairs` holds them all); None: none.
+    #: (one pair per lane of a deck; ``detector_pairs`` holds them all); None: none.
     axle_sensors: AxleSensors | None = None
     #: Responses include the quasi-static part of the modes the model leaves out
     #: (static_correction.py), in simulation and identification alike; off: the n-mode
