@@ -64,11 +64,12 @@ def site(model, gauges=GIRDERS, detectors=DETECTORS):
 
 
 def matched_rows(rows, truth):
-    """The found row of every truck (same direction, nearest entry time within 0.2 s), or
-    None; numbered as the truth for field/accuracy."""
+    """The found row of every truck (same direction and axle count, nearest entry time
+    within 0.2 s), or None; numbered as the truth for field/accuracy."""
     out = []
     for true in truth:
         candidates = [r for r in rows if r["direction"] == true["direction"]
+                      and r["axles"] == len(true["axle_weights"])
                       and r["entry_time"] is not None
                       and abs(r["entry_time"] - true["entry_time"]) < 0.2]
         row = min(candidates, key=lambda r: abs(r["entry_time"] - true["entry_time"]),
