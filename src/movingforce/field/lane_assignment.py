@@ -97,22 +97,24 @@ def place_in_lanes(scenario, window: Window, record: Record,
         return False
     inside = (record.time >= window.start - 1e-9) & (record.time <= window.end + 1e-9)
     piece = Record(record.time[inside], record.values[inside], record.names, record.quantity)
+    detected = {i: members[i].lane for i in todo}  # the lanes their detectors gave
     for i in todo:
-        _place_one(scenario, members, i, piece)
+        _place_one(scenario, members, i, piece, detected[i])
     if len(members) > 1:
         _fit_offsets(scenario, members, todo, piece)
         for i in todo:
-            _place_one(scenario, members, i, piece)
+            _place_one(scenario, members, i, piece, detected[i])
     return True
 
 
-def _place_one(scenario, members, i: int, piece: Record) -> None:
+def _place_one(scenario, members, i: int, piece: Record, lane: str | None) -> None:
     """Vehicle ``i`` of ``members`` placed by find_lane, the others where they are (or at
-    their lanes' centres); a lane its detectors gave is kept."""
+    their lanes' centres): in ``lane`` (its detectors'), or in the best of the lanes running
+    its direction (None)."""
     member = members[i]
     local = with_detected(scenario, members, provisional=True)
-    if member.lane is not None:  # its lane's detectors saw it (or an earlier fit): kept
-        lane = tuple(x for x in scenario.bridge.lanes if x.name == member.lane)
+    if lane is not None:  # its lane's detectors saw it: the offset only
+        lane = tuple(x for x in scenario.bridge.lanes if x.name == lane)
         local = local.with_changes(bridge=replace(local.bridge, lanes=lane))
     try:
         fit = find_lane(local, piece, i)
