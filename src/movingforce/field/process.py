@@ -17,8 +17,9 @@ keys): irregular time steps are resampled as it streams, gaps longer than
 ``max_gap_intervals`` cut it into spans processed separately, and every window is freed of
 its gauges' offsets, drift and ``notch`` lines with 3 s of record around it.
 
-One row per vehicle: direction, entry time (over the support it enters over), speed, axles,
-spacings, axle weights, gross weight, the largest dynamic factor (identified force over
+One row per vehicle: direction (on a deck its lane and transverse offset too,
+:mod:`movingforce.field.lane_assignment`), entry time (over the support it enters over), speed,
+axles, spacings, axle weights, gross weight, the largest dynamic factor (identified force over
 identified static weight), a verdict column (one word of quality.quality_label: good, fair,
 poor, suspect, implausible; "failed" for a vehicle not identified) and a quality column (the
 rebuilt-response residual, the checks' findings - gauges left out, gain outliers, implausible
