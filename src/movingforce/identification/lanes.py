@@ -88,6 +88,13 @@ def _misfit(scenario, record: Record, residuals: bool = False):
     return misfit
 
 
+def constant_load_misfit(scenario, record: Record) -> float:
+    """The misfit :func:`find_lane` minimises: the sum of squared misfits of the best
+    constant axle loads of every vehicle where the scenario puts it, over the record's
+    energy (dimensionless)."""
+    return _misfit(scenario, record)[0]
+
+
 def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
     """The lane and transverse offset of vehicle ``vehicle`` (0-based) of a deck scenario.
 
