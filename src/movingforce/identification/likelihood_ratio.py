@@ -7,6 +7,8 @@ value over it exceeds half the chi-square upper ``FALSE_ALARM`` quantile.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 #: Probability that a check rejects values that are right (each test on its own).
@@ -35,10 +37,61 @@ def quadratic_gain(loglik, centre, step: float, flat: float, low=None, high=None
     and the gain is infinite.
 
     Returns the gain, the axes in the model (p,) bool and the probes as (log-likelihood,
-    point) pairs, the centre first.
+    point) pairs, the centre first (:func:`quadratic_model` gives the model itself).
     """
+    model = quadratic_model(loglik, centre, step, flat, low, high)
+    return model.gain, model.told, model.probes
+
+
+@dataclass(frozen=True)
+class QuadraticModel:
+    """The second-order model of a log-likelihood at ``centre`` (:func:`quadratic_model`).
+
+    ``gradient`` (p,) and ``curvature`` (p, p) on the axes ``told`` (zero elsewhere; the
+    mixed terms only where the gain is finite), ``inward`` (p,) +1 / -1 on an axis whose
+    centre is on a bound and whose inward probe is more likely by ``flat`` (0 elsewhere).
+    """
+
+    centre: np.ndarray
+    value: float
+    gain: float
+    told: np.ndarray
+    probes: list
+    gradient: np.ndarray
+    curvature: np.ndarray
+    inward: np.ndarray
+    step: float
+
+    def ascent(self, limit: float) -> np.ndarray:
+        """The move (p,) from the centre toward the model's maximum, at most ``limit`` along
+        any axis: the Newton step on the axes told where the model is concave there, else
+        ``limit`` along the gradient; one probe step inwards off a bound the record wants
+        left; zero on the axes not told."""
+        move = np.zeros(self.centre.size)
+        index = np.flatnonzero(self.told)
+        if index.size:
+            g = self.gradient[index]
+            h = self.curvature[np.ix_(index, index)]
+            try:
+                np.linalg.cholesky(-h)
+                newton = np.linalg.solve(-h, g)
+            except np.linalg.LinAlgError:
+                newton = limit * g / max(float(np.max(np.abs(g))), 1e-300)
+            move[index] = newton
+        move = np.where(self.inward != 0, self.inward * self.step, move)
+        largest = float(np.max(np.abs(move))) if move.size else 0.0
+        return move * (limit / largest) if largest > limit else move
+
+
+def quadratic_model(loglik, centre, step: float, flat: float, low=None, high=None,
+                    axes=None) -> QuadraticModel:
+    """The quadratic model of ``loglik`` at ``centre`` and its gain, as :func:`quadratic_gain`
+    describes them (the same probes), with its gradient and curvature for a search that
+    climbs from there (:func:`climb`); ``axes`` (p,) bool: probe these only (default all),
+    the others held."""
     centre = np.asarray(centre, dtype=float)
     p = centre.size
+    probed = np.ones(p, dtype=bool) if axes is None else np.asarray(axes, dtype=bool)
     low = np.broadcast_to(-np.inf if low is None else np.asarray(low, dtype=float), p)
     high = np.broadcast_to(np.inf if high is None else np.asarray(high, dtype=float), p)
     f0 = float(loglik(centre))
@@ -46,8 +99,9 @@ def quadratic_gain(loglik, centre, step: float, flat: float, low=None, high=None
     axes = np.eye(p) * step
     plus, minus = np.full(p, f0), np.full(p, f0)
     told = np.zeros(p, dtype=bool)
+    inward = np.zeros(p)
     gain = 0.0
-    for i in range(p):
+    for i in np.flatnonzero(probed):
         up, down = centre[i] + step <= high[i], centre[i] - step >= low[i]
         if up:
             plus[i] = loglik(centre + axes[i])
@@ -55,30 +109,82 @@ def quadratic_gain(loglik, centre, step: float, flat: float, low=None, high=None
         if down:
             minus[i] = loglik(centre - axes[i])
             probes.append((float(minus[i]), centre - axes[i]))
-        inward = plus[i] if up else minus[i]
+        inner = plus[i] if up else minus[i]
         if not np.isfinite(plus[i]) or not np.isfinite(minus[i]):
             gain = np.inf
         elif up and down:
             told[i] = max(abs(plus[i] - f0), abs(minus[i] - f0)) >= flat
-        elif inward - f0 >= flat:  # on a bound, and the record wants the level inside
+        elif inner - f0 >= flat:  # on a bound, and the record wants the level inside
             gain = np.inf
+            inward[i] = 1.0 if up else -1.0
+    gradient = np.where(told, (plus - minus) / (2 * step), 0.0)
+    curvature = np.diag(np.where(told, (plus - 2 * f0 + minus) / step**2, 0.0))
+
+    def model(value):
+        return QuadraticModel(centre, f0, value, told, probes, gradient, curvature, inward,
+                              step)
+
     index = np.flatnonzero(told)
     if index.size == 0 or not np.isfinite(gain):
-        return gain, told, probes
-    gradient = (plus - minus)[index] / (2 * step)
-    hessian = np.diag((plus - 2 * f0 + minus)[index] / step**2)
+        return model(gain)
     for a, i in enumerate(index):
         for b in range(a + 1, index.size):
             j = index[b]
             point = centre + axes[i] + axes[j]
             value = float(loglik(point))
             probes.append((value, point))
-            hessian[a, b] = hessian[b, a] = (value - plus[i] - plus[j] + f0) / step**2
+            curvature[i, j] = curvature[j, i] = (value - plus[i] - plus[j] + f0) / step**2
+    hessian = curvature[np.ix_(index, index)]
     if not np.all(np.isfinite(hessian)):
-        return np.inf, told, probes
+        return model(np.inf)
     try:
         factor = np.linalg.cholesky(-hessian)
     except np.linalg.LinAlgError:
-        return np.inf, told, probes
-    scaled = np.linalg.solve(factor, gradient)
-    return 0.5 * float(scaled @ scaled), told, probes
+        return model(np.inf)
+    scaled = np.linalg.solve(factor, gradient[index])
+    return model(0.5 * float(scaled @ scaled))
+
+
+def climb(loglik, model: QuadraticModel, flat: float, tolerance: float, low, high,
+          limit: float = 1.0, iterations: int = 20) -> np.ndarray:
+    """The maximum of ``loglik`` within [low, high] by Newton steps on quadratic models,
+    from ``model`` (:func:`quadratic_model` at the start, its step and ``flat`` reused).
+
+    Each step moves at most ``limit`` along any axis (halved when the point it reaches is
+    less likely than the centre by ``flat``); the search has converged when the step is
+    below ``tolerance`` along every axis, or the model's gain below ``flat``. The axes the
+    first model neither tells nor wants off a bound are held while the others climb, then
+    probed again at the end (the search goes on with all of them if they then move).
+    Returns the centre moved by the last (small) step, clipped to the bounds;
+    ``iterations`` bounds only a search that does not converge.
+    """
+    low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    known = {tuple(point.tolist()): value for value, point in model.probes}
+
+    def remembered(point):  # a trial's value is the next model's centre
+        key = tuple(np.asarray(point, dtype=float).tolist())
+        if key not in known:
+            known[key] = float(loglik(point))
+        return known[key]
+
+    active = model.told | (model.inward != 0)
+    everything = np.ones(active.size, dtype=bool)
+    for _ in range(iterations):
+        move = model.ascent(limit)
+        converged = (np.max(np.abs(move), initial=0.0) < tolerance
+                     or (model.gain < flat and not model.inward.any()))
+        if converged and not active.all():  # the axes held: do they move now?
+            active = everything
+            model = quadratic_model(remembered, model.centre, model.step, flat, low, high)
+            continue
+        trial = np.clip(model.centre + move, low, high)
+        if converged or np.array_equal(trial, model.centre):
+            return trial
+        if remembered(trial) < model.value - flat:
+            limit = 0.5 * float(np.max(np.abs(move)))
+            if limit < tolerance:
+                return model.centre
+            continue
+        model = quadratic_model(remembered, trial, model.step, flat, low, high,
+                                active if active.any() else None)
+    return model.centre

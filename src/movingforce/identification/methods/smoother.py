@@ -23,7 +23,7 @@ from ...model.operator import modal_discretisation
 from ...schema import Range
 from ..base import Method, Option, Problem, Solution
 from ..constant_loads import AT_REST, fit_constant_loads
-from ..likelihood_ratio import quadratic_gain, rejection_level
+from ..likelihood_ratio import climb, quadratic_model, rejection_level
 from ..observations import modal_observations, noise_variances
 from ..state_space import (
     WITHIN_GROUP_SHARES,
@@ -43,13 +43,14 @@ SEARCH_TOLERANCE = 0.05  # in log10
 #: Search range and start of log10 of the model-error level (fraction of a channel's RMS).
 MODEL_ERROR_RANGE = (-6.0, -0.5)
 MODEL_ERROR_START = -3.0
-#: The joint search of the model error and the force random walk (a simplex on the
-#: logarithms) stops when its points agree to SEARCH_TOLERANCE and their log-likelihoods to
-#: LIKELIHOOD_TOLERANCE; MAX_EVALUATIONS only bounds a search that does not converge.
+#: The joint search of the model error and the force random walk (Newton steps on quadratic
+#: models of the log-likelihood in the logarithms) stops when its step is below
+#: SEARCH_TOLERANCE or the model's gain below LIKELIHOOD_TOLERANCE.
 LIKELIHOOD_TOLERANCE = 0.05
-MAX_EVALUATIONS = 300
-#: Step (log10) of the simplex's first points and of the probes that test held levels.
+#: Step (log10) of the probes of the quadratic models (the search's and the held levels' test).
 PROBE_STEP = 0.25
+#: Largest move (log10) of one Newton step of the search.
+MAX_STEP = 2.0
 #: A window's force random walk is searched within this (log10) of the window before's.
 NOISE_BRACKET = 1.5
 #: Tolerance (log10) of the force random walk's search that starts the joint one.
@@ -141,19 +142,16 @@ def held_errors(held: dict, groups_count: int):
     return np.clip(np.log10(fractions), *MODEL_ERROR_RANGE)
 
 
-def fitted_levels(loglik, start, low, high) -> np.ndarray:
-    """The maximum-likelihood point of ``loglik`` from ``start`` within [low, high]:
-    Nelder-Mead to convergence (SEARCH_TOLERANCE on the points, LIKELIHOOD_TOLERANCE on the
-    log-likelihood) from a simplex of PROBE_STEP along every axis (MAX_EVALUATIONS bounds
-    only a search that does not converge)."""
-    from scipy.optimize import minimize
-
-    start = np.clip(np.asarray(start, dtype=float), low, high)
-    simplex = np.vstack([start, start + PROBE_STEP * np.eye(start.size)])
-    search = minimize(lambda point: -loglik(point), start, method="Nelder-Mead",
-                      options={"xatol": SEARCH_TOLERANCE, "fatol": LIKELIHOOD_TOLERANCE,
-                               "initial_simplex": simplex, "maxfev": MAX_EVALUATIONS})
-    return np.clip(np.asarray(search.x, dtype=float), low, high)
+def fitted_levels(loglik, start, low, high, model=None) -> np.ndarray:
+    """The maximum-likelihood point of ``loglik`` from ``start`` within [low, high]: Newton
+    steps on quadratic models of PROBE_STEP (likelihood_ratio.climb) until the step is below
+    SEARCH_TOLERANCE or the model's gain below LIKELIHOOD_TOLERANCE; ``model``: the
+    quadratic model at ``start`` when a test has built it already (its probes reused)."""
+    if model is None:
+        start = np.clip(np.asarray(start, dtype=float), low, high)
+        model = quadratic_model(loglik, start, PROBE_STEP, LIKELIHOOD_TOLERANCE, low, high)
+    return climb(loglik, model, LIKELIHOOD_TOLERANCE, SEARCH_TOLERANCE, low, high,
+                 limit=MAX_STEP)
 
 
 class SmootherMethod(Method):
@@ -178,8 +176,8 @@ class SmootherMethod(Method):
         if any(len(members) > 1 for members in problem.groups):
             # how freely the axles of a group may differ: the share the data support best
             share = (float(within_group_share) if within_group_share is not None
-                     else max(WITHIN_GROUP_SHARES, key=lambda s: record(
-                         log_noise, observed, group_correlation(problem.groups, k, s))))
+                     else max(WITHIN_GROUP_SHARES, key=lambda s: record.at(
+                         log_noise, log_error, None if s == WITHIN_GROUP_SHARES[0] else s)))
             correlation = group_correlation(problem.groups, k, share)
             p0 = with_correlation(p0, n, correlation)
         values, observation, force_rows, _ = observed
@@ -249,7 +247,9 @@ class _RecordLikelihood:
             at_rest = not operator.on_span[0].any()
         self.x0, self.p0, self.correlation = prior(beam, weights, problem.groups, self.scale,
                                                    at_rest, WITHIN_GROUP_SHARES[0])
+        self.problem_groups = problem.groups
         self._built: dict = {}
+        self._values: dict = {}
 
     @property
     def groups_count(self) -> int:
@@ -268,6 +268,17 @@ class _RecordLikelihood:
                 self.beam, self.sensors.quantities, self.sensors.positions, self.responses,
                 variances, self.influence, self.direct, self.sensors.neutral_axis_distances)
         return self._built[key]
+
+    def at(self, log_noise, log_error, share=None) -> float:
+        """The log-likelihood at these levels (and within-group ``share``, default the
+        first of WITHIN_GROUP_SHARES), kept: a test, a search and the share's choice probe
+        some points more than once."""
+        key = (float(log_noise), tuple(np.asarray(log_error, dtype=float).tolist()), share)
+        if key not in self._values:
+            correlation = (None if share is None
+                           else group_correlation(self.problem_groups, self.axles, share))
+            self._values[key] = self(log_noise, self.observations(log_error), correlation)
+        return self._values[key]
 
     def __call__(self, log_noise, observed, correlation=None) -> float:
         correlation = self.correlation if correlation is None else correlation
@@ -295,9 +306,10 @@ class _RecordLikelihood:
 
 def _noise_levels(record: _RecordLikelihood, held: dict, force_noise, model_error):
     """(log10 force noise, log10 model error per channel group, how they were had) for a
-    record: the options' values where given; else the model error a window before held
-    unless the record rejects it (a likelihood test), or searched with the force noise by
-    maximum likelihood on their logarithms."""
+    record: the options' values where given; else the levels a window before held (force
+    random walk and model error together) unless the record rejects them (a likelihood-ratio
+    test of their quadratic model), or searched by maximum likelihood on their logarithms -
+    from the held levels where the record rejects them, from the model's first step."""
     scale, count = record.scale, record.groups_count
     held_noise = held.get("force_noise_relative")
     around = None if held_noise is None else float(np.log10(held_noise))
@@ -318,26 +330,29 @@ def _noise_levels(record: _RecordLikelihood, held: dict, force_noise, model_erro
     def joint(point):
         point = np.clip(point, low, high)
         if free_noise:
-            return record(point[0], record.observations(point[1:]))
-        return record(fixed_noise, record.observations(point))
+            return record.at(point[0], point[1:])
+        return record.at(fixed_noise, point)
 
     log_error = held_errors(held, count)
     if log_error is not None:
-        log_noise = best_noise(record.observations(log_error))
-        gain, told, probes = quadratic_gain(
-            lambda e: record(log_noise, record.observations(e)), log_error, PROBE_STEP,
-            LIKELIHOOD_TOLERANCE, MODEL_ERROR_RANGE[0], MODEL_ERROR_RANGE[1])
-        if not gain > rejection_level(max(int(told.sum()), 1)):
-            return log_noise, log_error, "held"
-        # the record rejects them: search both again, from the best probe
-        best = max(probes, key=lambda probe: probe[0])[1]
-        start, levels = np.concatenate([[log_noise] * free_noise, best]), "refitted"
+        if not free_noise:
+            centre = log_error
+        elif around is not None:  # both held: tested together
+            centre = np.concatenate([[np.clip(around, *FORCE_NOISE_RANGE)], log_error])
+        else:  # the model error alone held: the force noise searched under it
+            centre = np.concatenate([[best_noise(record.observations(log_error))], log_error])
+        model = quadratic_model(joint, centre, PROBE_STEP, LIKELIHOOD_TOLERANCE, low, high)
+        if not model.gain > rejection_level(max(int(model.told.sum()), 1)):
+            return (float(centre[0]) if free_noise else fixed_noise), log_error, "held"
+        # the record rejects them: search again, from the test's model
+        point, levels = fitted_levels(joint, centre, low, high, model), "refitted"
     else:
-        start, levels = np.full(count, MODEL_ERROR_START), "fitted"
+        start = np.full(count, MODEL_ERROR_START)
         if free_noise:
             start = np.concatenate([[best_noise(record.observations(np.full(count, -300.0)),
                                                 START_TOLERANCE)], start])
-    point = fitted_levels(joint, start, low, high)
+        point, levels = fitted_levels(joint, start, low, high), "fitted"
     return (float(point[0]) if free_noise else fixed_noise), point[-count:], levels
+
 
 METHOD = SmootherMethod()
