@@ -77,6 +77,9 @@ class LikelihoodProfile:
     share: float
     weights: np.ndarray  # (k,) prior mean of the forces, N
     discretisation: tuple
+    #: the rows an axle puts into the filter, tabulated over the span (None on a deck,
+    #: whose vehicles' wheel lines each need their own operator)
+    table: RowTable | None = None
 
     @property
     def scale(self) -> float:
@@ -89,17 +92,77 @@ class LikelihoodProfile:
         from ..model.operator import make_operator
 
         scenario = self.scenario
-        operator = make_operator(with_layouts(scenario, layouts), self.record)
         beam = scenario.bridge
         scale = self.scale
-        influence = np.ascontiguousarray(operator.influence) * scale
-        force_rows = np.ascontiguousarray(self.on_direct @ (operator.direct * scale)
-                                          + self.on_input @ influence)
+        if self.table is not None:
+            time = np.asarray(self.record.time, dtype=float)
+            rows = self.table.rows(np.concatenate([a.axle_positions(time) for a in layouts],
+                                                  axis=1)) * scale  # (T, k, n + l)
+            n = beam.modes
+            influence = np.ascontiguousarray(np.swapaxes(rows[:, :, :n], 1, 2))
+            force_rows = np.ascontiguousarray(
+                self.on_input @ influence + self.on_direct @ np.swapaxes(rows[:, :, n:], 1, 2))
+        else:
+            operator = make_operator(with_layouts(scenario, layouts), self.record)
+            influence = np.ascontiguousarray(operator.influence) * scale
+            force_rows = np.ascontiguousarray(self.on_direct @ (operator.direct * scale)
+                                              + self.on_input @ influence)
         groups = axle_groups(list(layouts), self.group_spacing)
         x0, p0, correlation = prior(beam, self.weights, groups, scale, self.at_rest, self.share)
         observed = (self.values, self.observation, force_rows, self.jacobian)
         return filter_pass(self.discretisation, influence, observed,
                            self.force_noise / scale**2, correlation, x0, p0)[0]
+
+
+#: Points of the span at which :class:`RowTable` tabulates an axle's rows: a 30 m span at
+#: 4 mm, where the rows of an axle between two points differ from the exact ones by a few
+#: parts in a million of their peak (the kink of a moment's influence line under its gauge:
+#: a quarter of the spacing, at one point of each crossing).
+TABLE_POINTS = 8193
+
+
+@dataclass(frozen=True)
+class RowTable:
+    """What a unit force at x puts into the smoother's filter, tabulated over the span: the
+    modal input of every mode (``modal_force_factor * phi_j(x)``) and the static correction
+    of every sensor (static_correction.residual_static_influence), side by side (G, n + l).
+
+    A probe of the kinematics moves the axles; their rows are then interpolated (linearly,
+    between :data:`TABLE_POINTS` points) at the moved positions instead of an operator being
+    built for every probe. Every likelihood of a profile uses the table, the given layouts'
+    too, so the probes' differences are the layouts' alone.
+    """
+
+    span: float
+    values: np.ndarray
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> RowTable:
+        """The table of the scenario's bridge and sensors (no static correction where the
+        scenario has none)."""
+        from ..model.static_correction import residual_static_influence
+
+        beam, sensors = scenario.bridge, scenario.sensors
+        x = np.linspace(0.0, beam.span, TABLE_POINTS)
+        modal = beam.modal_force_factor * beam.mode_shapes(x)
+        if scenario.static_correction:
+            direct = residual_static_influence(beam, sensors.quantities, sensors.positions,
+                                               x[:, None], sensors.neutral_axis_distances)
+            direct = direct[:, :, 0]
+        else:
+            direct = np.zeros((x.size, sensors.count))
+        return cls(float(beam.span), np.concatenate([modal, direct], axis=1))
+
+    def rows(self, positions) -> np.ndarray:
+        """(..., k, n + l) rows of axles at ``positions`` (..., k) m; zero off the span."""
+        positions = np.asarray(positions, dtype=float)
+        last = self.values.shape[0] - 1
+        where = np.clip(positions * (last / self.span), 0.0, last)
+        index = np.minimum(where.astype(np.intp), last - 1)
+        weight = (where - index)[..., None]
+        out = self.values[index] * (1.0 - weight) + self.values[index + 1] * weight
+        inside = (positions >= 0.0) & (positions <= self.span)
+        return np.where(inside[..., None], out, 0.0)
 
 
 def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
@@ -169,7 +232,8 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
                              float(jacobian), float(fit.details["force_noise"]),
                              bool(at_rest), group_spacing, WITHIN_GROUP_SHARES[0],
                              np.asarray(weights, dtype=float),
-                             modal_discretisation(beam, operator.interval))
+                             modal_discretisation(beam, operator.interval),
+                             None if operator.paths is not None else RowTable.of(scenario))
 
 
 # --- the kinematic parameters ------------------------------------------------------------------
