@@ -239,3 +239,42 @@ def test_bad_held_levels_are_refused_naming_the_key(held, message):
     record = measure(sim.time, sim.responses, scenario.sensors, noise_percent=1.0, seed=0)
     with pytest.raises(IdentificationError, match=message):
         identify(scenario, record, held_levels=held)
+
+
+def test_the_level_search_climbs_to_the_maximum_of_a_concave_likelihood():
+    """Oracle: closed forms - a concave log-likelihood of known maximum m (a quadratic, and a
+    log-likelihood-like -e^x + c x, maximum at log c) is found from a quadratic model away
+    from it within the search's tolerance, in few evaluations (convergence, not a cap); an
+    axis the likelihood does not depend on stays where it was, and a maximum beyond a bound
+    ends on the bound."""
+    from movingforce.identification.likelihood_ratio import climb, line_maximum, quadratic_model
+
+    rng = np.random.default_rng(4)
+    low, high = np.full(2, -14.0), np.full(2, -0.5)
+    for _ in range(10):
+        root = rng.normal(size=(2, 2))
+        a = root @ root.T + 0.5 * np.eye(2)
+        m = rng.uniform(-8.0, -3.0, size=2)
+        calls = []
+
+        def loglik(x, a=a, m=m, calls=calls):
+            calls.append(1)
+            return -0.5 * (x - m) @ a @ (x - m) * 100.0
+
+        start = m + rng.uniform(-2.0, 2.0, size=2)
+        model = quadratic_model(loglik, start, 0.25, 0.05, low, high)
+        found = climb(loglik, model, 0.05, 0.05, low, high, limit=2.0)
+        assert np.all(np.abs(found - m) <= 0.05)
+        assert len(calls) <= 30
+    # -e^x + c x: skewed like the random walk's likelihood, maximum at log(c)
+    for c in (1e-3, 0.1, 5.0):
+        known = {x: -np.exp(x) + c * x for x in (-2.25, -2.0, -1.75)}
+        found = line_maximum(lambda x, c=c: -np.exp(x) + c * x, known, 0.01, -14.0, 3.0,
+                             2.0)
+        assert abs(found - np.log(c)) <= 0.05
+    # the second axis does not matter: it is not moved; the first's maximum is beyond a bound
+    flat_second = quadratic_model(lambda x: -((x[0] + 0.2) ** 2) * 50, np.array([-3.0, -4.0]),
+                                  0.25, 0.05, low, high)
+    found = climb(lambda x: -((x[0] + 0.2) ** 2) * 50, flat_second, 0.05, 0.05, low, high,
+                  limit=2.0)
+    assert found[0] == pytest.approx(-0.5) and found[1] == -4.0

@@ -169,6 +169,24 @@ def climb(loglik, model: QuadraticModel, flat: float, tolerance: float, low, hig
 
     active = model.told | (model.inward != 0)
     everything = np.ones(active.size, dtype=bool)
+    if active.sum() == 1 and model.told.any():
+        # one level told (the force random walk, the model error under what noise hides):
+        # a line search on it, one evaluation a step, then the others probed at its maximum
+        axis = int(np.flatnonzero(active)[0])
+
+        def along(value):
+            point = model.centre.copy()
+            point[axis] = value
+            return point
+
+        line = {float(point[axis]): value for value, point in model.probes
+                if np.array_equal(np.delete(point, axis), np.delete(model.centre, axis))}
+        best = along(line_maximum(lambda v: remembered(along(v)), line, tolerance,
+                                  low[axis], high[axis], limit, iterations))
+        rest = quadratic_model(remembered, best, model.step, flat, low, high, ~active)
+        if not (rest.told.any() or rest.inward.any()):
+            return best
+        model, active = quadratic_model(remembered, best, model.step, flat, low, high), everything
     for _ in range(iterations):
         move = model.ascent(limit)
         converged = (np.max(np.abs(move), initial=0.0) < tolerance
@@ -188,3 +206,30 @@ def climb(loglik, model: QuadraticModel, flat: float, tolerance: float, low, hig
         model = quadratic_model(remembered, trial, model.step, flat, low, high,
                                 active if active.any() else None)
     return model.centre
+
+
+def line_maximum(loglik, known: dict, tolerance: float, low: float, high: float,
+                 limit: float = 1.0, iterations: int = 20) -> float:
+    """The maximum of a scalar ``loglik`` within [low, high] by successive parabolic
+    interpolation: the vertex of the parabola through the three most likely points so far
+    (``known`` {x: loglik(x)}, at least three), at most ``limit`` from the best of them (and
+    ``limit`` uphill where the parabola is not concave), until the next point is within
+    ``tolerance`` of the best - that vertex is returned. ``iterations`` bounds only a search
+    that does not converge (the best point is returned then)."""
+    known = dict(known)
+    for _ in range(iterations):
+        ranked = sorted(known, key=known.get, reverse=True)
+        best = ranked[0]
+        x = np.array(ranked[:3])
+        y = np.array([known[v] for v in ranked[:3]])
+        a, b, _ = np.polyfit(x - best, y, 2)
+        if a < 0:
+            move = -b / (2 * a)
+        else:  # not concave: uphill, along the slope between the best points
+            move = limit * (1.0 if b > 0 else -1.0)
+        move = float(np.clip(move, -limit, limit))
+        trial = float(np.clip(best + move, low, high))
+        if abs(trial - best) < tolerance or min(abs(trial - v) for v in known) < 0.5 * tolerance:
+            return trial
+        known[trial] = float(loglik(trial))
+    return max(known, key=known.get)
