@@ -669,7 +669,8 @@ def usable_quiet(scenario, time, quiet) -> tuple[np.ndarray, bool, bool]:
 
 
 def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None = None,
-                      with_loads: bool = True) -> tuple[np.ndarray, str, np.ndarray]:
+                      with_loads: bool = True, operator=None
+                      ) -> tuple[np.ndarray, str, np.ndarray]:
     """Each gauge's zero offset and drift over the record.
 
     "quiet": from the quiet stretches before the first axle and after the last
@@ -687,7 +688,8 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
         the constant-load model's for "fit" (the vehicles' dynamic loads and the model's own
         error). "none": no quiet stretch on
         both sides and ``with_loads`` False (or the fit larger than ``FIT_MEMORY``); nothing
-        estimated.
+        estimated. ``operator``: the scenario's forward operator at the record's times, when
+        built already (operator.make_operator).
     """
     from ..model.operator import make_operator
 
@@ -706,7 +708,7 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     columns = scenario.axles + 2 * scenario.bridge.modes + values.shape[1] * (order + 1)
     if not with_loads or 8.0 * values.size * columns > FIT_MEMORY:
         return np.zeros_like(values), "none", np.full(values.shape[1], np.inf)
-    operator = make_operator(scenario, record)
+    operator = make_operator(scenario, record) if operator is None else operator
     baseline, misfit = fit_baseline_with_loads(operator, values, order, at_rest,
                                                scenario.sensors.quantities)
     floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
@@ -744,8 +746,8 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
         # vehicles) are not needed
         estimate, how, resolution = estimate_baseline(scenario, record, order, at_rest, False)
         return estimate * _share(estimate, resolution), how
-    faults = {j for j, reason in find_faulty_gauges(scenario, record,
-                                                    make_operator(scenario, record)).items()
+    whole = make_operator(scenario, record)
+    faults = {j for j, reason in find_faulty_gauges(scenario, record, whole).items()
               if not reason.startswith("flat")}  # flat is judged with the offsets out
     how = "none"
     for _ in range(2):
@@ -753,14 +755,16 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
         if not live:
             return np.zeros_like(baseline), how
         local, part = keep_gauges(scenario, record, live)
-        estimate, how, resolution = estimate_baseline(local, part, order, at_rest, with_loads)
+        # every gauge live: the same operator (it depends on the times, not the values)
+        operator = whole if len(live) == count else make_operator(local, part)
+        estimate, how, resolution = estimate_baseline(local, part, order, at_rest, with_loads,
+                                                      operator)
         baseline[:] = 0.0
         baseline[:, live] = estimate * _share(estimate, resolution)
         if len(live) < 2:
             break
         cleaned = replace(part, values=part.values - baseline[:, live])
-        flat = {live[j] for j in find_faulty_gauges(local, cleaned,
-                                                   make_operator(local, cleaned))}
+        flat = {live[j] for j in find_faulty_gauges(local, cleaned, operator)}
         if not flat:
             break
         faults |= flat

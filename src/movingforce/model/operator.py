@@ -303,10 +303,18 @@ class MovingForceOperator:
         return out + np.einsum("tlk,tkc->tlc", self.direct, forces)
 
     def unit_responses(self) -> np.ndarray:
-        """(N, l, k) responses to a constant unit force (1 N) on each axle in turn."""
+        """(N, l, k) responses to a constant unit force (1 N) on each axle in turn; computed
+        once per operator (the conditioning, the constant-load fit and the checks of one
+        record all use them) and read-only."""
+        return self._unit_responses
+
+    @cached_property
+    def _unit_responses(self) -> np.ndarray:
         k = self.on_span.shape[1]
-        return np.stack([self(np.broadcast_to(np.eye(k)[i], self.on_span.shape))
-                         for i in range(k)], axis=2)
+        units = np.stack([self(np.broadcast_to(np.eye(k)[i], self.on_span.shape))
+                          for i in range(k)], axis=2)
+        units.flags.writeable = False
+        return units
 
 
 def make_operator(scenario, record) -> MovingForceOperator:
