@@ -442,6 +442,9 @@ def _identify_cut(scenario: Scenario, window: Window, time, values, settings: di
         options.setdefault("at_rest", window.at_rest)
     refine = settings.get("refine_kinematics", False)
     held = settings.get("held_levels")  # the record's noise levels, from its windows before
+    if held is not None and not held and scenario.noise_levels is not None:
+        # the first window holds the site's (calibrate's [identification]) unless it rejects them
+        held.update(scenario.noise_levels.held(float(time[1] - time[0])))
 
     def run(refine_kinematics):
         return identify(local, record, method=settings["method"], lowpass=settings["lowpass"],
@@ -638,7 +641,7 @@ def process_record(scenario: Scenario, job: RecordJob, settings: dict, *, forces
     else:
         high = np.inf
     rows: list[dict] = []
-    lines: dict[float, dict] = {}
+    lines = LinesFound()
     with once_each_warning():  # every window of a record says the same of the model
         spans = split_at_gaps(scenario, job.pieces, clock, chunk_samples)
         for span in spans:
@@ -720,7 +723,7 @@ CONDITIONING_CONTEXT = SETTLE_TIME
 
 
 def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_samples,
-                    progress, clock, first: int, lines: dict) -> list[dict]:
+                    progress, clock, first: int, lines: LinesFound) -> list[dict]:
     """The rows of the vehicles entering in [low, high) of the job's record within ``span``
     (s, between gaps; None: all of it), numbered from ``first``."""
     from tqdm.auto import tqdm
@@ -774,8 +777,22 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
     return [_row(v, results.get(v.index), n, job.label, clock) for n, v in enumerate(own, first)]
 
 
+#: A record's windows look for strong lines not notched (signal_conditioning.find_lines) at
+#: most once per this many seconds of record: a line is the installation's (mains, a
+#: generator), not a crossing's, and the search costs as much as a tenth of a window's
+#: identification.
+LINE_SEARCH_INTERVAL = 60.0
+
+
+class LinesFound(dict):
+    """The lines a record's windows found, by frequency rounded to 0.1 Hz, and the record
+    time (s) from which a window searches again (:data:`LINE_SEARCH_INTERVAL`)."""
+
+    next_search = -np.inf
+
+
 def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values, settings,
-                          results, forces, clock, lines: dict) -> None:
+                          results, forces, clock, lines: LinesFound) -> None:
     """Condition the record around a window (signal_conditioning.condition_record, with every
     vehicle found on the span in it), then identify and report the window.
 
@@ -800,9 +817,13 @@ def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values
     local = scenario.with_changes(vehicles=tuple(
         VehicleSpec(v.layout(scenario.bridge.span))
         for v in near if v is not None))
+    search = window.start >= lines.next_search
+    if search:
+        lines.next_search = window.start + LINE_SEARCH_INTERVAL
     try:
         record, done = condition_record(local, Record(time, values, scenario.sensors.names,
-                                                      scenario.sensors.quantity))
+                                                      scenario.sensors.quantity),
+                                        detect_lines=search)
     except MovingForceError as error:
         for vehicle in window.report:
             vehicle.problems.append(f"conditioning failed: {error}")
