@@ -196,6 +196,9 @@ def test_cli_calibrate_writes_a_site_that_identify_uses(tmp_path, capsys):
     written = out.read_text()
     assert written.startswith("# Site calibrated by movingforce calibrate")
     assert "# fitted flexural_rigidity: factor 0.9" in written
+    # the smoother's noise levels of the runs, for process to hold (scenario.NoiseLevels)
+    levels = mf.scenario_from_dict({**tomllib.loads(written), **vehicle(15.0)}).noise_levels
+    assert levels.force_noise > 0 and len(levels.model_error) == 1
     assert json.loads(fit.read_text())["parameters"]["flexural_rigidity"] == pytest.approx(
         0.9, rel=1e-3)
     html = report.read_text()

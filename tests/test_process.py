@@ -505,3 +505,33 @@ def test_a_warning_every_window_gives_is_said_once(fleet, tmp_path):
         rows = process(midspan, path, progress=False)
     said = [str(w.message) for w in caught if "mode 2 has a node" in str(w.message)]
     assert len(rows) == len(FLEET) and len(said) == 1
+
+
+def test_the_sites_noise_levels_are_held_from_the_first_window(fleet, fleet_rows, monkeypatch):
+    """Oracle: the record's own fit - a site's ``[identification]`` levels (as calibrate
+    writes them) are what the first window holds; levels far from the record's (a force
+    random walk 10^4 times too free, 30% model error) are rejected by the likelihood test
+    and searched again, and every vehicle weighs as without them (within 0.2%)."""
+    from dataclasses import replace
+
+    import movingforce.identification.methods.smoother as smoother
+    from movingforce.scenario import NoiseLevels
+
+    scenario, sim, path = fleet
+    seen = []
+    original = smoother._noise_levels
+
+    def spy(record, held, *args):
+        out = original(record, held, *args)
+        seen.append((dict(held), out[2]))
+        return out
+
+    monkeypatch.setattr(smoother, "_noise_levels", spy)
+    far = replace(scenario, noise_levels=NoiseLevels(10.0, (0.3,)))
+    rows = process(far, path, progress=False)
+    interval = float(sim.time[1] - sim.time[0])
+    assert seen[0][0]["source"] == "site"
+    assert seen[0][0]["force_noise_relative"] == pytest.approx(10.0 * interval)
+    assert seen[0][1] == "refitted"
+    for row, reference in zip(rows, fleet_rows, strict=True):
+        assert row["gross_weight"] == pytest.approx(reference["gross_weight"], rel=2e-3)

@@ -337,6 +337,30 @@ class AxleDetection:
 
 
 @dataclass(frozen=True)
+class NoiseLevels:
+    """The smoother's noise levels of a site (``[identification]``, as ``calibrate`` fits
+    them from its runs): what ``process`` holds from a record's first window on, unless the
+    record rejects them (a likelihood-ratio test; the smoother searches again then).
+
+    force_noise : variance of the axle forces' random walk per second, over the squared mean
+        axle weight (1/s): a step of the record's interval dt has ``force_noise * dt``.
+    model_error : what the model cannot explain, as a fraction of each channel's RMS, one per
+        family of gauges (time-derivative order: displacements, moments and strains first,
+        then velocities, then accelerations, those the site has).
+    """
+
+    force_noise: float
+    model_error: tuple[float, ...]
+
+    def held(self, interval: float) -> dict:
+        """The levels as the smoother holds them (``Problem.held_levels``) for a record
+        sampled every ``interval`` s."""
+        return {"force_noise_relative": float(self.force_noise * interval),
+                "model_error_fractions": [float(f) for f in self.model_error],
+                "source": "site"}
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Everything needed to simulate a crossing or interpret a record of it."""
 
@@ -358,6 +382,8 @@ class Scenario:
     traffic: Traffic = field(default_factory=Traffic)
     #: Axles found in the bridge's own gauges (``[axle_detection]``), or None.
     axle_detection: AxleDetection | None = None
+    #: The smoother's noise levels of the site (``[identification]``), or None.
+    noise_levels: NoiseLevels | None = None
 
     def __post_init__(self) -> None:
         length = self.bridge.span
@@ -704,6 +730,12 @@ INFLUENCE_LINES = Table((
     Key("file", STRING, None, Rule(len, "must be a file name"), True),
 ))
 
+IDENTIFICATION = Table((  # the smoother's noise levels of the site (NoiseLevels)
+    Key("force_noise", NUMBER, None, POSITIVE, True),  # 1/s, over the squared mean axle weight
+    Key("model_error", NUMBERS, None, (Rule(len, "must be a non-empty list"), POSITIVE),
+        True),  # fractions of each channel's RMS, per gauge family
+))
+
 SCENARIO = Table(
     (
         Key("bridge", TABLE, None, required=True, table=BRIDGE),
@@ -717,6 +749,7 @@ SCENARIO = Table(
         Key("axle_sensors", TABLE, None, table=AXLE_SENSORS),
         Key("axle_detection", TABLE, None, table=AXLE_DETECTION),
         Key("influence_lines", TABLE, None, table=INFLUENCE_LINES),
+        Key("identification", TABLE, None, table=IDENTIFICATION),
         Key("traffic", TABLE, {}, table=TRAFFIC),
         Key("checks", TABLE, {}, table=CHECKS),
         Key("lanes", TABLES, None, Rule(len, "must be a non-empty array of tables"),
@@ -1306,6 +1339,9 @@ def scenario_from_dict(data: dict) -> Scenario:
         influence_lines=_influence_lines(values["influence_lines"], sensors),
         traffic=_traffic(values["traffic"], values["checks"]),
         axle_detection=_axle_detection(values["axle_detection"], sensors.names),
+        noise_levels=(None if values["identification"] is None else NoiseLevels(
+            float(values["identification"]["force_noise"]),
+            tuple(float(f) for f in values["identification"]["model_error"]))),
     )
     _check_physics(scenario, paths, values["bridge"])
     if vehicles and not scenario.unknown_kinematics:  # no simulation without them

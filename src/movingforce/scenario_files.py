@@ -17,7 +17,8 @@ from .scenario import Scenario, resolve_paths, scenario_from_dict
 
 EXAMPLES = ("table1", "articulated")
 
-SITE_SECTIONS = ("bridge", "sensors", "axle_sensors", "axle_detection", "influence_lines")
+SITE_SECTIONS = ("bridge", "sensors", "axle_sensors", "axle_detection", "influence_lines",
+                 "identification")
 """The scenario sections that describe the site (the structure and its instruments), not the
 traffic: a site file's sections replace a scenario's (:func:`with_site`). A section the schema
 does not (yet) have is refused by the scenario's validation as any unknown section is."""

@@ -577,6 +577,11 @@ class Calibration:
                 f"{f:.4g}" for f in measured) + "; model "
                 + ", ".join(f"{f:.4g}" for f in self.frequencies["calibrated"][:len(measured)]))
         site = dict(self.site)
+        if "identification" in site:
+            lines.append("# [identification]: the smoother's noise levels fitted on the runs "
+                         "(force random walk per second over the squared mean axle weight, "
+                         "model error as fractions of each channel's RMS); process holds them "
+                         "unless a record rejects them")
         if influence_lines is not None:
             lines.append("# influence lines measured from the same runs (influence-lines "
                          "method, no bridge model)")
@@ -646,6 +651,9 @@ def calibrate(calibration: CalibrationInput, parameters=None, *, leave_one_out: 
             _refound(run, first.site, calibration.site) if run.kinematics else run
             for run in calibration.runs))
     result = _calibrate(calibration, parameters)
+    levels = noise_levels_of_runs(calibration, result.site)
+    if levels is not None:
+        result.site["identification"] = levels
     if leave_one_out and len(calibration.runs) > 1:
         result.leave_one_out = _leave_one_out(calibration, list(result.parameters),
                                               identify_options or {})
@@ -658,6 +666,35 @@ def calibrate(calibration: CalibrationInput, parameters=None, *, leave_one_out: 
                     result.jackknife[name] = float(np.sqrt((n - 1) / n * np.sum(
                         (values - values.mean())**2)))
     return result
+
+
+def noise_levels_of_runs(calibration: CalibrationInput, site: dict) -> dict | None:
+    """The smoother's noise levels of the calibrated ``site`` from its runs (the site's
+    ``[identification]`` section, scenario.NoiseLevels): every run identified by the smoother
+    on that site, its force random walk per second (the variance per step over the interval)
+    and its model-error fractions, the geometric mean over the runs. None when no run gives
+    them (a smoother that fails on every run, gauge families that differ between runs)."""
+    from ..errors import MovingForceError
+    from ..identification import identify
+
+    rates, errors = [], []
+    for run in calibration.runs:
+        record = _rescaled(run, site, calibration.site)[1]
+        scenario = scenario_from_dict(with_site(run.run_data, site))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MovingForceWarning)
+            try:
+                result = identify(scenario, record, condition=False, check_kinematics=False)
+            except MovingForceError:
+                continue
+        levels = result.details["noise_levels"]
+        interval = float(record.time[1] - record.time[0])
+        rates.append(levels["force_noise_relative"] / interval)
+        errors.append(levels["model_error_fractions"])
+    if not rates or len({len(e) for e in errors}) != 1:
+        return None
+    return {"force_noise": float(np.exp(np.mean(np.log(rates)))),
+            "model_error": [float(f) for f in np.exp(np.mean(np.log(errors), axis=0))]}
 
 
 def _refound(run: Run, site: dict, nominal: dict) -> Run:
