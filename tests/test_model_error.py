@@ -147,18 +147,28 @@ def test_five_axle_truck_on_a_two_span_continuous_bridge():
     assert abs(result.group_weights[2] / weights[2:].sum() - 1) <= 0.03
 
 
-def test_held_noise_levels_are_kept_where_the_record_does_not_reject_them(two_axle):
-    """Oracle: the independent FE simulator's record, mismatched model (a window of a site
-    record after the first). Levels fitted on one noise seed, held on another: the model error
-    is kept (the record does not reject it) and the result is the smoother's with that level
-    given - the same forces to the last bit - with the weights and the band's coverage of the
-    targets above; a level far off is rejected and searched again."""
+@pytest.fixture(scope="module")
+def first_window(two_axle):
+    """(scenario, levels): the nominal scenario of the two-axle FE record and the noise levels
+    its smoother fit finds on noise seed 4 (a site record's first window)."""
     offsets, fe = two_axle
     scenario = nominal_scenario(offsets, gauge_error=0.02)
-    truth = np.where(fe.on_span, fe.contact_force, np.nan)
     first = identify_quietly(scenario, mf.measure(fe.time, fe.moment, scenario.sensors,
                                                   noise_percent=2.0, seed=4))
-    levels = first.details["noise_levels"]
+    return scenario, first.details["noise_levels"]
+
+
+def test_held_noise_levels_are_kept_where_the_record_does_not_reject_them(two_axle,
+                                                                           first_window):
+    """Oracle: the independent FE simulator's record, mismatched model (a window of a site
+    record after the first). Levels fitted on one noise seed, held on another: the force
+    random walk and the model error are kept (the record does not reject them) and the result
+    is the smoother's with those levels given - the same forces but for the rounding of the
+    levels' logarithms - with the weights and the band's coverage of the targets above; a
+    level far off is rejected and searched again."""
+    _, fe = two_axle
+    scenario, levels = first_window
+    truth = np.where(fe.on_span, fe.contact_force, np.nan)
     assert levels["source"] == "fitted"
     record = mf.measure(fe.time, fe.moment, scenario.sensors, noise_percent=2.0, seed=9)
     held = identify_quietly(scenario, record, held_levels=levels)
@@ -166,10 +176,11 @@ def test_held_noise_levels_are_kept_where_the_record_does_not_reject_them(two_ax
     assert held.details["model_error_fractions"] == levels["model_error_fractions"]
     given = identify_quietly(scenario, record,
                              model_error=levels["model_error_fractions"][0],
-                             held_levels={"force_noise_relative":
-                                          levels["force_noise_relative"]})
-    assert np.array_equal(held.forces, given.forces, equal_nan=True)
-    assert np.array_equal(held.force_std, given.force_std, equal_nan=True)
+                             force_noise=held.details["force_noise"])
+    assert held.details["noise_levels"]["force_noise_relative"] == \
+        levels["force_noise_relative"]
+    assert np.allclose(held.forces, given.forces, rtol=1e-9, atol=0, equal_nan=True)
+    assert np.allclose(held.force_std, given.force_std, rtol=1e-9, atol=0, equal_nan=True)
     weights = fe.static_axle_loads
     assert np.all(np.abs(held.axle_weights / weights - 1) <= 0.01)
     assert band_coverage(held, truth) >= 0.85
@@ -178,3 +189,52 @@ def test_held_noise_levels_are_kept_where_the_record_does_not_reject_them(two_ax
     assert far.details["noise_levels"]["source"] == "refitted"
     assert far.details["model_error_fractions"][0] < 0.1
     assert np.all(np.abs(far.axle_weights / weights - 1) <= 0.01)
+
+
+def test_held_levels_weigh_as_levels_refitted_on_the_record(two_axle, first_window):
+    """Oracle: the independent FE simulator's record (mismatched model: EI 5% off, one
+    damping ratio, gauges 2 cm off), the weights of a fresh fit of the same record. The force
+    random walk and the model error fitted on one noise seed and held on another (a later
+    window of a site record) give axle weights within 0.2% of the levels searched again on
+    that record, and the band keeps its coverage of the FE contact forces."""
+    _, fe = two_axle
+    scenario, levels = first_window
+    truth = np.where(fe.on_span, fe.contact_force, np.nan)
+    record = mf.measure(fe.time, fe.moment, scenario.sensors, noise_percent=2.0, seed=9)
+    held = identify_quietly(scenario, record, held_levels=levels)
+    refitted = identify_quietly(scenario, record)
+    assert held.details["noise_levels"]["source"] == "held"
+    assert refitted.details["noise_levels"]["source"] == "fitted"
+    assert np.all(np.abs(held.axle_weights / refitted.axle_weights - 1) <= 0.002)
+    assert band_coverage(held, truth) >= 0.85
+
+
+def test_a_window_the_held_levels_do_not_explain_refits_them(two_axle, first_window):
+    """Oracle: the noise model - the white-noise variance is estimated sample by sample
+    (fourth differences), so white noise 5x stronger in the second half of a window is
+    explained without the held levels moving (they are kept); a slow disturbance of 5x the
+    noise (correlated over ~20 samples, which fourth differences do not see) is what the
+    model error must take up, and the likelihood test rejects the held levels."""
+    from scipy.ndimage import gaussian_filter1d
+
+    _, fe = two_axle
+    scenario, levels = first_window
+    record = mf.measure(fe.time, fe.moment, scenario.sensors, noise_percent=2.0, seed=9)
+    half = record.values.shape[0] // 2
+    std = 0.02 * np.sqrt(np.mean(fe.moment**2, axis=0))
+    rng = np.random.default_rng(3)
+
+    def with_second_half(extra):
+        values = record.values.copy()
+        values[half:] += extra
+        return mf.Record(record.time, values, record.names, record.quantity)
+
+    white = with_second_half(np.sqrt(24.0) * std * rng.normal(size=(record.values.shape[0]
+                                                                     - half, 7)))
+    assert identify_quietly(scenario, white, held_levels=levels
+                            ).details["noise_levels"]["source"] == "held"
+    slow = gaussian_filter1d(rng.normal(size=(record.values.shape[0] - half, 7)), 20, axis=0)
+    slow = with_second_half(5.0 * std * slow / slow.std(axis=0))
+    refit = identify_quietly(scenario, slow, held_levels=levels).details["noise_levels"]
+    assert refit["source"] == "refitted"
+    assert refit["model_error_fractions"][0] > 10 * levels["model_error_fractions"][0]
