@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -81,6 +82,12 @@ class LikelihoodProfile:
     #: whose vehicles' wheel lines each need their own operator)
     table: RowTable | None = None
 
+    @cached_property
+    def on_rows(self) -> np.ndarray:
+        """(T, c, n + l): ``on_input`` and ``on_direct`` side by side, as :class:`RowTable`
+        lays out an axle's rows."""
+        return np.concatenate([self.on_input, self.on_direct], axis=2)
+
     @property
     def scale(self) -> float:
         """Mean absolute prior axle load, N: the unit of the filter's forces."""
@@ -98,10 +105,8 @@ class LikelihoodProfile:
             time = np.asarray(self.record.time, dtype=float)
             rows = self.table.rows(np.concatenate([a.axle_positions(time) for a in layouts],
                                                   axis=1)) * scale  # (T, k, n + l)
-            n = beam.modes
-            influence = np.ascontiguousarray(np.swapaxes(rows[:, :, :n], 1, 2))
-            force_rows = np.ascontiguousarray(
-                self.on_input @ influence + self.on_direct @ np.swapaxes(rows[:, :, n:], 1, 2))
+            influence = np.ascontiguousarray(np.swapaxes(rows[:, :, :beam.modes], 1, 2))
+            force_rows = self.on_rows @ np.swapaxes(rows, 1, 2)  # (T, c, k), one product
         else:
             operator = make_operator(with_layouts(scenario, layouts), self.record)
             influence = np.ascontiguousarray(operator.influence) * scale
@@ -222,12 +227,13 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
         return modal_observations(beam, sensors.quantities, sensors.positions, responses,
                                   variances, influence, direct, sensors.neutral_axis_distances)
 
-    # unit bases of the direct terms and of the modal input give the linear maps of both
-    values, observation, on_direct, jacobian = whitened(
-        np.zeros((steps, n, channels)),
-        np.broadcast_to(np.eye(channels), (steps, channels, channels)))
-    on_input = whitened(np.broadcast_to(np.eye(n), (steps, n, n)),
-                        np.zeros((steps, channels, n)))[2]
+    # unit bases of the direct terms and of the modal input, side by side, give the linear
+    # maps of both in one whitening (the force rows are linear in the two together)
+    basis = np.eye(channels + n)
+    values, observation, maps, jacobian = whitened(
+        np.broadcast_to(basis[channels:], (steps, n, channels + n)),
+        np.broadcast_to(basis[:channels], (steps, channels, channels + n)))
+    on_direct, on_input = maps[:, :, :channels], maps[:, :, channels:]
     return LikelihoodProfile(scenario, record, values, observation, on_direct, on_input,
                              float(jacobian), float(fit.details["force_noise"]),
                              bool(at_rest), group_spacing, WITHIN_GROUP_SHARES[0],
