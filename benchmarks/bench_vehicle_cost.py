@@ -56,7 +56,10 @@ def child(folder: Path, repeats: int) -> None:
     import warnings
 
     import movingforce as mf
-    from movingforce.field.process import process
+    try:
+        from movingforce.field.process import process
+    except ImportError:  # a checkout from before the wing packages (7cff363)
+        from movingforce.process import process
 
     warnings.simplefilter("ignore", mf.MovingForceWarning)
     scenario = mf.scenario_from_dict(json.loads((folder / "scenario.json").read_text()))
