@@ -578,10 +578,10 @@ class Calibration:
                 + ", ".join(f"{f:.4g}" for f in self.frequencies["calibrated"][:len(measured)]))
         site = dict(self.site)
         if "identification" in site:
-            lines.append("# [identification]: the smoother's noise levels fitted on the runs "
-                         "(force random walk per second over the squared mean axle weight, "
-                         "model error as fractions of each channel's RMS); process holds them "
-                         "unless a record rejects them")
+            lines += ["# [identification]: the smoother's noise levels fitted on the runs (force "
+                      "random walk per second over the squared mean axle weight,",
+                      "# model error as fractions of each channel's RMS); process holds them "
+                      "unless a record rejects them"]
         if influence_lines is not None:
             lines.append("# influence lines measured from the same runs (influence-lines "
                          "method, no bridge model)")
