@@ -461,6 +461,9 @@ def _identify_cut(scenario: Scenario, window: Window, time, values, settings: di
         options.setdefault("at_rest", window.at_rest)
     refine = settings.get("refine_kinematics", False)
     held = settings.get("held_levels")  # the record's noise levels, from its windows before
+    if held is not None and not held and scenario.noise_levels is not None:
+        # the first window holds the site's (calibrate's [identification]) unless it rejects them
+        held.update(scenario.noise_levels.held(float(time[1] - time[0])))
 
     def run(refine_kinematics):
         return identify(local, record, method=settings["method"], lowpass=settings["lowpass"],
@@ -655,7 +658,7 @@ def process_record(scenario: Scenario, job: RecordJob, settings: dict, *, forces
     else:
         high = np.inf
     rows: list[dict] = []
-    lines: dict[float, dict] = {}
+    lines = LinesFound()
     with once_each_warning():  # every window of a record says the same of the model
         spans = split_at_gaps(scenario, job.pieces, clock, chunk_samples)
         for span in spans:
@@ -737,7 +740,7 @@ CONDITIONING_CONTEXT = SETTLE_TIME
 
 
 def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_samples,
-                    progress, clock, first: int, lines: dict) -> list[dict]:
+                    progress, clock, first: int, lines: LinesFound) -> list[dict]:
     """The rows of the vehicles entering in [low, high) of the job's record within ``span``
     (s, between gaps; None: all of it), numbered from ``first``."""
     from tqdm.auto import tqdm
@@ -790,8 +793,22 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
     return [_row(v, results.get(v.index), n, job.label, clock) for n, v in enumerate(own, first)]
 
 
+#: A record's windows look for strong lines not notched (signal_conditioning.find_lines) at
+#: most once per this many seconds of record: a line is the installation's (mains, a
+#: generator), not a crossing's, and the search costs as much as a tenth of a window's
+#: identification.
+LINE_SEARCH_INTERVAL = 60.0
+
+
+class LinesFound(dict):
+    """The lines a record's windows found, by frequency rounded to 0.1 Hz, and the record
+    time (s) from which a window searches again (:data:`LINE_SEARCH_INTERVAL`)."""
+
+    next_search = -np.inf
+
+
 def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values, settings,
-                          results, forces, clock, lines: dict) -> None:
+                          results, forces, clock, lines: LinesFound) -> None:
     """Condition the record around a window (signal_conditioning.condition_record, with every
     vehicle found on the span in it), then identify and report the window.
 
@@ -815,16 +832,20 @@ def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values
             if np.isfinite(v.entry_time)]
     near = [v for v in near if v is not None]
     raw = Record(time, values, scenario.sensors.names, scenario.sensors.quantity)
+    search = window.start >= lines.next_search
+    if search:
+        lines.next_search = window.start + LINE_SEARCH_INTERVAL
     step = "conditioning failed"
     try:
         # on a deck the vehicles not placed yet drive their lanes' centres for the baseline,
         # then their lanes and offsets are found and the baseline estimated again
-        record, done = condition_record(with_detected(scenario, near, provisional=True), raw)
+        record, done = condition_record(with_detected(scenario, near, provisional=True), raw,
+                                        detect_lines=search)
         step = "placing in lanes failed"
         if place_in_lanes(scenario, window, record, vehicles):
             step = "conditioning failed"
             record, done = condition_record(with_detected(scenario, near, provisional=True),
-                                            raw)
+                                            raw, detect_lines=search)
     except MovingForceError as error:
         for vehicle in window.report:
             vehicle.problems.append(f"{step}: {error}")
