@@ -285,6 +285,7 @@ class _Model:
     neutral_axis_distance: tuple | None
     static_correction: bool
     interval: float
+    places: tuple = ()  # m, the distinct positions of the detecting signatures
     cache: dict = field(default_factory=dict)
 
     def template(self, direction: int, speed: float):
@@ -391,10 +392,11 @@ def _whitener(residual: np.ndarray):
         coefficients.append(a)
     coefficients = np.array(coefficients)  # (l, p)
 
-    def whiten(r):
+    def whiten(r):  # (N, l) or (N, l, k): the filter runs along time, per channel
+        a = coefficients.reshape(coefficients.shape + (1,) * (r.ndim - 2))
         out = r[p:].copy()
         for j in range(p):
-            out -= coefficients[:, j] * r[p - j - 1:r.shape[0] - j - 1]
+            out -= a[:, j] * r[p - j - 1:r.shape[0] - j - 1]
         return out
 
     return whiten
@@ -420,6 +422,7 @@ class _Fitter:
         self.channels = values.shape[1]
 
     anchor = None  # m/s: the templates are those of this speed, stretched
+    whiten = None  # the AR filter of the misfit: the fit is then generalised least squares
 
     def _design(self, speed, entries):
         columns = self.model.columns(self.direction, speed, entries, self.time,
@@ -432,6 +435,8 @@ class _Fitter:
         equations (a handful of columns)."""
         columns = self._design(speed, entries)  # (N, l, k)
         y = self.values * self.weights
+        if self.whiten is not None:
+            columns, y = self.whiten(columns), self.whiten(y)
         column_means, y_means = columns.mean(axis=0), y.mean(axis=0)
         columns = columns - column_means
         y = y - y_means
@@ -469,7 +474,10 @@ class _Fitter:
             slopes = self.model.columns(self.direction, v, e, self.time, derivative=True,
                                         anchor=self.anchor)
             # d residual / d entry_i = + load_i * template slope (the model shifts later)
-            J = (slopes * self.weights[None, :, None] * loads).reshape(-1, e.size) * interval
+            slopes = slopes * self.weights[None, :, None]
+            if self.whiten is not None:
+                slopes = self.whiten(slopes)
+            J = (slopes * loads).reshape(-1, e.size) * interval
             if free_speed:
                 step = 1e-4
                 r0 = self.linear(v, e)[2]
@@ -509,6 +517,21 @@ class _Fitter:
         else:
             J = J / interval
         return v, e, loads, r, J
+
+
+def _sampling_floor(model: _Model, speed: float, axles: int) -> np.ndarray:
+    """Covariance of (speed, entries) a point-sampled record leaves whatever the noise: a
+    step is seen at the first sample after it, anywhere within that interval (uniform,
+    variance dt^2/12), independently at each detecting position (the sample phases differ);
+    the speed is the lag between the farthest positions, each axle's two steps so placed."""
+    dt = model.interval
+    places = max(len(model.places), 1)
+    floor = np.zeros((axles + 1, axles + 1))
+    np.fill_diagonal(floor[1:, 1:], dt**2 / (12.0 * places))
+    if len(model.places) > 1:
+        lag = (max(model.places) - min(model.places)) / speed
+        floor[0, 0] = speed**2 * (dt**2 / 6.0 / axles) / lag**2
+    return floor
 
 
 def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: float,
@@ -558,13 +581,18 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     if null <= best_bic + search_penalty:  # the vehicle pays for the search that found it
         return None
     _, e, _, _, _ = fits[best]
+    fitter.whiten = whiten  # maximum likelihood under the AR errors: generalised least squares
     v, e, loads, r, J = fitter.fit(speed, e, free_speed=True)
     rss = float(r @ r)
-    dof = max(n - J.shape[1] - best - values.shape[1], 1)
+    # the innovations are (nearly) white: the Gauss-Newton curvature needs no correlation
+    # correction (the ordinary fit's would, by its effective samples)
+    dof = max(r.size - J.shape[1] - best - values.shape[1], 1)
     try:
-        covariance = np.linalg.inv(J.T @ J) * rss / dof / max(fraction, 1e-3)
+        covariance = np.linalg.inv(J.T @ J) * rss / dof
     except np.linalg.LinAlgError:
         covariance = None
+    if covariance is not None:
+        covariance = covariance + _sampling_floor(model, v, e.size)
     at_limit = v <= limits[0] * LIMIT_RATIO or v >= limits[1] / LIMIT_RATIO
     order = np.argsort(e)
     if covariance is not None:
@@ -616,7 +644,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
                             np.log(SPEED_RATIO)))
     allowed = [1 if d == DIRECTIONS[0] else -1 for d in directions]
     model = _Model(bridge, tuple(quantities), tuple(positions), neutral_axis_distance,
-                   static_correction, interval)
+                   static_correction, interval, tuple(sorted(places)))
     noise = _robust_sigma(np.diff(values, axis=0)) / np.sqrt(2.0)
     weights = 1.0 / np.where(noise > 0, noise, 1.0)
     residual = values - np.median(values, axis=0)
