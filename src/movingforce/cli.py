@@ -537,7 +537,13 @@ def cmd_reproduce(args) -> int:
 
 def cmd_plan(args) -> int:
     from .scenario import scenario_from_dict
-    from .studies.planning import format_plan, plan_as_json, plan_sensors
+    from .studies.planning import (
+        format_axle_detection_plan,
+        format_plan,
+        plan_as_json,
+        plan_axle_detection,
+        plan_sensors,
+    )
 
     method, _ = method_settings(args)
     data = read_scenario_data(args.scenario, args.site)
@@ -546,12 +552,23 @@ def cmd_plan(args) -> int:
         scenario.require_kinematics("plan (without --speeds)")
     speeds = args.speeds or [scenario.vehicle.layout.speed]
     rate = args.sampling_rate or scenario.record.sampling_rate
-    result = plan_sensors(data, speeds, rate, counts=args.counts,
-                          noise=args.noise, target=args.target, seeds=args.seeds,
-                          method=method, workers=args.workers)
-    print(format_plan(result, scenario.bridge.span, method))
+    if args.detection_only and scenario.axle_detection is None:
+        raise ScenarioError("plan --detection-only: the scenario has no [axle_detection]")
+    out = {}
+    if not args.detection_only:
+        study = {k: v for k, v in data.items() if k != "axle_detection"}  # gauges to weigh
+        result = plan_sensors(study, speeds, rate, counts=args.counts,
+                              noise=args.noise, target=args.target, seeds=args.seeds,
+                              method=method, workers=args.workers)
+        print(format_plan(result, scenario.bridge.span, method))
+        out = plan_as_json(result)
+    if scenario.axle_detection is not None:
+        detection = plan_axle_detection(scenario, speeds, rate, noise=args.noise,
+                                        tolerance=args.spacing_tolerance)
+        print(format_axle_detection_plan(detection))
+        out["axle_detection"] = detection
     if args.json:
-        write_json(args.json, plan_as_json(result))
+        write_json(args.json, out)
     return 0
 
 
@@ -862,6 +879,11 @@ def _add_plan(commands, method, workers) -> None:
                      help="candidate gauge counts, comma-separated")
     pla.add_argument("--seeds", type=_whole(MAX_SEEDS), default=3, help="noise seeds per case")
     pla.add_argument("--json", type=Path, help="plan JSON to write")
+    pla.add_argument("--detection-only", action="store_true",
+                     help="only the closed-form plan of the [axle_detection] sensors")
+    pla.add_argument("--spacing-tolerance", type=_real(0, low_open=True, unit="%"),
+                     default=3.0, help="axle spacing tolerance for the recommended rate, "
+                     "percent")
     _site_option(pla)
     pla.set_defaults(handler=cmd_plan, inputs=["scenario", "site"], outputs=["json"],
                      stdout=["json"], kinds={"json": "json"})

@@ -91,3 +91,143 @@ def format_plan(result: dict, span: float, method: str) -> str:
 def plan_as_json(result: dict) -> dict:
     """The plan with its (count, speed) keys written as "count@speed" strings."""
     return {**result, "errors": {f"{k[0]}@{k[1]:g}": v for k, v in result["errors"].items()}}
+
+
+def plan_axle_detection(scenario, speeds, sampling_rate: float, noise: float = 2.0,
+                        tolerance: float = 3.0) -> dict:
+    """What the scenario's ``[axle_detection]`` sensors can tell of its vehicle, in closed
+    form (nothing on the road; identification.axle_finding).
+
+    The record is taken as the detector reads it: averaged down to at most
+    ``axle_finding.DETECTION_RATE`` (a factor ``m = floor(rate / DETECTION_RATE)``, noise
+    over sqrt(m)). Noise: ``noise`` percent of each detecting channel's peak static reading
+    under the scenario's vehicle, white. For the lightest axle P (N) every signature's
+    detectability is its spike over the noise of the difference that shows it: a step of
+    weight w (N per N) gives |w| P / (sqrt(2) sigma) in the first difference; a kink of
+    slope jump w (per m) gives |w| P v / (rate sqrt(6) sigma) in the second difference (the
+    slope in time, |w| P v, over one sample). The speed is the lag between the two farthest
+    detecting positions (L_lag / v) read to a sample: v / (rate L_lag) relative, v^2 /
+    (rate L_lag) m/s. A spacing is placed to one sample's travel, v / rate (m), by the
+    detection; the maximum-likelihood fit does better (see docs/methods.md), this is the
+    bound the plan guarantees. The recommendation is the sampling rate at which one
+    sample's travel at the highest speed is ``tolerance`` percent of the shortest spacing.
+
+    Parameters
+    ----------
+    scenario : Scenario with ``[axle_detection]`` and one vehicle (axle offsets, weights)
+    speeds : m/s; sampling_rate : Hz; noise, tolerance : percent
+
+    Returns
+    -------
+    dict: "speeds", "signatures" (channel, position m, order, weight), per speed "rows"
+    (weakest detectability, each signature's, speed and spacing resolutions), "lag_length"
+    (m), "detection_rate" (Hz), "shortest_spacing" (m), "needed_rate" (Hz), "detectable".
+    """
+    from ..identification.axle_finding import (
+        DETECTION_RATE,
+        DETECTION_Z,
+        axle_signatures,
+        detection_signatures,
+    )
+    from ..model.static_correction import static_influence
+
+    detection = scenario.axle_detection
+    if detection is None:
+        raise ScenarioError("plan: the scenario has no [axle_detection] sensors to plan")
+    if not scenario.vehicles:
+        raise ScenarioError("plan: the scenario needs one [vehicle] (the truck to plan for)")
+    bridge, sensors = scenario.bridge, scenario.sensors
+    channels = detection.channels(sensors.names)
+    quantities = [sensors.quantities[c] for c in channels]
+    positions = [sensors.positions[c] for c in channels]
+    distances = (None if sensors.neutral_axis_distances is None else
+                 [sensors.neutral_axis_distances[c] for c in channels])
+    signatures = detection_signatures(axle_signatures(bridge, quantities, positions,
+                                                      distances))
+    places = sorted({round(s.position, 9) for s in signatures})
+    if len(places) < 2:
+        raise ScenarioError(
+            "plan: the [axle_detection] sensors show axles at one position only: the speed "
+            "needs the lag between two (shear gauges at two sections, or two reactions)")
+    spec = scenario.vehicles[0]
+    offsets = np.asarray(spec.layout.axle_offsets, dtype=float)
+    try:
+        weights = np.asarray(spec.model.static_axle_weights, dtype=float)
+    except AttributeError:  # an identification-only vehicle: equal axles (the ratio counts)
+        weights = np.full(offsets.size, 50e3)
+    lightest = float(weights.min())
+    # each channel's peak static reading under the vehicle: the noise's scale
+    fronts = np.linspace(0.0, bridge.span + offsets[-1], 801)
+    peaks = []
+    for c, (quantity, position) in enumerate(zip(quantities, positions, strict=True)):
+        reading = np.zeros(fronts.size)
+        for offset, weight in zip(offsets, weights, strict=True):
+            a = fronts - offset
+            line = static_influence(bridge, quantity, position, a,
+                                    None if distances is None else distances[c])
+            reading += weight * np.where(bridge.on_span(a), line, 0.0)
+        peaks.append(float(np.abs(reading).max()))
+    factor = max(1, int(sampling_rate // DETECTION_RATE))
+    rate = sampling_rate / factor
+    lag_length = float(places[-1] - places[0])
+    rows = []
+    for v in map(float, speeds):
+        each = []
+        for s in signatures:
+            sigma = noise / 100.0 * peaks[s.channel] / np.sqrt(factor)
+            spike = abs(s.weight) * lightest * (1.0 if s.order == 1 else v / rate)
+            each.append(spike / (np.sqrt(2.0 if s.order == 1 else 6.0) * sigma)
+                        if sigma > 0 else np.inf)
+        rows.append({"speed": v, "detectability": float(min(each)),
+                     "signatures": [float(d) for d in each],
+                     "speed_resolution": v * v / (rate * lag_length),
+                     "speed_resolution_percent": 100.0 * v / (rate * lag_length),
+                     "spacing_resolution": v / rate})
+    spacing = float(np.diff(offsets).min()) if offsets.size > 1 else None
+    fastest = max(map(float, speeds))
+    needed = None if spacing is None else fastest / (tolerance / 100.0 * spacing)
+    return {"speeds": [float(v) for v in speeds], "sampling_rate": float(sampling_rate),
+            "detection_rate": rate, "noise": noise, "tolerance": tolerance,
+            "lightest_axle": lightest, "lag_length": lag_length,
+            "signatures": [{"sensor": detection.sensors[s.channel],
+                            "position": s.position, "order": s.order, "weight": s.weight}
+                           for s in signatures],
+            "rows": rows, "shortest_spacing": spacing, "needed_rate": needed,
+            "detection_z": DETECTION_Z,
+            "detectable": all(r["detectability"] >= DETECTION_Z for r in rows),
+            "averaged_above": 2 * DETECTION_RATE}
+
+
+def format_axle_detection_plan(result: dict) -> str:
+    """The plan of :func:`plan_axle_detection` as the CLI prints it."""
+    kinds = {1: "step", 2: "kink"}
+    lines = [f"axle detection: {len(result['signatures'])} signatures ("
+             + ", ".join(f"{s['sensor']} {kinds[s['order']]} at {s['position']:g} m"
+                         for s in result["signatures"])
+             + f"), lag length {result['lag_length']:g} m, read at "
+             f"{result['detection_rate']:g} Hz, noise {result['noise']:g}% of each peak, "
+             f"lightest axle {result['lightest_axle'] / 1e3:g} kN",
+             f"{'speed (m/s)':>12} {'detectability':>14} {'speed res. (m/s, %)':>20} "
+             f"{'spacing res. (m)':>17}"]
+    for row in result["rows"]:
+        lines.append(f"{row['speed']:12g} {row['detectability']:14.1f} "
+                     f"{row['speed_resolution']:12.3f} {row['speed_resolution_percent']:6.2f}%"
+                     f" {row['spacing_resolution']:17.3f}")
+    z = result["detection_z"]
+    if not result["detectable"]:
+        lines.append(f"not detectable: the lightest axle's weakest signature is below "
+                     f"{z:g} (the detection level); lower the noise or use shear or reaction "
+                     "gauges (steps)")
+    else:
+        lines.append(f"detectable at every speed (weakest signature >= {z:g})")
+    needed, spacing = result["needed_rate"], result["shortest_spacing"]
+    if needed is not None:
+        text = (f"recommended: {needed:.0f} Hz for the {spacing:g} m spacing within "
+                f"{result['tolerance']:g}% (one sample's travel) at "
+                f"{max(result['speeds']):g} m/s")
+        if needed >= result["averaged_above"]:
+            text += (f"; beyond the detection's rate (records from "
+                     f"{result['averaged_above']:g} Hz on are averaged to below "
+                     f"{result['averaged_above'] * 3 / 4:g} Hz)")
+        lines.append(text)
+    return "\n".join(lines)
