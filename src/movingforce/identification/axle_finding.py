@@ -37,10 +37,18 @@ each signature's position. Vehicles are found in four steps:
    no vehicle explains better, by the multiplicity of the search (2 log of the samples,
    speeds and directions tried), is none. The chosen model is refined with the speed free
    within ``SPEED_BAND`` of the detection's (the lag of the sharp signatures measures it; the
-   smooth parts of the response, under dynamic axle loads, would trade it away); the
-   spreads of speed, entry time and spacings come from the curvature (inverse Gauss-Newton
-   Hessian, scaled by the residual variance and the correlation). A speed at the edge of the
-   range searched is the finding "speed at the search limit".
+   smooth parts of the response, under dynamic axle loads, would trade it away), by
+   maximum likelihood under the same AR errors: generalised least squares of the
+   innovations, continuous in speed and entry times (templates at ``OVERSAMPLING`` times
+   the rate, interpolated). Ordinary least squares would let the smooth misfit of the
+   dynamics (many samples) outweigh the few samples of the steps and place them to a
+   sample only; the AR filter, close to a second difference for a smooth misfit, weighs the
+   steps, and the fit places them between samples through the phases at which the
+   detecting positions see each axle. The spreads of speed, entry time and spacings come
+   from the curvature (inverse Gauss-Newton Hessian, scaled by the innovations' variance)
+   plus the floor of point sampling (a step anywhere within its sample: dt^2 / 12 per
+   detecting position). A speed at the edge of the range searched is the finding "speed at
+   the search limit".
 4. Vehicles together. Every vehicle is fitted first with all its candidates, then its axle
    count chosen again with all the others' fitted responses subtracted, then once more from
    there: vehicles on the span together are told apart. A fit whose every axle is lighter
