@@ -30,7 +30,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import movingforce as mf  # noqa: E402
 from movingforce.field.process import process  # noqa: E402
-from test_axle_finding import FE_CASES, fe_case  # noqa: E402
+from movingforce.identification.axle_finding import find_vehicles  # noqa: E402
+from test_axle_finding import FE_CASES, QUANTITIES, fe_case  # noqa: E402
 
 SPAN, EI, MU = 25.0, 2.6581e10, 6067.0
 BODY = dict(model="rigid", axle_stiffness=1.2e6, axle_damping=1e4)
@@ -49,22 +50,50 @@ GAUGES = {"quantities": ["reaction", "shear_force", "bending_moment", "shear_for
           "positions": [0.0, 2.5, 12.5, 22.5, SPAN], "names": ["RL", "V1", "M", "V2", "RR"]}
 
 
+def identification_seconds(beam, positions, fit, record_time, values) -> float:
+    """Seconds of one identification (the default method) of the found vehicle with its
+    found kinematics on the same record: the cost finding them is measured against."""
+    from movingforce.identification.axle_finding import detected_vehicles
+
+    found = detected_vehicles([fit], beam.span)[0]
+    scenario = mf.scenario_from_dict({
+        "bridge": {"span": beam.span, "flexural_rigidity": beam.flexural_rigidity,
+                   "mass_per_length": beam.mass_per_length, "modes": beam.modes,
+                   "damping_ratio": 0.015},
+        "sensors": {"quantities": list(QUANTITIES), "positions": list(positions)},
+        "vehicle": {"speed": found.speed, "axle_offsets": list(found.axle_offsets),
+                    "entry_time": found.entry_time, "direction": found.direction},
+        "record": {"sampling_rate": 250.0}})
+    record = mf.Record(record_time, values, scenario.sensors.names,
+                       "mixed")
+    start = time.perf_counter()
+    mf.identify(scenario, record)
+    return time.perf_counter() - start
+
+
 def part_one(quick: bool) -> None:
     print("FE trucks (find_vehicles; gross = the fit's constant loads)")
     print(" span axles direction noise | found axles | speed err %  spacing err % (max: all, "
-          "between groups)  gross err % | s")
+          "between groups)  gross err % | finding s, one identification s")
     cases = FE_CASES[::3] if quick else FE_CASES
+    ratios = []
     for span, offsets, speed, leftward, noise in cases:
-        start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", mf.MovingForceWarning)
-            fits, loads = fe_case(span, offsets, speed, leftward, noise, seed=int(span))
-        seconds = time.perf_counter() - start
+            loads, record_time, values, beam, positions = fe_case(
+                span, offsets, speed, leftward, noise, seed=int(span), with_record=True)
+            start = time.perf_counter()
+            fits = find_vehicles(beam, record_time, values, QUANTITIES, positions)
+            seconds = time.perf_counter() - start
         direction = "right_to_left" if leftward else "left_to_right"
         if not fits:
             print(f" {span:4.0f} {len(offsets):5d} {direction} {noise:4.0f}% | none")
             continue
         fit = max(fits, key=lambda f: f.loads.sum())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", mf.MovingForceWarning)
+            identifying = identification_seconds(beam, positions, fit, record_time, values)
+        ratios.append(seconds / identifying)
         spacing = groups = np.nan
         if fit.entries.size == len(offsets):
             errors = 100 * np.abs(np.diff(fit.axle_offsets) / np.diff(offsets) - 1)
@@ -73,7 +102,10 @@ def part_one(quick: bool) -> None:
               f"{fit.entries.size:5d} | {100 * (fit.speed / speed - 1):+10.2f}  "
               f"{spacing:19.2f} {groups:6.2f}  "
               f"{100 * (fit.loads.sum() / loads.sum() - 1):+11.2f} | "
-              f"{seconds:.1f}")
+              f"{seconds:.1f}, {identifying:.1f}")
+    if ratios:
+        print(f" finding the kinematics costs {np.median(ratios):.2f} (median), "
+              f"{max(ratios):.2f} (most) of one identification of the vehicle")
 
 
 def traffic_scenario(folder: Path):

@@ -168,8 +168,9 @@ def test_vehicles_in_both_directions_on_the_span_together():
         assert spacings == pytest.approx(true, rel=0.03)
 
 
-def fe_case(span, offsets, speed, leftward, noise, seed):
-    """(fits, static axle loads) of an FE half car on an ISO class B road (support_records)."""
+def fe_case(span, offsets, speed, leftward, noise, seed, with_record=False):
+    """(fits, static axle loads) of an FE half car on an ISO class B road (support_records);
+    ``with_record``: (loads, time, values, identifying beam, positions), nothing fitted."""
     sys.path.insert(0, __file__.rsplit("/", 1)[0])
     from movingforce.model.road import Road
     from support_records import half_car, noisy, support_record
@@ -183,6 +184,8 @@ def fe_case(span, offsets, speed, leftward, noise, seed):
         road=road, approach=40.0)
     beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
     values = noisy(values, noise, seed)
+    if with_record:
+        return loads, time, values, beam, positions
     return find_vehicles(beam, time, values, QUANTITIES, positions), loads
 
 
@@ -196,21 +199,16 @@ FE_CASES = [(span, offsets, speed, leftward, noise)
 @pytest.mark.parametrize("span, offsets, speed, leftward, noise", FE_CASES)
 def test_independent_fe_trucks_found_with_their_axles(span, offsets, speed, leftward, noise):
     """Oracle: the layout the FE half car was driven with and its static axle loads: the
-    axle count, speed within 1%, spacings between groups within 3% and within a group to one
-    sample's travel, and the constant-load gross within 3% (the fit's loads; weighing proper
-    is identify's)."""
+    axle count, speed within 1%, every spacing within 3% (a 1.3 m tandem's 3% is 0.4 of a
+    sample's travel at 23 m/s and 250 Hz: the fit places the steps between samples), and the
+    constant-load gross within 3% (the fit's loads; weighing proper is identify's)."""
     fits, loads = fe_case(span, offsets, speed, leftward, noise, seed=int(span))
     assert len(fits) == 1
     fit = fits[0]
     assert fit.direction == (-1 if leftward else 1)
     assert fit.entries.size == len(offsets)
     assert fit.speed == pytest.approx(speed, rel=0.01)
-    # a step is placed to within the sample it falls in: a spacing's error is at most 3% or
-    # the distance travelled in one sample (9 cm at 23 m/s and 250 Hz, 7% of a tandem's)
-    error = np.abs(np.diff(fit.axle_offsets) - np.diff(offsets))
-    assert np.all(error <= np.maximum(0.03 * np.diff(offsets), speed / RATE))
-    groups = np.diff(offsets) > 2.0
-    assert np.all(error[groups] <= 0.03 * np.diff(offsets)[groups])
+    assert np.diff(fit.axle_offsets) == pytest.approx(np.diff(offsets), rel=0.03)
     assert fit.loads.sum() == pytest.approx(loads.sum(), rel=0.03)
 
 
@@ -308,3 +306,84 @@ def test_identify_and_process_end_to_end_from_the_cli(tmp_path, capsys):
     err = capsys.readouterr().err
     assert info.value.code == 2 and err.count("\n") == 1
     assert "no vehicle with 5 axles travelling left_to_right" in err
+
+
+def train_record(case, direction, seed=4):
+    """A railway record made by a finer model than the identifying one: the 8-axle two-car
+    train on the 4.17 m stringer at 20 m/s and 1024 Hz, or the 600 t, 30-axle goods train
+    on 47 m at 15 m/s and 100 Hz (tests/test_measured_records.py), simulated with 6 modes
+    and 2% damping, noise 1% of each channel's peak, an offset (5% of the peak) and a drift
+    (2% over the record) on every channel; the identifying beam has 4 modes, 3% damping and
+    EI 3% high. Gauges: both reactions and shears at 0.1 L and 0.9 L.
+    Returns (beam, time, values, positions, speed, offsets, weights)."""
+    if case == "stringer":
+        span, rigidity, mass, rate, speed = 4.17, 5e8, 800.0, 1024.0, 20.0
+        offsets = [0.0, 2.5, 15.0, 17.5, 22.0, 24.5, 37.0, 39.5]
+        weights = [8e4] * 8
+    else:
+        span, rigidity, mass, rate, speed = 47.0, 1e11, 8000.0, 100.0, 15.0
+        offsets = [0.0, 2.0, 4.0, 14.0, 16.0, 18.0]
+        for wagon in range(6):
+            first = 22.0 + 15.0 * wagon
+            offsets += [first, first + 1.8, first + 11.0, first + 12.8]
+        weights = [196e3] * 30
+    positions = (0.0, 0.1 * span, 0.9 * span, span)
+    data = {"bridge": {"span": span, "flexural_rigidity": rigidity, "mass_per_length": mass,
+                       "damping_ratio": 0.02, "modes": 6},
+            "sensors": {"quantities": list(QUANTITIES), "positions": list(positions)},
+            "vehicle": {"speed": speed, "axle_offsets": offsets, "entry_time": 0.3,
+                        "model": "forces", "axle_weights": weights, "direction": direction},
+            "record": {"sampling_rate": rate,
+                       "duration": 1.3 + (span + offsets[-1]) / speed},
+            "traffic": {"kind": "rail"}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        sim = mf.simulate(mf.scenario_from_dict(data))
+    time, values = sim.record.time, sim.record.values.copy()
+    rng = np.random.default_rng(seed)
+    peak = np.abs(values).max(axis=0)
+    values += (rng.normal(size=values.shape) * 0.01 * peak
+               + 0.05 * peak * rng.normal(size=peak.size) + 0.02 * peak * time[:, None] / time[-1])
+    beam = Beam(span, 1.03 * rigidity, mass, modes=4, damping_ratio=0.03)
+    return beam, time, values, positions, speed, np.array(offsets), np.array(weights)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["stringer", "goods"])
+@pytest.mark.parametrize("direction", ["left_to_right", "right_to_left"])
+def test_trains_found_as_one_vehicle_each_way(case, direction):
+    """Oracle: the simulated train - with [traffic] kind = "rail" each train is one vehicle
+    with its direction and every axle (8, 30: regular bogies, never wholly on the span),
+    speed within 2%, every spacing within 3% and the constant-load gross within 2%."""
+    beam, time, values, positions, speed, offsets, weights = train_record(case, direction)
+    fits = find_vehicles(beam, time, values, QUANTITIES, positions, traffic="rail")
+    assert len(fits) == 1
+    fit = fits[0]
+    assert fit.direction == (1 if direction == "left_to_right" else -1)
+    assert fit.entries.size == offsets.size
+    assert fit.speed == pytest.approx(speed, rel=0.02)
+    assert np.diff(fit.axle_offsets) == pytest.approx(np.diff(offsets), rel=0.03)
+    assert fit.loads.sum() == pytest.approx(weights.sum(), rel=0.02)
+
+
+def test_road_rules_keep_a_train_to_a_road_vehicle_s_axles():
+    """Oracle: the rules - a road site's vehicle has at most 9 axles and 12 m between two:
+    the 8-axle stringer train's 12.5 m gaps split it; the rail rules hold it whole."""
+    from movingforce.identification.axle_finding import AXLE_RULES
+
+    assert AXLE_RULES["road"].max_axles == 9 and AXLE_RULES["road"].max_spacing == 12.0
+    assert AXLE_RULES["rail"].max_axles >= 30 and AXLE_RULES["rail"].max_spacing > 12.5
+    beam, time, values, positions, *_ = train_record("stringer", "left_to_right")
+    road = find_vehicles(beam, time, values, QUANTITIES, positions)
+    assert all(f.entries.size <= 4 for f in road) and len(road) >= 2
+
+
+def test_kink_only_detection_warns():
+    """Oracle: the documented limit - moment gauges alone have kinks only (second
+    differences): find_vehicles says so in a MovingForceWarning."""
+    rng = np.random.default_rng(2)
+    time = np.arange(0.0, 2.0, 1.0 / RATE)
+    values = rng.normal(size=(time.size, 2)) * 1e3
+    with pytest.warns(mf.MovingForceWarning, match="kinks only"):
+        find_vehicles(IDENTIFYING, time, values, ("bending_moment", "bending_moment"),
+                      (6.25, 18.75))

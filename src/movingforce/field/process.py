@@ -523,9 +523,10 @@ def _join_margin(scenario: Scenario) -> float:
         reach = (max(span, sensors.positions[1]) - min(0.0, sensors.positions[0])
                  + sensors.max_axle_spacing) / sensors.min_speed
     elif scenario.axle_detection is not None:  # the longest vehicle at the slowest speed
-        from ..identification.axle_finding import MAX_AXLE_SPACING, MAX_AXLES
+        from ..identification.axle_finding import AXLE_RULES
 
-        reach = (span + MAX_AXLES * MAX_AXLE_SPACING) / scenario.axle_detection.min_speed
+        reach = ((span + AXLE_RULES[scenario.traffic.kind].max_length)
+                 / scenario.axle_detection.min_speed)
     else:  # the matched filter's template and its search tail
         layout = scenario.vehicles[0].layout
         reach = 3 * (span + layout.length) / layout.speed

@@ -32,7 +32,8 @@ def find_in_record(scenario: Scenario, time, values) -> list[DetectedVehicle]:
                          directions=scenario.traffic.directions,
                          speeds=(detection.min_speed, detection.max_speed),
                          static_correction=scenario.static_correction,
-                         min_axle_load=scenario.traffic.min_axle_weight)
+                         min_axle_load=scenario.traffic.min_axle_weight,
+                         traffic=scenario.traffic.kind)
     return detected_vehicles(fits, scenario.bridge.span)
 
 

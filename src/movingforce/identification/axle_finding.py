@@ -62,7 +62,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import IdentificationError
+from ..errors import IdentificationError, MovingForceWarning
 from ..model.operator import MovingForceOperator
 from ..model.static_correction import static_influence
 from ..model.traffic import DEFAULT_LIMITS
@@ -92,12 +92,38 @@ PRESENCE_Z = 2.0
 #: signatures must pass PRESENCE_Z at once and their sum this: a false-alarm rate below 5e-4
 #: per sample and speed with two signatures, 3e-7 with four).
 DETECTION_Z = 5.0
+#: A detection weaker than this share of a vehicle found before, within that vehicle's
+#: crossing, is what its steps leave beyond the mask (the bridge's ringing after each step
+#: scales with the step): masked, not fitted.
+LEFTOVER_RATIO = 0.1
 #: Peaks of the statistic at least this significant are candidate axles of a vehicle found.
 CANDIDATE_Z = 3.0
-#: Most axles a road vehicle may have, and the closest (m) and farthest (m) two may be.
-MAX_AXLES = 9
-MIN_AXLE_SPACING = 0.8
-MAX_AXLE_SPACING = 12.0
+
+
+@dataclass(frozen=True)
+class AxleRules:
+    """What one vehicle of a kind of traffic may be: most axles, the closest and farthest
+    (m) two consecutive ones may be, its longest length (m), and the most candidate axles
+    the BIC may leave out (the axle counts tried are candidates - ``dropped`` ..
+    candidates, so that a train's fits number ``dropped + 1``, not its axles)."""
+
+    max_axles: int
+    min_spacing: float
+    max_spacing: float
+    max_length: float
+    dropped: int = 8
+
+
+#: A road vehicle: up to 9 axles (a 5-axle truck with a 4-axle trailer), tandems from 0.8 m,
+#: a trailer's drawbar gap up to 12 m. A train: up to 200 axles (50 four-axle wagons) and
+#: 750 m (Europe's longest freight trains), bogies from 1.2 m, up to 25 m between a coach's
+#: bogies (the farthest consecutive axles of a train; a gap beyond it ends the train).
+AXLE_RULES = {"road": AxleRules(9, 0.8, 12.0, 9 * 12.0),
+              "rail": AxleRules(200, 1.2, 25.0, 750.0)}
+#: The road's rules, the default.
+MAX_AXLES = AXLE_RULES["road"].max_axles
+MIN_AXLE_SPACING = AXLE_RULES["road"].min_spacing
+MAX_AXLE_SPACING = AXLE_RULES["road"].max_spacing
 #: Template time step as a share of the record's interval.
 OVERSAMPLING = 2
 #: Free vibration kept after the last axle leaves, in fundamental periods.
@@ -181,9 +207,10 @@ class _Detector:
     signatures: list
     span: float
     speeds: np.ndarray
+    rules: AxleRules
 
     @classmethod
-    def of(cls, time, values, signatures, span, speeds):
+    def of(cls, time, values, signatures, span, speeds, rules):
         order = signatures[0].order
         interval = float((time[-1] - time[0]) / (time.size - 1))
         diff = np.diff(values, n=order, axis=0) / interval**order
@@ -193,9 +220,10 @@ class _Detector:
         diff = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="same"), 0, diff)
         sigma = _robust_sigma(diff)
         sigma = np.where(sigma > 0, sigma, np.inf)
-        scores = np.stack([np.sign(s.weight) * diff[:, s.channel] / sigma[s.channel]
+        sigma = np.broadcast_to(sigma, diff.shape)
+        scores = np.stack([np.sign(s.weight) * diff[:, s.channel] / sigma[:, s.channel]
                            for s in signatures])
-        return cls(t, scores, signatures, float(span), speeds)
+        return cls(t, scores, signatures, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
 
@@ -239,7 +267,7 @@ class _Detector:
         vehicle's speed every axle aligns at every section."""
         best = (-np.inf, float(self.speeds[0]), when)
         for speed in self.speeds:
-            reach = MAX_AXLES * MAX_AXLE_SPACING / speed
+            reach = self.rules.max_length / speed
             inside = (self.time >= when - reach) & (self.time <= when + reach)
             z = self.statistic(direction, speed, self.time[inside],
                                widen=self.tolerance(speed, SPEED_RATIO))
@@ -261,18 +289,18 @@ class _Detector:
 
     def candidates(self, direction: int, speed: float, centre: float) -> tuple:
         """Candidate axle entry times (s) and z-scores of one vehicle at its speed: peaks above
-        CANDIDATE_Z chained to the strongest within MAX_AXLE_SPACING."""
+        CANDIDATE_Z chained to the strongest, each within the rules' farthest spacing."""
         from scipy import signal as sp_signal
         band = speed * np.array([1 / 1.01, 1.0, 1.01])
         z = np.max([self.statistic(direction, v) for v in band], axis=0)
         interval = float(self.time[1] - self.time[0])
-        distance = max(1, int(0.5 * MIN_AXLE_SPACING / speed / interval))
+        distance = max(1, int(0.5 * self.rules.min_spacing / speed / interval))
         peaks, _ = sp_signal.find_peaks(z, height=CANDIDATE_Z, distance=distance)
         times, heights = self.time[peaks], z[peaks]
         if not times.size:
             return np.array([centre]), np.array([DETECTION_Z])
         start = int(np.argmin(np.abs(times - centre)))
-        gap = MAX_AXLE_SPACING / speed
+        gap = self.rules.max_spacing / speed
         low = high = start
         while low > 0 and times[low] - times[low - 1] <= gap:
             low -= 1
@@ -294,6 +322,7 @@ class _Model:
     static_correction: bool
     interval: float
     places: tuple = ()  # m, the distinct positions of the detecting signatures
+    rules: AxleRules = AXLE_RULES["road"]
     cache: dict = field(default_factory=dict)
 
     def template(self, direction: int, speed: float):
@@ -431,6 +460,7 @@ class _Fitter:
 
     anchor = None  # m/s: the templates are those of this speed, stretched
     whiten = None  # the AR filter of the misfit: the fit is then generalised least squares
+    _last = None  # (key, answer) of the last linear fit
 
     def _design(self, speed, entries):
         columns = self.model.columns(self.direction, speed, entries, self.time,
@@ -440,7 +470,12 @@ class _Fitter:
     def linear(self, speed, entries):
         """Loads (N), offsets and the weighted residual (flat) at fixed kinematics: each
         channel's offset eliminated in closed form (its mean), the loads by the normal
-        equations (a handful of columns)."""
+        equations (a handful of columns). The last point's answer is kept: the optimiser asks
+        for the residual and then the Jacobian (its loads) at the same point."""
+        key = (float(speed), tuple(np.asarray(entries, dtype=float)), self.anchor,
+               self.whiten)
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
         columns = self._design(speed, entries)  # (N, l, k)
         y = self.values * self.weights
         if self.whiten is not None:
@@ -454,7 +489,8 @@ class _Fitter:
                                 np.einsum("nlk,nl->k", columns, y) / scale) / scale
         residual = y - columns @ loads
         offsets = (y_means - column_means @ loads) / self.weights
-        return loads, offsets, residual.reshape(-1)
+        self._last = (key, (loads, offsets, residual.reshape(-1)))
+        return self._last[1]
 
     def fit(self, speed, entries, free_speed: bool):
         """Gauss-Newton (trf) over the entry times (and the speed), loads and offsets linear
@@ -497,7 +533,7 @@ class _Fitter:
               else (entries - origin) / interval)
         # each axle within half the closest spacing of its start: the detection places it to a
         # sample or two, and two axles may neither cross nor merge
-        reach = 0.5 * MIN_AXLE_SPACING / speed / interval
+        reach = 0.5 * self.model.rules.min_spacing / speed / interval
         lower, upper = x0 - reach, x0 + reach
         if free_speed:
             # the lag of the sharp signatures measures the speed; the response fit refines it
@@ -542,6 +578,21 @@ def _sampling_floor(model: _Model, speed: float, axles: int) -> np.ndarray:
     return floor
 
 
+def _beats_null(residual, centred, search_penalty: float) -> bool:
+    """Whether the richest model's residual (N, l) could make any axle count beat the
+    no-vehicle model (``centred``, N x l) by ``search_penalty``: fewer axles fit no better
+    (nested least squares), so the BIC of any count is at least that of one axle with this
+    residual. The whitener is the richest model's, as :func:`fit_vehicle`'s."""
+    whiten = _whitener(residual)
+    innovations = whiten(residual)
+    samples, channels = innovations.size, residual.shape[1]
+    rss = float(np.sum(innovations ** 2))
+    null_rss = float(np.sum(whiten(centred) ** 2))
+    bound = samples * np.log(max(rss, 1e-300) / samples) + (2 + channels) * np.log(samples)
+    null = samples * np.log(max(null_rss, 1e-300) / samples) + channels * np.log(samples)
+    return null > bound + search_penalty
+
+
 def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: float,
                 candidates, strengths, limits, counts=None,
                 search_penalty: float = 0.0) -> VehicleFit | None:
@@ -555,14 +606,21 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     order = np.argsort(strengths)[::-1]
     n = values.size
     tried, fits = {}, {}
-    most = min(len(candidates), MAX_AXLES)
-    for k in sorted({k for k in (counts or range(1, most + 1)) if 1 <= k <= most}):
+    rules = model.rules
+    most = min(len(candidates), rules.max_axles)
+    fewest = max(1, most - rules.dropped)
+    centred = (values - values.mean(axis=0)) * weights
+    for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
+                    reverse=True):
         start = np.sort(np.asarray(candidates)[order[:k]])
         v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
         e_sorted = np.sort(e)
         admissible = (np.all(loads > 0) and (k == 1 or np.min(np.diff(e_sorted)) * v
-                                              >= MIN_AXLE_SPACING))
+                                              >= rules.min_spacing))
         fits[k] = (v, e, loads, r, admissible)
+        if len(fits) == 1 and admissible and not _beats_null(
+                r.reshape(time.size, -1), centred, search_penalty):
+            return None  # not even the richest model is a vehicle: no fewer axles can be
     if not any(f[4] for f in fits.values()):
         return None
     largest = max(k for k, f in fits.items() if f[4])
@@ -582,7 +640,6 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
             best, best_bic = k, bic
     # no vehicle at all (offsets only) is a model too: a group of spikes the response model
     # cannot use better than that is no vehicle
-    centred = (values - values.mean(axis=0)) * weights
     rss = float(np.sum(whiten(centred) ** 2))
     null = samples * np.log(max(rss, 1e-300) / samples) + values.shape[1] * np.log(samples)
     tried[0] = float(null)
@@ -590,8 +647,12 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
         return None
     _, e, _, _, _ = fits[best]
     fitter.whiten = whiten  # maximum likelihood under the AR errors: generalised least squares
-    v, e, loads, r, J = fitter.fit(speed, e, free_speed=True)
+    v, e, _, r, J = fitter.fit(speed, e, free_speed=True)
     rss = float(r @ r)
+    # the steps place the axles, the level of the whole response weighs them: the constant
+    # loads at the kinematics found are the ordinary fit's (the innovations leave the level)
+    fitter.whiten = None
+    loads = fitter.linear(v, e)[0]
     # the innovations are (nearly) white: the Gauss-Newton curvature needs no correlation
     # correction (the ordinary fit's would, by its effective samples)
     dof = max(r.size - J.shape[1] - best - values.shape[1], 1)
@@ -615,7 +676,8 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
 def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_distance=None, *,
                   directions=DIRECTIONS, speeds=SEARCH_SPEEDS, static_correction=True,
                   max_vehicles: int = MAX_VEHICLES,
-                  min_axle_load: float = DEFAULT_LIMITS["road"][0]) -> list[VehicleFit]:
+                  min_axle_load: float = DEFAULT_LIMITS["road"][0],
+                  traffic: str = "road") -> list[VehicleFit]:
     """Every vehicle in a record of the detecting channels (see the module docstring).
 
     Parameters
@@ -627,6 +689,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     speeds : (low, high) m/s searched
     min_axle_load : N; a fit whose every axle is lighter (the misfit of another vehicle's
         steps, not a vehicle: the site's ``[checks] min_axle_weight``) is dropped
+    traffic : "road" or "rail" (``[traffic] kind``): the :data:`AXLE_RULES` of one vehicle
 
     Returns
     -------
@@ -644,6 +707,15 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
             "axle_detection: the detecting channels show axles at one position only "
             f"({', '.join(map(str, sorted(places))) or 'none'} m): the speed needs the lag "
             "between two (shear gauges at two sections, or the reactions of two supports)")
+    if signatures[0].order == 2:
+        import warnings
+
+        warnings.warn(
+            "axle_detection: the detecting sensors have kinks only (moment or strain gauges): "
+            "a kink's second difference is P v / rate, far below a step's P, so light axles "
+            "and long spans go unseen (see docs/methods.md, Nothing on the road); add shear "
+            "or reaction gauges", MovingForceWarning, stacklevel=2)
+    rules = AXLE_RULES[traffic]
     rate = (time.size - 1) / (time[-1] - time[0])
     time, values = _averaged(time, values, max(1, int(rate // DETECTION_RATE)))
     interval = float((time[-1] - time[0]) / (time.size - 1))
@@ -652,7 +724,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
                             np.log(SPEED_RATIO)))
     allowed = [1 if d == DIRECTIONS[0] else -1 for d in directions]
     model = _Model(bridge, tuple(quantities), tuple(positions), neutral_axis_distance,
-                   static_correction, interval, tuple(sorted(places)))
+                   static_correction, interval, tuple(sorted(places)), rules)
     noise = _robust_sigma(np.diff(values, axis=0)) / np.sqrt(2.0)
     weights = 1.0 / np.where(noise > 0, noise, 1.0)
     residual = values - np.median(values, axis=0)
@@ -663,20 +735,28 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
         end = np.max(entries) + bridge.span / speed + TAIL_PERIODS * period
         return (time >= start) & (time <= end)
 
+    def crossing(speed, entries, when):
+        return (np.min(entries) - period <= when
+                <= np.max(entries) + bridge.span / speed + TAIL_PERIODS * period)
+
     def response(fit):
         return np.einsum("nlk,k->nl", model.columns(fit.direction, fit.speed, fit.entries,
                                                     time), fit.loads)
 
-    detector = _Detector.of(time, residual, signatures, bridge.span, grid)
+    detector = _Detector.of(time, residual, signatures, bridge.span, grid, rules)
     groups = []  # (strength, direction, speed, candidate entries, their z)
     for _ in range(max_vehicles):
         z, direction, speed, when = _strongest(detector, allowed)
         if z < DETECTION_Z:
             break
+        found_speed, found_when = speed, when
         speed, when = detector.vehicle_speed(direction, when)
         candidates, strengths = detector.candidates(direction, speed, when)
-        groups.append((z, direction, speed, candidates, strengths))
+        if not any(z < LEFTOVER_RATIO * g[0] and crossing(g[2], g[3], found_when)
+                   for g in groups):
+            groups.append((z, direction, speed, candidates, strengths))
         detector.mask(direction, speed, np.append(candidates, when))
+        detector.mask(direction, found_speed, [found_when])  # the detection's own spikes
     # the detection tried every sample, speed and direction: the best of them under noise
     # alone is far above a single test's level (a look-elsewhere correction)
     penalty = 2.0 * np.log(detector.time.size * grid.size * len(allowed))
@@ -696,7 +776,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
             candidates, strengths = pools[i]
             inside = window(direction, speed, candidates)
             if sweep == 0 and len(groups) > 1:  # every candidate while the others are unknown
-                counts = [min(len(candidates), MAX_AXLES)]
+                counts = [min(len(candidates), rules.max_axles)]
             elif sweep == 2 and previous is not None:
                 counts = range(previous.entries.size - 1, previous.entries.size + 2)
             else:  # the axle count chosen with the others subtracted
@@ -827,7 +907,8 @@ def estimate_layouts(scenario, record):
                          [sensors.positions[c] for c in channels], distances,
                          directions=directions, speeds=speeds,
                          static_correction=scenario.static_correction,
-                         min_axle_load=scenario.traffic.min_axle_weight)
+                         min_axle_load=scenario.traffic.min_axle_weight,
+                         traffic=scenario.traffic.kind)
     found = {}
     vehicles = list(scenario.vehicles)
     for index in wanted:
