@@ -354,15 +354,17 @@ def train_record(case, direction, seed=4):
 def test_trains_found_as_one_vehicle_each_way(case, direction):
     """Oracle: the simulated train - with [traffic] kind = "rail" each train is one vehicle
     with its direction and every axle (8, 30: regular bogies, never wholly on the span),
-    speed within 2%, every spacing within 3% and the constant-load gross within 2%."""
+    speed within 2%, every spacing within one sample's travel (15 cm at 15 m/s and 100 Hz)
+    and the constant-load gross within 2%."""
     beam, time, values, positions, speed, offsets, weights = train_record(case, direction)
+    rate = (time.size - 1) / (time[-1] - time[0])
     fits = find_vehicles(beam, time, values, QUANTITIES, positions, traffic="rail")
     assert len(fits) == 1
     fit = fits[0]
     assert fit.direction == (1 if direction == "left_to_right" else -1)
     assert fit.entries.size == offsets.size
     assert fit.speed == pytest.approx(speed, rel=0.02)
-    assert np.diff(fit.axle_offsets) == pytest.approx(np.diff(offsets), rel=0.03)
+    assert np.diff(fit.axle_offsets) == pytest.approx(np.diff(offsets), abs=speed / rate)
     assert fit.loads.sum() == pytest.approx(weights.sum(), rel=0.02)
 
 
@@ -387,3 +389,97 @@ def test_kink_only_detection_warns():
     with pytest.warns(mf.MovingForceWarning, match="kinks only"):
         find_vehicles(IDENTIFYING, time, values, ("bending_moment", "bending_moment"),
                       (6.25, 18.75))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", ["left_to_right", "right_to_left"])
+def test_process_weighs_a_stringer_train_each_way(tmp_path, direction):
+    """Oracle: the simulated train - process on a rail site with no [vehicle] and no
+    detectors finds the 8-axle train as one vehicle with its direction and axles, speed
+    within 2%, and weighs it: gross within 1% (the record is a finer model's)."""
+    from movingforce.field.process import process
+
+    beam, time, values, positions, speed, offsets, weights = train_record("stringer",
+                                                                         direction)
+    names = ["RL", "V1", "V2", "RR"]
+    mf.write_record(tmp_path / "r.csv", mf.Record(time, values, tuple(names), "mixed"))
+    site = tmp_path / "site.toml"
+    site.write_text(
+        f"[bridge]\nspan = {beam.span}\nflexural_rigidity = {beam.flexural_rigidity}\n"
+        f"mass_per_length = {beam.mass_per_length}\nmodes = 4\ndamping_ratio = 0.03\n\n"
+        f"[sensors]\nquantities = {list(QUANTITIES)}\npositions = {list(positions)}\n"
+        f"names = {names}\n\n[axle_detection]\nsensors = {names}\n\n"
+        "[traffic]\nkind = 'rail'\n\n[record]\nsampling_rate = 1024.0\n".replace("'", '"'))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        rows = process(mf.load_scenario(site), tmp_path / "r.csv")
+    assert len(rows) == 1
+    row = rows[0]
+    assert row["direction"] == direction and row["axles"] == 8
+    assert row["speed"] == pytest.approx(speed, rel=0.02)
+    assert row["gross_weight"] == pytest.approx(weights.sum(), rel=0.01)
+
+
+class _Stream:
+    """A record stream (field.process.RecordStream's interface) over arrays, in chunks."""
+
+    def __init__(self, scenario, time, values, chunk=200):
+        self.scenario, self.time, self.values, self.chunk = scenario, time, values, chunk
+        self.path = "memory"
+
+    def chunks(self):
+        for start in range(0, self.time.size, self.chunk):
+            stop = start + self.chunk
+            yield self.time[start:stop], self.values[start:stop], None
+
+
+def stream_site(min_speed=10.0):
+    return mf.scenario_from_dict({
+        "bridge": {"span": SPAN, "flexural_rigidity": 1.03 * EI, "mass_per_length": MU,
+                   "modes": 4, "damping_ratio": 0.015},
+        "sensors": {"quantities": list(QUANTITIES), "positions": list(POSITIONS),
+                    "names": ["RL", "V1", "V2", "RR"]},
+        "axle_detection": {"sensors": ["RL", "V1", "V2", "RR"], "min_speed": min_speed},
+        "record": {"sampling_rate": RATE}})
+
+
+@pytest.mark.slow
+def test_blocks_find_each_vehicle_once():
+    """Oracle: the simulated layouts - read in blocks of 3 s (each with the longest crossing
+    on both sides), two trucks entering 4 s apart, one of them across a block's end, are each
+    found once, as the whole record finds them."""
+    from movingforce.field.vehicle_finding import find_in_record, find_in_stream
+
+    time, values = record([TWO, dict(FIVE, entry_time=4.4)], duration=7.0)
+    scenario = stream_site()
+    whole = find_in_record(scenario, time, values)
+    blocks, first, last = find_in_stream(_Stream(scenario, time, values), block=3.0)
+    assert (first, last) == (time[0], time[-1])
+    assert [v.axles for v in blocks] == [v.axles for v in whole] == [2, 5]
+    assert [v.index for v in blocks] == [0, 1]
+    assert [v.entry_time for v in blocks] == pytest.approx([v.entry_time for v in whole],
+                                                           abs=1e-3)
+
+
+@pytest.mark.slow
+def test_finding_in_blocks_holds_memory_bounded():
+    """Oracle: bounded memory - the tracemalloc peak of finding vehicles in a noise record
+    read in 20 s blocks grows by less than 30% when the record is three times longer."""
+    import tracemalloc
+
+    from movingforce.field import vehicle_finding
+
+    scenario = stream_site(min_speed=20.0)
+    rng = np.random.default_rng(0)
+    peaks = []
+    for seconds in (80.0, 240.0):
+        time = np.arange(0.0, seconds, 1.0 / RATE)
+        values = rng.normal(size=(time.size, 4)) * 1e3
+        stream = _Stream(scenario, time, values, chunk=500)
+        tracemalloc.start()
+        found, _, _ = vehicle_finding.find_in_stream(stream, block=20.0)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        assert found == []
+        del values
+    assert peaks[1] < 1.3 * peaks[0]

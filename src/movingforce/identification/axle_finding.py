@@ -21,12 +21,16 @@ each signature's position. Vehicles are found in four steps:
    reaches ``SEARCH_MARGIN`` beyond the speeds allowed, so that a vehicle just outside them
    is still found, and then reported at the limit.
 2. Candidates. At that direction and speed the statistic's peaks above ``CANDIDATE_Z``
-   within ``MAX_AXLE_SPACING`` of each other are the candidate axles of one vehicle; their
-   spikes are masked and the next vehicle sought, until none reaches ``DETECTION_Z``.
+   within the farthest spacing of each other (:data:`AXLE_RULES` of the traffic: a road
+   vehicle's or a train's) are the candidate axles of one vehicle; their spikes (and the
+   detection's own) are masked and the next vehicle sought, until none reaches
+   ``DETECTION_Z``. A detection below ``LEFTOVER_RATIO`` of a stronger vehicle's, within its
+   crossing, is what that vehicle's steps leave beyond the mask, and is not fitted.
 3. Model selection and maximum likelihood. The detecting channels in the vehicle's window
    are fitted by the response model (the forward operator's response to a unit constant
    load, dynamics and static correction included, shifted to each axle's entry time; a
-   constant load per axle and an offset per channel are linear): k = 1 .. candidates axles
+   constant load per axle and an offset per channel are linear): k axles, k from the
+   candidates less the rules' ``dropped`` (all of a road vehicle's) to all, the richest first,
    started at the k strongest, each within half the closest spacing of its detection, fitted
    by least squares (channels weighed by their noise). The number of axles is the one of
    least BIC. Its likelihood is that of autoregressive errors (AR(2) per channel, fitted to
