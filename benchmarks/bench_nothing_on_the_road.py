@@ -14,7 +14,10 @@ Two parts, each on records the identifying model did not make (no inverse crime)
    and 2% damping, noise 1% of each sample; the site has no [axle_sensors] and no [vehicle],
    4 modes, EI 3% high, and weighs with the smoother as ``process`` does.
 
-    PYTHONPATH=src .venv/bin/python benchmarks/bench_nothing_on_the_road.py [--quick]
+3. Moment gauges only (kinks, second differences) at 0.25 L and 0.75 L of a 6 m and a 15 m
+   span, a 2-axle truck at 1 kHz and 0.1-1% noise (``--moments-only``: this part alone).
+
+    PYTHONPATH=src .venv/bin/python benchmarks/bench_nothing_on_the_road.py [--quick] [--fe-only]
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import movingforce as mf  # noqa: E402
 from movingforce.field.process import process  # noqa: E402
-from test_axle_finding import FE_CASES, fe_case  # noqa: E402
+from movingforce.identification.axle_finding import find_vehicles  # noqa: E402
+from test_axle_finding import FE_CASES, QUANTITIES, fe_case  # noqa: E402
 
 SPAN, EI, MU = 25.0, 2.6581e10, 6067.0
 BODY = dict(model="rigid", axle_stiffness=1.2e6, axle_damping=1e4)
@@ -49,22 +53,50 @@ GAUGES = {"quantities": ["reaction", "shear_force", "bending_moment", "shear_for
           "positions": [0.0, 2.5, 12.5, 22.5, SPAN], "names": ["RL", "V1", "M", "V2", "RR"]}
 
 
+def identification_seconds(beam, positions, fit, record_time, values) -> float:
+    """Seconds of one identification (the default method) of the found vehicle with its
+    found kinematics on the same record: the cost finding them is measured against."""
+    from movingforce.identification.axle_finding import detected_vehicles
+
+    found = detected_vehicles([fit], beam.span)[0]
+    scenario = mf.scenario_from_dict({
+        "bridge": {"span": beam.span, "flexural_rigidity": beam.flexural_rigidity,
+                   "mass_per_length": beam.mass_per_length, "modes": beam.modes,
+                   "damping_ratio": 0.015},
+        "sensors": {"quantities": list(QUANTITIES), "positions": list(positions)},
+        "vehicle": {"speed": found.speed, "axle_offsets": list(found.axle_offsets),
+                    "entry_time": found.entry_time, "direction": found.direction},
+        "record": {"sampling_rate": 250.0}})
+    record = mf.Record(record_time, values, scenario.sensors.names,
+                       "mixed")
+    start = time.perf_counter()
+    mf.identify(scenario, record)
+    return time.perf_counter() - start
+
+
 def part_one(quick: bool) -> None:
     print("FE trucks (find_vehicles; gross = the fit's constant loads)")
     print(" span axles direction noise | found axles | speed err %  spacing err % (max: all, "
-          "between groups)  gross err % | s")
+          "between groups)  gross err % | finding s, one identification s")
     cases = FE_CASES[::3] if quick else FE_CASES
+    ratios = []
     for span, offsets, speed, leftward, noise in cases:
-        start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", mf.MovingForceWarning)
-            fits, loads = fe_case(span, offsets, speed, leftward, noise, seed=int(span))
-        seconds = time.perf_counter() - start
+            loads, record_time, values, beam, positions = fe_case(
+                span, offsets, speed, leftward, noise, seed=int(span), with_record=True)
+            start = time.perf_counter()
+            fits = find_vehicles(beam, record_time, values, QUANTITIES, positions)
+            seconds = time.perf_counter() - start
         direction = "right_to_left" if leftward else "left_to_right"
         if not fits:
             print(f" {span:4.0f} {len(offsets):5d} {direction} {noise:4.0f}% | none")
             continue
         fit = max(fits, key=lambda f: f.loads.sum())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", mf.MovingForceWarning)
+            identifying = identification_seconds(beam, positions, fit, record_time, values)
+        ratios.append(seconds / identifying)
         spacing = groups = np.nan
         if fit.entries.size == len(offsets):
             errors = 100 * np.abs(np.diff(fit.axle_offsets) / np.diff(offsets) - 1)
@@ -73,7 +105,10 @@ def part_one(quick: bool) -> None:
               f"{fit.entries.size:5d} | {100 * (fit.speed / speed - 1):+10.2f}  "
               f"{spacing:19.2f} {groups:6.2f}  "
               f"{100 * (fit.loads.sum() / loads.sum() - 1):+11.2f} | "
-              f"{seconds:.1f}")
+              f"{seconds:.1f}, {identifying:.1f}")
+    if ratios:
+        print(f" finding the kinematics costs {np.median(ratios):.2f} (median), "
+              f"{max(ratios):.2f} (most) of one identification of the vehicle")
 
 
 def traffic_scenario(folder: Path):
@@ -133,8 +168,47 @@ def part_two() -> None:
         del sim
 
 
+def part_three() -> None:
+    """Moment gauges only (kinks): a 2-axle truck on short and longer spans."""
+    from movingforce.model.bridge import Beam
+
+    print("\nmoment gauges only at 0.25 L and 0.75 L (kinks), 2 axles (50 + 90 kN), 20 m/s, "
+          "1 kHz; 10 modes vs 4, EI 3% high")
+    print(" span noise % | found: direction axles speed err % spacings m | s")
+    for span in (6.0, 15.0):
+        for noise in (0.1, 0.3, 1.0):
+            positions, quantities = [0.25 * span, 0.75 * span], ["bending_moment"] * 2
+            data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
+                               "damping_ratio": 0.02, "modes": 10},
+                    "sensors": {"quantities": quantities, "positions": positions},
+                    "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
+                                "model": "forces", "axle_weights": [50e3, 90e3]},
+                    "record": {"sampling_rate": 1000.0,
+                               "duration": 1.3 + (span + 4.2) / 20.0}}
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", mf.MovingForceWarning)
+                sim = mf.simulate(mf.scenario_from_dict(data))
+                values = sim.record.values.copy()
+                rng = np.random.default_rng(1)
+                values += (rng.normal(size=values.shape) * noise / 100
+                           * np.abs(values).max(axis=0))
+                beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
+                start = time.perf_counter()
+                fits = find_vehicles(beam, sim.record.time, values, quantities, positions)
+                seconds = time.perf_counter() - start
+            found = "; ".join(f"{f.direction:+d} {f.entries.size} "
+                              f"{100 * (f.speed / 20.0 - 1):+.2f} "
+                              f"{np.round(np.diff(f.axle_offsets), 3).tolist()}"
+                              for f in fits) or "none"
+            print(f" {span:4.0f} {noise:7.1f} | {found} | {seconds:.1f}")
+
+
 if __name__ == "__main__":
     quick = "--quick" in sys.argv
+    if "--moments-only" in sys.argv:
+        part_three()
+        sys.exit(0)
     part_one(quick)
     if "--fe-only" not in sys.argv:
         part_two()
+        part_three()
