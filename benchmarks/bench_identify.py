@@ -17,8 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from movingforce import MovingForceOperator, example_scenario, identify
-from movingforce.model import measure
+from movingforce import MovingForceOperator, example_scenario, identify, measure
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from movingforce.identification.filtering import lowpass_filter

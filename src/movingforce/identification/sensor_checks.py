@@ -135,10 +135,9 @@ def _longest_runs(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lengths, starts
 
 
-def _apparent_loads(units: np.ndarray, measured: np.ndarray) -> np.ndarray:
-    """(l,) least-squares load of each gauge alone, N: measured ~ a_j * response to 1 N on
-    every axle (NaN where the model predicts no response)."""
-    unit = units.sum(axis=2)
+def _apparent_loads(unit: np.ndarray, measured: np.ndarray) -> np.ndarray:
+    """(l,) least-squares load of each gauge alone, N: measured ~ a_j * ``unit``, the
+    response to 1 N on every axle at once (NaN where the model predicts no response)."""
     energy = np.einsum("tl,tl->l", unit, unit)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(energy > 0, np.einsum("tl,tl->l", measured, unit) / energy, np.nan)
@@ -177,7 +176,8 @@ def find_faulty_gauges(scenario, record: Record, operator) -> dict:
     live = [j for j in range(values.shape[1])
             if j not in faults and quantities[j] in QUASI_STATIC]
     if len(live) >= 2:
-        loads = _apparent_loads(operator.unit_responses()[rows][:, live], used[:, live])
+        every_axle = operator.unit_responses().sum(axis=2)  # 1 N on every axle at once
+        loads = _apparent_loads(every_axle[rows][:, live], used[:, live])
         for position, j in enumerate(live):
             others = np.delete(loads, position)
             reference = np.nanmedian(others) if np.isfinite(others).any() else np.nan
@@ -233,17 +233,30 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
     weights : (k,) the identified axle weights, N.
     rows : (N,) bool, the samples to compare (an axle on the span).
     """
-    from ..model.least_squares import tall_least_squares
+    from ..model.least_squares import normal_least_squares
 
     static = units[rows]
     target = (measured - rebuilt)[rows] + static @ weights
     scale = np.linalg.norm(static.sum(axis=2), axis=0)
     scale = np.where(scale > 0, scale, 1.0)
+    # every pass's design is the same gauges' blocks with other factors (gain / scale): its
+    # normal matrix and right side are sums of per-gauge ones computed once
+    grams = np.einsum("tjp,tjq->jpq", static, static)  # (l, k, k)
+    rights = np.einsum("tjp,tj->jp", static, target)  # (l, k)
     gains = np.ones(measured.shape[1])
     for _ in range(iterations):  # alternating least squares of loads and gains (bilinear)
-        design = (gains / scale)[None, :, None] * static
-        loads = tall_least_squares(design.reshape(-1, static.shape[2]),
-                                   (target / scale).reshape(-1))[0]
+        factor = gains / scale
+
+        def refinement(x, factor=factor):
+            residual = target / scale - factor * (static @ x)
+            return np.einsum("tjp,tj->p", static, residual * factor)
+
+        def formed(factor=factor):
+            design = factor[None, :, None] * static
+            return design.reshape(-1, static.shape[2]), (target / scale).reshape(-1)
+
+        loads = normal_least_squares(np.einsum("j,jpq->pq", factor**2, grams),
+                                     (factor / scale) @ rights, refinement, formed)[0]
         response = static @ loads
         energy = np.einsum("tl,tl->l", response, response)
         new = np.einsum("tl,tl->l", target, response) / np.where(energy > 0, energy, np.nan)

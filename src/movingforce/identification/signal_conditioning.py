@@ -417,6 +417,20 @@ def _neighbourhood_medians(column: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     return floors
 
 
+def linear_detrend(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``values`` less their least-squares straight line along ``axis`` (scipy.signal's
+    "linear" detrend, in closed form: the mean and the centred ramp are orthogonal, so the
+    line's two coefficients are two projections - no least-squares solve per segment)."""
+    values = np.moveaxis(np.asarray(values, dtype=float), axis, -1)
+    size = values.shape[-1]
+    ramp = np.arange(size) - 0.5 * (size - 1)
+    energy = float(ramp @ ramp)
+    centred = values - values.mean(axis=-1, keepdims=True)
+    if energy > 0:
+        centred = centred - (centred @ ramp / energy)[..., None] * ramp
+    return np.moveaxis(centred, -1, axis)
+
+
 def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
                names=None) -> list[dict]:
     """Strong narrow lines in the spectra of the gauges, at no bridge mode and not notched.
@@ -440,10 +454,10 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     segment = int(min(samples, max(256, 2 ** round(math.log2(2.0 * sampling_rate)))))
     if samples < 64:
         return []
-    freq, power = signal.welch(values, fs=sampling_rate, nperseg=segment, detrend="linear",
-                               axis=0)
+    freq, power = signal.welch(values, fs=sampling_rate, nperseg=segment,
+                               detrend=linear_detrend, axis=0)
     resolution = freq[1] - freq[0]
-    spread = np.ptp(signal.detrend(values, axis=0), axis=0)
+    spread = np.ptp(linear_detrend(values, axis=0), axis=0)
     modes = np.asarray(modes_hz, dtype=float)
     found: dict[int, dict] = {}
     inner = np.arange(3, freq.size - 3)
@@ -616,20 +630,51 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
         weight = 1.0 / np.where(spread > 0, spread, 1.0)
     physical = units.shape[2]
     terms = order + 1
-    design = np.zeros((samples, channels, physical + channels * terms))
-    design[:, :, :physical] = units * weight[None, :, None]
+    if np.any(weight != 1.0):
+        units = units * weight[None, :, None]
+    right_side = target * weight  # (N, l)
+    # the design [units | one polynomial block per channel] is never formed: its normal
+    # matrix and products come block by block (the polynomial columns of channel c meet
+    # only that channel's rows)
+    flat = units.reshape(-1, physical)
+    poly_gram = poly.T @ poly
+    cross = np.stack([weight[c] * (units[:, c, :].T @ poly) for c in range(channels)])
+    unknowns = physical + channels * terms
+    gram = np.zeros((unknowns, unknowns))
+    gram[:physical, :physical] = flat.T @ flat
     for c in range(channels):
-        design[:, c, physical + c * terms:physical + (c + 1) * terms] = poly * weight[c]
-    design = design.reshape(samples * channels, -1)
-    scale = np.linalg.norm(design, axis=0)
+        block = slice(physical + c * terms, physical + (c + 1) * terms)
+        gram[:physical, block] = cross[c]
+        gram[block, :physical] = cross[c].T
+        gram[block, block] = weight[c] ** 2 * poly_gram
+    scale = np.sqrt(np.diag(gram))
     scale = np.where(scale > 0, scale, 1.0)
-    from ..model.least_squares import tall_least_squares
 
-    solution = tall_least_squares(design / scale, (target * weight).reshape(-1))[0]
-    solution = solution / scale
-    misfit = design @ solution - (target * weight).reshape(-1)
-    misfit = np.sqrt(np.mean(misfit.reshape(samples, channels)**2, axis=0)) / weight
-    coefficients = solution[physical:].reshape(channels, terms).T
+    def apply(x):  # design @ x, (N, l)
+        x = x / scale
+        return ((flat @ x[:physical]).reshape(samples, channels)
+                + (poly @ x[physical:].reshape(channels, terms).T) * weight)
+
+    def apply_transpose(r):  # design.T @ r for r (N, l)
+        on_units = flat.T @ r.reshape(-1)
+        on_poly = (poly.T @ (r * weight)).T.reshape(-1)
+        return np.concatenate([on_units, on_poly]) / scale
+
+    def formed():
+        design = np.zeros((samples, channels, unknowns))
+        design[:, :, :physical] = units
+        for c in range(channels):
+            design[:, c, physical + c * terms:physical + (c + 1) * terms] = poly * weight[c]
+        return design.reshape(samples * channels, -1) / scale, right_side.reshape(-1)
+
+    from ..model.least_squares import normal_least_squares
+
+    solution, _ = normal_least_squares(gram / np.outer(scale, scale),
+                                       apply_transpose(right_side),
+                                       lambda x: apply_transpose(right_side - apply(x)),
+                                       formed)
+    misfit = np.sqrt(np.mean((apply(solution) - right_side) ** 2, axis=0)) / weight
+    coefficients = (solution / scale)[physical:].reshape(channels, terms).T
     return poly @ coefficients + centre, misfit
 
 

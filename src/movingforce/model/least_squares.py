@@ -1,7 +1,10 @@
 """Tall least squares through the small normal matrix, the SVD only where it is needed.
 
 Shared by every fit over all the samples of a record (constant loads, baselines, gains,
-influence lines): N rows, a handful of unknowns.
+influence lines): N rows, a handful of unknowns. :func:`tall_least_squares` takes the design
+itself; :func:`normal_least_squares` takes its normal matrix and products with it, for a
+design with a structure (block-diagonal columns, per-channel factors) that never needs to be
+formed.
 """
 
 from __future__ import annotations
@@ -16,25 +19,44 @@ NORMAL_CONDITION = 1e4
 
 def tall_least_squares(design: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float]:
     """(solution, condition number) of min ||design x - target|| for a tall design (N, p),
-    N >> p, with columns of comparable norm.
+    N >> p, with columns of comparable norm; ``target`` (N,) or (N, m) (m right-hand sides).
 
     Through the small normal matrix (p, p) - N p^2 flops instead of the SVD's 2 N p^2 and its
     copies of the design - when its eigenvalues show a condition number below
     NORMAL_CONDITION; otherwise (nearly dependent columns) by the SVD, whose accuracy does
     not square the condition.
     """
-    gram = design.T @ design
+    return normal_least_squares(design.T @ design, design.T @ target,
+                                lambda x: design.T @ (target - design @ x),
+                                lambda: (design, target))
+
+
+def normal_least_squares(gram: np.ndarray, right: np.ndarray, refinement,
+                         design_and_target) -> tuple[np.ndarray, float]:
+    """(solution, condition number) of a tall least-squares problem given through its normal
+    equations, as :func:`tall_least_squares` solves them.
+
+    Parameters
+    ----------
+    gram : (p, p) ``design.T @ design`` (columns of comparable norm: scale them first).
+    right : (p,) or (p, m) ``design.T @ target``.
+    refinement : callable, ``refinement(x) -> design.T @ (target - design @ x)`` (same shape
+        as ``right``): the residual's normal-equation image, for the one refinement step.
+    design_and_target : callable, ``() -> (design (N, p), target)``: the problem formed, for
+        the SVD when the normal matrix shows a condition number above NORMAL_CONDITION.
+    """
     eigenvalues = np.linalg.eigvalsh(gram)
     if eigenvalues[0] > 0 and eigenvalues[-1] / eigenvalues[0] < NORMAL_CONDITION**2:
         factor = np.linalg.cholesky(gram)
 
-        def normal_solve(right):
-            return np.linalg.solve(factor.T, np.linalg.solve(factor, right))
+        def normal_solve(vector):
+            return np.linalg.solve(factor.T, np.linalg.solve(factor, vector))
 
-        solution = normal_solve(design.T @ target)
+        solution = normal_solve(right)
         # one step of refinement on the residual: the normal equations' error (condition^2
         # times eps) falls to about the SVD's (condition times eps) for one more N p product
-        solution = solution + normal_solve(design.T @ (target - design @ solution))
+        solution = solution + normal_solve(refinement(solution))
         return solution, float(np.sqrt(eigenvalues[-1] / eigenvalues[0]))
+    design, target = design_and_target()
     solution, _, _, singular = np.linalg.lstsq(design, target, rcond=None)
     return solution, float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")

@@ -17,6 +17,7 @@ dot-test in tests/test_operator.py checks that they are each other's transposes.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -273,14 +274,26 @@ class MovingForceOperator:
         return np.concatenate([modal[o] for o in self.orders], axis=1)
 
     def free_responses(self) -> np.ndarray:
-        """(N, l, 2n) responses to a unit initial V_j (first n) and V_j' (last n)."""
+        """(N, l, 2n) responses to a unit initial V_j (first n) and V_j' (last n); kept
+        (read-only) for every operator of the same bridge, layouts, times and gauges."""
+        return self._kept("free", self._free_responses)
+
+    def _free_responses(self) -> np.ndarray:
+        from .closed_form import free_vibration
+
+        # the modes are uncoupled: a unit state of every mode at once gives each mode's
+        # column, and a gauge's response to mode j's is its row's entry j times it
         n = self.beam.modes
-        columns = []
-        for which in range(2 * n):
-            state = np.zeros(2 * n)
-            state[which] = 1.0
-            columns.append(self.stacked_free(state[:n], state[n:]) @ self.observation.T)
-        return np.stack(columns, axis=2)
+        tau = self.time - self.time[0]
+        ones, zeros = np.ones(n), np.zeros(n)
+        out = np.empty((self.time.size, len(self.positions), 2 * n))
+        for half, state in enumerate((free_vibration(self.beam, tau, ones, zeros),
+                                      free_vibration(self.beam, tau, zeros, ones))):
+            block = out[:, :, half * n:(half + 1) * n]
+            block[:] = 0.0
+            for o in self.orders:
+                block += self.matrices[o][None, :, :] * state[o][:, None, :]
+        return out
 
     def __call__(self, forces) -> np.ndarray:
         """Responses (N, l) at the sensors of the axle forces (N, k), in SI units: the modal
@@ -303,10 +316,65 @@ class MovingForceOperator:
         return out + np.einsum("tlk,tkc->tlc", self.direct, forces)
 
     def unit_responses(self) -> np.ndarray:
-        """(N, l, k) responses to a constant unit force (1 N) on each axle in turn."""
+        """(N, l, k) responses to a constant unit force (1 N) on each axle in turn; kept
+        (read-only) for every operator of the same bridge, layouts, times and gauges."""
+        return self._kept("unit", self._unit_responses)
+
+    def _unit_responses(self) -> np.ndarray:
         k = self.on_span.shape[1]
-        return np.stack([self(np.broadcast_to(np.eye(k)[i], self.on_span.shape))
-                         for i in range(k)], axis=2)
+        unit = np.broadcast_to(np.eye(k)[None, :, :], (self.time.size, k, k))
+        return self.responses_of(unit)  # one pass of the modal filters for the k axles
+
+    def _kept(self, kind: str, compute) -> np.ndarray:
+        """``compute()`` (N, l, ...) kept across operators (see :data:`RESPONSES_KEPT`): the
+        gauges' columns are independent of one another, so an operator on a subset of the
+        gauges of a kept one (a gauge left out, a check) takes its columns."""
+        key, gauges = self._response_key()
+        if key is None:
+            return compute()
+        entry = _responses.get((kind, key))
+        if entry is not None and set(gauges) <= set(entry[1]):
+            index = [entry[1].index(g) for g in gauges]
+            return entry[2] if index == list(range(len(entry[1]))) else entry[2][:, index]
+        values = compute()
+        values.setflags(write=False)
+        _keep_responses((kind, key), (self.beam, gauges, values))
+        return values
+
+    def _response_key(self):
+        """(key of the bridge, layouts, times and correction; the gauges) or (None, None)
+        where the operator has per-vehicle paths (a deck's wheel lines, built afresh)."""
+        if self.paths is not None:
+            return None, None
+        time = np.ascontiguousarray(self.time, dtype=float)
+        digest = hashlib.blake2b(time.tobytes(), digest_size=16).hexdigest()
+        distances = (self.neutral_axis_distance if self.neutral_axis_distance is not None
+                     else (None,) * len(self.positions))
+        gauges = tuple(zip(self.sensor_quantities, map(float, self.positions),
+                           distances, strict=True))
+        # the bridge by identity (the entry holds it, so its id is not reused meanwhile)
+        key = (id(self.beam), self.layouts, time.size, digest, bool(self.static_correction))
+        try:
+            hash(key)
+        except TypeError:
+            return None, None
+        return key, gauges
+
+
+#: Bytes of unit and free responses kept across operators (the frame, the conditioning and
+#: the checks build operators of one record and bridge again and again); the oldest go first.
+RESPONSES_KEPT = 128e6
+_responses: dict = {}
+
+
+def _keep_responses(key, entry) -> None:
+    _responses.pop(key, None)
+    _responses[key] = entry
+    while (sum(e[2].nbytes for e in _responses.values()) > RESPONSES_KEPT
+           and len(_responses) > 1):
+        _responses.pop(next(iter(_responses)))
+    if entry[2].nbytes > RESPONSES_KEPT:
+        _responses.pop(key, None)
 
 
 def make_operator(scenario, record) -> MovingForceOperator:
