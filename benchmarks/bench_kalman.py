@@ -71,14 +71,28 @@ def inputs(path: Path):
 
 
 def kernel_flops(n: int, k: int, c: int) -> int:
-    """Flops per step of kalman_pass's loops (multiplies and adds; the transition's build
-    and the symmetrisation counted too)."""
+    """Flops per step of kalman_pass's loops (multiplies, adds and divides as its block
+    prediction and sequential scalar updates perform them; the symmetrisation counted)."""
+    s = 2 * n
+    m = s + k
+    drive = n * k * 8 + 2 * n  # G and Lm, the forces' columns of F and L
+    mean = n * (4 * k + 6)
+    blocks = (n * s * 2 * (3 + 2 * k)  # A P_mm + G P_fm
+              + n * k * 2 * (3 + 2 * k)  # A P_mf + G P_ff
+              + s * n * 2 * (3 + 2 * k))  # (...) A^T + P_mf' G^T
+    noise = s * k * (2 * k + 1) + s * s * 2 * k + s * (s - 1) + s * k + 2 * k * k
+    update = c * (2 * m + 2 * m * m + 2 * m + 5 + 3 * m + 3 * m * m)
+    return drive + mean + blocks + noise + update
+
+
+def dense_flops(n: int, k: int, c: int) -> int:
+    """Flops per step of the dense formulation the kernel's first version counted (F P F^T
+    with F's structure, q L C L^T, the scalar updates): the same work, counted the old way,
+    for a figure comparable with the earlier rows of docs/benchmarks.md."""
     m = 2 * n + k
     transition = n * k * 8
-    predict = (2 * n * 2 * (2 + k)  # x <- F x
-               + 2 * n * m * 2 * (2 + k)  # F P
-               + m * 2 * n * 2 * (2 + k)  # (F P) F^T
-               + m * k * 2 * k + m * m * 2 * k)  # + q L C L^T
+    predict = (2 * n * 2 * (2 + k) + 2 * n * m * 2 * (2 + k) + m * 2 * n * 2 * (2 + k)
+               + m * k * 2 * k + m * m * 2 * k)
     update = c * (2 * m + 2 * m * m + 2 * m + 2 * m + 2 * m * m)
     return transition + predict + update
 
@@ -139,15 +153,18 @@ def main() -> None:
             runs[name].append(run(source, args.data, args.repeats))
     steps, n, k, c = runs["this"][0]["shape"]
     flops = kernel_flops(n, k, c) * steps
+    dense = dense_flops(n, k, c) * steps
     print(f"{steps} steps, {n} modes, {k} axles, {c} whitened channels: "
-          f"{kernel_flops(n, k, c)} flops per step")
+          f"{kernel_flops(n, k, c)} flops per step in this kernel's loops "
+          f"({dense_flops(n, k, c)} counted as the dense formulation)")
     for name, results in runs.items():
         seconds = statistics.median(r["seconds"] for r in results)
         fraction = statistics.median(flops / r["seconds"] / r["dgemm"] for r in results)
         print(f"{name:9s} {1e9 * seconds / steps:6.0f} ns per step, {flops / seconds / 1e9:.2f} "
               f"GFlop/s = {100 * fraction:.1f}% of single-core dgemm "
               f"({statistics.median(r['dgemm'] for r in results) / 1e9:.1f} GFlop/s); "
-              f"log-likelihood {results[0]['loglik']:.6f}")
+              f"{100 * fraction * dense / flops:.1f}% counting the dense formulation's "
+              f"flops; log-likelihood {results[0]['loglik']:.6f}")
     if args.vs:
         ratio = statistics.median(a["seconds"] / b["seconds"]
                                   for a, b in zip(runs["this"], runs["baseline"], strict=True))

@@ -398,62 +398,96 @@ def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
         L[2 * n + a, a] = 1.0
 
 
-@numba.njit(cache=True, fastmath=REASSOCIATE)
-def _predict(n, k, F, L, force_noise, force_correlation, x, P, temp):
-    """x <- F x and P <- F P F^T + force_noise L C L^T in place, for F and L as _transition
-    builds them, through their structure: a modal row of F has two entries on the modal
-    state (its mode's 2 x 2 block) and k on the forces, a force row is the identity, and L's
-    force rows are the identity (about a third of the dense work, and no allocation per
-    step)."""
-    m = 2 * n + k
-    f = 2 * n  # first force index
-    for j in range(n):
+# inlined into kalman_pass at numba's IR level: a call per step passing its sixteen arrays
+# (reference counts taken and dropped on each) cost more than the step's arithmetic
+@numba.njit(cache=True, fastmath=REASSOCIATE, inline="always")
+def _predict(n, k, transition, hold, ramp, B_now, B_next, force_noise, force_correlation,
+             x, P, G, Lm, T, Pmf, LC):
+    """x <- F x and P <- F P F^T + force_noise L C L^T in place (F, L as _transition builds
+    them) by blocks, never forming F: with s = (modal state m, forces f),
+    F = [[A, G], [0, I]] (A the modes' 2 x 2 blocks, G the forces' drive) and L = [[Lm], [I]],
+    P_mf <- A P_mf + G P_ff, P_mm <- (A P_mm + G P_fm) A^T + P_mf' G^T, and the noise
+    q [[Lm C Lm^T, Lm C], [C Lm^T, C]] added. P_mm is symmetrised; P_mf and P_fm are written
+    as one (P stays exactly symmetric). Work arrays G, Lm (2n, k), T (2n, 2n), Pmf, LC (2n, k).
+    """
+    s = 2 * n
+    f = s  # first force index
+    for j in range(n):  # G and Lm: the force columns of F and the modal rows of L
+        h0 = hold[j, 0] - ramp[j, 0]
+        h1 = hold[j, 1] - ramp[j, 1]
+        r0 = ramp[j, 0]
+        r1 = ramp[j, 1]
+        for a in range(k):
+            b_next = B_next[j, a]
+            G[j, a] = h0 * B_now[j, a] + r0 * b_next
+            G[n + j, a] = h1 * B_now[j, a] + r1 * b_next
+            Lm[j, a] = r0 * b_next
+            Lm[n + j, a] = r1 * b_next
+    for j in range(n):  # the mean
         d, v = j, n + j
-        x_d, x_v = x[d], x[v]
         drive_d, drive_v = 0.0, 0.0
         for a in range(k):
-            drive_d += F[d, f + a] * x[f + a]
-            drive_v += F[v, f + a] * x[f + a]
-        x[d] = F[d, d] * x_d + F[d, v] * x_v + drive_d
-        x[v] = F[v, d] * x_d + F[v, v] * x_v + drive_v
-    # temp = F P, row by row
-    for j in range(n):
+            drive_d += G[d, a] * x[f + a]
+            drive_v += G[v, a] * x[f + a]
+        x_d, x_v = x[d], x[v]
+        x[d] = transition[j, 0, 0] * x_d + transition[j, 0, 1] * x_v + drive_d
+        x[v] = transition[j, 1, 0] * x_d + transition[j, 1, 1] * x_v + drive_v
+    for j in range(n):  # T = A P_mm + G P_fm and P_mf' = A P_mf + G P_ff, rows d and v
         d, v = j, n + j
-        for c in range(m):
-            temp[d, c] = F[d, d] * P[d, c] + F[d, v] * P[v, c]
-            temp[v, c] = F[v, d] * P[d, c] + F[v, v] * P[v, c]
-            for a in range(k):
-                temp[d, c] += F[d, f + a] * P[f + a, c]
-                temp[v, c] += F[v, f + a] * P[f + a, c]
-    for a in range(k):
-        for c in range(m):
-            temp[f + a, c] = P[f + a, c]
-    # P = temp F^T, column by column
-    for r in range(m):
+        a00, a01 = transition[j, 0, 0], transition[j, 0, 1]
+        a10, a11 = transition[j, 1, 0], transition[j, 1, 1]
+        for c in range(s):
+            td = a00 * P[d, c] + a01 * P[v, c]
+            tv = a10 * P[d, c] + a11 * P[v, c]
+            for b in range(k):
+                td += G[d, b] * P[f + b, c]
+                tv += G[v, b] * P[f + b, c]
+            T[d, c] = td
+            T[v, c] = tv
+        for a in range(k):
+            pd = a00 * P[d, f + a] + a01 * P[v, f + a]
+            pv = a10 * P[d, f + a] + a11 * P[v, f + a]
+            for b in range(k):
+                pd += G[d, b] * P[f + b, f + a]
+                pv += G[v, b] * P[f + b, f + a]
+            Pmf[d, a] = pd
+            Pmf[v, a] = pv
+    for r in range(s):  # P_mm = T A^T + P_mf' G^T
         for j in range(n):
             d, v = j, n + j
-            P[r, d] = F[d, d] * temp[r, d] + F[d, v] * temp[r, v]
-            P[r, v] = F[v, d] * temp[r, d] + F[v, v] * temp[r, v]
-            for a in range(k):
-                P[r, d] += F[d, f + a] * temp[r, f + a]
-                P[r, v] += F[v, f + a] * temp[r, f + a]
-        for a in range(k):
-            P[r, f + a] = temp[r, f + a]
-    # + force_noise L C L^T: (L C) first, then its products with L's rows
-    for r in range(m):
+            pd = transition[j, 0, 0] * T[r, d] + transition[j, 0, 1] * T[r, v]
+            pv = transition[j, 1, 0] * T[r, d] + transition[j, 1, 1] * T[r, v]
+            for b in range(k):
+                pd += Pmf[r, b] * G[d, b]
+                pv += Pmf[r, b] * G[v, b]
+            P[r, d] = pd
+            P[r, v] = pv
+    # the noise: LC = q Lm C, P_mm += LC Lm^T, P_mf += LC, P_ff += q C
+    for r in range(s):
         for b in range(k):
             total = 0.0
             for a in range(k):
-                total += L[r, a] * force_correlation[a, b]
-            temp[r, b] = force_noise * total
-    for r in range(m):
-        for c in range(f):
+                total += Lm[r, a] * force_correlation[a, b]
+            LC[r, b] = force_noise * total
+    for r in range(s):
+        for c in range(s):
             total = 0.0
             for b in range(k):
-                total += temp[r, b] * L[c, b]
+                total += LC[r, b] * Lm[c, b]
             P[r, c] += total
+    for r in range(s):  # symmetric against the rounding of the two products
+        for c in range(r + 1, s):
+            mean = 0.5 * (P[r, c] + P[c, r])
+            P[r, c] = mean
+            P[c, r] = mean
+    for r in range(s):
+        for a in range(k):
+            value = Pmf[r, a] + LC[r, a]
+            P[r, f + a] = value
+            P[f + a, r] = value
+    for a in range(k):
         for b in range(k):
-            P[r, f + b] += temp[r, b]
+            P[f + a, f + b] += force_noise * force_correlation[a, b]
 
 
 @numba.njit(cache=True, fastmath=REASSOCIATE)
@@ -493,17 +527,16 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
     L = np.empty((m, k))
     h = np.empty(m)
     Ph = np.empty(m)
-    temp = np.empty((m, m))
+    G = np.empty((2 * n, k))
+    Lm = np.empty((2 * n, k))
+    T = np.empty((2 * n, 2 * n))
+    Pmf = np.empty((2 * n, k))
+    LC = np.empty((2 * n, k))
     loglik = 0.0
     for t in range(steps):
         if t > 0:  # predict from t-1
-            _transition(n, k, transition, hold, ramp, influence[t - 1], influence[t], F, L)
-            _predict(n, k, F, L, force_noise, force_correlation, x, P, temp)
-            for i in range(m):  # symmetric against the rounding of the two products
-                for j in range(i + 1, m):
-                    mean = 0.5 * (P[i, j] + P[j, i])
-                    P[i, j] = mean
-                    P[j, i] = mean
+            _predict(n, k, transition, hold, ramp, influence[t - 1], influence[t],
+                     force_noise, force_correlation, x, P, G, Lm, T, Pmf, LC)
             if smooth:
                 p_predicted[t] = P
         for c in range(channels):  # sequential scalar updates
