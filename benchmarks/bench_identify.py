@@ -22,6 +22,7 @@ from movingforce import MovingForceOperator, example_scenario, identify, measure
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from movingforce.identification.filtering import lowpass_filter
 from movingforce.identification.methods.interpretive import modal_derivatives
+from movingforce.model.operator import forget_kept_responses
 from timing import median_time  # noqa: E402
 
 DURATION = 60.0
@@ -70,6 +71,9 @@ def main() -> None:
     paper = scenario.with_changes(static_correction=False)
 
     def interpretive():
+        # from cold: the unit responses an identify call keeps for the checks of the same
+        # record are computed again in every call, as for a new record
+        forget_kept_responses()
         return identify(paper, record, method="interpretive", raw=True)
 
     interpretive()  # warm up (compile)
@@ -109,6 +113,7 @@ def checks_share(scenario, record, method: str, repeats: int = 5) -> float:
     try:
         for _ in range(repeats):
             inside.append(0.0)
+            forget_kept_responses()
             start = time.perf_counter()
             identify(scenario, record, method=method)
             shares.append(1 - inside[-1] / (time.perf_counter() - start))

@@ -37,7 +37,7 @@ def make_inputs(path: Path) -> None:
 
     import movingforce as mf
     from bench_process import traffic
-    from movingforce import numerics
+    from movingforce.model import numerics
 
     data = traffic()
     data["vehicles"] = data["vehicles"][:1]
@@ -75,12 +75,11 @@ def kernel_flops(n: int, k: int, c: int) -> int:
     prediction and sequential scalar updates perform them; the symmetrisation counted)."""
     s = 2 * n
     m = s + k
-    drive = n * k * 8 + 2 * n  # G and Lm, the forces' columns of F and L
-    mean = n * (4 * k + 6)
-    blocks = (n * s * 2 * (3 + 2 * k)  # A P_mm + G P_fm
-              + n * k * 2 * (3 + 2 * k)  # A P_mf + G P_ff
-              + s * n * 2 * (3 + 2 * k))  # (...) A^T + P_mf' G^T
-    noise = s * k * (2 * k + 1) + s * s * 2 * k + s * (s - 1) + s * k + 2 * k * k
+    drive = n * k * 8  # G and L's modal rows
+    mean = n * 6 + k * s * 2
+    blocks = (n * m * 6 + s * k * m * 2  # T = A P_m. + G P_f.
+              + s * n * 6 + s * k * s * 2)  # P_mm = T A^T + P_mf' G^T
+    noise = k * s * (2 * k + 1) + s * k * s * 2 + s * (s - 1) + s * k + 2 * k * k
     update = c * (2 * m + 2 * m * m + 2 * m + 5 + 3 * m + 3 * m * m)
     return drive + mean + blocks + noise + update
 
@@ -109,7 +108,10 @@ def dgemm_rate(size: int = 512, repeats: int = 7) -> float:
 
 
 def child(path: Path, repeats: int) -> None:
-    from movingforce.model.numerics import kalman_pass
+    try:
+        from movingforce.model.numerics import kalman_pass
+    except ModuleNotFoundError:  # a checkout from before the wings (7cff363: one flat package)
+        from movingforce.numerics import kalman_pass
 
     args = inputs(path)
     kalman_pass(*args)  # compile

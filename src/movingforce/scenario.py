@@ -275,6 +275,7 @@ class RecordSettings:
     drift_order: int = 1  # polynomial order of the drift (0: offset only)
     notch: tuple[float, ...] = ()  # Hz, lines removed with their harmonics
     max_gap_intervals: float = MAX_GAP_INTERVALS  # longest step resampled, in intervals
+    resample: str | float = "off"  # identification on the model's band: "off", "auto", Hz
 
     @property
     def sampling_interval(self) -> float:
@@ -645,6 +646,20 @@ ROAD = Table((
 FREQUENCIES = Type("numbers", lambda v: () if isinstance(v, list | tuple) and not v
                    else NUMBERS.convert(v))
 
+def _resample(value):
+    if value in ("off", "auto"):
+        return value
+    if isinstance(value, str):
+        raise Invalid("must be 'off', 'auto' or a sampling rate in Hz", value)
+    rate = NUMBER.convert(value)
+    if not rate > 0:
+        raise Invalid("must be 'off', 'auto' or a positive sampling rate in Hz", value)
+    return rate
+
+
+#: ``[record] resample``: "off", "auto" or a positive rate, Hz.
+RESAMPLE = Type("'off', 'auto' or a rate in Hz", _resample)
+
 RECORD = Table((
     Key("sampling_rate", NUMBER, 1000.0, POSITIVE),  # Hz
     Key("noise_percent", NUMBER, 0.0, AT_LEAST_0),
@@ -656,6 +671,8 @@ RECORD = Table((
     Key("drift_order", INTEGER, 1, Range(0, 3)),
     Key("notch", FREQUENCIES, (), POSITIVE),  # Hz
     Key("max_gap_intervals", NUMBER, MAX_GAP_INTERVALS, Range(1, low_open=True)),
+    # the identification's rate (identification/resampling.py): "off", "auto" or Hz
+    Key("resample", RESAMPLE, "off"),
 ))
 
 SIMULATION = Table((

@@ -8,7 +8,7 @@ and returns an :class:`Identification` with the rebuilt responses and residuals.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,6 +24,13 @@ from .conditioning import step_condition_numbers
 from .filtering import check_cutoff, lowpass_filter, resolve_lowpass
 from .quality import quality_label, quality_verdict
 from .registry import DEFAULT_METHOD, get_method
+from .resampling import (
+    band_edge,
+    nearest_on_record_axis,
+    resample_factor,
+    resample_record,
+    to_record_axis,
+)
 from .sensor_checks import check_identification, keep_gauges, screen_gauges
 from .weights import DEFAULT_GROUP_SPACING, axle_groups
 from .windows import SETTLE_TIME, axles_inside, windows
@@ -265,12 +272,20 @@ def identify_record(
     screening = screen_gauges(scenario, record)  # dead, stuck, flat gauges left out
     scenario, record = screening.scenario, screening.record
     notes += [item["message"] for item in screening.findings]
+    screened, measured_record = scenario, record
     scenario, dropped = identification_model(scenario, interval, spec.stiff_modes_quasi_static)
+    factor = resample_factor(scenario.record.resample, scenario, 1.0 / interval)
+    if factor > 1:  # the method runs on the band the model resolves (identify.resampling)
+        record = resample_record(record, factor, band_edge(scenario))
+        interval *= factor
+        scenario, dropped = identification_model(screened, interval,
+                                                 spec.stiff_modes_quasi_static)
     notes += dropped
     for note in notes:
         warnings.warn(note, MovingForceWarning, stacklevel=2)
     rate = 1.0 / interval
-    cutoff = resolve_lowpass(lowpass, rate, spec.default_lowpass_fraction)
+    # a method's default cut-off is a share of the record's Nyquist frequency, resampled or not
+    cutoff = resolve_lowpass(lowpass, factor * rate, spec.default_lowpass_fraction)
     if cutoff is not None:
         check_cutoff(cutoff, rate)  # before any work
     operator = make_operator(scenario, record)
@@ -292,10 +307,30 @@ def identify_record(
     if notes:
         details["warnings"] = notes
     rebuilt = _rebuilt(operator, forces, solution, details)
-    condition, ill = _conditioning(operator, solution)
     weights = np.asarray(solution.axle_weights, dtype=float)
     checks = screening.findings + run_checks(problem, lambda p: spec.solve(p, **settings),
                                              weights, rebuilt, forces)
+    force_std = solution.force_std
+    predicted = rebuilt if solution.rebuilt is None else solution.rebuilt
+    if factor > 1:  # back on the record's own time axis, as every output gives it
+        coarse_time, operator = operator.time, make_operator(scenario, measured_record)
+        forces = np.where(operator.on_span,
+                          to_record_axis(operator.time, coarse_time, forces), np.nan)
+        force_std = to_record_axis(operator.time, coarse_time, force_std)
+        if force_std is not None:
+            force_std = np.where(operator.on_span, force_std, np.nan)
+        solution = replace(solution, condition_numbers=nearest_on_record_axis(
+            operator.time, coarse_time, solution.condition_numbers),
+            ill_conditioned=nearest_on_record_axis(operator.time, coarse_time,
+                                                   solution.ill_conditioned))
+        rebuilt = _rebuilt(operator, forces, solution, details)
+        predicted = (rebuilt if solution.rebuilt is None else
+                     to_record_axis(operator.time, coarse_time, solution.rebuilt))
+        measured = np.asarray(measured_record.values, dtype=float)
+        record = measured_record
+        details["resampled"] = {"rate": float(1.0 / interval), "factor": factor,
+                                "band_edge": band_edge(scenario)}
+    condition, ill = _conditioning(operator, solution)
     for item in checks[len(screening.findings):]:
         warnings.warn(item["message"], MovingForceWarning, stacklevel=2)
     if checks:  # after any findings already there: every check appends to one list
@@ -303,9 +338,8 @@ def identify_record(
     if screening.dropped:
         details["dropped_gauges"] = dict(screening.dropped)
     positions = np.asarray(scenario.sensors.positions)
-    # the record as the method predicts it: the bridge model's response to the forces, or
-    # the method's own forward model where it weighs without the bridge model
-    predicted = rebuilt if solution.rebuilt is None else solution.rebuilt
+    # predicted: the record as the method predicts it - the bridge model's response to the
+    # forces, or the method's own forward model where it weighs without the bridge model
     result = Identification(
         method=spec.name,
         time=np.asarray(record.time, dtype=float),
@@ -323,7 +357,7 @@ def identify_record(
         sensor_names=tuple(scenario.sensors.names),
         rebuilt_sensor_index=int(np.argmin(np.abs(positions - 0.5 * scenario.bridge.span))),
         details=details,
-        force_std=solution.force_std,
+        force_std=force_std,
         groups=numbered(groups),
     )
     return result

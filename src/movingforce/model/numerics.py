@@ -398,83 +398,69 @@ def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
         L[2 * n + a, a] = 1.0
 
 
-# inlined into kalman_pass at numba's IR level: a call per step passing its sixteen arrays
-# (reference counts taken and dropped on each) cost more than the step's arithmetic
+# inlined into kalman_pass at numba's IR level: a call per step passing its arrays (reference
+# counts taken and dropped on each) cost more than the step's arithmetic
 @numba.njit(cache=True, fastmath=REASSOCIATE, inline="always")
-def _predict(n, k, transition, hold, ramp, B_now, B_next, force_noise, force_correlation,
-             x, P, G, Lm, T, Pmf, LC):
+def _predict(n, k, a00, a01, a10, a11, h0, h1, r0, r1, B_now, B_next, force_noise,
+             force_correlation, x, P, Gt, Lt, T, LC):
     """x <- F x and P <- F P F^T + force_noise L C L^T in place (F, L as _transition builds
-    them) by blocks, never forming F: with s = (modal state m, forces f),
-    F = [[A, G], [0, I]] (A the modes' 2 x 2 blocks, G the forces' drive) and L = [[Lm], [I]],
-    P_mf <- A P_mf + G P_ff, P_mm <- (A P_mm + G P_fm) A^T + P_mf' G^T, and the noise
-    q [[Lm C Lm^T, Lm C], [C Lm^T, C]] added. P_mm is symmetrised; P_mf and P_fm are written
-    as one (P stays exactly symmetric). Work arrays G, Lm (2n, k), T (2n, 2n), Pmf, LC (2n, k).
+    them) by blocks, never forming F: with the state (modal m, forces f),
+    F = [[A, G], [0, I]] (A the modes' 2 x 2 blocks, their entries a00..a11 per mode; G the
+    forces' drive, from hold - ramp (h0, h1) and ramp (r0, r1) per mode) and L = [[Lm], [I]]:
+    T = A P_m. + G P_f. (2n x m; its last k columns are the new P_mf), P_mm = T_mm A^T +
+    P_mf' G^T, then q [[Lm C Lm^T, Lm C], [C Lm^T, C]] added. P_mm is symmetrised, P_mf and
+    P_fm written as one (P stays exactly symmetric). Loops run along rows (contiguous), G, L
+    and L C held transposed (Gt, Lt, LC: k x 2n) for it; T (2n, m) is work space.
     """
     s = 2 * n
-    f = s  # first force index
-    for j in range(n):  # G and Lm: the force columns of F and the modal rows of L
-        h0 = hold[j, 0] - ramp[j, 0]
-        h1 = hold[j, 1] - ramp[j, 1]
-        r0 = ramp[j, 0]
-        r1 = ramp[j, 1]
-        for a in range(k):
-            b_next = B_next[j, a]
-            G[j, a] = h0 * B_now[j, a] + r0 * b_next
-            G[n + j, a] = h1 * B_now[j, a] + r1 * b_next
-            Lm[j, a] = r0 * b_next
-            Lm[n + j, a] = r1 * b_next
-    for j in range(n):  # the mean
-        d, v = j, n + j
-        drive_d, drive_v = 0.0, 0.0
-        for a in range(k):
-            drive_d += G[d, a] * x[f + a]
-            drive_v += G[v, a] * x[f + a]
-        x_d, x_v = x[d], x[v]
-        x[d] = transition[j, 0, 0] * x_d + transition[j, 0, 1] * x_v + drive_d
-        x[v] = transition[j, 1, 0] * x_d + transition[j, 1, 1] * x_v + drive_v
-    for j in range(n):  # T = A P_mm + G P_fm and P_mf' = A P_mf + G P_ff, rows d and v
-        d, v = j, n + j
-        a00, a01 = transition[j, 0, 0], transition[j, 0, 1]
-        a10, a11 = transition[j, 1, 0], transition[j, 1, 1]
-        for c in range(s):
-            td = a00 * P[d, c] + a01 * P[v, c]
-            tv = a10 * P[d, c] + a11 * P[v, c]
-            for b in range(k):
-                td += G[d, b] * P[f + b, c]
-                tv += G[v, b] * P[f + b, c]
-            T[d, c] = td
-            T[v, c] = tv
-        for a in range(k):
-            pd = a00 * P[d, f + a] + a01 * P[v, f + a]
-            pv = a10 * P[d, f + a] + a11 * P[v, f + a]
-            for b in range(k):
-                pd += G[d, b] * P[f + b, f + a]
-                pv += G[v, b] * P[f + b, f + a]
-            Pmf[d, a] = pd
-            Pmf[v, a] = pv
-    for r in range(s):  # P_mm = T A^T + P_mf' G^T
+    f = s
+    for a in range(k):  # Gt, Lt (k, 2n): F's force columns and L's modal rows, transposed
         for j in range(n):
-            d, v = j, n + j
-            pd = transition[j, 0, 0] * T[r, d] + transition[j, 0, 1] * T[r, v]
-            pv = transition[j, 1, 0] * T[r, d] + transition[j, 1, 1] * T[r, v]
-            for b in range(k):
-                pd += Pmf[r, b] * G[d, b]
-                pv += Pmf[r, b] * G[v, b]
-            P[r, d] = pd
-            P[r, v] = pv
-    # the noise: LC = q Lm C, P_mm += LC Lm^T, P_mf += LC, P_ff += q C
-    for r in range(s):
+            b_next = B_next[j, a]
+            Gt[a, j] = h0[j] * B_now[j, a] + r0[j] * b_next
+            Gt[a, n + j] = h1[j] * B_now[j, a] + r1[j] * b_next
+            Lt[a, j] = r0[j] * b_next
+            Lt[a, n + j] = r1[j] * b_next
+    for j in range(n):  # the mean
+        x_d, x_v = x[j], x[n + j]
+        x[j] = a00[j] * x_d + a01[j] * x_v
+        x[n + j] = a10[j] * x_d + a11[j] * x_v
+    for b in range(k):
+        xf = x[f + b]
+        for i in range(s):
+            x[i] += Gt[b, i] * xf
+    # T = A P_mm + G P_fm (rows d and v of every mode), P_mf' = A P_mf + G P_ff
+    for j in range(n):
+        d, v = j, n + j
+        for c in range(s + k):
+            T[d, c] = a00[j] * P[d, c] + a01[j] * P[v, c]
+            T[v, c] = a10[j] * P[d, c] + a11[j] * P[v, c]
+    for i in range(s):
         for b in range(k):
+            g = Gt[b, i]
+            for c in range(s + k):
+                T[i, c] += g * P[f + b, c]
+    # T's last k columns are P_mf'; P_mm = T_mm A^T + P_mf' G^T
+    for r in range(s):
+        for j in range(n):
+            t_d, t_v = T[r, j], T[r, n + j]
+            P[r, j] = a00[j] * t_d + a01[j] * t_v
+            P[r, n + j] = a10[j] * t_d + a11[j] * t_v
+        for b in range(k):
+            pmf = T[r, f + b]
+            for c in range(s):
+                P[r, c] += pmf * Gt[b, c]
+    for b in range(k):  # LC^T = q C Lt (k, 2n)
+        for i in range(s):
             total = 0.0
             for a in range(k):
-                total += Lm[r, a] * force_correlation[a, b]
-            LC[r, b] = force_noise * total
+                total += force_correlation[b, a] * Lt[a, i]
+            LC[b, i] = force_noise * total
     for r in range(s):
-        for c in range(s):
-            total = 0.0
-            for b in range(k):
-                total += LC[r, b] * Lm[c, b]
-            P[r, c] += total
+        for b in range(k):
+            lrb = Lt[b, r]
+            for c in range(s):
+                P[r, c] += LC[b, c] * lrb
     for r in range(s):  # symmetric against the rounding of the two products
         for c in range(r + 1, s):
             mean = 0.5 * (P[r, c] + P[c, r])
@@ -482,7 +468,7 @@ def _predict(n, k, transition, hold, ramp, B_now, B_next, force_noise, force_cor
             P[c, r] = mean
     for r in range(s):
         for a in range(k):
-            value = Pmf[r, a] + LC[r, a]
+            value = T[r, f + a] + LC[a, r]
             P[r, f + a] = value
             P[f + a, r] = value
     for a in range(k):
@@ -527,16 +513,32 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
     L = np.empty((m, k))
     h = np.empty(m)
     Ph = np.empty(m)
-    G = np.empty((2 * n, k))
-    Lm = np.empty((2 * n, k))
-    T = np.empty((2 * n, 2 * n))
-    Pmf = np.empty((2 * n, k))
-    LC = np.empty((2 * n, k))
+    Gt = np.empty((k, 2 * n))
+    Lt = np.empty((k, 2 * n))
+    T = np.empty((2 * n, m))
+    LC = np.empty((k, 2 * n))
+    a00 = np.empty(n)
+    a01 = np.empty(n)
+    a10 = np.empty(n)
+    a11 = np.empty(n)
+    h0 = np.empty(n)
+    h1 = np.empty(n)
+    r0 = np.empty(n)
+    r1 = np.empty(n)
+    for j in range(n):
+        a00[j], a01[j] = transition[j, 0, 0], transition[j, 0, 1]
+        a10[j], a11[j] = transition[j, 1, 0], transition[j, 1, 1]
+        h0[j], h1[j] = hold[j, 0] - ramp[j, 0], hold[j, 1] - ramp[j, 1]
+        r0[j], r1[j] = ramp[j, 0], ramp[j, 1]
     loglik = 0.0
+    # the log-determinant part as a running product of the innovation variances, its log
+    # taken when it leaves [1e-150, 1e150] and at the end: one log per many steps, not one
+    # per channel and step
+    product = 1.0
     for t in range(steps):
         if t > 0:  # predict from t-1
-            _predict(n, k, transition, hold, ramp, influence[t - 1], influence[t],
-                     force_noise, force_correlation, x, P, G, Lm, T, Pmf, LC)
+            _predict(n, k, a00, a01, a10, a11, h0, h1, r0, r1, influence[t - 1],
+                     influence[t], force_noise, force_correlation, x, P, Gt, Lt, T, LC)
             if smooth:
                 p_predicted[t] = P
         for c in range(channels):  # sequential scalar updates
@@ -558,7 +560,11 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
             S = r
             for i in range(m):
                 S += h[i] * Ph[i]
-            loglik -= 0.5 * (np.log(2 * np.pi * S) + innovation * innovation / S)
+            loglik -= 0.5 * innovation * innovation / S
+            product *= 2 * np.pi * S
+            if not 1e-150 < product < 1e150:
+                loglik -= 0.5 * np.log(product)
+                product = 1.0
             for i in range(m):
                 x[i] += Ph[i] * innovation / S
             # the whole square at once (contiguous rows the compiler vectorises): with P
@@ -570,6 +576,7 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
         if smooth:
             x_filtered[t] = x
             p_filtered[t] = P
+    loglik -= 0.5 * np.log(product)
     if not smooth:
         return loglik, np.empty((0, m)), np.empty((0, m))
     x_smooth = np.empty((steps, m))

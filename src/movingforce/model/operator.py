@@ -290,8 +290,9 @@ class MovingForceOperator:
         for half, state in enumerate((free_vibration(self.beam, tau, ones, zeros),
                                       free_vibration(self.beam, tau, zeros, ones))):
             block = out[:, :, half * n:(half + 1) * n]
-            block[:] = 0.0
-            for o in self.orders:
+            first, *rest = self.orders
+            np.multiply(self.matrices[first][None, :, :], state[first][:, None, :], out=block)
+            for o in rest:
                 block += self.matrices[o][None, :, :] * state[o][:, None, :]
         return out
 
@@ -321,9 +322,25 @@ class MovingForceOperator:
         return self._kept("unit", self._unit_responses)
 
     def _unit_responses(self) -> np.ndarray:
-        k = self.on_span.shape[1]
-        unit = np.broadcast_to(np.eye(k)[None, :, :], (self.time.size, k, k))
-        return self.responses_of(unit)  # one pass of the modal filters for the k axles
+        # a unit force on axle i drives the modes with its column of the influence: one pass
+        # of the modal filters for the k axles, each order's sensor matrix one product, and
+        # the static correction of axle i its direct response
+        steps, k = self.on_span.shape
+        u = np.ascontiguousarray(np.swapaxes(self._axle_influence, 1, 2))  # (N, n, k)
+        displacement, velocity = self.modal_state_columns(u)
+        modal = {0: displacement, 1: velocity}
+        if 2 in self.orders:
+            omega, zeta = self.beam.angular_frequencies, self.beam.damping_ratios
+            modal[2] = (u - (2 * zeta * omega)[:, None] * velocity
+                        - (omega**2)[:, None] * displacement)
+        n = u.shape[1]
+        out = np.zeros((len(self.positions), steps * k))
+        for o in self.orders:
+            out += self.matrices[o] @ np.swapaxes(modal[o], 0, 1).reshape(n, -1)
+        out = np.ascontiguousarray(np.swapaxes(out.reshape(-1, steps, k), 0, 1))
+        if self.static_correction:
+            out += self.direct
+        return out
 
     def _kept(self, kind: str, compute) -> np.ndarray:
         """``compute()`` (N, l, ...) kept across operators (see :data:`RESPONSES_KEPT`): the
@@ -365,6 +382,11 @@ class MovingForceOperator:
 #: the checks build operators of one record and bridge again and again); the oldest go first.
 RESPONSES_KEPT = 128e6
 _responses: dict = {}
+
+
+def forget_kept_responses() -> None:
+    """Drop every kept unit and free response (a benchmark timing one call from cold)."""
+    _responses.clear()
 
 
 def _keep_responses(key, entry) -> None:

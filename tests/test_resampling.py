@@ -1,0 +1,111 @@
+"""Resampling to the model's band: the anti-alias FIR, the rule, the frame's time axis."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import movingforce as mf
+from movingforce.errors import IdentificationError, MovingForceWarning, ScenarioError
+from movingforce.identification.resampling import (
+    NYQUIST_MARGIN,
+    PASSBAND_RIPPLE,
+    anti_alias_filter,
+    band_edge,
+    resample_factor,
+    resample_record,
+)
+from movingforce.model.measure import Record
+
+RATE, FACTOR, EDGE = 1000.0, 4, 60.0
+
+
+def test_the_filter_is_flat_over_the_band_and_stops_above_the_new_nyquist():
+    """Closed form: the FIR's frequency response, gain within 1e-3 of 1 up to the band edge
+    and at most 1e-3 from the new Nyquist frequency up; symmetric taps (linear phase)."""
+    taps = anti_alias_filter(RATE, FACTOR, EDGE)
+    assert taps.size % 2 == 1
+    np.testing.assert_allclose(taps, taps[::-1], rtol=0, atol=1e-15)
+    band = np.linspace(0.0, EDGE, 400)
+    _, response = signal.freqz(taps, worN=band, fs=RATE)
+    assert np.max(np.abs(np.abs(response) - 1)) <= PASSBAND_RIPPLE
+    stop = np.linspace(0.5 * RATE / FACTOR, 0.5 * RATE, 2000)
+    _, response = signal.freqz(taps, worN=stop, fs=RATE)
+    assert np.max(np.abs(response)) <= PASSBAND_RIPPLE
+
+
+def _record(frequency: float, seconds: float = 4.0) -> Record:
+    time = np.arange(0.0, seconds + 0.5 / RATE, 1.0 / RATE)
+    return Record(time, np.sin(2 * np.pi * frequency * time)[:, None] + 0.5, ("S1",),
+                  "bending_moment")
+
+
+@pytest.mark.parametrize("frequency", [3.0, 41.0])
+def test_a_sine_in_the_band_passes_unchanged(frequency):
+    """No delay, no droop: the decimated record equals the sine (and its offset) at the kept
+    samples, away from the ends."""
+    record = _record(frequency)
+    coarse = resample_record(record, FACTOR, EDGE)
+    np.testing.assert_array_equal(coarse.time, record.time[::FACTOR])
+    inner = slice(100, -100)
+    expected = np.sin(2 * np.pi * frequency * coarse.time) + 0.5
+    assert np.max(np.abs(coarse.values[inner, 0] - expected[inner])) < 2e-3
+
+
+def test_a_sine_above_the_new_nyquist_is_removed():
+    record = _record(180.0)  # the new Nyquist frequency is 125 Hz: it would alias to 70 Hz
+    coarse = resample_record(record, FACTOR, EDGE)
+    assert np.max(np.abs(coarse.values[100:-100, 0] - 0.5)) < 2e-3
+
+
+def test_the_rule_and_its_refusals():
+    scenario = mf.example_scenario("table1")
+    edge = band_edge(scenario)
+    assert edge >= max(scenario.bridge.frequencies)
+    factor = resample_factor("auto", scenario, RATE)
+    assert RATE / factor >= 2 * NYQUIST_MARGIN * edge
+    assert RATE / (factor + 1) < 2 * NYQUIST_MARGIN * edge  # the largest such factor
+    assert resample_factor("off", scenario, RATE) == 1
+    assert resample_factor(250.0, scenario, RATE) == 4
+    with pytest.raises(IdentificationError, match="whole number"):
+        resample_factor(300.0, scenario, RATE)
+    with pytest.raises(IdentificationError, match="below the band"):
+        resample_factor(100.0, scenario, RATE)
+
+
+def test_the_record_key_is_checked():
+    data = mf.example_scenario("table1")
+    assert data.record.resample == "off"
+    import tomllib
+
+    from movingforce.scenario_files import example_text
+
+    document = tomllib.loads(example_text("table1"))
+    document.setdefault("record", {})["resample"] = "fast"
+    with pytest.raises(ScenarioError, match="resample"):
+        mf.scenario_from_dict(document)
+    document["record"]["resample"] = 250
+    assert mf.scenario_from_dict(document).record.resample == 250.0
+
+
+def test_identify_resampled_keeps_the_record_time_axis_and_the_weights():
+    """The static method on a resampled record: every output on the record's own time axis,
+    the weights within 0.1% of the full-rate ones, the rebuilt responses still fitting."""
+    scenario = mf.example_scenario("table1")
+    record = mf.simulate(scenario).record
+    resampled = scenario.with_changes(record=replace(scenario.record, resample="auto"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MovingForceWarning)
+        full = mf.identify(scenario, record, method="static")
+        coarse = mf.identify(resampled, record, method="static")
+    np.testing.assert_array_equal(coarse.time, record.time)
+    assert coarse.forces.shape == full.forces.shape
+    assert coarse.rebuilt.shape == record.values.shape
+    np.testing.assert_array_equal(np.isnan(coarse.forces), np.isnan(full.forces))
+    np.testing.assert_allclose(coarse.axle_weights, full.axle_weights, rtol=1e-3)
+    assert np.max(coarse.residuals) < 2 * np.max(full.residuals) + 1e-3
+    assert coarse.summary()["resampled"]["factor"] == resample_factor("auto", scenario, RATE)
