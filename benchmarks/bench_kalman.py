@@ -5,7 +5,9 @@ The inputs are the smoother's own on one vehicle's crossing of a site record (sa
 ``--data`` the first time, so both checkouts time the same numbers).
 Flops are those the kernel's loops perform (counted below, per step); the dgemm rate is
 numpy's matmul of 512 x 512 matrices, single-threaded BLAS. ``--vs SRC`` times another
-checkout's kernel on the same inputs in the same run (a process each, in turn).
+checkout's kernel on the same inputs in the same run (a process each, in turn). Medians
+and, under other load, the fastest pass against the fastest dgemm (both best of their
+repeats) are printed.
 
     .venv/bin/python benchmarks/bench_kalman.py [--vs /path/to/other/checkout/src]
 """
@@ -96,15 +98,17 @@ def dense_flops(n: int, k: int, c: int) -> int:
     return transition + predict + update
 
 
-def dgemm_rate(size: int = 512, repeats: int = 7) -> float:
+def dgemm_rate(size: int = 512, repeats: int = 7, best: bool = False) -> float:
+    """Flop/s of numpy's matmul of size x size matrices: the median of ``repeats`` (or the
+    fastest, ``best``)."""
     a, b = np.random.default_rng(1).normal(size=(2, size, size))
     a @ b
-    best = []
+    times = []
     for _ in range(repeats):
         start = time.perf_counter()
         a @ b
-        best.append(time.perf_counter() - start)
-    return 2 * size**3 / statistics.median(best)
+        times.append(time.perf_counter() - start)
+    return 2 * size**3 / (min(times) if best else statistics.median(times))
 
 
 def child(path: Path, repeats: int) -> None:
@@ -121,8 +125,10 @@ def child(path: Path, repeats: int) -> None:
         loglik = kalman_pass(*args)[0]
         times.append(time.perf_counter() - start)
     steps, n, k = args[3].shape
-    print(json.dumps({"seconds": statistics.median(times), "loglik": float(loglik),
-                      "dgemm": dgemm_rate(), "shape": [steps, n, k, args[6].shape[1]]}))
+    print(json.dumps({"seconds": statistics.median(times), "best": min(times),
+                      "loglik": float(loglik), "dgemm": dgemm_rate(),
+                      "best_dgemm": dgemm_rate(best=True),
+                      "shape": [steps, n, k, args[6].shape[1]]}))
 
 
 def run(source: Path, path: Path, repeats: int) -> dict:
@@ -167,6 +173,11 @@ def main() -> None:
               f"({statistics.median(r['dgemm'] for r in results) / 1e9:.1f} GFlop/s); "
               f"{100 * fraction * dense / flops:.1f}% counting the dense formulation's "
               f"flops; log-likelihood {results[0]['loglik']:.6f}")
+        best = min(r["best"] for r in results)
+        peak = max(r["best_dgemm"] for r in results)
+        print(f"{'':9s} fastest pass {1e9 * best / steps:6.0f} ns per step = "
+              f"{100 * flops / best / peak:.1f}% of the fastest dgemm ({peak / 1e9:.1f} "
+              "GFlop/s): the figure least bent by other load on the machine")
     if args.vs:
         ratio = statistics.median(a["seconds"] / b["seconds"]
                                   for a, b in zip(runs["this"], runs["baseline"], strict=True))

@@ -2,12 +2,12 @@
 record as sampled, on records from another model than the identifying one.
 
 The two-span bridge of bench_fe_identify.py (``--modes`` FE modes identify, 4 by default:
-"auto" then keeps 62 Hz and runs at 250 Hz; the record from
-tests/reference_fe.py: 160 elements in physical coordinates, all modes, EI 3% above the
-nominal), 7 moment gauges at 1 kHz, the Table 1 vehicle at 20 m/s, noise 1% (eq. 23) drawn with
-several seeds. For the smoother (the default method) and the static method: eq. 24 over the
-whole crossing and the axle-weight errors, mean and spread (standard deviation) over the
-seeds, and the median time of an identify call, with resampling off and "auto":
+"auto" then keeps 62 Hz and runs at 250 Hz; the record from tests/reference_fe.py: 160
+elements in physical coordinates, all modes, EI 3% above the nominal), 7 moment gauges at
+1 kHz, the Table 1 vehicle at 20 m/s, noise 1% (eq. 23) drawn with several seeds. For the
+smoother (the default method), the interpretive and the static method: eq. 24 over the whole
+crossing and the axle-weight errors, mean and spread (standard deviation) over the seeds,
+and the median time of an identify call (from cold), with resampling off and "auto":
 
     .venv/bin/python benchmarks/bench_resample.py [--seeds 6] [--modes 4]
 """
@@ -30,6 +30,7 @@ import movingforce as mf  # noqa: E402
 from bench_fe_identify import ALPHA, BETA, BODY, EI, MU, SPANS, scenario  # noqa: E402
 from movingforce.errors import MovingForceWarning  # noqa: E402
 from movingforce.identification.resampling import band_edge, resample_factor  # noqa: E402
+from movingforce.model.operator import forget_kept_responses  # noqa: E402
 from reference_fe import RigidOnSprings, simulate_fe  # noqa: E402
 
 NOISE = 1.0
@@ -54,7 +55,7 @@ def main() -> None:
     print("| method | resample | eq. 24 (%) mean / spread | axle weights (%) mean / spread "
           "| time per call (s) |")
     print("| --- | --- | --- | --- | --- |")
-    for method in ("smoother", "static"):
+    for method in ("smoother", "interpretive", "static"):
         for setting in ("off", "auto"):
             local = model.with_changes(record=replace(model.record, resample=setting))
             errors, weights, times = [], [], []
@@ -63,6 +64,7 @@ def main() -> None:
                                     seed=seed)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", MovingForceWarning)
+                    forget_kept_responses()  # every call from cold, as a new record
                     start = time.perf_counter()
                     result = mf.identify(local, record, method=method)
                     times.append(time.perf_counter() - start)

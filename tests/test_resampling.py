@@ -109,3 +109,36 @@ def test_identify_resampled_keeps_the_record_time_axis_and_the_weights():
     np.testing.assert_allclose(coarse.axle_weights, full.axle_weights, rtol=1e-3)
     assert np.max(coarse.residuals) < 2 * np.max(full.residuals) + 1e-3
     assert coarse.summary()["resampled"]["factor"] == resample_factor("auto", scenario, RATE)
+
+
+def _cli(args, capsys):
+    from movingforce.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main([str(a) for a in args])
+    captured = capsys.readouterr()
+    return exit_info.value.code, captured.out, captured.err
+
+
+def test_the_cli_option_end_to_end(tmp_path, capsys):
+    """`identify --resample auto` writes forces on the record's time axis; a rate that does
+    not divide the record's is one line and exit status 2."""
+    from movingforce.scenario_files import example_text
+
+    scenario = tmp_path / "table1.toml"
+    scenario.write_text(example_text("table1"))
+    record, forces = tmp_path / "record.csv", tmp_path / "forces.csv"
+    assert _cli(["simulate", scenario, "-o", record], capsys)[0] == 0
+    code, _, _ = _cli(["identify", scenario, record, "--method", "static", "--resample", "auto",
+                       "-o", forces, "--json", tmp_path / "summary.json"], capsys)
+    assert code == 0
+    assert len(forces.read_text().splitlines()) == len(record.read_text().splitlines())
+    import json
+
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["resampled"]["rate"] == 250.0
+    code, _, err = _cli(["identify", scenario, record, "--method", "static", "--resample",
+                         "300", "-o", forces], capsys)
+    assert code == 2
+    assert err.startswith("movingforce: error:") and "resample" in err
+    assert len(err.strip().splitlines()) == 1

@@ -101,6 +101,23 @@ def _lowpass_arg(text: str):
     return _positive_number(text)
 
 
+def _resample_arg(text: str):
+    """``off``, ``auto`` or a positive rate in Hz (the [record] resample key)."""
+    if text.lower() in ("off", "auto"):
+        return text.lower()
+    return _positive_number(text)
+
+
+def _scenario_of(args):
+    """The scenario and site of a command, with --resample over its [record] resample."""
+    from dataclasses import replace
+
+    scenario = load_scenario(args.scenario, args.site)
+    if args.resample is None:
+        return scenario
+    return scenario.with_changes(record=replace(scenario.record, resample=args.resample))
+
+
 # --- parent parsers: options shared by subcommands ------------------------------------------
 
 def _method_parent() -> argparse.ArgumentParser:
@@ -113,6 +130,10 @@ def _method_parent() -> argparse.ArgumentParser:
     group.add_argument("--lowpass", type=_lowpass_arg, default="default", metavar="HZ|none",
                        help="zero-phase low-pass cut-off in Hz, 'none', or 'default' (the "
                             "method's own: 10%% of Nyquist for interpretive, none otherwise)")
+    group.add_argument("--resample", type=_resample_arg, default=None, metavar="off|auto|HZ",
+                       help="identify on the band the model resolves: 'auto', a rate in Hz "
+                            "dividing the record's, or 'off' (default: the scenario's "
+                            "[record] resample, itself 'off' unless set)")
     group.add_argument("--filter-target", choices=("responses", "forces"), default="responses",
                        help="filter the responses (paper) or the identified forces")
     group.add_argument("--group-spacing", type=_real(0, unit=" m"), default=DEFAULT_GROUP_SPACING,
@@ -407,7 +428,7 @@ def cmd_identify(args) -> int:
     method, options = method_settings(args)
     if args.std and get_method(method).name != "smoother":
         raise MovingForceError("--std needs --method smoother (posterior deviations)")
-    scenario = load_scenario(args.scenario, args.site)
+    scenario = _scenario_of(args)
     record = read_record(args.record, scenario)
     truth = None
     if args.truth:
@@ -566,7 +587,7 @@ def cmd_process(args) -> int:
         raise MovingForceError("--chunk must be at least 100 samples")
     if args.follow is not None:
         return _follow(args, method, options)
-    rows = process(load_scenario(args.scenario, args.site), args.records, method=method,
+    rows = process(_scenario_of(args), args.records, method=method,
                    options=options, lowpass=args.lowpass, group_spacing=args.group_spacing,
                    forces_dir=args.forces_dir, chunk_samples=args.chunk, output=args.output,
                    workers=args.workers, scheduler=args.scheduler, strict=False,
@@ -610,7 +631,7 @@ def _follow(args, method, options) -> int:
     def log(message):
         print(f"movingforce: follow: {message}", file=sys.stderr, flush=True)
 
-    follow(load_scenario(args.scenario, args.site), args.follow, args.output, method=method,
+    follow(_scenario_of(args), args.follow, args.output, method=method,
            options=options, lowpass=args.lowpass, group_spacing=args.group_spacing,
            chunk_samples=args.chunk, refine_kinematics=args.refine_kinematics,
            settle=args.settle, log=log)

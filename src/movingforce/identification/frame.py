@@ -188,8 +188,7 @@ def run_checks(problem: Problem, solve, weights: np.ndarray, rebuilt: np.ndarray
         operator = problem.operator
         rebuilt_ = operator(fill_gaps(solution.forces, operator.on_span))
         if solution.initial_state is not None:
-            rebuilt_ = rebuilt_ + operator.stacked_free(*solution.initial_state) @ \
-                operator.observation.T
+            rebuilt_ = rebuilt_ + operator.free_response(*solution.initial_state)
         return rebuilt_
 
     return check_identification(problem, weights, rebuilt, refit, forces)
@@ -369,7 +368,7 @@ def _rebuilt(operator, forces, solution, details: dict) -> np.ndarray:
     rebuilt = operator(fill_gaps(forces, operator.on_span))
     if solution.initial_state is not None:
         displacement, velocity = solution.initial_state
-        rebuilt = rebuilt + operator.stacked_free(displacement, velocity) @ operator.observation.T
+        rebuilt = rebuilt + operator.free_response(displacement, velocity)
         details["initial_modal_state"] = {"displacement": [float(v) for v in displacement],
                                           "velocity": [float(v) for v in velocity]}
     return rebuilt

@@ -241,15 +241,17 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
     scale = np.where(scale > 0, scale, 1.0)
     # every pass's design is the same gauges' blocks with other factors (gain / scale): its
     # normal matrix and right side are sums of per-gauge ones computed once
-    grams = np.einsum("tjp,tjq->jpq", static, static)  # (l, k, k)
-    rights = np.einsum("tjp,tj->jp", static, target)  # (l, k)
+    axles = static.shape[2]
+    grams = np.stack([static[:, j].T @ static[:, j] for j in range(static.shape[1])])
+    rights = np.stack([static[:, j].T @ target[:, j] for j in range(static.shape[1])])
+    rows_of = static.reshape(-1, axles)  # (N l, k): the products below as BLAS calls
     gains = np.ones(measured.shape[1])
     for _ in range(iterations):  # alternating least squares of loads and gains (bilinear)
         factor = gains / scale
 
         def refinement(x, factor=factor):
-            residual = target / scale - factor * (static @ x)
-            return np.einsum("tjp,tj->p", static, residual * factor)
+            residual = target / scale - factor * (rows_of @ x).reshape(target.shape)
+            return (residual * factor).reshape(-1) @ rows_of
 
         def formed(factor=factor):
             design = factor[None, :, None] * static
@@ -257,7 +259,7 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
 
         loads = normal_least_squares(np.einsum("j,jpq->pq", factor**2, grams),
                                      (factor / scale) @ rights, refinement, formed)[0]
-        response = static @ loads
+        response = (rows_of @ loads).reshape(target.shape)
         energy = np.einsum("tl,tl->l", response, response)
         new = np.einsum("tl,tl->l", target, response) / np.where(energy > 0, energy, np.nan)
         new = new / np.nanmedian(new)

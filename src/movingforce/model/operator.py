@@ -164,7 +164,11 @@ class MovingForceOperator:
     @cached_property
     def direct(self) -> np.ndarray:
         """(N, l, k) direct response per unit axle force: the static correction of the modes
-        the model leaves out (static_correction.residual_static_influence)."""
+        the model leaves out (static_correction.residual_static_influence); kept (read-only)
+        for every operator of the same bridge, layouts, times and gauges."""
+        return self._kept("direct", self._direct)
+
+    def _direct(self) -> np.ndarray:
         from .static_correction import residual_static_influence
 
         if not self.static_correction:
@@ -273,6 +277,13 @@ class MovingForceOperator:
         modal = free_vibration(self.beam, self.time - self.time[0], displacement, velocity)
         return np.concatenate([modal[o] for o in self.orders], axis=1)
 
+    def free_response(self, displacement, velocity) -> np.ndarray:
+        """(N, l) responses to the free vibration from a modal state (n,), (n,) at
+        ``time[0]``: :meth:`free_responses` (kept) combined, no new oscillation computed."""
+        state = np.concatenate([np.asarray(displacement, float), np.asarray(velocity, float)])
+        free = self.free_responses()
+        return (free.reshape(-1, free.shape[2]) @ state).reshape(free.shape[:2])
+
     def free_responses(self) -> np.ndarray:
         """(N, l, 2n) responses to a unit initial V_j (first n) and V_j' (last n); kept
         (read-only) for every operator of the same bridge, layouts, times and gauges."""
@@ -346,7 +357,7 @@ class MovingForceOperator:
         """``compute()`` (N, l, ...) kept across operators (see :data:`RESPONSES_KEPT`): the
         gauges' columns are independent of one another, so an operator on a subset of the
         gauges of a kept one (a gauge left out, a check) takes its columns."""
-        key, gauges = self._response_key()
+        key, gauges = self._response_key_cached
         if key is None:
             return compute()
         entry = _responses.get((kind, key))
@@ -357,6 +368,10 @@ class MovingForceOperator:
         values.setflags(write=False)
         _keep_responses((kind, key), (self.beam, gauges, values))
         return values
+
+    @cached_property
+    def _response_key_cached(self):
+        return self._response_key()
 
     def _response_key(self):
         """(key of the bridge, layouts, times and correction; the gauges) or (None, None)
