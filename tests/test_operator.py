@@ -90,3 +90,45 @@ def test_forces_off_the_span_have_no_effect():
     operator = operator_for(table1())
     forces = np.where(operator.on_span, 0.0, 1e6)
     assert np.max(np.abs(operator(forces))) == 0.0
+
+
+def test_responses_kept_across_operators_are_each_gauges_own():
+    """The unit, free and static-correction responses one operator computes are reused by
+    another of the same bridge, vehicles and times, a subset of its gauges taking their
+    columns: the same numbers as computed afresh, read-only; on a deck, five gauges at one x
+    on five girder lines stay five different gauges."""
+    import sys
+    from pathlib import Path
+
+    import movingforce as mf
+    from movingforce.identification.sensor_checks import keep_gauges
+    from movingforce.model.operator import forget_kept_responses, make_operator
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from deck_cases import deck_scenario
+
+    deck = mf.scenario_from_dict(deck_scenario([{"speed": 15.0, "axle_offsets": [0.0, 4.0],
+                                                 "model": "forces", "lane": "1",
+                                                 "axle_weights": [60e3, 80e3]}]))
+    beam = mf.example_scenario("table1")
+    for scenario in (beam, deck):
+        record = mf.simulate(scenario).record
+        forget_kept_responses()
+        whole = make_operator(scenario, record)
+        kinds = ("unit_responses", "free_responses")
+        kept = {kind: getattr(whole, kind)() for kind in kinds}
+        if scenario is beam:  # (a deck's vehicles on wheel lines: computed per operator)
+            for kind in kinds:
+                assert not kept[kind].flags.writeable
+        keep = [2, 0] if scenario.sensors.count > 2 else [1]
+        local, part = keep_gauges(scenario, record, keep)
+        subset = make_operator(local, part)
+        taken = {kind: getattr(subset, kind)() for kind in kinds}
+        forget_kept_responses()
+        fresh = make_operator(local, part)
+        for kind in kinds:
+            np.testing.assert_array_equal(taken[kind], getattr(fresh, kind)())
+            np.testing.assert_array_equal(taken[kind], kept[kind][:, keep])
+        np.testing.assert_array_equal(subset.direct, fresh.direct)
+    columns = kept["unit_responses"]  # the deck's: one x, five girders, five responses
+    assert np.max(np.abs(columns[:, 0] - columns[:, 4])) > 0.1 * np.max(np.abs(columns[:, 0]))

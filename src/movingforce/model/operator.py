@@ -18,6 +18,7 @@ dot-test in tests/test_operator.py checks that they are each other's transposes.
 from __future__ import annotations
 
 import hashlib
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -360,7 +361,8 @@ class MovingForceOperator:
         key, gauges = self._response_key_cached
         if key is None:
             return compute()
-        entry = _responses.get((kind, key))
+        with _responses_lock:
+            entry = _responses.get((kind, key))
         if entry is not None and set(gauges) <= set(entry[1]):
             index = [entry[1].index(g) for g in gauges]
             return entry[2] if index == list(range(len(entry[1]))) else entry[2][:, index]
@@ -382,8 +384,15 @@ class MovingForceOperator:
         digest = hashlib.blake2b(time.tobytes(), digest_size=16).hexdigest()
         distances = (self.neutral_axis_distance if self.neutral_axis_distance is not None
                      else (None,) * len(self.positions))
+        # a deck's gauges sit on girder lines: two at one x on two lines are two gauges
+        view = self.beam if hasattr(self.beam, "transverse_positions") else \
+            getattr(self.beam, "bridge", None)
+        across = getattr(view, "transverse_positions", None)
+        across = tuple(across) if across is not None else (None,) * len(self.positions)
+        if len(across) != len(self.positions):
+            return None, None
         gauges = tuple(zip(self.sensor_quantities, map(float, self.positions),
-                           distances, strict=True))
+                           distances, across, strict=True))
         # the bridge by identity (the entry holds it, so its id is not reused meanwhile)
         key = (id(self.beam), self.layouts, time.size, digest, bool(self.static_correction))
         try:
@@ -397,21 +406,25 @@ class MovingForceOperator:
 #: the checks build operators of one record and bridge again and again); the oldest go first.
 RESPONSES_KEPT = 128e6
 _responses: dict = {}
+_responses_lock = threading.Lock()  # a Dask worker may identify in several threads
 
 
 def forget_kept_responses() -> None:
-    """Drop every kept unit and free response (a benchmark timing one call from cold)."""
-    _responses.clear()
+    """Drop every kept unit, free and static-correction response (a benchmark timing one
+    call from cold)."""
+    with _responses_lock:
+        _responses.clear()
 
 
 def _keep_responses(key, entry) -> None:
-    _responses.pop(key, None)
-    _responses[key] = entry
-    while (sum(e[2].nbytes for e in _responses.values()) > RESPONSES_KEPT
-           and len(_responses) > 1):
-        _responses.pop(next(iter(_responses)))
-    if entry[2].nbytes > RESPONSES_KEPT:
+    with _responses_lock:
         _responses.pop(key, None)
+        _responses[key] = entry
+        while (sum(e[2].nbytes for e in _responses.values()) > RESPONSES_KEPT
+               and len(_responses) > 1):
+            _responses.pop(next(iter(_responses)))
+        if entry[2].nbytes > RESPONSES_KEPT:
+            _responses.pop(key, None)
 
 
 def make_operator(scenario, record) -> MovingForceOperator:
