@@ -5,7 +5,9 @@ The inputs are the smoother's own on one vehicle's crossing of a site record (sa
 ``--data`` the first time, so both checkouts time the same numbers).
 Flops are those the kernel's loops perform (counted below, per step); the dgemm rate is
 numpy's matmul of 512 x 512 matrices, single-threaded BLAS. ``--vs SRC`` times another
-checkout's kernel on the same inputs in the same run (a process each, in turn).
+checkout's kernel on the same inputs in the same run (a process each, in turn). Medians
+and, under other load, the fastest pass against the fastest dgemm (both best of their
+repeats) are printed.
 
     .venv/bin/python benchmarks/bench_kalman.py [--vs /path/to/other/checkout/src]
 """
@@ -71,31 +73,49 @@ def inputs(path: Path):
 
 
 def kernel_flops(n: int, k: int, c: int) -> int:
-    """Flops per step of kalman_pass's loops (multiplies and adds; the transition's build
-    and the symmetrisation counted too)."""
+    """Flops per step of kalman_pass's loops (multiplies, adds and divides as its block
+    prediction and sequential scalar updates perform them; the symmetrisation counted)."""
+    s = 2 * n
+    m = s + k
+    drive = n * k * 8  # G and L's modal rows
+    mean = n * 6 + k * s * 2
+    blocks = (n * m * 6 + s * k * m * 2  # T = A P_m. + G P_f.
+              + s * n * 6 + s * k * s * 2)  # P_mm = T A^T + P_mf' G^T
+    noise = k * s * (2 * k + 1) + s * k * s * 2 + s * (s - 1) + s * k + 2 * k * k
+    update = c * (2 * m + 2 * m * m + 2 * m + 5 + 3 * m + 3 * m * m)
+    return drive + mean + blocks + noise + update
+
+
+def dense_flops(n: int, k: int, c: int) -> int:
+    """Flops per step of the dense formulation the kernel's first version counted (F P F^T
+    with F's structure, q L C L^T, the scalar updates): the same work, counted the old way,
+    for a figure comparable with the earlier rows of docs/benchmarks.md."""
     m = 2 * n + k
     transition = n * k * 8
-    predict = (2 * n * 2 * (2 + k)  # x <- F x
-               + 2 * n * m * 2 * (2 + k)  # F P
-               + m * 2 * n * 2 * (2 + k)  # (F P) F^T
-               + m * k * 2 * k + m * m * 2 * k)  # + q L C L^T
+    predict = (2 * n * 2 * (2 + k) + 2 * n * m * 2 * (2 + k) + m * 2 * n * 2 * (2 + k)
+               + m * k * 2 * k + m * m * 2 * k)
     update = c * (2 * m + 2 * m * m + 2 * m + 2 * m + 2 * m * m)
     return transition + predict + update
 
 
-def dgemm_rate(size: int = 512, repeats: int = 7) -> float:
+def dgemm_rate(size: int = 512, repeats: int = 7, best: bool = False) -> float:
+    """Flop/s of numpy's matmul of size x size matrices: the median of ``repeats`` (or the
+    fastest, ``best``)."""
     a, b = np.random.default_rng(1).normal(size=(2, size, size))
     a @ b
-    best = []
+    times = []
     for _ in range(repeats):
         start = time.perf_counter()
         a @ b
-        best.append(time.perf_counter() - start)
-    return 2 * size**3 / statistics.median(best)
+        times.append(time.perf_counter() - start)
+    return 2 * size**3 / (min(times) if best else statistics.median(times))
 
 
 def child(path: Path, repeats: int) -> None:
-    from movingforce.model.numerics import kalman_pass
+    try:
+        from movingforce.model.numerics import kalman_pass
+    except ModuleNotFoundError:  # a checkout from before the wings (7cff363: one flat package)
+        from movingforce.numerics import kalman_pass
 
     args = inputs(path)
     kalman_pass(*args)  # compile
@@ -105,8 +125,10 @@ def child(path: Path, repeats: int) -> None:
         loglik = kalman_pass(*args)[0]
         times.append(time.perf_counter() - start)
     steps, n, k = args[3].shape
-    print(json.dumps({"seconds": statistics.median(times), "loglik": float(loglik),
-                      "dgemm": dgemm_rate(), "shape": [steps, n, k, args[6].shape[1]]}))
+    print(json.dumps({"seconds": statistics.median(times), "best": min(times),
+                      "loglik": float(loglik), "dgemm": dgemm_rate(),
+                      "best_dgemm": dgemm_rate(best=True),
+                      "shape": [steps, n, k, args[6].shape[1]]}))
 
 
 def run(source: Path, path: Path, repeats: int) -> dict:
@@ -139,15 +161,23 @@ def main() -> None:
             runs[name].append(run(source, args.data, args.repeats))
     steps, n, k, c = runs["this"][0]["shape"]
     flops = kernel_flops(n, k, c) * steps
+    dense = dense_flops(n, k, c) * steps
     print(f"{steps} steps, {n} modes, {k} axles, {c} whitened channels: "
-          f"{kernel_flops(n, k, c)} flops per step")
+          f"{kernel_flops(n, k, c)} flops per step in this kernel's loops "
+          f"({dense_flops(n, k, c)} counted as the dense formulation)")
     for name, results in runs.items():
         seconds = statistics.median(r["seconds"] for r in results)
         fraction = statistics.median(flops / r["seconds"] / r["dgemm"] for r in results)
         print(f"{name:9s} {1e9 * seconds / steps:6.0f} ns per step, {flops / seconds / 1e9:.2f} "
               f"GFlop/s = {100 * fraction:.1f}% of single-core dgemm "
               f"({statistics.median(r['dgemm'] for r in results) / 1e9:.1f} GFlop/s); "
-              f"log-likelihood {results[0]['loglik']:.6f}")
+              f"{100 * fraction * dense / flops:.1f}% counting the dense formulation's "
+              f"flops; log-likelihood {results[0]['loglik']:.6f}")
+        best = min(r["best"] for r in results)
+        peak = max(r["best_dgemm"] for r in results)
+        print(f"{'':9s} fastest pass {1e9 * best / steps:6.0f} ns per step = "
+              f"{100 * flops / best / peak:.1f}% of the fastest dgemm ({peak / 1e9:.1f} "
+              "GFlop/s): the figure least bent by other load on the machine")
     if args.vs:
         ratio = statistics.median(a["seconds"] / b["seconds"]
                                   for a, b in zip(runs["this"], runs["baseline"], strict=True))

@@ -398,62 +398,82 @@ def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
         L[2 * n + a, a] = 1.0
 
 
-@numba.njit(cache=True, fastmath=REASSOCIATE)
-def _predict(n, k, F, L, force_noise, force_correlation, x, P, temp):
-    """x <- F x and P <- F P F^T + force_noise L C L^T in place, for F and L as _transition
-    builds them, through their structure: a modal row of F has two entries on the modal
-    state (its mode's 2 x 2 block) and k on the forces, a force row is the identity, and L's
-    force rows are the identity (about a third of the dense work, and no allocation per
-    step)."""
-    m = 2 * n + k
-    f = 2 * n  # first force index
-    for j in range(n):
-        d, v = j, n + j
-        x_d, x_v = x[d], x[v]
-        drive_d, drive_v = 0.0, 0.0
-        for a in range(k):
-            drive_d += F[d, f + a] * x[f + a]
-            drive_v += F[v, f + a] * x[f + a]
-        x[d] = F[d, d] * x_d + F[d, v] * x_v + drive_d
-        x[v] = F[v, d] * x_d + F[v, v] * x_v + drive_v
-    # temp = F P, row by row
-    for j in range(n):
-        d, v = j, n + j
-        for c in range(m):
-            temp[d, c] = F[d, d] * P[d, c] + F[d, v] * P[v, c]
-            temp[v, c] = F[v, d] * P[d, c] + F[v, v] * P[v, c]
-            for a in range(k):
-                temp[d, c] += F[d, f + a] * P[f + a, c]
-                temp[v, c] += F[v, f + a] * P[f + a, c]
-    for a in range(k):
-        for c in range(m):
-            temp[f + a, c] = P[f + a, c]
-    # P = temp F^T, column by column
-    for r in range(m):
+# inlined into kalman_pass at numba's IR level: a call per step passing its arrays (reference
+# counts taken and dropped on each) cost more than the step's arithmetic
+@numba.njit(cache=True, fastmath=REASSOCIATE, inline="always")
+def _predict(n, k, a00, a01, a10, a11, h0, h1, r0, r1, B_now, B_next, force_noise,
+             force_correlation, x, P, Gt, Lt, T, LC):
+    """x <- F x and P <- F P F^T + force_noise L C L^T in place (F, L as _transition builds
+    them) by blocks, never forming F: with the state (modal m, forces f),
+    F = [[A, G], [0, I]] (A the modes' 2 x 2 blocks, their entries a00..a11 per mode; G the
+    forces' drive, from hold - ramp (h0, h1) and ramp (r0, r1) per mode) and L = [[Lm], [I]]:
+    T = A P_m. + G P_f. (2n x m; its last k columns are the new P_mf), P_mm = T_mm A^T +
+    P_mf' G^T, then q [[Lm C Lm^T, Lm C], [C Lm^T, C]] added. P_mm is symmetrised, P_mf and
+    P_fm written as one (P stays exactly symmetric). Loops run along rows (contiguous), G, L
+    and L C held transposed (Gt, Lt, LC: k x 2n) for it; T (2n, m) is work space.
+    """
+    s = 2 * n
+    f = s
+    for a in range(k):  # Gt, Lt (k, 2n): F's force columns and L's modal rows, transposed
         for j in range(n):
-            d, v = j, n + j
-            P[r, d] = F[d, d] * temp[r, d] + F[d, v] * temp[r, v]
-            P[r, v] = F[v, d] * temp[r, d] + F[v, v] * temp[r, v]
+            b_next = B_next[j, a]
+            Gt[a, j] = h0[j] * B_now[j, a] + r0[j] * b_next
+            Gt[a, n + j] = h1[j] * B_now[j, a] + r1[j] * b_next
+            Lt[a, j] = r0[j] * b_next
+            Lt[a, n + j] = r1[j] * b_next
+    for j in range(n):  # the mean
+        x_d, x_v = x[j], x[n + j]
+        x[j] = a00[j] * x_d + a01[j] * x_v
+        x[n + j] = a10[j] * x_d + a11[j] * x_v
+    for b in range(k):
+        xf = x[f + b]
+        for i in range(s):
+            x[i] += Gt[b, i] * xf
+    # T = A P_mm + G P_fm (rows d and v of every mode), P_mf' = A P_mf + G P_ff
+    for j in range(n):
+        d, v = j, n + j
+        for c in range(s + k):
+            T[d, c] = a00[j] * P[d, c] + a01[j] * P[v, c]
+            T[v, c] = a10[j] * P[d, c] + a11[j] * P[v, c]
+    for i in range(s):
+        for b in range(k):
+            g = Gt[b, i]
+            for c in range(s + k):
+                T[i, c] += g * P[f + b, c]
+    # T's last k columns are P_mf'; P_mm = T_mm A^T + P_mf' G^T
+    for r in range(s):
+        for j in range(n):
+            t_d, t_v = T[r, j], T[r, n + j]
+            P[r, j] = a00[j] * t_d + a01[j] * t_v
+            P[r, n + j] = a10[j] * t_d + a11[j] * t_v
+        for b in range(k):
+            pmf = T[r, f + b]
+            for c in range(s):
+                P[r, c] += pmf * Gt[b, c]
+    for b in range(k):  # LC^T = q C Lt (k, 2n)
+        for i in range(s):
+            total = 0.0
             for a in range(k):
-                P[r, d] += F[d, f + a] * temp[r, f + a]
-                P[r, v] += F[v, f + a] * temp[r, f + a]
+                total += force_correlation[b, a] * Lt[a, i]
+            LC[b, i] = force_noise * total
+    for r in range(s):
+        for b in range(k):
+            lrb = Lt[b, r]
+            for c in range(s):
+                P[r, c] += LC[b, c] * lrb
+    for r in range(s):  # symmetric against the rounding of the two products
+        for c in range(r + 1, s):
+            mean = 0.5 * (P[r, c] + P[c, r])
+            P[r, c] = mean
+            P[c, r] = mean
+    for r in range(s):
         for a in range(k):
-            P[r, f + a] = temp[r, f + a]
-    # + force_noise L C L^T: (L C) first, then its products with L's rows
-    for r in range(m):
+            value = T[r, f + a] + LC[a, r]
+            P[r, f + a] = value
+            P[f + a, r] = value
+    for a in range(k):
         for b in range(k):
-            total = 0.0
-            for a in range(k):
-                total += L[r, a] * force_correlation[a, b]
-            temp[r, b] = force_noise * total
-    for r in range(m):
-        for c in range(f):
-            total = 0.0
-            for b in range(k):
-                total += temp[r, b] * L[c, b]
-            P[r, c] += total
-        for b in range(k):
-            P[r, f + b] += temp[r, b]
+            P[f + a, f + b] += force_noise * force_correlation[a, b]
 
 
 @numba.njit(cache=True, fastmath=REASSOCIATE)
@@ -493,17 +513,32 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
     L = np.empty((m, k))
     h = np.empty(m)
     Ph = np.empty(m)
-    temp = np.empty((m, m))
+    Gt = np.empty((k, 2 * n))
+    Lt = np.empty((k, 2 * n))
+    T = np.empty((2 * n, m))
+    LC = np.empty((k, 2 * n))
+    a00 = np.empty(n)
+    a01 = np.empty(n)
+    a10 = np.empty(n)
+    a11 = np.empty(n)
+    h0 = np.empty(n)
+    h1 = np.empty(n)
+    r0 = np.empty(n)
+    r1 = np.empty(n)
+    for j in range(n):
+        a00[j], a01[j] = transition[j, 0, 0], transition[j, 0, 1]
+        a10[j], a11[j] = transition[j, 1, 0], transition[j, 1, 1]
+        h0[j], h1[j] = hold[j, 0] - ramp[j, 0], hold[j, 1] - ramp[j, 1]
+        r0[j], r1[j] = ramp[j, 0], ramp[j, 1]
     loglik = 0.0
+    # the log-determinant part as a running product of the innovation variances, its log
+    # taken when it leaves [1e-150, 1e150] and at the end: one log per many steps, not one
+    # per channel and step
+    product = 1.0
     for t in range(steps):
         if t > 0:  # predict from t-1
-            _transition(n, k, transition, hold, ramp, influence[t - 1], influence[t], F, L)
-            _predict(n, k, F, L, force_noise, force_correlation, x, P, temp)
-            for i in range(m):  # symmetric against the rounding of the two products
-                for j in range(i + 1, m):
-                    mean = 0.5 * (P[i, j] + P[j, i])
-                    P[i, j] = mean
-                    P[j, i] = mean
+            _predict(n, k, a00, a01, a10, a11, h0, h1, r0, r1, influence[t - 1],
+                     influence[t], force_noise, force_correlation, x, P, Gt, Lt, T, LC)
             if smooth:
                 p_predicted[t] = P
         for c in range(channels):  # sequential scalar updates
@@ -525,7 +560,11 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
             S = r
             for i in range(m):
                 S += h[i] * Ph[i]
-            loglik -= 0.5 * (np.log(2 * np.pi * S) + innovation * innovation / S)
+            loglik -= 0.5 * innovation * innovation / S
+            product *= 2 * np.pi * S
+            if not 1e-150 < product < 1e150:
+                loglik -= 0.5 * np.log(product)
+                product = 1.0
             for i in range(m):
                 x[i] += Ph[i] * innovation / S
             # the whole square at once (contiguous rows the compiler vectorises): with P
@@ -537,6 +576,7 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
         if smooth:
             x_filtered[t] = x
             p_filtered[t] = P
+    loglik -= 0.5 * np.log(product)
     if not smooth:
         return loglik, np.empty((0, m)), np.empty((0, m))
     x_smooth = np.empty((steps, m))

@@ -17,6 +17,8 @@ dot-test in tests/test_operator.py checks that they are each other's transposes.
 
 from __future__ import annotations
 
+import hashlib
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -163,7 +165,11 @@ class MovingForceOperator:
     @cached_property
     def direct(self) -> np.ndarray:
         """(N, l, k) direct response per unit axle force: the static correction of the modes
-        the model leaves out (static_correction.residual_static_influence)."""
+        the model leaves out (static_correction.residual_static_influence); kept (read-only)
+        for every operator of the same bridge, layouts, times and gauges."""
+        return self._kept("direct", self._direct)
+
+    def _direct(self) -> np.ndarray:
         from .static_correction import residual_static_influence
 
         if not self.static_correction:
@@ -272,15 +278,38 @@ class MovingForceOperator:
         modal = free_vibration(self.beam, self.time - self.time[0], displacement, velocity)
         return np.concatenate([modal[o] for o in self.orders], axis=1)
 
+    def free_response(self, displacement, velocity) -> np.ndarray:
+        """(N, l) responses to the free vibration from a modal state (n,), (n,) at
+        ``time[0]``: :meth:`free_responses` (kept) combined, no new oscillation computed."""
+        state = np.concatenate([np.asarray(displacement, float), np.asarray(velocity, float)])
+        free = self.free_responses()
+        return (free.reshape(-1, free.shape[2]) @ state).reshape(free.shape[:2])
+
     def free_responses(self) -> np.ndarray:
-        """(N, l, 2n) responses to a unit initial V_j (first n) and V_j' (last n)."""
+        """(N, l, 2n) responses to a unit initial V_j (first n) and V_j' (last n); kept
+        (read-only) for every operator of the same bridge, layouts, times and gauges."""
+        free = self.__dict__.get("_free_kept")
+        if free is None:
+            free = self.__dict__["_free_kept"] = self._kept("free", self._free_responses)
+        return free
+
+    def _free_responses(self) -> np.ndarray:
+        from .closed_form import free_vibration
+
+        # the modes are uncoupled: a unit state of every mode at once gives each mode's
+        # column, and a gauge's response to mode j's is its row's entry j times it
         n = self.beam.modes
-        columns = []
-        for which in range(2 * n):
-            state = np.zeros(2 * n)
-            state[which] = 1.0
-            columns.append(self.stacked_free(state[:n], state[n:]) @ self.observation.T)
-        return np.stack(columns, axis=2)
+        tau = self.time - self.time[0]
+        ones, zeros = np.ones(n), np.zeros(n)
+        out = np.empty((self.time.size, len(self.positions), 2 * n))
+        for half, state in enumerate((free_vibration(self.beam, tau, ones, zeros),
+                                      free_vibration(self.beam, tau, zeros, ones))):
+            block = out[:, :, half * n:(half + 1) * n]
+            first, *rest = self.orders
+            np.multiply(self.matrices[first][None, :, :], state[first][:, None, :], out=block)
+            for o in rest:
+                block += self.matrices[o][None, :, :] * state[o][:, None, :]
+        return out
 
     def __call__(self, forces) -> np.ndarray:
         """Responses (N, l) at the sensors of the axle forces (N, k), in SI units: the modal
@@ -303,18 +332,108 @@ class MovingForceOperator:
         return out + np.einsum("tlk,tkc->tlc", self.direct, forces)
 
     def unit_responses(self) -> np.ndarray:
-        """(N, l, k) responses to a constant unit force (1 N) on each axle in turn; computed
-        once per operator (the conditioning, the constant-load fit and the checks of one
-        record all use them) and read-only."""
-        return self._unit_responses
+        """(N, l, k) responses to a constant unit force (1 N) on each axle in turn; kept
+        (read-only) for every operator of the same bridge, layouts, times and gauges, and
+        computed once per operator where nothing is shared (a deck's wheel lines)."""
+        units = self.__dict__.get("_unit_kept")
+        if units is None:
+            units = self.__dict__["_unit_kept"] = self._kept("unit", self._unit_responses)
+        return units
+
+    def _unit_responses(self) -> np.ndarray:
+        # a unit force on axle i drives the modes with its column of the influence: one pass
+        # of the modal filters for the k axles, each order's sensor matrix one product, and
+        # the static correction of axle i its direct response
+        steps, k = self.on_span.shape
+        u = np.ascontiguousarray(np.swapaxes(self._axle_influence, 1, 2))  # (N, n, k)
+        displacement, velocity = self.modal_state_columns(u)
+        modal = {0: displacement, 1: velocity}
+        if 2 in self.orders:
+            omega, zeta = self.beam.angular_frequencies, self.beam.damping_ratios
+            modal[2] = (u - (2 * zeta * omega)[:, None] * velocity
+                        - (omega**2)[:, None] * displacement)
+        n = u.shape[1]
+        out = np.zeros((len(self.positions), steps * k))
+        for o in self.orders:
+            out += self.matrices[o] @ np.swapaxes(modal[o], 0, 1).reshape(n, -1)
+        out = np.ascontiguousarray(np.swapaxes(out.reshape(-1, steps, k), 0, 1))
+        if self.static_correction:
+            out += self.direct
+        return out
+
+    def _kept(self, kind: str, compute) -> np.ndarray:
+        """``compute()`` (N, l, ...) kept across operators (see :data:`RESPONSES_KEPT`): the
+        gauges' columns are independent of one another, so an operator on a subset of the
+        gauges of a kept one (a gauge left out, a check) takes its columns."""
+        key, gauges = self._response_key_cached
+        if key is None:
+            values = compute()
+            values.setflags(write=False)
+            return values
+        with _responses_lock:
+            entry = _responses.get((kind, key))
+        if entry is not None and set(gauges) <= set(entry[1]):
+            index = [entry[1].index(g) for g in gauges]
+            return entry[2] if index == list(range(len(entry[1]))) else entry[2][:, index]
+        values = compute()
+        values.setflags(write=False)
+        _keep_responses((kind, key), (self.beam, gauges, values))
+        return values
 
     @cached_property
-    def _unit_responses(self) -> np.ndarray:
-        k = self.on_span.shape[1]
-        units = np.stack([self(np.broadcast_to(np.eye(k)[i], self.on_span.shape))
-                          for i in range(k)], axis=2)
-        units.flags.writeable = False
-        return units
+    def _response_key_cached(self):
+        return self._response_key()
+
+    def _response_key(self):
+        """(key of the bridge, layouts, times and correction; the gauges) or (None, None)
+        where the operator has per-vehicle paths (a deck's wheel lines, built afresh)."""
+        if self.paths is not None:
+            return None, None
+        time = np.ascontiguousarray(self.time, dtype=float)
+        digest = hashlib.blake2b(time.tobytes(), digest_size=16).hexdigest()
+        distances = (self.neutral_axis_distance if self.neutral_axis_distance is not None
+                     else (None,) * len(self.positions))
+        # a deck's gauges sit on girder lines: two at one x on two lines are two gauges
+        view = self.beam if hasattr(self.beam, "transverse_positions") else \
+            getattr(self.beam, "bridge", None)
+        across = getattr(view, "transverse_positions", None)
+        across = tuple(across) if across is not None else (None,) * len(self.positions)
+        if len(across) != len(self.positions):
+            return None, None
+        gauges = tuple(zip(self.sensor_quantities, map(float, self.positions),
+                           distances, across, strict=True))
+        # the bridge by identity (the entry holds it, so its id is not reused meanwhile)
+        key = (id(self.beam), self.layouts, time.size, digest, bool(self.static_correction))
+        try:
+            hash(key)
+        except TypeError:
+            return None, None
+        return key, gauges
+
+
+#: Bytes of unit and free responses kept across operators (the frame, the conditioning and
+#: the checks build operators of one record and bridge again and again); the oldest go first.
+RESPONSES_KEPT = 128e6
+_responses: dict = {}
+_responses_lock = threading.Lock()  # a Dask worker may identify in several threads
+
+
+def forget_kept_responses() -> None:
+    """Drop every kept unit, free and static-correction response (a benchmark timing one
+    call from cold)."""
+    with _responses_lock:
+        _responses.clear()
+
+
+def _keep_responses(key, entry) -> None:
+    with _responses_lock:
+        _responses.pop(key, None)
+        _responses[key] = entry
+        while (sum(e[2].nbytes for e in _responses.values()) > RESPONSES_KEPT
+               and len(_responses) > 1):
+            _responses.pop(next(iter(_responses)))
+        if entry[2].nbytes > RESPONSES_KEPT:
+            _responses.pop(key, None)
 
 
 def make_operator(scenario, record) -> MovingForceOperator:
