@@ -120,21 +120,15 @@ def test_two_vehicles_in_lanes_agree_with_the_direct_grillage_integration():
 
 
 def test_what_does_not_handle_decks_yet_refuses_them_in_one_line():
-    """process without axle detectors and plan's gauge-count study would weigh a vehicle in a
-    lane it did not drive: they refuse a deck, naming themselves, instead (calibrate and plan's
-    per-lane report do handle decks: tests/test_deck_calibration.py,
-    tests/test_deck_planning.py)."""
+    """process without axle detectors would weigh a vehicle in a lane it did not drive: it
+    refuses a deck, naming itself, instead (calibrate and plan do handle decks:
+    tests/test_deck_calibration.py, tests/test_deck_planning.py)."""
     from movingforce.field.process import process
-    from movingforce.studies.planning import plan_sensors
 
     data = deck_scenario([TRUCK])
     with pytest.raises(ScenarioError,
                        match=r"process without \[axle_sensors\] does not handle decks"):
         process(scenario_from_dict(data), [])
-    single = {**data, "vehicle": data["vehicles"][0]}
-    single.pop("vehicles")
-    with pytest.raises(ScenarioError, match="gauge-count study of plan .* does not handle"):
-        plan_sensors(single, [20.0], 200.0)
 
 
 def test_modes_dropped_for_the_sampling_rate_keep_each_vehicle_on_its_lines():

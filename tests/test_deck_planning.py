@@ -1,16 +1,19 @@
 """``plan`` across a deck (studies/deck_planning.py): each lane's gauges and the conditioning of
 vehicles side by side, against closed forms of the grillage's statics."""
 
+import copy
 import json
 
 import numpy as np
 import pytest
 
 import movingforce as mf
-from deck_cases import EI, EI_S, GIRDERS, L, deck_scenario
+from deck_cases import EI, EI_S, GIRDERS, GJ_S, L, deck_scenario
 from movingforce.cli import main
 from movingforce.field.calibration import toml_text
+from movingforce.scenario_files import example_text
 from movingforce.studies.deck_planning import plan_deck
+from movingforce.studies.planning import plan_sensors
 
 CENTRE = 0.5 * (GIRDERS[0] + GIRDERS[-1])
 
@@ -96,3 +99,103 @@ def test_plan_across_a_deck_refuses_gauges_without_a_static_response(tmp_path, c
     err = capsys.readouterr().err
     assert err.startswith("movingforce: error: plan across the deck: every gauge must measure")
     assert len(err.strip().splitlines()) == 1
+
+
+FORCES = {"lane": "1", "speed": 20.0, "axle_offsets": [0.0, 5.0], "model": "forces",
+          "axle_weights": [50e3, 80e3]}
+
+
+def small_deck(girders, lanes, *, modes, slab=1.0):
+    """A coarse deck (8 elements, 100 Hz) for the gauge-count study; ``lanes``: (centre,
+    direction) pairs."""
+    data = deck_scenario([dict(FORCES)], rate=100.0, modes=modes, elements=8,
+                         gauges=girders)
+    data["bridge"]["deck"].update(girders=list(girders),
+                                  slab_flexural_rigidity=slab * EI_S,
+                                  slab_torsional_rigidity=slab * GJ_S)
+    data["lanes"] = [{"name": str(i + 1), "centre": c, "direction": d}
+                     for i, (c, d) in enumerate(lanes)]
+    return data
+
+
+def test_the_gauge_count_study_on_a_stiff_deck_is_the_beams_with_the_decks_total_EI():
+    """Oracle: the beam limit - three equal girders under a slab 10^4 times stiffer than the
+    nominal one, the lane on the middle girder and the gauges on it: each girder carries a
+    third of the moment, so each gauge reads M d / (3 EI) as the beam of EI = 3 EI_girder
+    does, and the deck's modes the lane excites and the gauge sees are the beam's (its first
+    torsional mode, antisymmetric, is neither). The plan's figure at 3 stations, 2% noise,
+    is the beam's within 10% (the omitted modes' static correction differs: the deck's
+    carries its slab modes too); with the stations on all three girders the noise is
+    averaged over three times the gauges and the figure falls."""
+    girders = (0.5, 3.0, 5.5)
+    deck = small_deck(girders, [(3.0, "left_to_right")], modes=3, slab=1e4)
+    modes = mf.scenario_from_dict(deck).bridge.deck
+    beam = copy.deepcopy(deck)
+    beam["bridge"].pop("deck")
+    beam.pop("lanes")
+    beam["bridge"].update(flexural_rigidity=3 * EI, modes=2)  # the deck's 3rd is torsion
+    beam["sensors"].pop("transverse_positions")
+    beam["vehicle"] = beam.pop("vehicles")[0]
+    beam["vehicle"].pop("lane")
+    kwargs = {"counts": [3], "seeds": 1, "workers": 1, "progress": False}
+    on_deck = plan_sensors(deck, [20.0], 100.0, girders=[3.0], **kwargs)
+    on_beam = plan_sensors(beam, [20.0], 100.0, **kwargs)
+    assert modes is not None and on_deck["lanes"] == ["1"] and on_deck["girders"] == [3.0]
+    assert on_deck["lane_errors"]["1"][(3, 20.0)] == on_deck["errors"][(3, 20.0)]
+    assert on_deck["errors"][(3, 20.0)] == pytest.approx(on_beam["errors"][(3, 20.0)],
+                                                         rel=0.1)
+    every = plan_sensors(deck, [20.0], 100.0, **kwargs)
+    assert every["girders"] == list(girders)
+    assert every["errors"][(3, 20.0)] < 0.8 * on_deck["errors"][(3, 20.0)]
+
+
+def test_symmetric_lanes_give_equal_gauge_count_figures():
+    """Oracle: symmetry - on the symmetric five-girder deck, lanes 2.5 m either side of its
+    centre line driven in opposite directions are one crossing turned half round (x to L - x,
+    y to its mirror), and evenly spaced stations on every girder are turned into themselves:
+    each lane's figure is the other's (noise-free, so that no gauge draws other noise: the
+    figure is then the method's floor, a few thousandths of a percent, equal within 2%)."""
+    data = small_deck(GIRDERS, [(CENTRE - 2.5, "left_to_right"),
+                                (CENTRE + 2.5, "right_to_left")], modes=3)
+    result = plan_sensors(data, [20.0], 100.0, counts=[1], noise=0.0, seeds=1,
+                          workers=1, progress=False)
+    one, two = (result["lane_errors"][lane] for lane in ("1", "2"))
+    for key in one:
+        assert np.isfinite(one[key]) and 0 < one[key] < 0.1
+        assert two[key] == pytest.approx(one[key], rel=0.02)
+    assert result["errors"] == {k: max(one[k], two[k]) for k in one}
+
+
+def test_cli_plan_on_a_deck_runs_the_gauge_count_study_when_asked(tmp_path, capsys):
+    """`plan --counts ... --girders ...` on a deck: the lanes' report, then each lane's
+    figures for stations on the girders given; a girder line the deck has not is refused in
+    one line, and --girders on a beam too."""
+    path = tmp_path / "deck.toml"
+    path.write_text(toml_text(small_deck(GIRDERS, [(CENTRE - 2.5, "left_to_right"),
+                                                   (CENTRE + 2.5, "right_to_left")],
+                                         modes=4)))
+    with pytest.raises(SystemExit) as exit_info:
+        main(["plan", str(path), "--speeds", "20", "--counts", "1", "--seeds", "1",
+              "--girders", "0.5,10.5", "--workers", "1", "--target", "50",
+              "--json", str(tmp_path / "plan.json")])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert "condition number of separating vehicles side by side" in out
+    assert "vehicle in lane 1:" in out and "vehicle in lane 2:" in out
+    assert "recommended: 1 evenly spaced stations on each of the 2 girders (2 gauges" in out
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    study = plan["counts_study"]
+    assert plan["lanes"] == ["1", "2"] and study["girders"] == [0.5, 10.5]
+    assert set(study["lane_errors"]) == {"1", "2"} and set(study["errors"]) == {"1@20"}
+    assert np.isfinite(study["lane_errors"]["2"]["1@20"])
+    for argv, message in (
+            (["plan", str(path), "--counts", "1", "--girders", "4.0"],
+             "plan: girders: 4.0 is not a girder line of bridge.deck.girders"),
+            (["plan", str(tmp_path / "beam.toml"), "--girders", "1.0"],
+             "--girders is for a deck")):
+        (tmp_path / "beam.toml").write_text(example_text())
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"movingforce: error: {message}") and err.count("\n") == 1

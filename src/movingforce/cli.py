@@ -54,6 +54,7 @@ from .schema import (
     argument_type,
 )
 from .studies.metrics import score_forces
+from .studies.planning import PLAN_COUNTS
 
 EXIT_USER_ERROR = 2
 #: most gauges a plan may try, and most noise seeds per case (beyond: hours of runs)
@@ -91,6 +92,7 @@ def _whole(high=None):
 _positive_int = _whole()
 _positive_list = argument_type(NUMBERS, POSITIVE)
 _count_list = argument_type(INTEGERS, Range(1, MAX_PLAN_GAUGES))
+_number_list = argument_type(NUMBERS)
 _positive_number = argument_type(NUMBER, POSITIVE)
 
 
@@ -557,22 +559,28 @@ def cmd_plan(args) -> int:
     method, _ = method_settings(args)
     data = read_scenario_data(args.scenario, args.site)
     scenario = scenario_from_dict(data)  # validates the file, with the key named
-    if (data.get("bridge") or {}).get("deck") is not None:
-        return _plan_deck(scenario, args)
+    on_deck = (data.get("bridge") or {}).get("deck") is not None
+    lanes = _plan_deck(scenario, args) if on_deck else None
+    if on_deck:
+        if args.speeds is None and args.counts is None and args.girders is None:
+            return 0  # the gauge-count study on a deck runs when asked for
+    elif args.girders is not None:
+        raise MovingForceError("--girders is for a deck ([bridge.deck])")
     if not args.speeds:
         scenario.require_kinematics("plan (without --speeds)")
-    speeds = args.speeds or [scenario.vehicle.layout.speed]
+    speeds = args.speeds or [scenario.vehicles[0].layout.speed]
     rate = args.sampling_rate or scenario.record.sampling_rate
-    result = plan_sensors(data, speeds, rate, counts=args.counts,
+    result = plan_sensors(data, speeds, rate, counts=args.counts or PLAN_COUNTS,
                           noise=args.noise, target=args.target, seeds=args.seeds,
-                          method=method, workers=args.workers)
+                          method=method, workers=args.workers, girders=args.girders)
     print(format_plan(result, scenario.bridge.span, method))
     if args.json:
-        write_json(args.json, plan_as_json(result))
+        write_json(args.json, {**lanes, "counts_study": plan_as_json(result)} if on_deck
+                   else plan_as_json(result))
     return 0
 
 
-def _plan_deck(scenario, args) -> int:
+def _plan_deck(scenario, args) -> dict:
     """``plan`` on a deck: per-lane sensitivity of the gauges, vehicles side by side."""
     from .studies.deck_planning import format_deck_plan, plan_deck
 
@@ -580,7 +588,7 @@ def _plan_deck(scenario, args) -> int:
     print(format_deck_plan(result))
     if args.json:
         write_json(args.json, result)
-    return 0
+    return result
 
 
 def cmd_process(args) -> int:
@@ -893,8 +901,12 @@ def _add_plan(commands, method, workers) -> None:
                      help="noise, percent (eq. 23)")
     pla.add_argument("--target", type=_real(0, low_open=True, unit="%"), default=5.0,
                      help="error target, percent")
-    pla.add_argument("--counts", type=_count_list, default=[3, 5, 7, 9, 11, 13],
-                     help="candidate gauge counts, comma-separated")
+    pla.add_argument("--counts", type=_count_list, default=None,
+                     help="candidate gauge counts, comma-separated (default "
+                     f"{','.join(map(str, PLAN_COUNTS))}; on a deck: stations on each girder)")
+    pla.add_argument("--girders", type=_number_list, default=None, metavar="Y,...",
+                     help="on a deck: the girder lines (m across) the stations go on "
+                     "(default: every girder)")
     pla.add_argument("--seeds", type=_whole(MAX_SEEDS), default=3, help="noise seeds per case")
     pla.add_argument("--json", type=Path, help="plan JSON to write")
     _site_option(pla)

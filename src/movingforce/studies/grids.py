@@ -23,8 +23,13 @@ Scenario overrides are dotted keys of the scenario TOML (``"bridge.span"``,
 ``"record.noise_percent"``, ``"vehicle.speed"``, ...) plus three conveniences:
 
 * ``"vehicle.axle_spacings"``: consecutive axle spacings (m), e.g. ``[1.3, 4.0]``;
-* ``"sensors.count"``: that many sensors evenly spaced, at L/(c+1) ... cL/(c+1);
-* when the span changes and the sensors are not overridden, they keep their fractions of span.
+* ``"sensors.count"``: that many sensors evenly spaced, at L/(c+1) ... cL/(c+1); on a deck
+  that many stations on each girder line of ``sensors.transverse_positions`` (its distinct
+  values, in order), their per-gauge keys carried per line;
+* when the span changes and the sensors are not overridden, they keep their fractions of span
+  (on a deck their transverse positions stay).
+
+``"vehicle.key"`` on a base of one ``[[vehicles]]`` table changes that vehicle.
 """
 
 from __future__ import annotations
@@ -293,22 +298,29 @@ def build_scenario(base: dict, overrides: dict) -> Scenario:
                                    f" for the grid key '{section}."
                                    f"{'axle_spacings' if section == 'vehicle' else 'count'}'"))
     old_length = _bridge_length(data["bridge"])
+    gauges = copy.deepcopy(data.get("sensors"))  # the base's, to carry per-gauge keys
     for key, value in overrides.items():
         section, _, name = key.partition(".")
+        target = _vehicle_table(data, key) if section == "vehicle" else data.get(section)
         known = SCENARIO.key(section)
-        if name and section not in data and known is not None and known.type is TABLE:
-            data[section] = {}  # an optional section the base leaves at its defaults
-        if not name or section not in data or not isinstance(data[section], dict):
+        if name and target is None and known is not None and known.type is TABLE:
+            target = data[section] = {}  # an optional section the base leaves at its defaults
+        if not name or not isinstance(target, dict):
             raise ScenarioError(f"study: grid key '{key}' is not 'section.key' of the scenario")
-        data[section][name] = value
+        target[name] = value
     for given, other in (("span", "spans"), ("spans", "span")):
         if f"bridge.{given}" in overrides and f"bridge.{other}" not in overrides:
             data["bridge"].pop(other, None)
     length = _bridge_length(data["bridge"])
     if spacings is not None:
-        data["vehicle"]["axle_offsets"] = [0.0, *np.cumsum(spacings).tolist()]
+        _vehicle_table(data, "vehicle.axle_spacings")["axle_offsets"] = [
+            0.0, *np.cumsum(spacings).tolist()]
     if count is not None and length is not None:
-        data["sensors"]["positions"] = [length * (i + 1) / (count + 1) for i in range(count)]
+        stations = [length * (i + 1) / (count + 1) for i in range(count)]
+        if isinstance(data["bridge"].get("deck"), dict):
+            _stations_on_lines(data["sensors"], gauges, stations)
+        else:
+            data["sensors"]["positions"] = stations
         data["sensors"].pop("names", None)
     elif (length is not None and old_length is not None and length != old_length
           and "sensors.positions" not in overrides and isinstance(data.get("sensors"), dict)
@@ -316,6 +328,60 @@ def build_scenario(base: dict, overrides: dict) -> Scenario:
         data["sensors"]["positions"] = [x * length / old_length
                                         for x in data["sensors"]["positions"]]
     return scenario_from_dict(data)
+
+
+def _vehicle_table(data: dict, key: str) -> dict | None:
+    """The table a ``vehicle.*`` grid key changes: ``[vehicle]``, or the one vehicle of
+    ``[[vehicles]]`` (several: refused, the key would not say whose)."""
+    vehicles = data.get("vehicles")
+    if "vehicle" in data or not isinstance(vehicles, list):
+        return data.get("vehicle")
+    if len(vehicles) != 1:
+        raise ScenarioError(f"study: grid key '{key}' on a base scenario of {len(vehicles)} "
+                            "[[vehicles]] does not say whose: give a base with one vehicle")
+    return vehicles[0] if isinstance(vehicles[0], dict) else None
+
+
+#: Sensor keys given one value per gauge, carried to the gauges sensors.count puts on a deck.
+PER_GAUGE_KEYS = ("quantities", "neutral_axis_distance", "scale")
+
+
+def _stations_on_lines(sensors: dict, base: dict | None, stations: list[float]) -> None:
+    """``sensors.count`` on a deck: the gauges at ``stations`` (m along) on every line of
+    ``sensors.transverse_positions`` (its distinct values, in order); a per-gauge key of the
+    base's gauges goes with each line (the value of the base's gauges on it, or the value
+    every base gauge shares)."""
+    across = sensors.get("transverse_positions")
+    if not isinstance(across, list | tuple) or not across or not all(
+            isinstance(y, int | float) and not isinstance(y, bool) for y in across):
+        raise ScenarioError("study: 'sensors.count' on a deck puts the gauges on the girder "
+                            "lines of 'sensors.transverse_positions' (m across): give them")
+    lines = list(dict.fromkeys(float(y) for y in across))
+    base = base or {}
+    base_across = base.get("transverse_positions")
+    for key in PER_GAUGE_KEYS:
+        values = sensors.get(key)
+        if not isinstance(values, list | tuple) or len(values) < 2:
+            continue  # one value for every gauge, or none: nothing to carry
+        if not isinstance(base_across, list | tuple) or len(base_across) != len(values):
+            raise ScenarioError(f"study: 'sensors.count' on a deck cannot tell which girder "
+                                f"line each value of 'sensors.{key}' belongs to: give one "
+                                "value")
+        per_line = {}
+        for y, value in zip(base_across, values, strict=True):
+            per_line.setdefault(float(y), set()).add(value)
+        shared = set(values) if len(set(values)) == 1 else None
+        carried = []
+        for y in lines:
+            found = per_line.get(y, shared)
+            if found is None or len(found) != 1:
+                why = "differs between the base's gauges on" if found else "has no value for"
+                raise ScenarioError(f"study: 'sensors.count' on a deck: 'sensors.{key}' {why} "
+                                    f"the girder line at y = {y:g} m")
+            carried += [next(iter(found))] * len(stations)
+        sensors[key] = carried
+    sensors["positions"] = [x for _ in lines for x in stations]
+    sensors["transverse_positions"] = [y for y in lines for _ in stations]
 
 
 def _digest(data) -> str:
