@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import movingforce as mf
-from deck_cases import EI, EI_S, GIRDERS, GJ_S, L, deck_scenario
+from deck_cases import EI, EI_S, GIRDERS, GJ_S, TRUCK, L, deck_scenario
 from movingforce.cli import main
 from movingforce.field.calibration import toml_text
 from movingforce.scenario_files import example_text
@@ -105,10 +105,10 @@ FORCES = {"lane": "1", "speed": 20.0, "axle_offsets": [0.0, 5.0], "model": "forc
           "axle_weights": [50e3, 80e3]}
 
 
-def small_deck(girders, lanes, *, modes, slab=1.0):
-    """A coarse deck (8 elements, 100 Hz) for the gauge-count study; ``lanes``: (centre,
+def small_deck(girders, lanes, *, modes, slab=1.0, rate=100.0):
+    """A coarse deck (8 elements, ``rate`` Hz) for the gauge-count study; ``lanes``: (centre,
     direction) pairs."""
-    data = deck_scenario([dict(FORCES)], rate=100.0, modes=modes, elements=8,
+    data = deck_scenario([dict(FORCES)], rate=rate, modes=modes, elements=8,
                          gauges=girders)
     data["bridge"]["deck"].update(girders=list(girders),
                                   slab_flexural_rigidity=slab * EI_S,
@@ -124,12 +124,12 @@ def test_the_gauge_count_study_on_a_stiff_deck_is_the_beams_with_the_decks_total
     third of the moment, so each gauge reads M d / (3 EI) as the beam of EI = 3 EI_girder
     does, and the deck's modes the lane excites and the gauge sees are the beam's (its first
     torsional mode, antisymmetric, is neither). The plan's figure at 3 stations, 2% noise,
-    is the beam's within 10% (the omitted modes' static correction differs: the deck's
-    carries its slab modes too); with the stations on all three girders the noise is
-    averaged over three times the gauges and the figure falls."""
+    is the beam's within 10% at 100 Hz (measured: 0.61 against 0.58; at 50 Hz, where the
+    second bending mode is carried quasi-statically, they part by a quarter: the deck's
+    static correction carries its torsion and slab modes too); with the stations on all
+    three girders the noise is averaged over three times the gauges and the figure falls."""
     girders = (0.5, 3.0, 5.5)
     deck = small_deck(girders, [(3.0, "left_to_right")], modes=3, slab=1e4)
-    modes = mf.scenario_from_dict(deck).bridge.deck
     beam = copy.deepcopy(deck)
     beam["bridge"].pop("deck")
     beam.pop("lanes")
@@ -140,7 +140,9 @@ def test_the_gauge_count_study_on_a_stiff_deck_is_the_beams_with_the_decks_total
     kwargs = {"counts": [3], "seeds": 1, "workers": 1, "progress": False}
     on_deck = plan_sensors(deck, [20.0], 100.0, girders=[3.0], **kwargs)
     on_beam = plan_sensors(beam, [20.0], 100.0, **kwargs)
-    assert modes is not None and on_deck["lanes"] == ["1"] and on_deck["girders"] == [3.0]
+    np.testing.assert_allclose(mf.scenario_from_dict(deck).bridge.deck.frequencies[[0, 1]],
+                               mf.scenario_from_dict(beam).bridge.frequencies, rtol=1e-3)
+    assert on_deck["lanes"] == ["1"] and on_deck["girders"] == [3.0]
     assert on_deck["lane_errors"]["1"][(3, 20.0)] == on_deck["errors"][(3, 20.0)]
     assert on_deck["errors"][(3, 20.0)] == pytest.approx(on_beam["errors"][(3, 20.0)],
                                                          rel=0.1)
@@ -153,16 +155,20 @@ def test_symmetric_lanes_give_equal_gauge_count_figures():
     """Oracle: symmetry - on the symmetric five-girder deck, lanes 2.5 m either side of its
     centre line driven in opposite directions are one crossing turned half round (x to L - x,
     y to its mirror), and evenly spaced stations on every girder are turned into themselves:
-    each lane's figure is the other's (noise-free, so that no gauge draws other noise: the
-    figure is then the method's floor, a few thousandths of a percent, equal within 2%)."""
+    the rigid truck's figure (its interaction forces, noise-free so that no gauge draws other
+    noise) is the same in either lane. The simulation is mirror-exact (1e-14); the
+    identification of the mirrored records differs by about 6e-4 of the peak force, which
+    moves the figures (about 0.2%) by a few hundredths of a point: equal within 0.1 point."""
+    truck = {k: v for k, v in TRUCK.items() if k != "entry_time"}
     data = small_deck(GIRDERS, [(CENTRE - 2.5, "left_to_right"),
-                                (CENTRE + 2.5, "right_to_left")], modes=3)
+                                (CENTRE + 2.5, "right_to_left")], modes=4)
+    data["vehicles"] = [truck]
     result = plan_sensors(data, [20.0], 100.0, counts=[1], noise=0.0, seeds=1,
                           workers=1, progress=False)
     one, two = (result["lane_errors"][lane] for lane in ("1", "2"))
     for key in one:
-        assert np.isfinite(one[key]) and 0 < one[key] < 0.1
-        assert two[key] == pytest.approx(one[key], rel=0.02)
+        assert 0 < one[key] < 1.0 and 0 < two[key] < 1.0
+        assert two[key] == pytest.approx(one[key], abs=0.1)
     assert result["errors"] == {k: max(one[k], two[k]) for k in one}
 
 

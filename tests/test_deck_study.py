@@ -87,8 +87,8 @@ def test_a_study_on_a_deck_weighs_the_vehicle_where_each_point_puts_it():
 def test_cli_study_on_a_deck_writes_a_row_per_lane(tmp_path):
     """`movingforce study` with a deck as its inline base scenario, the vehicle in each lane."""
     study = tmp_path / "study.toml"
-    study.write_text(toml_text({"grid": {"vehicle.lane": ["1", "2"]},
-                                "scenario": base(gauges=GIRDERS)}))
+    study.write_text('[grid]\n"vehicle.lane" = ["1", "2"]\n\n'
+                     + toml_text({"scenario": base(gauges=GIRDERS)}))
     with pytest.raises(SystemExit) as exit_info:
         main(["study", str(study), "-o", str(tmp_path / "runs.csv"), "--workers", "1"])
     assert exit_info.value.code == 0
