@@ -2,6 +2,7 @@
 conveniences keep each gauge on its girder line, and what cannot make sense is refused."""
 
 import csv
+import tomllib
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from deck_cases import GIRDERS, L, deck_scenario
 from movingforce.cli import main
 from movingforce.errors import ScenarioError
 from movingforce.field.calibration import toml_text
+from movingforce.scenario_files import example_text
 from movingforce.simulate import simulate
 from movingforce.studies.grids import Study, build_scenario, run_study
 
@@ -48,12 +50,18 @@ def test_sensors_count_on_a_deck_puts_the_stations_on_every_girder_line_of_the_b
 
 def test_vehicle_keys_reach_the_one_vehicle_and_the_senseless_is_refused_in_one_line():
     """``vehicle.*`` changes the base's one [[vehicles]] table: its wheel lines move with
-    ``transverse_offset`` and its lane with ``lane`` (taking the lane's direction); a base of
-    two vehicles, a lane the deck has not and sensors.count without lines are refused."""
+    ``transverse_offset``, its lane with ``lane`` (taking the lane's direction), its axles
+    with ``axle_spacings``; a base of two vehicles, a lane the deck has not, a lane on a beam
+    and sensors.count without lines are refused."""
     shifted = build_scenario(base(), {"vehicle.transverse_offset": 0.5})
     np.testing.assert_allclose(shifted.vehicles[0].wheel_lines, [3.5 - 0.9, 3.5 + 0.9])
     other = build_scenario(base(), {"vehicle.lane": "2"})
     np.testing.assert_allclose(other.vehicles[0].wheel_lines, [7.0 - 0.9, 7.0 + 0.9])
+    spaced = build_scenario(base(), {"vehicle.axle_spacings": [4.0]})
+    assert spaced.vehicles[0].layout.axle_offsets == (0.0, 4.0)
+    beam = tomllib.loads(example_text("table1"))
+    with pytest.raises(ScenarioError, match="'vehicle.lane' is for a deck"):
+        build_scenario(beam, {"vehicle.lane": "1"})
     two = deck_scenario([dict(VEHICLE), {**VEHICLE, "lane": "2"}])
     with pytest.raises(ScenarioError, match="'vehicle.speed' on a base scenario of 2 "
                                             r"\[\[vehicles\]\] does not say whose"):

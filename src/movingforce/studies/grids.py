@@ -292,7 +292,9 @@ def build_scenario(base: dict, overrides: dict) -> Scenario:
     count = overrides.pop("sensors.count", None)
     for section, why in (("bridge", True), ("vehicle", spacings is not None),
                          ("sensors", count is not None)):
-        if why and not isinstance(data.get(section), dict):
+        table = (_vehicle_table(data, "vehicle.axle_spacings") if section == "vehicle" and why
+                 else data.get(section))
+        if why and not isinstance(table, dict):
             raise ScenarioError(f"study: the base scenario has no [{section}] table"
                                 + ("" if section == "bridge" else
                                    f" for the grid key '{section}."

@@ -41,7 +41,8 @@ def plan_sensors(base: dict, speeds, sampling_rate: float, counts=PLAN_COUNTS,
     if "vehicle" not in data and len(data.get("vehicles") or ()) == 1:
         data["vehicle"] = data.pop("vehicles")[0]
     if not isinstance(data.get("vehicle"), dict):
-        raise ScenarioError("plan: the scenario needs one [vehicle] (the truck to plan for)")
+        raise ScenarioError("plan: the scenario needs one vehicle, a [vehicle] or a single "
+                            "[[vehicles]] table (the truck to plan for)")
     vehicle = data["vehicle"]
     if "model" not in vehicle:  # identification-only scenario: constant axle loads will do
         vehicle.update(model="forces", axle_weights=[50e3])
