@@ -1,5 +1,7 @@
 """Scores of identified forces (metrics.py): the paper's eq. 24 and the dynamic error."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -9,11 +11,16 @@ from scenarios import rough_crossing
 
 def test_metrics_limits():
     """Oracle: the limits of eq. 24 - the truth itself scores 0%, zero forces 100%; a constant
-    answer has no dynamic part and scores 100% dynamic error; NaN truth is not compared."""
+    answer has no dynamic part and scores 100% dynamic error, a constant truth has none to
+    recover (NaN, without a warning); NaN truth is not compared."""
     truth = np.array([[1.0, 2.0], [3.0, np.nan], [5.0, 6.0]])
     assert identification_error(truth, truth) == pytest.approx([0.0, 0.0])
     assert identification_error(np.zeros_like(truth), truth) == pytest.approx([100.0, 100.0])
     assert dynamic_error(np.full_like(truth, 4.0), truth) == pytest.approx([100.0, 100.0])
+    steady = np.array([[5.0], [5.0], [5.0]])  # constant loads: no variation to recover
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert np.isnan(dynamic_error(steady + 1.0, steady)).all()
 
 
 def test_a_constant_answer_scores_100_percent_dynamic_error_on_a_rough_road():

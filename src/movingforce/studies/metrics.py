@@ -43,6 +43,7 @@ def dynamic_error(forces, truth, mask=None) -> np.ndarray:
     """Eq. 24 applied to the dynamic parts (each series minus its own mean), percent.
 
     A constant answer scores 100%; it measures how much of the force's variation is recovered.
+    A constant truth (constant axle loads) has no variation to recover: NaN.
     """
     forces, truth = np.atleast_2d(forces), np.atleast_2d(truth)
     valid = _valid(forces, truth, mask)
@@ -53,7 +54,9 @@ def dynamic_error(forces, truth, mask=None) -> np.ndarray:
             continue
         f = forces[rows, axle] - forces[rows, axle].mean()
         t = truth[rows, axle] - truth[rows, axle].mean()
-        errors[axle] = 100.0 * np.abs(f - t).sum() / np.abs(t).sum()
+        spread = np.abs(t).sum()
+        if spread > 0:
+            errors[axle] = 100.0 * np.abs(f - t).sum() / spread
     return errors
 
 
