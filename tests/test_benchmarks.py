@@ -24,7 +24,16 @@ def _package_names(tree: ast.AST) -> list[tuple[str, str, int]]:
     ``mf.name`` / ``movingforce.name`` attribute of the package's top level."""
     aliases = set()
     found = []
+    # an import in an `except ImportError:` handler is the fallback for another checkout's
+    # layout (a benchmark timed against an older commit), not a name of this one
+    fallbacks = {id(inner) for node in ast.walk(tree) if isinstance(node, ast.Try)
+                 for handler in node.handlers
+                 if "ImportError" in ast.unparse(handler.type or ast.Name("ImportError"))
+                 or "ModuleNotFoundError" in ast.unparse(handler.type)
+                 for inner in ast.walk(handler)}
     for node in ast.walk(tree):
+        if id(node) in fallbacks:
+            continue
         if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("movingforce"):
             found += [(node.module, alias.name, node.lineno) for alias in node.names]
         elif isinstance(node, ast.Import):
