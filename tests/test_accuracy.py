@@ -409,3 +409,46 @@ def test_missing_file_is_a_record_error(tmp_path):
     """Oracle: the package's error rule."""
     with pytest.raises(RecordError, match="cannot read"):
         read_vehicle_table(tmp_path / "none.csv")
+
+
+def test_lanes_are_compared_when_both_tables_have_them(tmp_path, capsys):
+    """Oracle: the lanes by hand - vehicle 1 right, 2 in lane 1 where the reference says 2,
+    3 not placed in a lane (empty cell), 9 not in the reference; "2.0" names lane 2; a
+    reference without the column compares no lanes. The CLI prints the count and writes it
+    to --json."""
+    from movingforce.cli import main
+
+    rows = measured_rows()
+    for row, lane in zip(rows, ["1", "1", None, "2"], strict=True):
+        row["lane"] = lane
+    write_vehicles(tmp_path / "measured.csv", rows)
+    reference = REFERENCE.splitlines()
+    lanes = ["lane", "1", "2.0", "1"]
+    (tmp_path / "reference.csv").write_text(
+        "\n".join(f"{line},{lane}" for line, lane in zip(reference, lanes, strict=True)) + "\n")
+    errors = relative_errors(read_vehicle_table(tmp_path / "measured.csv"),
+                             read_vehicle_table(tmp_path / "reference.csv"))
+    assert errors.lanes.compared == 2
+    assert errors.lanes.wrong == (("2", "1", "2"),) and errors.lanes.unplaced == ("3",)
+    text = format_accuracy(accuracy_class(errors, min_sample=2))
+    assert "lanes: 1 of 2 vehicles in the wrong lane; vehicle 2 in lane 1 (reference 2)" in text
+    assert "no lane measured: vehicle 3" in text
+    (tmp_path / "plain.csv").write_text(REFERENCE)
+    plain = relative_errors(read_vehicle_table(tmp_path / "measured.csv"),
+                            read_vehicle_table(tmp_path / "plain.csv"))
+    assert plain.lanes is None and "lanes" not in format_accuracy(accuracy_class(plain))
+    # enough vehicles for a class: every vehicle right but one
+    many = [{"vehicle": v, "axle_weights": "[50000, 60000]", "axle_spacings": "[4.0]",
+             "lane": "1" if v != 7 else "2"} for v in range(1, 13)]
+    write_vehicles(tmp_path / "many.csv", many)
+    (tmp_path / "truth.csv").write_text("vehicle,axle_weights,axle_spacings,lane\n" + "".join(
+        f'{v},"[50000, 60000]",[4.0],1\n' for v in range(1, 13)))
+    with pytest.raises(SystemExit) as exit_info:
+        main(["accuracy", str(tmp_path / "many.csv"), str(tmp_path / "truth.csv"),
+              "--json", str(tmp_path / "accuracy.json")])
+    assert exit_info.value.code == 0
+    assert "lanes: 1 of 12 vehicles in the wrong lane; vehicle 7 in lane 2 (reference 1)" \
+        in capsys.readouterr().out
+    assert json.loads((tmp_path / "accuracy.json").read_text())["lanes"] == {
+        "compared": 12, "wrong": [{"vehicle": "7", "lane": "2", "reference_lane": "1"}],
+        "unplaced": []}

@@ -732,7 +732,9 @@ def cmd_accuracy(args) -> int:
         raise MovingForceError(shortfall_message(result))
     print(format_accuracy(result))
     if args.json:
-        write_json(args.json, {**result.to_dict(), "unweighed": list(errors.unweighed)})
+        write_json(args.json, {**result.to_dict(), "unweighed": list(errors.unweighed),
+                               **({} if errors.lanes is None
+                                  else {"lanes": errors.lanes.to_dict()})})
     return 0
 
 

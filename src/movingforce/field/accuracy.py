@@ -266,6 +266,9 @@ class AccuracyResult:
     unweighed : tuple[str, ...]
         Reference vehicles the measured table did not weigh (left out of every weight
         criterion), when the errors came from :func:`relative_errors`.
+    lanes : LaneComparison or None
+        The measured lanes against the reference's, when both tables have a ``lane`` column
+        (:func:`relative_errors`); not part of the class.
     """
 
     conditions: str
@@ -273,6 +276,7 @@ class AccuracyResult:
     klass: str | None
     criteria: dict[str, CriterionResult]
     unweighed: tuple[str, ...] = field(default=())
+    lanes: LaneComparison | None = None
 
     def to_dataframe(self):
         """The criteria as a pandas DataFrame: one row per criterion (the index), columns
@@ -296,13 +300,42 @@ class AccuracyResult:
                 "criteria": {name: result.to_dict() for name, result in self.criteria.items()}}
 
 
+@dataclass(frozen=True)
+class LaneComparison:
+    """The lanes of a measured table against the reference's (a deck's ``process`` table).
+
+    Attributes
+    ----------
+    compared : int
+        Reference vehicles with a lane whose measured row gives one too.
+    wrong : tuple[tuple[str, str, str], ...]
+        (vehicle, measured lane, reference lane) of those in another lane than the reference's.
+    unplaced : tuple[str, ...]
+        Reference vehicles with a lane whose measured row gives none (not placed in a lane).
+    """
+
+    compared: int
+    wrong: tuple[tuple[str, str, str], ...] = ()
+    unplaced: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        """JSON-ready ``{"compared", "wrong": [{"vehicle", "lane", "reference_lane"}],
+        "unplaced"}``."""
+        return {"compared": self.compared,
+                "wrong": [{"vehicle": v, "lane": lane, "reference_lane": true}
+                          for v, lane, true in self.wrong],
+                "unplaced": list(self.unplaced)}
+
+
 class VehicleErrors(dict):
     """``dict[criterion, numpy.ndarray]`` of relative errors (percent), plus ``unweighed``: the
-    reference vehicles whose measured row has no axle weights."""
+    reference vehicles whose measured row has no axle weights, and ``lanes``: the
+    :class:`LaneComparison` when both tables have a ``lane`` column (else None)."""
 
-    def __init__(self, errors: dict, unweighed=()):
+    def __init__(self, errors: dict, unweighed=(), lanes: LaneComparison | None = None):
         super().__init__(errors)
         self.unweighed = tuple(unweighed)
+        self.lanes = lanes
 
 
 def _assess(name: str, values, pi0_of, min_sample: int) -> CriterionResult:
@@ -367,23 +400,31 @@ def accuracy_class(errors_by_criterion: dict, conditions: str = "r2",
     short = any(result.short for result in criteria.values())
     klass = max(assessed, key=_rank) if assessed and not short else None
     return AccuracyResult(conditions, environment, klass, criteria,
-                          tuple(getattr(errors_by_criterion, "unweighed", ())))
+                          tuple(getattr(errors_by_criterion, "unweighed", ())),
+                          getattr(errors_by_criterion, "lanes", None))
 
 
 # ---------------------------------------------------------------------------------------------
 # vehicle tables
 
 
-def _vehicle_id(value, where: str) -> str:
+def _name(value) -> str | None:
+    """A vehicle's or lane's name as text, None when empty: "7", "7.0" and 7 name the same."""
     text = str(value).strip() if value is not None else ""
-    if not text:
-        raise RecordError(f"{where}: the vehicle column is empty")
+    if not text or text.lower() == "nan":
+        return None
     try:
         number = float(text)
     except ValueError:
         return text
-    # "7", "7.0" and 7 name the same vehicle
     return str(int(number)) if number.is_integer() else text
+
+
+def _vehicle_id(value, where: str) -> str:
+    name = _name(value)
+    if name is None:
+        raise RecordError(f"{where}: the vehicle column is empty")
+    return name
 
 
 def _normalise(row: dict, where: str) -> dict:
@@ -396,19 +437,21 @@ def _normalise(row: dict, where: str) -> dict:
     weights = list_cell(row.get("axle_weights"), "axle_weights", where)
     if weights is not None and weights.size == 0:
         raise RecordError(f"{where}: axle_weights is an empty list")
+    # "lane" only where the table has the column: lanes are compared when both tables do
     return {"vehicle": vehicle, "where": where,
             "gross_weight": number_cell(row.get("gross_weight"), "gross_weight", where),
             "axle_weights": weights,
             "axle_spacings": list_cell(row.get("axle_spacings"), "axle_spacings", where),
-            "speed": number_cell(row.get("speed"), "speed", where)}
+            "speed": number_cell(row.get("speed"), "speed", where),
+            **({"lane": _name(row["lane"])} if "lane" in row else {})}
 
 
 def read_vehicle_table(path) -> list[dict]:
     """Read a per-vehicle table (CSV, as ``process`` writes it).
 
     Columns used: ``vehicle`` and ``axle_weights`` (required), ``gross_weight`` (N, default the
-    sum of the axle weights), ``axle_spacings`` (JSON list, m) and ``speed`` (m/s); others are
-    ignored. Empty cells (and ``nan``) mean "not measured".
+    sum of the axle weights), ``axle_spacings`` (JSON list, m), ``speed`` (m/s) and ``lane``
+    (a deck's lane name); others are ignored. Empty cells (and ``nan``) mean "not measured".
 
     Parameters
     ----------
@@ -419,8 +462,8 @@ def read_vehicle_table(path) -> list[dict]:
     -------
     list[dict]
         One dict per row: ``vehicle`` (str), ``gross_weight`` and ``speed`` (float or None),
-        ``axle_weights`` and ``axle_spacings`` (numpy arrays or None), and ``where`` (the file
-        and row, for messages).
+        ``axle_weights`` and ``axle_spacings`` (numpy arrays or None), ``where`` (the file
+        and row, for messages) and, when the table has the column, ``lane`` (str or None).
 
     Raises
     ------
@@ -517,7 +560,9 @@ def relative_errors(measured_rows, reference_rows, group_spacing: float = 2.5) -
     VehicleErrors
         ``{criterion: numpy.ndarray}`` with ``gross_weight``, ``group_of_axles``,
         ``single_axle``, ``axle_of_group`` always and ``speed`` / ``axle_spacing`` when both
-        tables have them; attribute ``unweighed``.
+        tables have them; attributes ``unweighed`` and ``lanes`` (a :class:`LaneComparison` when
+    both tables have a ``lane`` column: the reference vehicles with a lane, each in the
+    measured lane or not; None otherwise).
 
     Raises
     ------
@@ -532,9 +577,11 @@ def relative_errors(measured_rows, reference_rows, group_spacing: float = 2.5) -
     reference = _index(reference_rows, "reference table")
     found: dict[str, list] = {name: [] for name in (*_WEIGHT_CRITERIA, "speed", "axle_spacing")}
     unweighed = []
-    for vehicle, truth in reference.items():
+    for vehicle in reference:
         if vehicle not in measured:
             raise RecordError(f"reference vehicle {vehicle} is not in the measured table")
+    lanes = _compare_lanes(measured, reference)
+    for vehicle, truth in reference.items():
         row, where = measured[vehicle], f"vehicle {vehicle}"
         if truth["axle_weights"] is None:
             raise RecordError(f"{truth['where']}: the reference has no axle_weights")
@@ -583,7 +630,41 @@ def relative_errors(measured_rows, reference_rows, group_spacing: float = 2.5) -
     for name in ("speed", "axle_spacing"):
         if found[name]:
             errors[name] = np.concatenate(found[name])
-    return VehicleErrors(errors, unweighed)
+    return VehicleErrors(errors, unweighed, lanes)
+
+
+def _compare_lanes(measured: dict, reference: dict) -> LaneComparison | None:
+    """The measured lanes against the reference's (both indexed by vehicle), None unless
+    both tables have a ``lane`` column."""
+    if not (any("lane" in row for row in measured.values())
+            and any("lane" in row for row in reference.values())):
+        return None
+    compared, wrong, unplaced = 0, [], []
+    for vehicle, truth in reference.items():
+        true = truth.get("lane")
+        if true is None:
+            continue
+        lane = measured[vehicle].get("lane")
+        if lane is None:
+            unplaced.append(vehicle)
+            continue
+        compared += 1
+        if lane != true:
+            wrong.append((vehicle, lane, true))
+    return LaneComparison(compared, tuple(wrong), tuple(unplaced))
+
+
+def lanes_message(lanes: LaneComparison | None) -> str:
+    """One line: how many vehicles are in the wrong lane (naming them), and which were not
+    placed in one; empty when the lanes were not compared."""
+    if lanes is None:
+        return ""
+    text = (f"lanes: {len(lanes.wrong)} of {lanes.compared} vehicles in the wrong lane"
+            + "".join(f"{'; ' if i == 0 else ', '}vehicle {v} in lane {lane} (reference "
+                      f"{true})" for i, (v, lane, true) in enumerate(lanes.wrong)))
+    if lanes.unplaced:
+        text += f"; no lane measured: vehicle {', '.join(lanes.unplaced)}"
+    return text
 
 
 # ---------------------------------------------------------------------------------------------
@@ -625,4 +706,6 @@ def format_accuracy(result: AccuracyResult) -> str:
     if result.unweighed:
         lines.append("not weighed in the measured table (left out of the weight criteria): "
                      f"vehicle {', '.join(result.unweighed)}")
+    if result.lanes is not None:
+        lines.append(lanes_message(result.lanes))
     return "\n".join(lines)
