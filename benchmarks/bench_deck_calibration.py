@@ -6,14 +6,17 @@ modal deck. The nominal site (tests/deck_calibration_cases.py) has girders 7% to
 slab 8% too soft in bending and torsion, and gauge S3 reading 3% more than its scale says.
 ``calibrate`` fits it on three runs per lane (14, 18, 22 m/s) of the two-axle truck - or on the
 runs in lane 1 only, where the slab is held at nominal - and other trucks (other axle layouts,
-other lines across the deck) are weighed with the static method on the nominal, the calibrated
-and the true ("matched") site, and with the influence lines measured per lane from the same
-runs. Prints the fitted factors and the gross errors:
-`PYTHONPATH=src:tests .venv/bin/python benchmarks/bench_deck_calibration.py`.
+other lines across the deck) are weighed with the static method and with the smoother (the
+default method) on the nominal, the calibrated and the true ("matched") site, and with the
+influence lines measured per lane from the same runs. Prints the fitted factors and the gross
+errors, one table per method:
+`PYTHONPATH=src:tests .venv/bin/python benchmarks/bench_deck_calibration.py [--methods
+static,smoother]`.
 """
 
 from __future__ import annotations
 
+import argparse
 import copy
 import sys
 import time
@@ -51,6 +54,9 @@ def weigh_lines(site, lines, vehicle) -> float:
 
 
 def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--methods", default="static,smoother")
+    args = parser.parse_args()
     nominal = cases.site()
     fits = {}
     for label, lanes in (("3 runs per lane", ("1", "2")), ("3 runs in lane 1 only", ("1",))):
@@ -73,14 +79,22 @@ def main():
         print()
     sites = {"nominal": nominal, "matched": matched_site(),
              **{f"calibrated ({k})": v[0].site for k, v in fits.items()}}
-    print("| truck | " + " | ".join(sites) + " | influence lines per lane |")
-    print("| --- " * (len(sites) + 2) + "|")
-    for name, vehicle in cases.HELD_OUT.items():
-        cells = [f"{100 * cases.weigh(copy.deepcopy(site), vehicle)[0]:+.2f}"
-                 for site in sites.values()]
-        result, lines = fits["3 runs per lane"]
-        cells.append(f"{100 * weigh_lines(result.site, lines.influence_lines, vehicle):+.2f}")
-        print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+    for number, method in enumerate(args.methods.split(",")):
+        lines_column = number == 0  # the influence lines once, with the first method
+        print(f"\ngross errors (%), {method}:")
+        print("| truck | " + " | ".join(sites)
+              + (" | influence lines per lane |" if lines_column else " |"))
+        print("| --- " * (len(sites) + 1 + lines_column) + "|")
+        for name, vehicle in cases.HELD_OUT.items():
+            begun = time.perf_counter()
+            cells = [f"{100 * cases.weigh(copy.deepcopy(site), vehicle, method)[0]:+.2f}"
+                     for site in sites.values()]
+            if lines_column:
+                result, lines = fits["3 runs per lane"]
+                error = weigh_lines(result.site, lines.influence_lines, vehicle)
+                cells.append(f"{100 * error:+.2f}")
+            print(f"| {name} | " + " | ".join(cells) + f" | ({time.perf_counter() - begun:.0f} s)",
+                  flush=True)
 
 
 if __name__ == "__main__":

@@ -77,6 +77,13 @@ def test_every_readme_command_runs_on_the_written_files(name, tmp_path, monkeypa
         assert (folder / "remade.csv").read_bytes() == (folder / "record.csv").read_bytes()
         assert {r["direction"] for r in results["vehicles.csv"]} == {"left_to_right",
                                                                      "right_to_left"}
+    if name == "deck":  # process: each truck in its lane from its lane's detectors
+        from movingforce.field.accuracy import read_vehicle_table, relative_errors
+
+        errors = relative_errors(read_vehicle_table(folder / "vehicles.csv"),
+                                 read_vehicle_table(folder / "reference.csv"))
+        assert errors.lanes.compared == 2 and not errors.lanes.wrong
+        assert max(abs(errors["gross_weight"])) < 3.0
     if name == "calibration":
         from movingforce.studies.examples import CALIBRATION_EI
 

@@ -30,8 +30,10 @@ Examples
     spacings) from the bridge alone and weighs it; ``report`` makes the traffic page.
 ``deck``
     A 25 m five-girder slab-on-girder deck with two lanes, strain gauges on three girders,
-    and two trucks crossing each other at mid-span; ``identify`` weighs both jointly in their
-    lanes (the static method, which holds on a deck whose model is not calibrated).
+    a pair of axle detectors per lane, and two trucks crossing each other at mid-span (a
+    record with the detectors' channels, the trucks' static weights and lanes as a reference
+    table); ``process`` finds each truck from its lane's detectors and weighs both jointly in
+    their lanes, ``identify`` weighs them from their given lanes and kinematics.
 ``calibration``
     A nominal strain-gauge site and three crossings of one pre-weighed truck (both
     directions, with the free vibration after it) over a bridge 8 % softer than nominal; the
@@ -138,6 +140,7 @@ def _reference_rows(scenario, static_axle_weights) -> list[dict]:
         weights = np.asarray(static_axle_weights[start:start + layout.axles], dtype=float)
         start += layout.axles
         rows.append({"entry": layout.entry_time, "direction": layout.direction,
+                     **({"lane": spec.lane} if getattr(spec, "lane", None) else {}),
                      "speed": layout.speed, "axles": layout.axles,
                      "axle_spacings": [round(float(s), 4) for s in np.diff(layout.axle_offsets)],
                      "axle_weights": [round(float(w), 1) for w in weights],
@@ -368,30 +371,53 @@ neutral_axis_distance = 0.75
 """
 
 
+_DECK_DETECTORS = """\
+[[axle_sensors]]                           # one pair of strips across each lane
+lane = "1"                                 # left_to_right: on the left approach
+positions = [-9.0, -6.0]                   # m along the road (left support at 0)
+names = ["A1", "A2"]                       # record columns of their signals
+[[axle_sensors]]
+lane = "2"                                 # right_to_left: on the right approach
+positions = [31.0, 34.0]
+names = ["B1", "B2"]
+"""
+
+
 def _deck(folder: Path) -> dict[str, str]:
     trucks = ("[[vehicles]]\nlane = \"1\"\nspeed = 20.0\naxle_offsets = [0.0, 4.5]\n"
-              "entry_time = 0.2\nmodel = \"forces\"\naxle_weights = [60000.0, 110000.0]\n\n"
+              "entry_time = 0.7\nmodel = \"forces\"\naxle_weights = [60000.0, 110000.0]\n\n"
               "[[vehicles]]\nlane = \"2\"\nspeed = 18.0\naxle_offsets = [0.0, 3.8, 5.1]\n"
-              "entry_time = 0.1\nmodel = \"forces\"\naxle_weights = [50000.0, 80000.0, 80000.0]\n")
-    scenario = ("# Two trucks crossing each other at mid-span on a two-lane deck: the model\n"
-                "# identify weighs with (6 modes, 2% damping).\n\n"
+              "entry_time = 0.6\nmodel = \"forces\"\naxle_weights = [50000.0, 80000.0, 80000.0]\n")
+    site = ("# A deck weigh-in-motion site: the model process and identify weigh with\n"
+            "# (6 modes, 2% damping), its lanes, strain gauges and a pair of axle detectors\n"
+            "# per lane.\n\n" + _DECK.format(damping=0.02, modes=6) + _DECK_DETECTORS)
+    scenario = ("# Two trucks crossing each other at mid-span on a two-lane deck: the site's\n"
+                "# model with the trucks' lanes and kinematics, for identify.\n\n"
                 + _DECK.format(damping=0.02, modes=6) + "\n" + trucks)
-    truth = ("# The deck as it 'is' (10 modes, 3% damping) and the trucks' constant axle\n"
-             "# loads, for the simulated record.\n\n"
-             + _DECK.format(damping=0.03, modes=10) + "\n" + _record(200.0, 2.0, 1.0)
-             + "\n" + trucks)
+    truth = ("# The deck as it 'is' (10 modes, 3% damping), its detectors and the trucks'\n"
+             "# constant axle loads, for the simulated record.\n\n"
+             + _DECK.format(damping=0.03, modes=10) + _DECK_DETECTORS + "\n"
+             + _record(200.0, 3.2, 1.0) + "\n" + trucks)
+    write_text(folder / "site.toml", site)
     write_text(folder / "two-trucks.toml", scenario)
     write_text(folder / "truth.toml", truth)
-    _simulate(folder, "truth.toml", "record.csv")
+    simulated, written = _simulate(folder, "truth.toml", "record.csv")
+    write_rows(folder / "reference.csv", _reference_rows(simulated, written.static_axle_weights),
+               ("vehicle", "direction", "lane", *REFERENCE_COLUMNS[2:]))
     return {
-        "what": "A two-lane, five-girder deck with strain gauges on three girders and two "
-                "trucks crossing each other at mid-span (2 and 3 axles, 170 and 210 kN). "
-                "identify weighs both together in their lanes; the summary's vehicles list "
-                "gives each one's lane, axle weights and gross weight.",
-        "files": "two-trucks.toml (the deck, its lanes and gauges, the trucks' lanes and "
-                 "kinematics), record.csv (200 Hz, strain), truth.toml (the deck and "
-                 "loads the record was simulated from)",
+        "what": "A two-lane, five-girder deck with strain gauges on three girders, a pair of "
+                "axle detectors per lane, and two trucks crossing each other at mid-span (2 "
+                "and 3 axles, 170 and 210 kN). process finds each truck from its lane's "
+                "detectors and weighs both together in their lanes (lane and transverse "
+                "offset columns); identify weighs them from the trucks' given lanes and "
+                "kinematics; the summary's vehicles list gives each one's lane, axle weights "
+                "and gross weight.",
+        "files": "site.toml (the deck, its lanes, gauges and detectors), record.csv (200 Hz, "
+                 "strain S1-S3 and detectors A1, A2, B1, B2), two-trucks.toml (the deck with "
+                 "the trucks' lanes and kinematics), reference.csv (the trucks' static "
+                 "weights, N), truth.toml (the deck and loads the record was simulated from)",
         "commands": [
+            "movingforce process site.toml record.csv -o vehicles.csv",
             "movingforce identify two-trucks.toml record.csv --method static -o forces.csv "
             "--json summary.json",
         ],
