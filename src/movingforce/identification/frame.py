@@ -194,6 +194,63 @@ def run_checks(problem: Problem, solve, weights: np.ndarray, rebuilt: np.ndarray
     return check_identification(problem, weights, rebuilt, refit, forces)
 
 
+def _solved(spec, settings: dict, scenario, record, interval: float, cutoff, filter_target,
+            group_spacing: float, held_levels):
+    """The method's solution on the record: (problem, solution, forces), the low-pass (Hz, or
+    None) applied to the responses before or to the forces after, as ``filter_target`` says."""
+    rate = 1.0 / interval
+    operator = make_operator(scenario, record)
+    response_filter = None
+    if cutoff is not None and filter_target == "responses":
+        def response_filter(values):
+            return lowpass_filter(values, cutoff, rate)
+    groups = axle_groups([v.layout for v in scenario.vehicles], group_spacing)
+    problem = Problem(scenario, operator, np.asarray(record.values, dtype=float), interval,
+                      response_filter, groups, held_levels)
+    solution = spec.solve(problem, **settings)
+    forces = solution.forces
+    if cutoff is not None and filter_target == "forces":
+        # the weights stay the solver's: a low-pass leaves the mean of a force unchanged
+        forces = np.where(operator.on_span, lowpass_filter(forces, cutoff, rate), np.nan)
+    return problem, solution, forces
+
+
+def _model_and_band(scenario, record, interval: float, spec):
+    """The model the method identifies with at the rate it runs at: (scenario, record,
+    interval s, resampling factor, notes). Modes the rate cannot resolve are carried
+    quasi-statically (identification_model); with ``[record] resample`` the record is first
+    brought down to the band the model resolves (identification.resampling)."""
+    model, dropped = identification_model(scenario, interval, spec.stiff_modes_quasi_static)
+    factor = resample_factor(model.record.resample, model, 1.0 / interval)
+    if factor > 1:
+        record = resample_record(record, factor, band_edge(model))
+        interval *= factor
+        model, dropped = identification_model(scenario, interval,
+                                              spec.stiff_modes_quasi_static)
+    return model, record, interval, factor, dropped
+
+
+def _on_record_axis(scenario, record, coarse_operator, forces, force_std, solution,
+                    details):
+    """A resampled identification put back on the record's own time axis (forces, their
+    spread, the conditioning per step and the rebuilt responses), as every output gives it:
+    (operator, forces, force_std, solution, rebuilt, predicted) at the record's times."""
+    coarse_time, operator = coarse_operator.time, make_operator(scenario, record)
+    forces = np.where(operator.on_span, to_record_axis(operator.time, coarse_time, forces),
+                      np.nan)
+    force_std = to_record_axis(operator.time, coarse_time, force_std)
+    if force_std is not None:
+        force_std = np.where(operator.on_span, force_std, np.nan)
+    solution = replace(solution, condition_numbers=nearest_on_record_axis(
+        operator.time, coarse_time, solution.condition_numbers),
+        ill_conditioned=nearest_on_record_axis(operator.time, coarse_time,
+                                               solution.ill_conditioned))
+    rebuilt = _rebuilt(operator, forces, solution, details)
+    predicted = (rebuilt if solution.rebuilt is None else
+                 to_record_axis(operator.time, coarse_time, solution.rebuilt))
+    return operator, forces, force_std, solution, rebuilt, predicted
+
+
 def identify_record(
     scenario: Scenario,
     record: Record,
@@ -269,17 +326,10 @@ def identify_record(
                 return result
             notes = []  # said already
     screening = screen_gauges(scenario, record)  # dead, stuck, flat gauges left out
-    scenario, record = screening.scenario, screening.record
-    notes += [item["message"] for item in screening.findings]
-    screened, measured_record = scenario, record
-    scenario, dropped = identification_model(scenario, interval, spec.stiff_modes_quasi_static)
-    factor = resample_factor(scenario.record.resample, scenario, 1.0 / interval)
-    if factor > 1:  # the method runs on the band the model resolves (identify.resampling)
-        record = resample_record(record, factor, band_edge(scenario))
-        interval *= factor
-        scenario, dropped = identification_model(screened, interval,
-                                                 spec.stiff_modes_quasi_static)
-    notes += dropped
+    measured_record = screening.record
+    scenario, record, interval, factor, dropped = _model_and_band(
+        screening.scenario, screening.record, interval, spec)
+    notes = [*notes, *(item["message"] for item in screening.findings), *dropped]
     for note in notes:
         warnings.warn(note, MovingForceWarning, stacklevel=2)
     rate = 1.0 / interval
@@ -287,21 +337,9 @@ def identify_record(
     cutoff = resolve_lowpass(lowpass, factor * rate, spec.default_lowpass_fraction)
     if cutoff is not None:
         check_cutoff(cutoff, rate)  # before any work
-    operator = make_operator(scenario, record)
-    measured = np.asarray(record.values, dtype=float)
-    response_filter = None
-    if cutoff is not None and filter_target == "responses":
-        def response_filter(values):
-            return lowpass_filter(values, cutoff, rate)
-    groups = axle_groups([v.layout for v in scenario.vehicles], group_spacing)
-    problem = Problem(scenario, operator, measured, interval, response_filter, groups,
-                      held_levels)
-    solution = spec.solve(problem, **settings)
-    forces = solution.forces
-    if cutoff is not None and filter_target == "forces":
-        forces = lowpass_filter(forces, cutoff, rate)
-        forces = np.where(operator.on_span, forces, np.nan)
-        # the weights stay the solver's: a low-pass leaves the mean of a force unchanged
+    problem, solution, forces = _solved(spec, settings, scenario, record, interval, cutoff,
+                                        filter_target, group_spacing, held_levels)
+    operator, measured, groups = problem.operator, problem.responses, problem.groups
     details = dict(solution.details)
     if notes:
         details["warnings"] = notes
@@ -312,19 +350,8 @@ def identify_record(
     force_std = solution.force_std
     predicted = rebuilt if solution.rebuilt is None else solution.rebuilt
     if factor > 1:  # back on the record's own time axis, as every output gives it
-        coarse_time, operator = operator.time, make_operator(scenario, measured_record)
-        forces = np.where(operator.on_span,
-                          to_record_axis(operator.time, coarse_time, forces), np.nan)
-        force_std = to_record_axis(operator.time, coarse_time, force_std)
-        if force_std is not None:
-            force_std = np.where(operator.on_span, force_std, np.nan)
-        solution = replace(solution, condition_numbers=nearest_on_record_axis(
-            operator.time, coarse_time, solution.condition_numbers),
-            ill_conditioned=nearest_on_record_axis(operator.time, coarse_time,
-                                                   solution.ill_conditioned))
-        rebuilt = _rebuilt(operator, forces, solution, details)
-        predicted = (rebuilt if solution.rebuilt is None else
-                     to_record_axis(operator.time, coarse_time, solution.rebuilt))
+        operator, forces, force_std, solution, rebuilt, predicted = _on_record_axis(
+            scenario, measured_record, operator, forces, force_std, solution, details)
         measured = np.asarray(measured_record.values, dtype=float)
         record = measured_record
         details["resampled"] = {"rate": float(1.0 / interval), "factor": factor,
@@ -408,6 +435,17 @@ def one_shot_memory(samples: int, modes: int, axles: int, sensors: int) -> float
     return 8.0 * samples * (2 * size * size + 4 * sensors * size)
 
 
+def _let_settle(cuts, time) -> None:
+    """The bridge rings on after the last vehicle of a window: each window ends SETTLE_TIME
+    (s) later, at most where the next one starts; the first starts with the record if it is
+    that close to it."""
+    for window, following in zip(cuts, [*cuts[1:], None], strict=True):
+        limit = time[-1] if following is None else max(window.end, following.start)
+        window.end = min(window.end + SETTLE_TIME, limit)
+    if cuts[0].start - time[0] <= SETTLE_TIME:
+        cuts[0].start = time[0]
+
+
 def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass,
                         filter_target: str, group_spacing: float,
                         settings: dict, held_levels: dict | None = None
@@ -457,13 +495,7 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
     ill = np.zeros(samples, dtype=bool)
     centrality = np.full(samples, -np.inf)
     summary, result = [], None
-    # the bridge rings on after the last vehicle of a window: a window ends SETTLE_TIME later
-    # (at most where the next one starts), the first starts with the record if it is close
-    for window, following in zip(cuts, [*cuts[1:], None], strict=True):
-        limit = time[-1] if following is None else max(window.end, following.start)
-        window.end = min(window.end + SETTLE_TIME, limit)
-    if cuts[0].start - time[0] <= SETTLE_TIME:
-        cuts[0].start = time[0]
+    _let_settle(cuts, time)
     for number, window in enumerate(cuts):
         start, end = max(window.start, time[0]), min(window.end, time[-1])
         rows = np.flatnonzero((time >= start - 1e-9) & (time <= end + 1e-9))

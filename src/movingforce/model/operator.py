@@ -414,6 +414,9 @@ class MovingForceOperator:
 #: Bytes of unit and free responses kept across operators (the frame, the conditioning and
 #: the checks build operators of one record and bridge again and again); the oldest go first.
 RESPONSES_KEPT = 128e6
+#: At most this many kept arrays (unit, free, direct of two operators' times): they serve
+#: the operators of one window, and a long record's windows must not fill the bytes above.
+RESPONSES_KEPT_ENTRIES = 6
 _responses: dict = {}
 _responses_lock = threading.Lock()  # a Dask worker may identify in several threads
 
@@ -429,8 +432,8 @@ def _keep_responses(key, entry) -> None:
     with _responses_lock:
         _responses.pop(key, None)
         _responses[key] = entry
-        while (sum(e[2].nbytes for e in _responses.values()) > RESPONSES_KEPT
-               and len(_responses) > 1):
+        while ((sum(e[2].nbytes for e in _responses.values()) > RESPONSES_KEPT
+                or len(_responses) > RESPONSES_KEPT_ENTRIES) and len(_responses) > 1):
             _responses.pop(next(iter(_responses)))
         if entry[2].nbytes > RESPONSES_KEPT:
             _responses.pop(key, None)
