@@ -874,6 +874,29 @@ class _DetectorSignals:
         return signals + drift + noise
 
 
+def _require_models(scenario: Scenario) -> None:
+    """Every vehicle of a scenario to simulate needs a model (ScenarioError naming it)."""
+    for index, spec in enumerate(scenario.vehicles):
+        if spec.model is None:
+            raise ScenarioError(
+                f"scenario: vehicle {index + 1} has no model; set vehicle.model to "
+                "\"rigid\", \"articulated\" or \"forces\" to simulate")
+
+
+def _write_spooled(spool, record, scenario: Scenario, samples: int, squares, detectors) -> None:
+    """Write the noise-free responses spooled to ``spool`` with the noise of
+    ``record.rms_noise_percent``, whose scale (each gauge's RMS over the whole record, from
+    ``squares``) is known only once the record is complete; read back in 4 MB blocks."""
+    count = scenario.sensors.count
+    noise = _Noise(scenario.record, count, samples, rms=np.sqrt(squares / max(samples, 1)))
+    spool.seek(0)
+    width = 1 + count
+    block = max(1, (1 << 22) // (8 * width))
+    while raw := spool.read(8 * width * block):
+        table = np.frombuffer(raw, dtype=float).reshape(-1, width)
+        record.write(_row_block(table[:, 0], noise(table[:, 1:]), detectors))
+
+
 def write_simulation(scenario: Scenario, output, forces=None, *, time_step: float | None = None,
                      progress: bool | None = None, on_chunk=None) -> StreamedSimulation:
     """Simulate the scenario and stream its record (and true axle forces) to files.
@@ -931,11 +954,7 @@ def write_simulation(scenario: Scenario, output, forces=None, *, time_step: floa
                      for number, pair in enumerate(scenario.detector_pairs)]
         for pair in scenario.detector_pairs:
             names.extend(pair.names)
-    for index, spec in enumerate(scenario.vehicles):  # before the estimate reads them
-        if spec.model is None:
-            raise ScenarioError(
-                f"scenario: vehicle {index + 1} has no model; set vehicle.model to "
-                "\"rigid\", \"articulated\" or \"forces\" to simulate")
+    _require_models(scenario)  # before the estimate reads them
     check_resources(estimate_simulation(scenario, output, forces, time_step=time_step))
     warn_undersampled(scenario, scenario.record.sampling_rate, "'record.sampling_rate'")
     stream = simulate_chunks(scenario, time_step=time_step, progress=progress)
@@ -974,17 +993,7 @@ def write_simulation(scenario: Scenario, output, forces=None, *, time_step: floa
                 noise = _Noise(scenario.record, sensors.count, _samples(scenario))
             record.write(_row_block(time, noise(responses), detectors))
         if spool is not None:
-            noise = _Noise(scenario.record, sensors.count, samples,
-                           rms=np.sqrt(squares / max(samples, 1)))
-            spool.seek(0)
-            width = 1 + sensors.count
-            block = max(1, (1 << 22) // (8 * width))
-            while True:
-                raw = spool.read(8 * width * block)
-                if not raw:
-                    break
-                table = np.frombuffer(raw, dtype=float).reshape(-1, width)
-                record.write(_row_block(table[:, 0], noise(table[:, 1:]), detectors))
+            _write_spooled(spool, record, scenario, samples, squares, detectors)
     except BaseException as error:
         try:  # both temporary files go, whatever closing the first raises
             record.close(error)

@@ -151,29 +151,36 @@ def identify(
                             and not filtered
                             and "windows" not in result.details)
     if check_kinematics:
-        if result.details.get("dropped_gauges"):  # judge the gauges the frame kept
-            names = list(scenario.sensors.names)
-            scenario, record = keep_gauges(scenario, record,
-                                           [names.index(n) for n in result.sensor_names])
-        findings = kinematic_findings(scenario, record,
-                                      result if spec.name == "smoother" else None,
-                                      at_rest=at_rest, group_spacing=group_spacing)
-        if findings:
-            result.details.setdefault("checks", []).extend(findings)
-        for item in findings:
-            warnings.warn(item["message"], MovingForceWarning, stacklevel=2)
+        _check_kinematics(scenario, record, result, spec.name, at_rest, group_spacing)
     if len(scenario.vehicles) > 1 or any(v.lane is not None for v in scenario.vehicles):
         wheels = None
         if all(v.wheel_lines is not None for v in scenario.vehicles):
-            kept, kept_record = scenario, record
-            if result.details.get("dropped_gauges"):  # split with the gauges the frame kept
-                names = list(scenario.sensors.names)
-                kept, kept_record = keep_gauges(scenario, record,
-                                                [names.index(n) for n in result.sensor_names])
-            wheels = wheel_loads(kept, kept_record, result.axle_weights)
+            wheels = wheel_loads(*_kept_gauges(scenario, record, result), result.axle_weights)
         result.details["vehicles"] = vehicle_weights(scenario, result.axle_weights, fits,
                                                      wheels)
     return result
+
+
+def _kept_gauges(scenario: Scenario, record: Record, result):
+    """The scenario and record with the gauges the frame kept (it leaves out dead, stuck and
+    flat ones: ``details["dropped_gauges"]``)."""
+    if not result.details.get("dropped_gauges"):
+        return scenario, record
+    names = list(scenario.sensors.names)
+    return keep_gauges(scenario, record, [names.index(n) for n in result.sensor_names])
+
+
+def _check_kinematics(scenario: Scenario, record: Record, result, method: str, at_rest,
+                      group_spacing: float) -> None:
+    """The kinematics check (identification.kinematics) on the gauges the frame kept; its
+    findings go into the result's checks and are warned of."""
+    scenario, record = _kept_gauges(scenario, record, result)
+    findings = kinematic_findings(scenario, record, result if method == "smoother" else None,
+                                  at_rest=at_rest, group_spacing=group_spacing)
+    if findings:
+        result.details.setdefault("checks", []).extend(findings)
+    for item in findings:
+        warnings.warn(item["message"], MovingForceWarning, stacklevel=3)
 
 
 def vehicle_weights(scenario: Scenario, axle_weights, fits=None, wheels=None) -> list[dict]:

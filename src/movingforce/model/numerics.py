@@ -476,6 +476,10 @@ def _predict(n, k, a00, a01, a10, a11, h0, h1, r0, r1, B_now, B_next, force_nois
             P[f + a, f + b] += force_noise * force_correlation[a, b]
 
 
+# One compiled loop over the time steps, longer than the ~80 lines a function keeps to: the
+# block prediction is inlined (a call per step with its sixteen array arguments cost about
+# twice the step, their reference counting included), and the filter's and the smoother's
+# sweeps share the stored predictions.
 @numba.njit(cache=True, fastmath=REASSOCIATE)
 def kalman_pass(transition, hold, ramp, influence, observation, force_rows, values,
                 variances, force_noise, force_correlation, x0, p0, smooth):
