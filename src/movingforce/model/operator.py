@@ -322,14 +322,21 @@ class MovingForceOperator:
         columns (a search over many load patterns of one layout)."""
         forces = np.nan_to_num(np.asarray(forces, dtype=float))
         u = np.ascontiguousarray(np.einsum("tkc,tkn->tnc", forces, self._axle_influence))
+        modal = self._modal_orders(u)
+        out = sum(np.einsum("ln,tnc->tlc", self.matrices[o], modal[o]) for o in self.orders)
+        return out + np.einsum("tlk,tkc->tlc", self.direct, forces)
+
+    def _modal_orders(self, u) -> dict:
+        """{derivative order: (N, n, c) modal displacements, velocities and, where a gauge
+        reads them, accelerations} driven by the modal loads ``u`` (N, n, c), c columns at
+        once (the acceleration from the equation of motion, not differenced)."""
         displacement, velocity = self.modal_state_columns(u)
         modal = {0: displacement, 1: velocity}
         if 2 in self.orders:
             omega, zeta = self.beam.angular_frequencies, self.beam.damping_ratios
             modal[2] = (u - (2 * zeta * omega)[:, None] * velocity
                         - (omega**2)[:, None] * displacement)
-        out = sum(np.einsum("ln,tnc->tlc", self.matrices[o], modal[o]) for o in self.orders)
-        return out + np.einsum("tlk,tkc->tlc", self.direct, forces)
+        return modal
 
     def unit_responses(self) -> np.ndarray:
         """(N, l, k) responses to a constant unit force (1 N) on each axle in turn; kept
@@ -346,12 +353,7 @@ class MovingForceOperator:
         # the static correction of axle i its direct response
         steps, k = self.on_span.shape
         u = np.ascontiguousarray(np.swapaxes(self._axle_influence, 1, 2))  # (N, n, k)
-        displacement, velocity = self.modal_state_columns(u)
-        modal = {0: displacement, 1: velocity}
-        if 2 in self.orders:
-            omega, zeta = self.beam.angular_frequencies, self.beam.damping_ratios
-            modal[2] = (u - (2 * zeta * omega)[:, None] * velocity
-                        - (omega**2)[:, None] * displacement)
+        modal = self._modal_orders(u)
         n = u.shape[1]
         out = np.zeros((len(self.positions), steps * k))
         for o in self.orders:
