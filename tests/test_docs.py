@@ -358,3 +358,10 @@ def test_every_link_stays_in_the_repository_and_arrives():
     assert checked > 10
     assert broken == []
     assert anchor("Vehicle tables (`process`)") == "vehicle-tables-process"
+
+
+def test_the_readme_stays_a_short_entry_point():
+    """The README is where a newcomer starts: under 250 lines (issue 21), the details in
+    docs/."""
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) < 250, f"README.md has {len(lines)} lines: move details to docs/"
