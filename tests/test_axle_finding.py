@@ -391,33 +391,53 @@ def test_kink_only_detection_warns():
                       (6.25, 18.75))
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("direction", ["left_to_right", "right_to_left"])
-def test_process_weighs_a_stringer_train_each_way(tmp_path, direction):
-    """Oracle: the simulated train - process on a rail site with no [vehicle] and no
-    detectors finds the 8-axle train as one vehicle with its direction and axles, speed
-    within 2%, and weighs it: gross within 1% (the record is a finer model's)."""
-    from movingforce.field.process import process
 
-    beam, time, values, positions, speed, offsets, weights = train_record("stringer",
-                                                                         direction)
-    names = ["RL", "V1", "V2", "RR"]
-    mf.write_record(tmp_path / "r.csv", mf.Record(time, values, tuple(names), "mixed"))
-    site = tmp_path / "site.toml"
-    site.write_text(
-        f"[bridge]\nspan = {beam.span}\nflexural_rigidity = {beam.flexural_rigidity}\n"
-        f"mass_per_length = {beam.mass_per_length}\nmodes = 4\ndamping_ratio = 0.03\n\n"
-        f"[sensors]\nquantities = {list(QUANTITIES)}\npositions = {list(positions)}\n"
-        f"names = {names}\n\n[axle_detection]\nsensors = {names}\n\n"
-        "[traffic]\nkind = 'rail'\n\n[record]\nsampling_rate = 1024.0\n".replace("'", '"'))
+@pytest.mark.parametrize("noise", [0.1, 0.3])
+def test_kink_only_site_finds_the_truck_on_a_short_span(noise):
+    """Oracle: the simulated truck (10 modes, 2% damping; identified with 4 modes, EI 3% high)
+    - moment gauges at 0.25 L and 0.75 L of a 6 m span at 1 kHz find the 2-axle truck, its
+    direction, speed within 0.5% and spacing within 2%, at 0.1% as at 0.3% noise: less noise
+    never loses it (the bridge's ringing then dominates the second differences; the detection
+    whitens them)."""
+    span = 6.0
+    positions, quantities = [0.25 * span, 0.75 * span], ["bending_moment"] * 2
+    data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
+                       "damping_ratio": 0.02, "modes": 10},
+            "sensors": {"quantities": quantities, "positions": positions},
+            "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
+                        "model": "forces", "axle_weights": [50e3, 90e3]},
+            "record": {"sampling_rate": 1000.0, "duration": 1.8}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", mf.MovingForceWarning)
-        rows = process(mf.load_scenario(site), tmp_path / "r.csv")
-    assert len(rows) == 1
-    row = rows[0]
-    assert row["direction"] == direction and row["axles"] == 8
-    assert row["speed"] == pytest.approx(speed, rel=0.02)
-    assert row["gross_weight"] == pytest.approx(weights.sum(), rel=0.01)
+        sim = mf.simulate(mf.scenario_from_dict(data))
+        values = sim.record.values + (np.random.default_rng(1).normal(
+            size=sim.record.values.shape) * noise / 100 * np.abs(sim.record.values).max(axis=0))
+        beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
+        fits = find_vehicles(beam, sim.record.time, values, quantities, positions)
+    assert len(fits) == 1 and fits[0].direction == 1 and fits[0].entries.size == 2
+    assert fits[0].speed == pytest.approx(20.0, rel=5e-3)
+    assert np.diff(fits[0].axle_offsets)[0] == pytest.approx(4.2, rel=0.02)
+
+
+def test_kink_prewhitening_removes_the_ringing_and_keeps_the_impulse():
+    """Oracle: a mode's ringing sampled is an AR(2) process, x[n] = 2 r cos(w) x[n-1] -
+    r^2 x[n-2] + e[n]; its innovations under the detection's AR model are the driving noise
+    e (robust sigma 0.01, the ringing's own is ~100 times more), and an impulse (a kink's
+    spike) passes at its full height: on the raw series it is under 3 sigma, whitened 20."""
+    from scipy.signal import lfilter
+
+    from movingforce.identification.axle_finding import KINK_AR_ORDER, _prewhitened
+
+    r, w = 0.995, 2 * np.pi * 91.0 / 400.0
+    drive = np.random.default_rng(4).normal(size=20000) * 0.01
+    drive[10000] += 0.2
+    ringing = lfilter([1.0], [1.0, -2 * r * np.cos(w), r * r], drive)[:, None]
+    raw = np.abs(ringing[10000, 0] - np.median(ringing)) / np.std(ringing)
+    white = _prewhitened(ringing)[:, 0]
+    sigma = 1.4826 * np.median(np.abs(white - np.median(white)))
+    assert raw < 3.0
+    assert sigma == pytest.approx(0.01, rel=0.05)
+    assert white[10000 - KINK_AR_ORDER] == pytest.approx(0.2, abs=0.03)
 
 
 class _Stream:

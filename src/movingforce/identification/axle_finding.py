@@ -202,6 +202,34 @@ def _robust_sigma(values, axis=0):
     return 1.4826 * np.median(np.abs(centred), axis=axis)
 
 
+#: Order of the autoregressive prewhitening of the kinks' second differences.
+KINK_AR_ORDER = 8
+
+
+def _prewhitened(diff: np.ndarray) -> np.ndarray:
+    """(N - p, l) innovations of each channel's second difference (N, l) under its own
+    AR(KINK_AR_ORDER) model. A kink is an impulse in the second difference, but what it sits
+    in is not white: white noise's second difference is MA(2) (lag-1 correlation -2/3), and
+    at low noise the bridge's ringing (a narrow band at its modes) dominates, which aligns
+    across the signatures at the wrong speeds (its period fits their lags). A z-score on
+    coloured noise is not the matched test; on the innovations it is (the impulse passes,
+    the predictable ringing after it does not). The AR model is fitted by least squares,
+    then once more without the samples beyond 3 robust sigma (the spikes: rare, but large
+    enough to bias the first fit)."""
+    p = KINK_AR_ORDER
+    out = np.empty((diff.shape[0] - p, diff.shape[1]))
+    for c in range(diff.shape[1]):
+        x = diff[:, c]
+        lagged = np.column_stack([x[p - j - 1:x.size - j - 1] for j in range(p)])
+        keep = np.ones(x.size - p, dtype=bool)
+        for _ in range(2):
+            a, *_ = np.linalg.lstsq(lagged[keep], x[p:][keep], rcond=None)
+            innovations = x[p:] - lagged @ a
+            keep = np.abs(innovations) <= 3.0 * _robust_sigma(innovations)
+        out[:, c] = innovations
+    return out
+
+
 @dataclass
 class _Detector:
     """The detection statistic of a record (step 1 of the module docstring)."""
@@ -219,6 +247,9 @@ class _Detector:
         interval = float((time[-1] - time[0]) / (time.size - 1))
         diff = np.diff(values, n=order, axis=0) / interval**order
         t = time[:diff.shape[0]] + 0.5 * order * interval
+        if order == 2:  # a kink's spike sits in coloured noise: whitened, then matched
+            diff = _prewhitened(diff)
+            t = t[t.size - diff.shape[0]:]
         # a 3-sample triangle: a spike between two samples still reads most of its height
         kernel = np.array([0.25, 0.5, 0.25])
         diff = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="same"), 0, diff)
