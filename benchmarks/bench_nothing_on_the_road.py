@@ -18,6 +18,7 @@ Two parts, each on records the identifying model did not make (no inverse crime)
    span, a 2-axle truck at 1 kHz and 0.1-1% noise (``--moments-only``: this part alone).
 
     PYTHONPATH=src .venv/bin/python benchmarks/bench_nothing_on_the_road.py [--quick] [--fe-only]
+        [--process-only] [--moments-only]
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ TRAFFIC = [
 GAUGES = {"quantities": ["reaction", "shear_force", "bending_moment", "shear_force",
                          "reaction"],
           "positions": [0.0, 2.5, 12.5, 22.5, SPAN], "names": ["RL", "V1", "M", "V2", "RR"]}
+#: Each timing is the best of this many runs (the machine is shared: the least disturbed).
+REPEATS = 3
 
 
 def identification_seconds(beam, positions, fit, record_time, values) -> float:
@@ -77,17 +80,25 @@ def identification_seconds(beam, positions, fit, record_time, values) -> float:
 def part_one(quick: bool) -> None:
     print("FE trucks (find_vehicles; gross = the fit's constant loads)")
     print(" span axles direction noise | found axles | speed err %  spacing err % (max: all, "
-          "between groups)  gross err % | finding s, one identification s")
+          "between groups)  gross err % | finding s, one identification s (best of "
+          f"{REPEATS})")
     cases = FE_CASES[::3] if quick else FE_CASES
     ratios = []
+    warm = True
     for span, offsets, speed, leftward, noise in cases:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", mf.MovingForceWarning)
             loads, record_time, values, beam, positions = fe_case(
                 span, offsets, speed, leftward, noise, seed=int(span), with_record=True)
-            start = time.perf_counter()
-            fits = find_vehicles(beam, record_time, values, QUANTITIES, positions)
-            seconds = time.perf_counter() - start
+            if warm:  # imports and compiled kernels are paid once per process: not timed
+                fits = find_vehicles(beam, record_time, values, QUANTITIES, positions)
+                identification_seconds(beam, positions, fits[0], record_time, values)
+                warm = False
+            seconds = np.inf
+            for _ in range(REPEATS):
+                start = time.perf_counter()
+                fits = find_vehicles(beam, record_time, values, QUANTITIES, positions)
+                seconds = min(seconds, time.perf_counter() - start)
         direction = "right_to_left" if leftward else "left_to_right"
         if not fits:
             print(f" {span:4.0f} {len(offsets):5d} {direction} {noise:4.0f}% | none")
@@ -95,7 +106,8 @@ def part_one(quick: bool) -> None:
         fit = max(fits, key=lambda f: f.loads.sum())
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", mf.MovingForceWarning)
-            identifying = identification_seconds(beam, positions, fit, record_time, values)
+            identifying = min(identification_seconds(beam, positions, fit, record_time, values)
+                              for _ in range(REPEATS))
         ratios.append(seconds / identifying)
         spacing = groups = np.nan
         if fit.entries.size == len(offsets):
@@ -208,7 +220,8 @@ if __name__ == "__main__":
     if "--moments-only" in sys.argv:
         part_three()
         sys.exit(0)
-    part_one(quick)
+    if "--process-only" not in sys.argv:
+        part_one(quick)
     if "--fe-only" not in sys.argv:
         part_two()
         part_three()

@@ -389,12 +389,16 @@ class _Model:
         t, unit, slope = self.template(direction, reference)
         stretch = speed / reference
         source = slope * stretch if derivative else unit
-        out = np.empty((time.size, unit.shape[1], len(entries)))
-        for i, entry in enumerate(entries):
-            tau = (time - entry) * stretch
-            for c in range(unit.shape[1]):
-                out[:, c, i] = np.interp(tau, t, source[:, c], left=0.0, right=0.0)
-        return out
+        # the template's times are uniform: one index and weight per (sample, axle) serve
+        # every channel (linear interpolation, zero outside the template)
+        position = (time[:, None] - np.asarray(entries, dtype=float)[None, :]) * (
+            stretch / (t[1] - t[0]))
+        inside = (position >= 0.0) & (position <= t.size - 1)
+        low = np.clip(np.floor(position).astype(int), 0, t.size - 2)
+        weight = np.where(inside, position - low, 0.0)[:, :, None]
+        out = source[low] * (1.0 - weight) + source[low + 1] * weight  # (N, k, l)
+        out *= inside[:, :, None]
+        return out.transpose(0, 2, 1)
 
 
 @dataclass
@@ -448,6 +452,11 @@ class VehicleFit:
             DIRECTIONS[0] if self.direction > 0 else DIRECTIONS[1])
 
 
+#: The axle counts tried fall from the richest until two consecutive ones are this far (on
+#: the -2 log likelihood scale; 10 is "very strong" evidence) above the best: candidates are
+#: dropped weakest first, so each further count leaves out a stronger spike than the one
+#: before it, and its misfit (and BIC) only grows.
+BIC_STOP = 10.0
 #: Order of the autoregressive model of the misfit whose innovations the likelihood weighs.
 AR_ORDER = 2
 
@@ -645,6 +654,8 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     most = min(len(candidates), rules.max_axles)
     fewest = max(1, most - rules.dropped)
     centred = (values - values.mean(axis=0)) * weights
+    whiten = samples = None
+    best, best_bic, worse = None, np.inf, 0
     for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
                     reverse=True):
         start = np.sort(np.asarray(candidates)[order[:k]])
@@ -656,23 +667,31 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
         if len(fits) == 1 and admissible and not _beats_null(
                 r.reshape(time.size, -1), centred, search_penalty):
             return None  # not even the richest model is a vehicle: no fewer axles can be
-    if not any(f[4] for f in fits.values()):
-        return None
-    largest = max(k for k, f in fits.items() if f[4])
-    fraction = _effective_fraction(fits[largest][3].reshape(time.size, -1))
-    effective = max(fraction * n, 10.0)
-    # the misfit of the model (bridge dynamics, a rough road) is smooth, not white: the
-    # likelihood is that of autoregressive errors, fitted to the richest model's residual
-    whiten = _whitener(fits[largest][3].reshape(time.size, -1))
-    samples = whiten(np.zeros((time.size, values.shape[1]))).size
-    best, best_bic = None, np.inf
-    for k, (_, _, _, r, admissible) in fits.items():
+        if not admissible:
+            tried[k] = None
+            continue
+        if whiten is None:
+            # the misfit of the model (bridge dynamics, a rough road) is smooth, not white:
+            # the likelihood is that of autoregressive errors, fitted to the richest
+            # admissible model's residual (the first: the counts fall)
+            residual = r.reshape(time.size, -1)
+            effective = max(_effective_fraction(residual) * n, 10.0)
+            whiten = _whitener(residual)
+            samples = whiten(np.zeros((time.size, values.shape[1]))).size
         rss = float(np.sum(whiten(r.reshape(time.size, -1)) ** 2))
-        parameters = 2 * k + values.shape[1]
-        bic = samples * np.log(max(rss, 1e-300) / samples) + parameters * np.log(samples)
-        tried[k] = bic if admissible else None
-        if admissible and bic < best_bic:
-            best, best_bic = k, bic
+        bic = samples * np.log(max(rss, 1e-300) / samples) + (2 * k + values.shape[1]) * \
+            np.log(samples)
+        tried[k] = float(bic)
+        if bic < best_bic:
+            best, best_bic, worse = k, bic, 0
+        elif bic > best_bic + BIC_STOP:
+            worse += 1
+            if worse == 2 and counts is None:
+                break  # fewer axles drop stronger candidates: their misfit only grows
+        else:
+            worse = 0
+    if best is None:
+        return None
     # no vehicle at all (offsets only) is a model too: a group of spikes the response model
     # cannot use better than that is no vehicle
     rss = float(np.sum(whiten(centred) ** 2))
