@@ -14,8 +14,9 @@ Two parts, each on records the identifying model did not make (no inverse crime)
    and 2% damping, noise 1% of each sample; the site has no [axle_sensors] and no [vehicle],
    4 modes, EI 3% high, and weighs with the smoother as ``process`` does.
 
-3. Moment gauges only (kinks, second differences) at 0.25 L and 0.75 L of a 6 m and a 15 m
-   span, a 2-axle truck at 1 kHz and 0.1-1% noise (``--moments-only``: this part alone).
+3. Moment gauges only (kinks, second differences) at 0.25 L and 0.75 L of a 6 m span at
+   250 Hz to 2 kHz and 0.1-2% noise, and of a 15 m span at 1 kHz, a 2-axle truck
+   (``--moments-only``: this part alone).
 
     PYTHONPATH=src .venv/bin/python benchmarks/bench_nothing_on_the_road.py [--quick] [--fe-only]
         [--process-only] [--moments-only]
@@ -181,38 +182,40 @@ def part_two() -> None:
 
 
 def part_three() -> None:
-    """Moment gauges only (kinks): a 2-axle truck on short and longer spans."""
+    """Moment gauges only (kinks): a 2-axle truck on a short span at several rates, and on a
+    longer one."""
     from movingforce.model.bridge import Beam
 
-    print("\nmoment gauges only at 0.25 L and 0.75 L (kinks), 2 axles (50 + 90 kN), 20 m/s, "
-          "1 kHz; 10 modes vs 4, EI 3% high")
-    print(" span noise % | found: direction axles speed err % spacings m | s")
-    for span in (6.0, 15.0):
-        for noise in (0.1, 0.3, 1.0):
-            positions, quantities = [0.25 * span, 0.75 * span], ["bending_moment"] * 2
-            data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
-                               "damping_ratio": 0.02, "modes": 10},
-                    "sensors": {"quantities": quantities, "positions": positions},
-                    "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
-                                "model": "forces", "axle_weights": [50e3, 90e3]},
-                    "record": {"sampling_rate": 1000.0,
-                               "duration": 1.3 + (span + 4.2) / 20.0}}
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", mf.MovingForceWarning)
-                sim = mf.simulate(mf.scenario_from_dict(data))
-                values = sim.record.values.copy()
-                rng = np.random.default_rng(1)
-                values += (rng.normal(size=values.shape) * noise / 100
-                           * np.abs(values).max(axis=0))
-                beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
-                start = time.perf_counter()
-                fits = find_vehicles(beam, sim.record.time, values, quantities, positions)
-                seconds = time.perf_counter() - start
-            found = "; ".join(f"{f.direction:+d} {f.entries.size} "
-                              f"{100 * (f.speed / 20.0 - 1):+.2f} "
-                              f"{np.round(np.diff(f.axle_offsets), 3).tolist()}"
-                              for f in fits) or "none"
-            print(f" {span:4.0f} {noise:7.1f} | {found} | {seconds:.1f}")
+    print("\nmoment gauges only at 0.25 L and 0.75 L (kinks), 2 axles (50 + 90 kN), 20 m/s; "
+          "10 modes vs 4, EI 3% high")
+    print(" span rate Hz noise % | found: direction axles speed err % spacings m | s")
+    cases = [(6.0, rate, noise) for rate in (250.0, 500.0, 1000.0, 2000.0)
+             for noise in (0.1, 0.3, 1.0, 2.0)]
+    cases += [(15.0, 1000.0, noise) for noise in (0.03, 0.1, 0.3, 1.0)]
+    for span, rate, noise in cases:
+        positions, quantities = [0.25 * span, 0.75 * span], ["bending_moment"] * 2
+        data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
+                           "damping_ratio": 0.02, "modes": 10},
+                "sensors": {"quantities": quantities, "positions": positions},
+                "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
+                            "model": "forces", "axle_weights": [50e3, 90e3]},
+                "record": {"sampling_rate": rate, "duration": 1.3 + (span + 4.2) / 20.0}}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", mf.MovingForceWarning)
+            sim = mf.simulate(mf.scenario_from_dict(data))
+            values = sim.record.values.copy()
+            rng = np.random.default_rng(1)
+            values += (rng.normal(size=values.shape) * noise / 100
+                       * np.abs(values).max(axis=0))
+            beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
+            start = time.perf_counter()
+            fits = find_vehicles(beam, sim.record.time, values, quantities, positions)
+            seconds = time.perf_counter() - start
+        found = "; ".join(f"{f.direction:+d} {f.entries.size} "
+                          f"{100 * (f.speed / 20.0 - 1):+.2f} "
+                          f"{np.round(np.diff(f.axle_offsets), 3).tolist()}"
+                          for f in fits) or "none"
+        print(f" {span:4.0f} {rate:7.0f} {noise:7.2f} | {found} | {seconds:.1f}")
 
 
 if __name__ == "__main__":

@@ -9,8 +9,9 @@ spike of known sign into the m-th time derivative of the reading (m = 1 for a st
 kink) at the time it passes
 each signature's position. Vehicles are found in four steps:
 
-1. Detection. Every channel's m-th difference is normalised by its robust noise (a z-score;
-   spikes are rare) and signed so that an axle's spike is positive. For every direction and
+1. Detection. Every channel's m-th difference (a kink's second difference prewhitened by
+   its own AR model: it sits in coloured noise) is normalised by its robust noise (a
+   z-score; spikes are rare) and signed so that an axle's spike is positive. For every direction and
    speed of a geometric grid the z-scores of all signatures are read at the times one axle
    reaches their positions from the entry support. An axle is there only if every signature
    saw it (an intersection-union test, each at least ``PRESENCE_Z``: one channel's spike
@@ -32,9 +33,10 @@ each signature's position. Vehicles are found in four steps:
    constant load per axle and an offset per channel are linear): k axles, k from the
    candidates less the rules' ``dropped`` (all of a road vehicle's) to all, the richest first,
    started at the k strongest, each within half the closest spacing of its detection, fitted
-   by least squares (channels weighed by their noise). The number of axles is the one of
-   least BIC. Its likelihood is that of autoregressive errors (AR(2) per channel, fitted to
-   the richest model's residual): model error is smooth, its samples are not independent,
+   by least squares (channels weighed by their noise), until two consecutive counts are
+   ``BIC_STOP`` above the best. The number of axles is the one of least BIC. Its likelihood
+   is that of autoregressive errors (AR(2) per channel, fitted to the richest model's
+   residual): model error is smooth, its samples are not independent,
    and the innovations weigh the sharp misfit of a missing axle over the smooth misfit of the
    dynamics. Fits with a non-positive load or two axles closer than ``MIN_AXLE_SPACING`` are
    not admissible, and no axle at all (offsets only) is a model too: a group of spikes that
