@@ -751,6 +751,19 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     -------
     list of VehicleFit, in entry order.
     """
+    from threadpoolctl import threadpool_limits
+
+    # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
+    # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
+    with threadpool_limits(limits=1):
+        return _find_vehicles(bridge, time, values, quantities, positions,
+                              neutral_axis_distance, directions, speeds, static_correction,
+                              max_vehicles, min_axle_load, traffic)
+
+
+def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_distance,
+                   directions, speeds, static_correction, max_vehicles, min_axle_load,
+                   traffic):
     time = np.asarray(time, dtype=float)
     values = np.asarray(values, dtype=float).reshape(time.size, -1)
     if time.size < 16:
@@ -770,7 +783,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
             "axle_detection: the detecting sensors have kinks only (moment or strain gauges): "
             "a kink's second difference is P v / rate, far below a step's P, so light axles "
             "and long spans go unseen (see docs/methods.md, Nothing on the road); add shear "
-            "or reaction gauges", MovingForceWarning, stacklevel=2)
+            "or reaction gauges", MovingForceWarning, stacklevel=3)
     rules = AXLE_RULES[traffic]
     rate = (time.size - 1) / (time[-1] - time[0])
     time, values = _averaged(time, values, max(1, int(rate // DETECTION_RATE)))
