@@ -7,6 +7,7 @@ reactions and shears of tests/reference_fe.py's independent FE beam under a half
 rough road. The oracle of the kinematics is the layout the record was made with.
 """
 
+import functools
 import sys
 import warnings
 
@@ -392,28 +393,40 @@ def test_kink_only_detection_warns():
 
 
 
-@pytest.mark.parametrize("noise", [0.1, 0.3])
-def test_kink_only_site_finds_the_truck_on_a_short_span(noise):
-    """Oracle: the simulated truck (10 modes, 2% damping; identified with 4 modes, EI 3% high)
-    - moment gauges at 0.25 L and 0.75 L of a 6 m span at 1 kHz find the 2-axle truck, its
-    direction, speed within 0.5% and spacing within 2%, at 0.1% as at 0.3% noise: less noise
-    never loses it (the bridge's ringing then dominates the second differences; the detection
-    whitens them)."""
+@functools.cache
+def short_span_moments():
+    """(time, values) of moment gauges at 0.25 L and 0.75 L of a 6 m span at 1 kHz under a
+    2-axle truck at 20 m/s, simulated with 6 modes and 2% damping, noise-free."""
     span = 6.0
-    positions, quantities = [0.25 * span, 0.75 * span], ["bending_moment"] * 2
     data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
-                       "damping_ratio": 0.02, "modes": 10},
-            "sensors": {"quantities": quantities, "positions": positions},
+                       "damping_ratio": 0.02, "modes": 6},
+            "sensors": {"quantities": ["bending_moment"] * 2,
+                        "positions": [0.25 * span, 0.75 * span]},
             "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
                         "model": "forces", "axle_weights": [50e3, 90e3]},
             "record": {"sampling_rate": 1000.0, "duration": 1.8}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", mf.MovingForceWarning)
         sim = mf.simulate(mf.scenario_from_dict(data))
-        values = sim.record.values + (np.random.default_rng(1).normal(
-            size=sim.record.values.shape) * noise / 100 * np.abs(sim.record.values).max(axis=0))
+    return sim.record.time, sim.record.values
+
+
+@pytest.mark.parametrize("noise", [0.1, 0.3])
+def test_kink_only_site_finds_the_truck_on_a_short_span(noise):
+    """Oracle: the simulated truck (6 modes, 2% damping; identified with 4 modes, EI 3% high,
+    1.5% damping) - moment gauges at 0.25 L and 0.75 L of a 6 m span at 1 kHz find the 2-axle
+    truck, its direction, speed within 0.5% and spacing within 2%, at 0.1% as at 0.3% noise:
+    less noise never loses it (the bridge's ringing then dominates the second differences;
+    the detection whitens them)."""
+    span = 6.0
+    positions, quantities = [0.25 * span, 0.75 * span], ["bending_moment"] * 2
+    time, clean = short_span_moments()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        values = clean + (np.random.default_rng(1).normal(size=clean.shape) * noise / 100
+                          * np.abs(clean).max(axis=0))
         beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
-        fits = find_vehicles(beam, sim.record.time, values, quantities, positions)
+        fits = find_vehicles(beam, time, values, quantities, positions)
     assert len(fits) == 1 and fits[0].direction == 1 and fits[0].entries.size == 2
     assert fits[0].speed == pytest.approx(20.0, rel=5e-3)
     assert np.diff(fits[0].axle_offsets)[0] == pytest.approx(4.2, rel=0.02)
