@@ -392,7 +392,6 @@ def test_kink_only_detection_warns():
                       (6.25, 18.75))
 
 
-
 @functools.cache
 def short_span_moments():
     """(time, values) of moment gauges at 0.25 L and 0.75 L of a 6 m span at 1 kHz under a
@@ -451,6 +450,35 @@ def test_kink_prewhitening_removes_the_ringing_and_keeps_the_impulse():
     assert raw < 3.0
     assert sigma == pytest.approx(0.01, rel=0.05)
     assert white[10000 - KINK_AR_ORDER] == pytest.approx(0.2, abs=0.03)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", ["left_to_right", "right_to_left"])
+def test_process_weighs_a_stringer_train_each_way(tmp_path, direction):
+    """Oracle: the simulated train - process on a rail site with no [vehicle] and no
+    detectors finds the 8-axle train as one vehicle with its direction and axles, speed
+    within 2%, and weighs it: gross within 1% (the record is a finer model's)."""
+    from movingforce.field.process import process
+
+    beam, time, values, positions, speed, offsets, weights = train_record("stringer",
+                                                                         direction)
+    names = ["RL", "V1", "V2", "RR"]
+    mf.write_record(tmp_path / "r.csv", mf.Record(time, values, tuple(names), "mixed"))
+    site = tmp_path / "site.toml"
+    site.write_text(
+        f"[bridge]\nspan = {beam.span}\nflexural_rigidity = {beam.flexural_rigidity}\n"
+        f"mass_per_length = {beam.mass_per_length}\nmodes = 4\ndamping_ratio = 0.03\n\n"
+        f"[sensors]\nquantities = {list(QUANTITIES)}\npositions = {list(positions)}\n"
+        f"names = {names}\n\n[axle_detection]\nsensors = {names}\n\n"
+        "[traffic]\nkind = 'rail'\n\n[record]\nsampling_rate = 1024.0\n".replace("'", '"'))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        rows = process(mf.load_scenario(site), tmp_path / "r.csv")
+    assert len(rows) == 1
+    row = rows[0]
+    assert row["direction"] == direction and row["axles"] == 8
+    assert row["speed"] == pytest.approx(speed, rel=0.02)
+    assert row["gross_weight"] == pytest.approx(weights.sum(), rel=0.01)
 
 
 class _Stream:
