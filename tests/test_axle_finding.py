@@ -7,6 +7,7 @@ reactions and shears of tests/reference_fe.py's independent FE beam under a half
 rough road. The oracle of the kinematics is the layout the record was made with.
 """
 
+import functools
 import sys
 import warnings
 
@@ -389,6 +390,66 @@ def test_kink_only_detection_warns():
     with pytest.warns(mf.MovingForceWarning, match="kinks only"):
         find_vehicles(IDENTIFYING, time, values, ("bending_moment", "bending_moment"),
                       (6.25, 18.75))
+
+
+@functools.cache
+def short_span_moments():
+    """(time, values) of moment gauges at 0.25 L and 0.75 L of a 6 m span at 1 kHz under a
+    2-axle truck at 20 m/s, simulated with 6 modes and 2% damping, noise-free."""
+    span = 6.0
+    data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
+                       "damping_ratio": 0.02, "modes": 6},
+            "sensors": {"quantities": ["bending_moment"] * 2,
+                        "positions": [0.25 * span, 0.75 * span]},
+            "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
+                        "model": "forces", "axle_weights": [50e3, 90e3]},
+            "record": {"sampling_rate": 1000.0, "duration": 1.8}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        sim = mf.simulate(mf.scenario_from_dict(data))
+    return sim.record.time, sim.record.values
+
+
+@pytest.mark.parametrize("noise", [0.1, 0.3])
+def test_kink_only_site_finds_the_truck_on_a_short_span(noise):
+    """Oracle: the simulated truck (6 modes, 2% damping; identified with 4 modes, EI 3% high,
+    1.5% damping) - moment gauges at 0.25 L and 0.75 L of a 6 m span at 1 kHz find the 2-axle
+    truck, its direction, speed within 0.5% and spacing within 2%, at 0.1% as at 0.3% noise:
+    less noise never loses it (the bridge's ringing then dominates the second differences;
+    the detection whitens them)."""
+    span = 6.0
+    positions, quantities = [0.25 * span, 0.75 * span], ["bending_moment"] * 2
+    time, clean = short_span_moments()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        values = clean + (np.random.default_rng(1).normal(size=clean.shape) * noise / 100
+                          * np.abs(clean).max(axis=0))
+        beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
+        fits = find_vehicles(beam, time, values, quantities, positions)
+    assert len(fits) == 1 and fits[0].direction == 1 and fits[0].entries.size == 2
+    assert fits[0].speed == pytest.approx(20.0, rel=5e-3)
+    assert np.diff(fits[0].axle_offsets)[0] == pytest.approx(4.2, rel=0.02)
+
+
+def test_kink_prewhitening_removes_the_ringing_and_keeps_the_impulse():
+    """Oracle: a mode's ringing sampled is an AR(2) process, x[n] = 2 r cos(w) x[n-1] -
+    r^2 x[n-2] + e[n]; its innovations under the detection's AR model are the driving noise
+    e (robust sigma 0.01, the ringing's own is ~100 times more), and an impulse (a kink's
+    spike) passes at its full height: on the raw series it is under 3 sigma, whitened 20."""
+    from scipy.signal import lfilter
+
+    from movingforce.identification.axle_finding import KINK_AR_ORDER, _prewhitened
+
+    r, w = 0.995, 2 * np.pi * 91.0 / 400.0
+    drive = np.random.default_rng(4).normal(size=20000) * 0.01
+    drive[10000] += 0.2
+    ringing = lfilter([1.0], [1.0, -2 * r * np.cos(w), r * r], drive)[:, None]
+    raw = np.abs(ringing[10000, 0] - np.median(ringing)) / np.std(ringing)
+    white = _prewhitened(ringing)[:, 0]
+    sigma = 1.4826 * np.median(np.abs(white - np.median(white)))
+    assert raw < 3.0
+    assert sigma == pytest.approx(0.01, rel=0.05)
+    assert white[10000 - KINK_AR_ORDER] == pytest.approx(0.2, abs=0.03)
 
 
 @pytest.mark.slow

@@ -9,8 +9,9 @@ spike of known sign into the m-th time derivative of the reading (m = 1 for a st
 kink) at the time it passes
 each signature's position. Vehicles are found in four steps:
 
-1. Detection. Every channel's m-th difference is normalised by its robust noise (a z-score;
-   spikes are rare) and signed so that an axle's spike is positive. For every direction and
+1. Detection. Every channel's m-th difference (a kink's second difference prewhitened by
+   its own AR model: it sits in coloured noise) is normalised by its robust noise (a
+   z-score; spikes are rare) and signed so that an axle's spike is positive. For every direction and
    speed of a geometric grid the z-scores of all signatures are read at the times one axle
    reaches their positions from the entry support. An axle is there only if every signature
    saw it (an intersection-union test, each at least ``PRESENCE_Z``: one channel's spike
@@ -32,9 +33,10 @@ each signature's position. Vehicles are found in four steps:
    constant load per axle and an offset per channel are linear): k axles, k from the
    candidates less the rules' ``dropped`` (all of a road vehicle's) to all, the richest first,
    started at the k strongest, each within half the closest spacing of its detection, fitted
-   by least squares (channels weighed by their noise). The number of axles is the one of
-   least BIC. Its likelihood is that of autoregressive errors (AR(2) per channel, fitted to
-   the richest model's residual): model error is smooth, its samples are not independent,
+   by least squares (channels weighed by their noise), until two consecutive counts are
+   ``BIC_STOP`` above the best. The number of axles is the one of least BIC. Its likelihood
+   is that of autoregressive errors (AR(2) per channel, fitted to the richest model's
+   residual): model error is smooth, its samples are not independent,
    and the innovations weigh the sharp misfit of a missing axle over the smooth misfit of the
    dynamics. Fits with a non-positive load or two axles closer than ``MIN_AXLE_SPACING`` are
    not admissible, and no axle at all (offsets only) is a model too: a group of spikes that
@@ -202,6 +204,34 @@ def _robust_sigma(values, axis=0):
     return 1.4826 * np.median(np.abs(centred), axis=axis)
 
 
+#: Order of the autoregressive prewhitening of the kinks' second differences.
+KINK_AR_ORDER = 8
+
+
+def _prewhitened(diff: np.ndarray) -> np.ndarray:
+    """(N - p, l) innovations of each channel's second difference (N, l) under its own
+    AR(KINK_AR_ORDER) model. A kink is an impulse in the second difference, but what it sits
+    in is not white: white noise's second difference is MA(2) (lag-1 correlation -2/3), and
+    at low noise the bridge's ringing (a narrow band at its modes) dominates, which aligns
+    across the signatures at the wrong speeds (its period fits their lags). A z-score on
+    coloured noise is not the matched test; on the innovations it is (the impulse passes,
+    the predictable ringing after it does not). The AR model is fitted by least squares,
+    then once more without the samples beyond 3 robust sigma (the spikes: rare, but large
+    enough to bias the first fit)."""
+    p = KINK_AR_ORDER
+    out = np.empty((diff.shape[0] - p, diff.shape[1]))
+    for c in range(diff.shape[1]):
+        x = diff[:, c]
+        lagged = np.column_stack([x[p - j - 1:x.size - j - 1] for j in range(p)])
+        keep = np.ones(x.size - p, dtype=bool)
+        for _ in range(2):
+            a, *_ = np.linalg.lstsq(lagged[keep], x[p:][keep], rcond=None)
+            innovations = x[p:] - lagged @ a
+            keep = np.abs(innovations) <= 3.0 * _robust_sigma(innovations)
+        out[:, c] = innovations
+    return out
+
+
 @dataclass
 class _Detector:
     """The detection statistic of a record (step 1 of the module docstring)."""
@@ -219,6 +249,9 @@ class _Detector:
         interval = float((time[-1] - time[0]) / (time.size - 1))
         diff = np.diff(values, n=order, axis=0) / interval**order
         t = time[:diff.shape[0]] + 0.5 * order * interval
+        if order == 2:  # a kink's spike sits in coloured noise: whitened, then matched
+            diff = _prewhitened(diff)
+            t = t[t.size - diff.shape[0]:]
         # a 3-sample triangle: a spike between two samples still reads most of its height
         kernel = np.array([0.25, 0.5, 0.25])
         diff = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="same"), 0, diff)
@@ -358,12 +391,16 @@ class _Model:
         t, unit, slope = self.template(direction, reference)
         stretch = speed / reference
         source = slope * stretch if derivative else unit
-        out = np.empty((time.size, unit.shape[1], len(entries)))
-        for i, entry in enumerate(entries):
-            tau = (time - entry) * stretch
-            for c in range(unit.shape[1]):
-                out[:, c, i] = np.interp(tau, t, source[:, c], left=0.0, right=0.0)
-        return out
+        # the template's times are uniform: one index and weight per (sample, axle) serve
+        # every channel (linear interpolation, zero outside the template)
+        position = (time[:, None] - np.asarray(entries, dtype=float)[None, :]) * (
+            stretch / (t[1] - t[0]))
+        inside = (position >= 0.0) & (position <= t.size - 1)
+        low = np.clip(np.floor(position).astype(int), 0, t.size - 2)
+        weight = np.where(inside, position - low, 0.0)[:, :, None]
+        out = source[low] * (1.0 - weight) + source[low + 1] * weight  # (N, k, l)
+        out *= inside[:, :, None]
+        return out.transpose(0, 2, 1)
 
 
 @dataclass
@@ -417,6 +454,11 @@ class VehicleFit:
             DIRECTIONS[0] if self.direction > 0 else DIRECTIONS[1])
 
 
+#: The axle counts tried fall from the richest until two consecutive ones are this far (on
+#: the -2 log likelihood scale; 10 is "very strong" evidence) above the best: candidates are
+#: dropped weakest first, so each further count leaves out a stronger spike than the one
+#: before it, and its misfit (and BIC) only grows.
+BIC_STOP = 10.0
 #: Order of the autoregressive model of the misfit whose innovations the likelihood weighs.
 AR_ORDER = 2
 
@@ -614,6 +656,8 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     most = min(len(candidates), rules.max_axles)
     fewest = max(1, most - rules.dropped)
     centred = (values - values.mean(axis=0)) * weights
+    whiten = samples = None
+    best, best_bic, worse = None, np.inf, 0
     for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
                     reverse=True):
         start = np.sort(np.asarray(candidates)[order[:k]])
@@ -625,23 +669,31 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
         if len(fits) == 1 and admissible and not _beats_null(
                 r.reshape(time.size, -1), centred, search_penalty):
             return None  # not even the richest model is a vehicle: no fewer axles can be
-    if not any(f[4] for f in fits.values()):
-        return None
-    largest = max(k for k, f in fits.items() if f[4])
-    fraction = _effective_fraction(fits[largest][3].reshape(time.size, -1))
-    effective = max(fraction * n, 10.0)
-    # the misfit of the model (bridge dynamics, a rough road) is smooth, not white: the
-    # likelihood is that of autoregressive errors, fitted to the richest model's residual
-    whiten = _whitener(fits[largest][3].reshape(time.size, -1))
-    samples = whiten(np.zeros((time.size, values.shape[1]))).size
-    best, best_bic = None, np.inf
-    for k, (_, _, _, r, admissible) in fits.items():
+        if not admissible:
+            tried[k] = None
+            continue
+        if whiten is None:
+            # the misfit of the model (bridge dynamics, a rough road) is smooth, not white:
+            # the likelihood is that of autoregressive errors, fitted to the richest
+            # admissible model's residual (the first: the counts fall)
+            residual = r.reshape(time.size, -1)
+            effective = max(_effective_fraction(residual) * n, 10.0)
+            whiten = _whitener(residual)
+            samples = whiten(np.zeros((time.size, values.shape[1]))).size
         rss = float(np.sum(whiten(r.reshape(time.size, -1)) ** 2))
-        parameters = 2 * k + values.shape[1]
-        bic = samples * np.log(max(rss, 1e-300) / samples) + parameters * np.log(samples)
-        tried[k] = bic if admissible else None
-        if admissible and bic < best_bic:
-            best, best_bic = k, bic
+        bic = samples * np.log(max(rss, 1e-300) / samples) + (2 * k + values.shape[1]) * \
+            np.log(samples)
+        tried[k] = float(bic)
+        if bic < best_bic:
+            best, best_bic, worse = k, bic, 0
+        elif bic > best_bic + BIC_STOP:
+            worse += 1
+            if worse == 2 and counts is None:
+                break  # fewer axles drop stronger candidates: their misfit only grows
+        else:
+            worse = 0
+    if best is None:
+        return None
     # no vehicle at all (offsets only) is a model too: a group of spikes the response model
     # cannot use better than that is no vehicle
     rss = float(np.sum(whiten(centred) ** 2))
@@ -699,6 +751,19 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     -------
     list of VehicleFit, in entry order.
     """
+    from threadpoolctl import threadpool_limits
+
+    # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
+    # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
+    with threadpool_limits(limits=1):
+        return _find_vehicles(bridge, time, values, quantities, positions,
+                              neutral_axis_distance, directions, speeds, static_correction,
+                              max_vehicles, min_axle_load, traffic)
+
+
+def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_distance,
+                   directions, speeds, static_correction, max_vehicles, min_axle_load,
+                   traffic):
     time = np.asarray(time, dtype=float)
     values = np.asarray(values, dtype=float).reshape(time.size, -1)
     if time.size < 16:
@@ -718,7 +783,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
             "axle_detection: the detecting sensors have kinks only (moment or strain gauges): "
             "a kink's second difference is P v / rate, far below a step's P, so light axles "
             "and long spans go unseen (see docs/methods.md, Nothing on the road); add shear "
-            "or reaction gauges", MovingForceWarning, stacklevel=2)
+            "or reaction gauges", MovingForceWarning, stacklevel=3)
     rules = AXLE_RULES[traffic]
     rate = (time.size - 1) / (time[-1] - time[0])
     time, values = _averaged(time, values, max(1, int(rate // DETECTION_RATE)))
