@@ -356,7 +356,7 @@ def test_trains_found_as_one_vehicle_each_way(case, direction):
     """Oracle: the simulated train - with [traffic] kind = "rail" each train is one vehicle
     with its direction and every axle (8, 30: regular bogies, never wholly on the span),
     speed within 2%, every spacing within one sample's travel (15 cm at 15 m/s and 100 Hz)
-    and the constant-load gross within 2%."""
+    plus what the speed's error makes of it, and the constant-load gross within 2%."""
     beam, time, values, positions, speed, offsets, weights = train_record(case, direction)
     rate = (time.size - 1) / (time[-1] - time[0])
     fits = find_vehicles(beam, time, values, QUANTITIES, positions, traffic="rail")
@@ -365,7 +365,12 @@ def test_trains_found_as_one_vehicle_each_way(case, direction):
     assert fit.direction == (1 if direction == "left_to_right" else -1)
     assert fit.entries.size == offsets.size
     assert fit.speed == pytest.approx(speed, rel=0.02)
-    assert np.diff(fit.axle_offsets) == pytest.approx(np.diff(offsets), abs=speed / rate)
+    # a spacing is a time lag times the speed: within one sample's travel plus the speed's
+    # own relative error of that spacing (a 12.5 m gap at -0.24% speed is 3 cm short)
+    spacings = np.diff(offsets)
+    speed_error = abs(fit.speed / speed - 1.0)
+    assert np.all(np.abs(np.diff(fit.axle_offsets) - spacings)
+                  <= speed / rate + speed_error * spacings + 1e-9)
     assert fit.loads.sum() == pytest.approx(weights.sum(), rel=0.02)
 
 
