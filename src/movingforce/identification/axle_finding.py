@@ -761,13 +761,10 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
                               max_vehicles, min_axle_load, traffic)
 
 
-def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_distance,
-                   directions, speeds, static_correction, max_vehicles, min_axle_load,
-                   traffic):
-    time = np.asarray(time, dtype=float)
-    values = np.asarray(values, dtype=float).reshape(time.size, -1)
-    if time.size < 16:
-        raise IdentificationError("the record is too short to find vehicles in")
+def _detecting_signatures(bridge, quantities, positions, neutral_axis_distance):
+    """The axle signatures of the detecting channels (steps before kinks) and the positions
+    they show axles at; refused unless they show two (the speed is the lag between them),
+    warned of when they are kinks only."""
     signatures = detection_signatures(axle_signatures(bridge, quantities, positions,
                                                       neutral_axis_distance))
     places = {round(s.position, 9) for s in signatures}
@@ -783,7 +780,40 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
             "axle_detection: the detecting sensors have kinks only (moment or strain gauges): "
             "a kink's second difference is P v / rate, far below a step's P, so light axles "
             "and long spans go unseen (see docs/methods.md, Nothing on the road); add shear "
-            "or reaction gauges", MovingForceWarning, stacklevel=3)
+            "or reaction gauges", MovingForceWarning, stacklevel=4)
+    return signatures, places
+
+
+def _detected_groups(detector, allowed, max_vehicles: int, crossing) -> list[tuple]:
+    """The vehicles the detection sees, strongest first: (strength, direction, speed,
+    candidate entry times, their z). Each is masked out before the next is looked for; a
+    weak one inside a stronger one's crossing (under LEFTOVER_RATIO of it) is what the
+    stronger one leaves, not a vehicle."""
+    groups = []
+    for _ in range(max_vehicles):
+        z, direction, speed, when = _strongest(detector, allowed)
+        if z < DETECTION_Z:
+            break
+        found_speed, found_when = speed, when
+        speed, when = detector.vehicle_speed(direction, when)
+        candidates, strengths = detector.candidates(direction, speed, when)
+        if not any(z < LEFTOVER_RATIO * g[0] and crossing(g[2], g[3], found_when)
+                   for g in groups):
+            groups.append((z, direction, speed, candidates, strengths))
+        detector.mask(direction, speed, np.append(candidates, when))
+        detector.mask(direction, found_speed, [found_when])  # the detection's own spikes
+    return groups
+
+
+def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_distance,
+                   directions, speeds, static_correction, max_vehicles, min_axle_load,
+                   traffic):
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float).reshape(time.size, -1)
+    if time.size < 16:
+        raise IdentificationError("the record is too short to find vehicles in")
+    signatures, places = _detecting_signatures(bridge, quantities, positions,
+                                               neutral_axis_distance)
     rules = AXLE_RULES[traffic]
     rate = (time.size - 1) / (time[-1] - time[0])
     time, values = _averaged(time, values, max(1, int(rate // DETECTION_RATE)))
@@ -813,19 +843,7 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
                                                     time), fit.loads)
 
     detector = _Detector.of(time, residual, signatures, bridge.span, grid, rules)
-    groups = []  # (strength, direction, speed, candidate entries, their z)
-    for _ in range(max_vehicles):
-        z, direction, speed, when = _strongest(detector, allowed)
-        if z < DETECTION_Z:
-            break
-        found_speed, found_when = speed, when
-        speed, when = detector.vehicle_speed(direction, when)
-        candidates, strengths = detector.candidates(direction, speed, when)
-        if not any(z < LEFTOVER_RATIO * g[0] and crossing(g[2], g[3], found_when)
-                   for g in groups):
-            groups.append((z, direction, speed, candidates, strengths))
-        detector.mask(direction, speed, np.append(candidates, when))
-        detector.mask(direction, found_speed, [found_when])  # the detection's own spikes
+    groups = _detected_groups(detector, allowed, max_vehicles, crossing)
     # the detection tried every sample, speed and direction: the best of them under noise
     # alone is far above a single test's level (a look-elsewhere correction)
     penalty = 2.0 * np.log(detector.time.size * grid.size * len(allowed))

@@ -326,6 +326,32 @@ def _vertex(values, index: int) -> float:
     return float(np.clip(0.5 * (left - right) / curvature, -0.5, 0.5))
 
 
+def _refined_speed(score, speed: float, step: float) -> float:
+    """The speed (m/s) of the best ``score`` near a grid maximum: the grid's log step
+    halved HALVINGS times around it, then the vertex of the parabola through the last
+    three points where it scores no worse."""
+    for _ in range(HALVINGS):
+        step /= 2
+        speed = float(max([speed * np.exp(-step), speed, speed * np.exp(step)], key=score))
+    around = [score(speed * np.exp(k * step)) for k in (-1, 0, 1)]
+    polished = speed * float(np.exp(_vertex(around, 1) * step))
+    return polished if score(polished) >= around[1] else speed
+
+
+def _distinct(peaks, best: tuple[float, float], length: float, count: int) -> list:
+    """The best start and the strongest other local maxima ``peaks`` (score, speed, entry)
+    that are distinct from every one kept - another speed (beyond CANDIDATE_RATIO) or
+    another place (a quarter of the crossing of ``length`` m apart) - ``count`` in all."""
+    chosen = [best]
+    for _, v, t in sorted(peaks, reverse=True):
+        if len(chosen) == count:
+            break
+        if all(abs(np.log(v / u)) > np.log(CANDIDATE_RATIO) or abs(t - e) > 0.25 * length / v
+               for u, e in chosen):
+            chosen.append((v, t))
+    return chosen
+
+
 def _search_vehicle(scenario: Scenario, target: _Target, index: int, group_spacing: float,
                     limits, candidates: int = 0):
     """The best start of vehicle ``index``; with ``candidates`` > 0 also (SearchResult, the
@@ -387,15 +413,8 @@ def _search_vehicle(scenario: Scenario, target: _Target, index: int, group_spaci
     speed = float(grid[i])
     at_limit = "speed" in unknown and i in (0, grid.size - 1)
     if "speed" in unknown and not at_limit:
-        step = np.log(grid[1] / grid[0])
-        for _ in range(HALVINGS):
-            step /= 2
-            around = [speed * np.exp(-step), speed, speed * np.exp(step)]
-            speed = float(max(around, key=lambda v: best_at(float(v))[0]))
-        around = [best_at(float(speed * np.exp(k * step)))[0] for k in (-1, 0, 1)]
-        polished = speed * float(np.exp(_vertex(around, 1) * step))
-        if best_at(polished)[0] >= around[1]:
-            speed = polished
+        speed = _refined_speed(lambda v: best_at(float(v))[0], speed,
+                               float(np.log(grid[1] / grid[0])))
     score, shift, fraction, loads = best_at(speed)
     entry = entry_of(shift, fraction)
     explained = score / target.energy if target.energy > 0 else float("nan")
@@ -404,15 +423,7 @@ def _search_vehicle(scenario: Scenario, target: _Target, index: int, group_spaci
                           tuple(float(w) for w in loads))
     if not candidates:
         return result
-    chosen = [(speed, entry)]
-    for _, v, t in sorted(peaks, reverse=True):  # distinct: another speed or another place
-        crossing = (span + layout.length) / v
-        if all(abs(np.log(v / u)) > np.log(CANDIDATE_RATIO) or abs(t - e) > 0.25 * crossing
-               for u, e in chosen):
-            chosen.append((v, t))
-        if len(chosen) == candidates:
-            break
-    return result, chosen
+    return result, _distinct(peaks, (speed, entry), span + layout.length, candidates)
 
 
 def _placed(scenario: Scenario, index: int, result: SearchResult) -> Scenario:
