@@ -142,3 +142,29 @@ def test_the_cli_option_end_to_end(tmp_path, capsys):
     assert code == 2
     assert err.startswith("movingforce: error:") and "resample" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_a_default_cut_off_above_the_band_is_moot_after_resampling():
+    """The interpretive method's default low-pass is 10% of the record's Nyquist (50 Hz at
+    1 kHz); resampled down to the band of two modes (it ends near 26 Hz) the anti-alias
+    filter has already removed everything above the band, so the cut-off is moot (and at a
+    factor of 10 or more it would lie above the new Nyquist and refuse the record): the
+    method runs without it and weighs as at full rate. A cut-off the user gives is still
+    checked against the new Nyquist."""
+    from movingforce.errors import IdentificationError
+
+    scenario = mf.example_scenario("table1")
+    scenario = scenario.with_changes(bridge=replace(scenario.bridge, modes=2))
+    record = mf.simulate(scenario).record
+    resampled = scenario.with_changes(record=replace(scenario.record, resample="auto"))
+    factor = resample_factor("auto", resampled, RATE)
+    assert factor > 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MovingForceWarning)
+        full = mf.identify(scenario, record, method="interpretive")
+        coarse = mf.identify(resampled, record, method="interpretive")
+        assert coarse.lowpass_hz is None and full.lowpass_hz == pytest.approx(50.0)
+        np.testing.assert_allclose(coarse.axle_weights, full.axle_weights, rtol=0.02)
+        with pytest.raises(IdentificationError, match="Nyquist"):
+            mf.identify(resampled, record, method="interpretive",
+                        lowpass=0.6 * RATE / factor)

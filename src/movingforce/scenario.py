@@ -856,8 +856,8 @@ def _cached_deck(**keys) -> Deck:
     return _shared_deck(**keys)
 
 
-@functools.lru_cache(maxsize=16)
-def _shared_deck(**keys) -> Deck:
+@functools.lru_cache(maxsize=4)  # a calibration's current and trial rigidities; a deck's
+def _shared_deck(**keys) -> Deck:  # matrices and modes are tens of MB
     return Deck(**keys)
 
 

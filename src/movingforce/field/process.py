@@ -829,29 +829,34 @@ def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values
             high = min(high, float(entries.min()))
     inside = (buffer_time >= low) & (buffer_time <= high)
     time, values = buffer_time[inside], buffer_values[inside]
-    near = [axles_inside(v, scenario.bridge.span, time[0], time[-1]) for v in vehicles
-            if np.isfinite(v.entry_time)]
-    near = [v for v in near if v is not None]
+
+    def near():  # the vehicles with an axle on the span in it, as they are placed now
+        parts = [axles_inside(v, scenario.bridge.span, time[0], time[-1]) for v in vehicles
+                 if np.isfinite(v.entry_time)]
+        return [v for v in parts if v is not None]
+
     raw = Record(time, values, scenario.sensors.names, scenario.sensors.quantity)
     search = window.start >= lines.next_search
-    if search:
-        lines.next_search = window.start + LINE_SEARCH_INTERVAL
     step = "conditioning failed"
     try:
         # on a deck the vehicles not placed yet drive their lanes' centres for the baseline,
-        # then their lanes and offsets are found and the baseline estimated again
-        record, done = condition_record(with_detected(scenario, near, provisional=True), raw,
-                                        detect_lines=search)
+        # then their lanes and offsets are found and the baseline estimated again (the
+        # lines found the first time hold)
+        record, done = condition_record(with_detected(scenario, near(), provisional=True),
+                                        raw, detect_lines=search)
+        found_lines = done.lines
         step = "placing in lanes failed"
         if place_in_lanes(scenario, window, record, vehicles):
             step = "conditioning failed"
-            record, done = condition_record(with_detected(scenario, near, provisional=True),
-                                            raw, detect_lines=search)
+            record, done = condition_record(with_detected(scenario, near(), provisional=True),
+                                            raw, detect_lines=False)
     except MovingForceError as error:
         for vehicle in window.report:
             vehicle.problems.append(f"{step}: {error}")
         return
-    for line in done.lines:
+    if search:
+        lines.next_search = window.start + LINE_SEARCH_INTERVAL
+    for line in found_lines:
         lines.setdefault(round(line["frequency"], 1), line)
     cut = (record.time >= window.start - 1e-9) & (record.time <= window.end + 1e-9)
     _report_window(scenario, window, record.time[cut], record.values[cut], settings, results,
@@ -1012,7 +1017,7 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
     if output is not None:
         write_vehicles(output, rows)
         if resume:
-            resume.finish(jobs, complete=not failures)
+            resume.finish(complete=not failures)
         else:
             RecordJournal.remove(Path(output))  # left by an earlier run of several records
     if failures and strict:
@@ -1094,8 +1099,11 @@ class RecordJournal:
 
     @classmethod
     def remove(cls, output: Path) -> None:
-        """Remove the journal an earlier run of several records left beside ``output``."""
+        """Remove the journal an earlier run of several records left beside ``output`` (and
+        the manifest and parts folder of the layout before the journal)."""
         cls.path_for(output).unlink(missing_ok=True)
+        output.with_name(output.name + ".manifest.json").unlink(missing_ok=True)
+        shutil.rmtree(output.with_name(output.name + ".parts"), ignore_errors=True)
 
     def _read(self) -> tuple[dict[str, dict], bool]:
         advice = "remove it to process every record again"
@@ -1139,6 +1147,9 @@ class RecordJournal:
                         if self.rows(job) is not None}
         self.complete = False
         self._write()
+        # the manifest and parts folder of the layout before the journal
+        self.output.with_name(self.output.name + ".manifest.json").unlink(missing_ok=True)
+        shutil.rmtree(self.output.with_name(self.output.name + ".parts"), ignore_errors=True)
         if self.output.exists():
             self.output.unlink()
 
@@ -1149,12 +1160,12 @@ class RecordJournal:
         append_journal(self.path, json.dumps(entry, default=_plain) + "\n",
                        kept="the records finished before are kept in it")
 
-    def finish(self, jobs, complete: bool) -> None:
-        """Keep the entries of this run's records only, and say whether the table is whole."""
-        labels = {job.label for job in jobs}
-        self.records = {k: v for k, v in self.records.items() if k in labels}
+    def finish(self, complete: bool) -> None:
+        """Say that the table is whole (one appended line; start() kept this run's records
+        only), or leave the journal saying it is not."""
         self.complete = complete
-        self._write()
+        if complete:
+            append_journal(self.path, json.dumps({"complete": True}) + "\n")
 
     def _write(self) -> None:
         header = {"journal": "movingforce process", "version": self.VERSION,

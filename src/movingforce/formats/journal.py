@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import contextlib
 import os
-from pathlib import Path
 
 from ..errors import MovingForceError
+from .paths import check_input
 
 
 def read_journal(path, what: str = "journal", advice: str = "") -> tuple[str, bool]:
@@ -49,7 +49,7 @@ def read_journal(path, what: str = "journal", advice: str = "") -> tuple[str, bo
     MovingForceError
         The file is not UTF-8 text, or cannot be read.
     """
-    path = Path(path)
+    path = check_input(path, what, MovingForceError)  # a FIFO would block
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError:
@@ -86,17 +86,20 @@ def append_journal(path, text: str, kept: str = "") -> None:
     if text and not text.endswith("\n"):
         raise ValueError("a journal takes whole lines")
     data = text.encode()
-    descriptor = os.open(path, os.O_WRONLY | os.O_APPEND)
-    size = os.fstat(descriptor).st_size
+    descriptor = size = None
     try:
+        descriptor = os.open(path, os.O_WRONLY | os.O_APPEND)
+        size = os.fstat(descriptor).st_size
         view = memoryview(data)
         while view:
             view = view[os.write(descriptor, view):]
         os.fsync(descriptor)
     except OSError as error:
-        with contextlib.suppress(OSError):
-            os.ftruncate(descriptor, size)
+        if size is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(descriptor, size)
         raise MovingForceError(f"cannot write '{path}': {error.strerror or error}"
                                + (f"; {kept}" if kept else "")) from None
     finally:
-        os.close(descriptor)
+        if descriptor is not None:
+            os.close(descriptor)

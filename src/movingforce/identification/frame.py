@@ -333,8 +333,12 @@ def identify_record(
     for note in notes:
         warnings.warn(note, MovingForceWarning, stacklevel=2)
     rate = 1.0 / interval
-    # a method's default cut-off is a share of the record's Nyquist frequency, resampled or not
+    # a method's default cut-off is a share of the record's Nyquist frequency, resampled or not;
+    # where the resampling's anti-alias filter already removed everything above it, it is moot
     cutoff = resolve_lowpass(lowpass, factor * rate, spec.default_lowpass_fraction)
+    if factor > 1 and lowpass == "default" and cutoff is not None \
+            and cutoff >= band_edge(scenario):
+        cutoff = None
     if cutoff is not None:
         check_cutoff(cutoff, rate)  # before any work
     problem, solution, forces = _solved(spec, settings, scenario, record, interval, cutoff,

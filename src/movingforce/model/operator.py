@@ -271,13 +271,6 @@ class MovingForceOperator:
             matvec=lambda p: self(np.reshape(p, (steps, axles))).ravel(),
             rmatvec=lambda r: self.adjoint(np.reshape(r, (steps, sensors))).ravel())
 
-    def stacked_free(self, displacement, velocity) -> np.ndarray:
-        """(N, n * len(orders)) free vibration from a modal state at ``time[0]``."""
-        from .closed_form import free_vibration
-
-        modal = free_vibration(self.beam, self.time - self.time[0], displacement, velocity)
-        return np.concatenate([modal[o] for o in self.orders], axis=1)
-
     def free_response(self, displacement, velocity) -> np.ndarray:
         """(N, l) responses to the free vibration from a modal state (n,), (n,) at
         ``time[0]``: :meth:`free_responses` (kept) combined, no new oscillation computed."""
@@ -376,7 +369,11 @@ class MovingForceOperator:
             entry = _responses.get((kind, key))
         if entry is not None and set(gauges) <= set(entry[1]):
             index = [entry[1].index(g) for g in gauges]
-            return entry[2] if index == list(range(len(entry[1]))) else entry[2][:, index]
+            if index == list(range(len(entry[1]))):
+                return entry[2]
+            subset = entry[2][:, index]
+            subset.setflags(write=False)
+            return subset
         values = compute()
         values.setflags(write=False)
         _keep_responses((kind, key), (self.beam, gauges, values))
@@ -431,14 +428,14 @@ def forget_kept_responses() -> None:
 
 
 def _keep_responses(key, entry) -> None:
+    if entry[2].nbytes > RESPONSES_KEPT:  # too large to keep: the others stay
+        return
     with _responses_lock:
         _responses.pop(key, None)
         _responses[key] = entry
         while ((sum(e[2].nbytes for e in _responses.values()) > RESPONSES_KEPT
                 or len(_responses) > RESPONSES_KEPT_ENTRIES) and len(_responses) > 1):
             _responses.pop(next(iter(_responses)))
-        if entry[2].nbytes > RESPONSES_KEPT:
-            _responses.pop(key, None)
 
 
 def make_operator(scenario, record) -> MovingForceOperator:

@@ -57,7 +57,6 @@ from ..errors import MovingForceError, MovingForceWarning, ScenarioError
 from ..formats.files import read_toml, rows_text, table_columns, write_rows
 from ..formats.journal import append_journal, read_journal
 from ..formats.outputs import output_lock
-from ..formats.paths import check_input
 from ..identification import DEFAULT_METHOD, all_options, get_method, identify, method_names
 from ..model.measure import measure
 from ..scenario import SCENARIO, Scenario, scenario_from_dict
@@ -539,9 +538,8 @@ def read_study_output(path) -> tuple[list[dict], list[str] | None, bool]:
         a row that is not a study row) or is damaged before its last row: one line with the
         file line.
     """
-    path = check_input(path, "study output", MovingForceError)  # a FIFO would block
     hint = "choose another output, or move the file away to start afresh"
-    text, repaired = read_journal(path, "study output", hint)
+    text, repaired = read_journal(path, "study output", hint)  # a FIFO refused there
     reader = csv.reader(io.StringIO(text, newline=""))
     try:
         header = next(reader, None)
