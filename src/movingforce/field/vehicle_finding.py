@@ -10,24 +10,14 @@ Memory is bounded by the block, not the record: each block owns ``BLOCK`` second
 with the longest crossing (the bridge plus the traffic's longest vehicle at the slowest speed
 searched) after it and before it, so that a vehicle entering in the block is whole in what is
 read; a vehicle belongs to the block its entry time falls in, and is found there only.
-
-On a deck (``[bridge.deck]``) the axles are found in the total bending moment of each gauged
-cross-section (the girders' moments at a section add up to the statics of the whole deck,
-whatever lane a vehicle drives: :func:`movingforce.identification.observations.section_totals`),
-read by the deck's equivalent beam (:func:`deck_totals`); each vehicle comes back with its
-direction and no lane, which ``process`` then finds from the response
-(:mod:`movingforce.field.lane_assignment`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..errors import RecordError, ScenarioError
+from ..errors import RecordError
 from ..identification.axle_finding import AXLE_RULES, detected_vehicles, find_vehicles
-from ..identification.observations import section_totals
-from ..model.bridge import Beam
-from ..model.deck import DeckView, keep_gauge_lines
 from ..model.vehicles import DetectedVehicle
 from ..scenario import Scenario
 
@@ -46,65 +36,6 @@ def crossing_time(scenario: Scenario) -> float:
     return (scenario.bridge.span + rules.max_length) / scenario.axle_detection.min_speed
 
 
-def deck_totals(scenario: Scenario):
-    """(beam, combination (s, d), positions (m)) through which a deck's detecting channels
-    find axles: the total bending moment (N m) of each gauged cross-section, ``combination @
-    reading`` of the d detecting channels (strain or moment gauges on girder lines, at least
-    two girders per section), and the simply supported beam of the deck's span, mass per
-    length, summed girder EI and first mode's damping, whose moment it is.
-
-    For a single span the total is the beam's static moment exactly (equilibrium of the
-    whole deck, any lane); its dynamics are the deck's bending modes' only approximately,
-    which the detection (the kinks of the static line) does not need.
-
-    Raises
-    ------
-    ScenarioError
-        On a continuous deck (the total is not statically determined there), for a detecting
-        channel that is not a strain or moment gauge on a girder line, or a section gauged on
-        one girder only.
-    """
-    bridge, sensors = scenario.bridge, scenario.sensors
-    channels = _detecting(scenario)
-    deck = bridge.deck
-    if len(deck.spans) > 1:
-        raise ScenarioError(
-            "axle_detection: on a continuous deck the total moment of a section is not "
-            "statically determined: give [[axle_sensors]] for its vehicles")
-    names = [sensors.names[c] for c in channels]
-    quantities = [sensors.quantities[c] for c in channels]
-    for name, quantity in zip(names, quantities, strict=True):
-        if quantity not in ("strain", "bending_moment"):
-            raise ScenarioError(
-                f"axle_detection.sensors: {name!r} is a {quantity} gauge; on a deck axles are "
-                "found in the total moment of a cross-section: strain or bending_moment gauges "
-                "on at least two girders at each detecting section")
-    view = keep_gauge_lines(bridge, channels)
-    positions = np.array([sensors.positions[c] for c in channels], dtype=float)
-    girders = np.asarray(deck.girders, dtype=float)
-    lines = np.abs(np.asarray(view.transverse_positions)[:, None] - girders).argmin(axis=1)
-    # every channel as its girder's moment (N m): EI_g / d times a strain
-    moment = np.ones(len(channels))
-    for j, (c, quantity) in enumerate(zip(channels, quantities, strict=True)):
-        if quantity == "strain":
-            moment[j] = deck.girder_flexural_rigidity[lines[j]] / sensors.neutral_axis_distances[c]
-    combined = section_totals(view, ("bending_moment",) * len(channels), positions)
-    rows = None if combined is None else combined[0]
-    if rows is None or any(np.unique(lines[row > 0]).size < 2 for row in rows):
-        raise ScenarioError(
-            "axle_detection.sensors: on a deck each detecting section needs strain or moment "
-            f"gauges on at least two girders (their total moment finds the axles), got "
-            f"{', '.join(names)}")
-    # a section's weighted mean of girder moments (weights summing to 1) times the girders
-    # it stands for is its total
-    combination = rows * moment[None, :] * girders.size
-    where = [float(positions[np.flatnonzero(row > 0)[0]]) for row in rows]
-    beam = Beam(deck.span, float(np.sum(deck.girder_flexural_rigidity)),
-                deck.mass_per_length, modes=bridge.modes,
-                damping_ratio=float(bridge.damping_ratios[0]))
-    return beam, combination, where
-
-
 def _find(scenario: Scenario, time, detecting) -> list[DetectedVehicle]:
     """Vehicles in ``detecting`` (N, d): the detecting channels only, SI units."""
     detection = scenario.axle_detection
@@ -112,13 +43,9 @@ def _find(scenario: Scenario, time, detecting) -> list[DetectedVehicle]:
     sensors = scenario.sensors
     distances = (None if sensors.neutral_axis_distances is None else
                  tuple(sensors.neutral_axis_distances[c] for c in channels))
-    bridge, quantities = scenario.bridge, [sensors.quantities[c] for c in channels]
-    positions = [sensors.positions[c] for c in channels]
-    if isinstance(bridge, DeckView):  # the sections' total moments, on the equivalent beam
-        bridge, combination, positions = deck_totals(scenario)
-        detecting = np.asarray(detecting) @ combination.T
-        quantities, distances = ["bending_moment"] * len(positions), None
-    fits = find_vehicles(bridge, time, detecting, quantities, positions, distances,
+    fits = find_vehicles(scenario.bridge, time, detecting,
+                         [sensors.quantities[c] for c in channels],
+                         [sensors.positions[c] for c in channels], distances,
                          directions=scenario.traffic.directions,
                          speeds=(detection.min_speed, detection.max_speed),
                          static_correction=scenario.static_correction,
