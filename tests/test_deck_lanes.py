@@ -119,16 +119,51 @@ def test_two_vehicles_in_lanes_agree_with_the_direct_grillage_integration():
     assert error.max() < 0.005 * np.nanmax(forces[:, truck])
 
 
-def test_what_does_not_handle_decks_yet_refuses_them_in_one_line():
-    """process without axle detectors would weigh a vehicle in a lane it did not drive: it
-    refuses a deck, naming itself, instead (calibrate and plan do handle decks:
+def test_process_and_follow_without_axle_detectors_refuse_a_deck_saying_what_it_needs(
+        tmp_path, capsys):
+    """process and follow without [[axle_sensors]] would weigh a vehicle in a lane it did not
+    drive: on a deck they refuse in one line naming what is needed ([[axle_sensors]], per lane
+    or across the road) and why the alternative cannot stand in - the matched filter's
+    nominal vehicle drives no lane; [axle_detection] has only the deck's girder bending to
+    find axles by (no shear or reaction gauges on a deck). The CLI exits 2 with that line; a
+    beam site with [axle_detection] is not refused (calibrate and plan do handle decks:
     tests/test_deck_calibration.py, tests/test_deck_planning.py)."""
+    from movingforce.cli import main
+    from movingforce.field.calibration import toml_text
+    from movingforce.field.follow import follow
     from movingforce.field.process import process
 
     data = deck_scenario([TRUCK])
-    with pytest.raises(ScenarioError,
-                       match=r"process without \[axle_sensors\] does not handle decks"):
+    data["sensors"] = {**data["sensors"], "names": ["G1", "G2", "G3", "G4", "G5"]}
+    need = r"bridge.deck: process on a deck needs \[\[axle_sensors\]\] \(one pair per lane"
+    with pytest.raises(ScenarioError, match=need + r".*matched filter's nominal vehicle"):
         process(scenario_from_dict(data), [])
+    found = {**{k: v for k, v in data.items() if k != "vehicles"},
+             "axle_detection": {"sensors": ["G1", "G5"]}}
+    with pytest.raises(ScenarioError, match=need + r".*\[axle_detection\] does not find "
+                                               r"vehicles on a deck.*no shear_force or reaction"):
+        process(scenario_from_dict(found), [])
+    folder = tmp_path / "logger"
+    folder.mkdir()
+    with pytest.raises(ScenarioError, match=r"follow on a deck needs \[\[axle_sensors\]\]"):
+        follow(scenario_from_dict(data), folder, tmp_path / "out.parquet")
+    site = tmp_path / "site.toml"
+    site.write_text(toml_text(found))
+    record = tmp_path / "record.csv"
+    record.write_text("time,G1,G2,G3,G4,G5\n0,0,0,0,0,0\n0.01,0,0,0,0,0\n")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["process", str(site), str(record), "-o", str(tmp_path / "out.csv")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("movingforce: error: bridge.deck: process on a deck needs "
+                          "[[axle_sensors]]") and err.count("\n") == 1
+    beam = {"bridge": {"span": 20.0, "flexural_rigidity": 1e10, "mass_per_length": 1e4},
+            "sensors": {"quantities": ["reaction", "reaction"], "positions": [0.0, 20.0],
+                        "names": ["RL", "RR"]},
+            "axle_detection": {"sensors": ["RL", "RR"]}}
+    from movingforce.field.process import require_deck_detectors
+
+    require_deck_detectors(scenario_from_dict(beam), "process")  # a beam: nothing to refuse
 
 
 def test_modes_dropped_for_the_sampling_rate_keep_each_vehicle_on_its_lines():

@@ -39,9 +39,15 @@ from ..errors import MovingForceError, MovingForceWarning, RecordError
 from ..formats.outputs import write_text
 from ..formats.recordio import FORMATS
 from ..identification import DEFAULT_GROUP_SPACING, DEFAULT_METHOD, get_method
-from ..model.deck import refuse_deck
 from ..scenario import Scenario
-from .process import CHUNK_SAMPLES, VEHICLE_COLUMNS, number_vehicles, plan_records, process_record
+from .process import (
+    CHUNK_SAMPLES,
+    VEHICLE_COLUMNS,
+    number_vehicles,
+    plan_records,
+    process_record,
+    require_deck_detectors,
+)
 
 LOG = logging.getLogger(__name__)
 
@@ -247,7 +253,7 @@ def follow(scenario: Scenario, folder, output, *, method: str = DEFAULT_METHOD, 
     if not settle >= 0:
         raise MovingForceError(f"settle must be >= 0 s, got {settle}")
     if scenario.axle_sensors is None:
-        refuse_deck(scenario.bridge, "follow without [axle_sensors]")  # lanes need detectors
+        require_deck_detectors(scenario, "follow")
         scenario.require_kinematics("process without [axle_sensors] (its matched filter)")
     settings = {"method": method, "lowpass": lowpass, "options": dict(options or {}),
                 "group_spacing": group_spacing}

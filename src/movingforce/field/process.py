@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MovingForceError, MovingForceWarning, RecordError
+from ..errors import MovingForceError, MovingForceWarning, RecordError, ScenarioError
 from ..formats.extensions import OUTPUT_EXTENSIONS, check_extension
 from ..formats.files import write_forces, write_rows
 from ..formats.frames import rows_frame
@@ -74,7 +74,7 @@ from ..identification.windows import (
     windows,
     with_detected,
 )
-from ..model.deck import refuse_deck
+from ..model.deck import DeckView
 from ..model.measure import Record
 from ..model.vehicles import DetectedVehicle
 from ..scenario import Scenario
@@ -891,6 +891,30 @@ class ProcessInterrupted(KeyboardInterrupt):
     """process stopped by Ctrl-C (or SIGTERM through the CLI); its message says what was kept."""
 
 
+def require_deck_detectors(scenario: Scenario, command: str) -> None:
+    """Refuse ``command`` ("process", "follow") on a deck without ``[[axle_sensors]]`` in one
+    line saying what it needs (ScenarioError); nothing on a beam or with detectors.
+
+    A vehicle on a deck is weighed in its lane, so it must be found with its direction first:
+    the matched filter's nominal vehicle drives no lane, and the gauges' own axle finding
+    (``[axle_detection]``) needs sharp signatures a deck's gauges do not give - the deck reads
+    girder bending (strain, moment) and deflections only, no shear_force or reaction gauges,
+    and kinks alone miss axles (docs/methods.md, Nothing on the road).
+    """
+    bridge = getattr(scenario.bridge, "bridge", scenario.bridge)  # through a modal subset
+    if scenario.axle_sensors is not None or not isinstance(bridge, DeckView):
+        return
+    need = (f"bridge.deck: {command} on a deck needs [[axle_sensors]] (one pair per lane, "
+            "each with its lane, or one pair across the road: the lane then comes from the "
+            "response)")
+    if scenario.axle_detection is not None:
+        raise ScenarioError(
+            f"{need}; [axle_detection] does not find vehicles on a deck: its gauges read "
+            "girder bending, whose kinks miss axles, and a deck has no shear_force or "
+            "reaction gauges")
+    raise ScenarioError(f"{need}; the matched filter's nominal vehicle drives no lane")
+
+
 def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, options=None,
             lowpass="default", group_spacing: float = DEFAULT_GROUP_SPACING, forces_dir=None,
             chunk_samples: int = CHUNK_SAMPLES, progress=None, output=None,
@@ -949,8 +973,7 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
         (s, or an ISO 8601 string with milliseconds for timestamped records), speed, axles,
         weights and ``quality`` (see ``VEHICLE_COLUMNS``).
     """
-    if scenario.axle_sensors is None:  # a deck's lanes come with its vehicles' detectors
-        refuse_deck(scenario.bridge, "process without [axle_sensors]")
+    require_deck_detectors(scenario, "process")
     from .engine import Engine
 
     if scenario.axle_sensors is None and scenario.axle_detection is None:
