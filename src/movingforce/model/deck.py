@@ -436,6 +436,7 @@ class Deck:
         if quantity not in RESPONSE_QUANTITIES:
             raise ScenarioError(f"sensors.quantity must be one of "
                                 f"{', '.join(RESPONSE_QUANTITIES)}, got {quantity!r}")
+        refuse_beam_only_gauge(quantity, c)
         if quantity in ("displacement", "velocity", "acceleration"):
             return self.deck_mode_shapes(x, y)
         girder = self._girder_of(y, c)
@@ -497,6 +498,7 @@ class Deck:
         out = np.zeros(load_x.shape + (x.size,))
         G = self._flexibility
         for c, quantity in enumerate(quantities):
+            refuse_beam_only_gauge(quantity, c)
             if DERIVATIVE_ORDER.get(quantity, 0) != 0:
                 continue
             if quantity == "displacement":
@@ -731,6 +733,21 @@ class DeckLanes(DeckView):
             "ask the vehicle's own view (model.deck.vehicle_path)")
 
     mode_shapes = mode_shape_slopes = static_sensor_responses = _refuse
+
+
+#: Gauge quantities of a beam that a deck does not model: the grillage gives girder bending
+#: and deck deflections, not the shear of a girder or a bearing's reaction.
+BEAM_ONLY_QUANTITIES = ("shear_force", "reaction")
+
+
+def refuse_beam_only_gauge(quantity: str, index: int) -> None:
+    """ScenarioError for a shear or reaction gauge on a deck (read as anything else it would
+    be a silently wrong answer)."""
+    if quantity in BEAM_ONLY_QUANTITIES:
+        raise ScenarioError(
+            f"sensors: gauge {index + 1} is a {quantity} gauge, which a deck ([bridge.deck]) "
+            "does not model (it reads girder strain and moment, deflection, velocity and "
+            "acceleration); use a beam for shear and reaction gauges")
 
 
 def refuse_deck(bridge_or_data, what: str) -> None:
