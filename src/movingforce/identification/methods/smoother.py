@@ -128,8 +128,9 @@ def share_errors(problem: Problem, weights):
                           sensors.neutral_axis_distances)
     if rows is None:
         return None, None
-    constant = np.where(operator.on_span, np.asarray(weights, dtype=float), 0.0)
-    left = (problem.filtered_responses - operator(constant)) @ rows.T
+    # the constant loads' responses from the operator's kept unit responses (no filter pass)
+    constant = np.einsum("tlk,k->tl", operator.unit_responses(), np.asarray(weights, float))
+    left = (problem.filtered_responses - constant) @ rows.T
     on = operator.on_span.any(axis=1)
     tau = correlation_time(left, on)
     return tau * np.mean(left[on] ** 2, axis=0), tau
