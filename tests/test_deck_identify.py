@@ -141,6 +141,42 @@ def test_the_lane_and_offset_come_from_the_transverse_distribution():
     assert result.gross_weight == pytest.approx(weights.sum(), rel=0.01)
 
 
+@functools.cache
+def offset_strains(offset: float):
+    """(time, strains on the edge girders and the middle one at mid-span) of the truck driven
+    ``offset`` (m) off the centre of lane 1 on the independent grillage."""
+    grillage = reference.Grillage(L, GIRDERS, EI, GJ, EI_S, GJ_S, MU, 32, RAYLEIGH)
+    gauges = [(L / 2, g, NEUTRAL_AXIS) for g in (0, 2, 4)]
+    time, strains, _, _ = reference.simulate_grillage(
+        grillage, [reference_vehicle({**TRUCK, "transverse_offset": offset})], gauges, DURATION,
+        RATE, substeps=4)
+    return time, strains
+
+
+@pytest.mark.parametrize("offset", [0.5, -0.4, 0.0])
+def test_the_offsets_spread_covers_its_error_with_the_model_off(offset):
+    """The offset's standard error counts the deck's uncertain slab as well as the noise: on
+    the independent grillage's record (1% noise, edge and middle girders), with the model
+    matched and with it off (6 modes, 3% damping, the slab 10% soft, which moves the offset by
+    up to about 2 cm while the noise alone gives a few mm), the error is within 2 standard
+    errors; and the model matched, the spread stays a few cm at most."""
+    time, strains = offset_strains(offset)
+    for model_off in (False, True):
+        data = deck_scenario((TRUCK,), gauges=EDGES_AND_MIDDLE, rate=RATE, duration=DURATION,
+                             modes=6 if model_off else 8)
+        if model_off:
+            data["bridge"].pop("rayleigh_damping")
+            data["bridge"]["damping_ratio"] = 0.03
+            for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
+                data["bridge"]["deck"][key] *= 0.9
+        scenario = mf.scenario_from_dict(data)
+        record = mf.measure(time, strains, scenario.sensors, noise_percent=1.0, seed=2)
+        fit = find_lane(scenario, record)
+        assert fit.lane == "1"
+        assert 0 < fit.offset_std < 0.04
+        assert abs(fit.transverse_offset - offset) <= 2 * fit.offset_std
+
+
 def test_find_lane_needs_a_deck_with_lanes():
     data = deck_scenario((TRUCK,), rate=RATE, duration=DURATION)
     data["bridge"].pop("deck")
@@ -255,8 +291,8 @@ def test_a_truck_off_its_lane_centre_on_a_16_m_deck_is_found_and_weighed():
     """A 16 m deck, the truck 0.5 m off the centre of lane 1, gauges on the edge girders and
     the middle one, the model off (6 modes, 3% damping, the slab 10% soft): the default
     method with find_lanes puts it in lane 1 within 0.1 m of its offset (the issue's target:
-    0.25 m) and weighs it within 2%. The offset's spread is statistical (a few mm at 1% noise):
-    the slab's error moves the offset more (about 2 cm) and is not in it."""
+    0.25 m) and weighs it within 2%. The offset's spread counts the slab's uncertainty (which
+    moves the offset by about 2 cm, the noise a few mm), so it covers the error."""
     span, duration = 16.0, 1.5
     grillage = reference.Grillage(span, GIRDERS, EI, GJ, EI_S, GJ_S, MU, 32, RAYLEIGH)
     gauges = [(span / 2, g, NEUTRAL_AXIS) for g in (0, 2, 4)]
@@ -278,6 +314,7 @@ def test_a_truck_off_its_lane_centre_on_a_16_m_deck_is_found_and_weighed():
     assert vehicle["lane"] == "1"
     assert vehicle["transverse_offset"] == pytest.approx(0.5, abs=0.1)
     assert 0 < vehicle["transverse_offset_std"] < 0.05
+    assert abs(vehicle["transverse_offset"] - 0.5) <= 2 * vehicle["transverse_offset_std"]
     assert result.gross_weight == pytest.approx(weights.sum(), rel=0.02)
 
 

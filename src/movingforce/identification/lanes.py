@@ -6,9 +6,12 @@ the share of the response each girder takes says where the vehicle drove. For ea
 lane (those running the vehicle's direction) the vehicle's constant axle loads are fitted with
 its wheel lines moved across the lane, and the transverse offset that best explains the record
 (least squares over all gauges and samples) is kept; the lane with the smallest misfit is
-the vehicle's. The spread of the offset is read from the curvature of the misfit at its
-minimum (a Gauss-Newton standard error with the residual variance of the fit, its samples
-counted by the residuals' correlation time).
+the vehicle's. The offset's spread adds in quadrature two parts: the statistical one, read
+from the curvature of the misfit at its minimum (a Gauss-Newton standard error with the
+residual variance of the fit, its samples counted by the residuals' correlation time), and
+the model's, the shift of the offset when the slab's rigidities (what shares a wheel's load
+among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer - the records' residuals
+are the model's slow error, so the first alone covers the noise and not the deck.
 
 The same distribution splits each axle between its wheels (:func:`wheel_loads`): constant
 loads on every wheel line fitted to the record, each axle's left share applied to its
@@ -32,6 +35,11 @@ OFFSET_SEARCH = 1.5
 
 #: Tolerance of the offset search, m.
 OFFSET_TOLERANCE = 0.05
+
+#: Relative uncertainty of the slab's flexural and torsional rigidities (a calibrated deck's
+#: typical one): the offset's shift with the slab that much softer or stiffer is the model's
+#: part of the offset's standard error.
+SLAB_UNCERTAINTY = 0.10
 
 #: Largest standard error of an axle's left share (of its weight) for the split to count as
 #: determined by the gauges.
@@ -148,8 +156,43 @@ def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
     # what the model cannot explain is slow: its samples count by their correlation time
     *_, residual, on_span = _misfit(placed, record, residuals=True)
     inflation = np.sqrt(correlation_time(residual, on_span))
-    return LaneFit(name, offset, inflation * _offset_std(cost, offset, misfit, low, high),
+    statistical = inflation * _offset_std(cost, offset, misfit, low, high)
+    model = _slab_shift(scenario, record, vehicle, lane, offset, low, high)
+    return LaneFit(name, offset, float(np.hypot(statistical, model)),
                    {n: f[0] for n, f in fits.items()}, placed)
+
+
+def _slab_scaled(bridge, factor: float):
+    """``bridge`` (a deck, or a subset of a deck's modes) with both slab rigidities times
+    ``factor``."""
+    if hasattr(bridge, "kept"):
+        return replace(bridge, bridge=_slab_scaled(bridge.bridge, factor))
+    deck = bridge.deck
+    return replace(bridge, deck=replace(
+        deck, slab_flexural_rigidity=deck.slab_flexural_rigidity * factor,
+        slab_torsional_rigidity=deck.slab_torsional_rigidity * factor))
+
+
+def _slab_shift(scenario, record: Record, vehicle: int, lane, offset: float, low: float,
+                high: float) -> float:
+    """Root mean square shift (m) of vehicle ``vehicle``'s best offset in ``lane`` when the
+    slab's rigidities are :data:`SLAB_UNCERTAINTY` softer and stiffer: on each such deck, the
+    minimum of the parabola through the misfit at the offset and a step either side (the
+    shift is a few cm, well inside the step, where the misfit is quadratic)."""
+    step = 0.1
+    if offset - step < low or offset + step > high:
+        step = max(min(offset - low, high - offset), 1e-3)
+    shifts = []
+    for factor in (1 - SLAB_UNCERTAINTY, 1 + SLAB_UNCERTAINTY):
+        other = scenario.with_changes(bridge=_slab_scaled(scenario.bridge, factor))
+        left, middle, right = (_misfit(_placed(other, vehicle, lane, offset + d), record)[0]
+                               for d in (-step, 0.0, step))
+        curvature = left + right - 2 * middle
+        if not curvature > 0:
+            return float("inf")
+        shift = 0.5 * step * (left - right) / curvature
+        shifts.append(float(np.clip(offset + shift, low, high)) - offset)
+    return float(np.sqrt(np.mean(np.square(shifts))))
 
 
 def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
