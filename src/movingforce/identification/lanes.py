@@ -10,7 +10,8 @@ the vehicle's. The offset's spread adds in quadrature two parts: the statistical
 from the curvature of the misfit at its minimum (a Gauss-Newton standard error with the
 residual variance of the fit, its samples counted by the residuals' correlation time), and
 the model's, the shift of the offset when the slab's rigidities (what shares a wheel's load
-among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer - the records' residuals
+among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer, every vehicle on the span
+refitted with it - the records' residuals
 are the model's slow error, so the first alone covers the noise and not the deck.
 
 The same distribution splits each axle between its wheels (:func:`wheel_loads`): constant
@@ -176,23 +177,73 @@ def _slab_scaled(bridge, factor: float):
 def _slab_shift(scenario, record: Record, vehicle: int, lane, offset: float, low: float,
                 high: float) -> float:
     """Root mean square shift (m) of vehicle ``vehicle``'s best offset in ``lane`` when the
-    slab's rigidities are :data:`SLAB_UNCERTAINTY` softer and stiffer: on each such deck, the
-    minimum of the parabola through the misfit at the offset and a step either side (the
-    shift is a few cm, well inside the step, where the misfit is quadratic)."""
-    step = 0.1
-    if offset - step < low or offset + step > high:
-        step = max(min(offset - low, high - offset), 1e-3)
+    slab's rigidities are :data:`SLAB_UNCERTAINTY` softer and stiffer.
+
+    Every vehicle on the span moves with it: a slab that shares the load otherwise moves
+    them all, and holding the others fixed would push the whole change onto this one. On
+    each such deck one Newton step of the constant-load misfit in the offsets of the vehicles
+    it depends on (gradient and Hessian by differences a step of 0.1 m at most, the shift a
+    few cm, where the misfit is quadratic) gives the shifted offsets."""
+    placed = _placed(scenario, vehicle, lane, offset)
+    edge_left, edge_right = scenario.bridge.deck.edges
+    steps = []
+    for j, spec in enumerate(placed.vehicles):
+        if j == vehicle:
+            room = min(offset - low, high - offset)
+        else:
+            room = min(spec.wheel_lines[0] - edge_left, edge_right - spec.wheel_lines[1])
+        steps.append(max(min(0.1, room), 1e-3))
     shifts = []
     for factor in (1 - SLAB_UNCERTAINTY, 1 + SLAB_UNCERTAINTY):
-        other = scenario.with_changes(bridge=_slab_scaled(scenario.bridge, factor))
-        left, middle, right = (_misfit(_placed(other, vehicle, lane, offset + d), record)[0]
-                               for d in (-step, 0.0, step))
-        curvature = left + right - 2 * middle
-        if not curvature > 0:
+        other = placed.with_changes(bridge=_slab_scaled(placed.bridge, factor))
+        shift = _newton_shifts(other, record, steps, vehicle)
+        if not np.isfinite(shift):
             return float("inf")
-        shift = 0.5 * step * (left - right) / curvature
         shifts.append(float(np.clip(offset + shift, low, high)) - offset)
     return float(np.sqrt(np.mean(np.square(shifts))))
+
+
+def _shifted(scenario, moves: dict):
+    """The scenario with vehicle j's wheel lines moved ``moves[j]`` (m) across."""
+    vehicles = tuple(
+        replace(spec, wheel_lines=(spec.wheel_lines[0] + moves[j],
+                                   spec.wheel_lines[1] + moves[j])) if moves.get(j) else spec
+        for j, spec in enumerate(scenario.vehicles))
+    bridge = scenario.bridge
+    if len(vehicles) == 1:
+        bridge = vehicle_path(bridge, vehicles[0])
+    return scenario.with_changes(vehicles=vehicles, bridge=bridge)
+
+
+def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
+    """Vehicle ``vehicle``'s part (m) of one Newton step of the constant-load misfit in the
+    transverse positions of the scenario's vehicles, by central differences of ``steps`` (m);
+    the vehicles the misfit does not depend on (off the span) stay; inf when the misfit is
+    not convex in this one."""
+    def cost(moves):
+        return _misfit(_shifted(scenario, moves), record)[0]
+
+    centre = cost({})
+    count = len(steps)
+    gradient, hessian = np.zeros(count), np.zeros((count, count))
+    plus, minus = np.zeros(count), np.zeros(count)
+    for j, h in enumerate(steps):
+        plus[j], minus[j] = cost({j: h}), cost({j: -h})
+        gradient[j] = (plus[j] - minus[j]) / (2 * h)
+        hessian[j, j] = (plus[j] + minus[j] - 2 * centre) / h**2
+    active = [j for j in range(count) if hessian[j, j] > 0]
+    if vehicle not in active:
+        return float("inf")
+    for a, j in enumerate(active):
+        for k in active[a + 1:]:
+            both = cost({j: steps[j], k: steps[k]})
+            hessian[j, k] = hessian[k, j] = (both - plus[j] - plus[k] + centre) \
+                / (steps[j] * steps[k])
+    block = hessian[np.ix_(active, active)]
+    if np.linalg.eigvalsh(block)[0] <= 0:  # not convex jointly: this vehicle's own step
+        return float(-gradient[vehicle] / hessian[vehicle, vehicle])
+    step = -np.linalg.solve(block, gradient[active])
+    return float(step[active.index(vehicle)])
 
 
 def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
