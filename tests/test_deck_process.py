@@ -107,8 +107,10 @@ def two_lane_record(tmp_path_factory):
 def test_process_weighs_each_truck_in_its_lane_with_its_offset(two_lane_record):
     """Oracle: the record's trucks - per-lane detectors give every truck its lane and its
     lane's direction, the pair side by side is weighed jointly, the transverse offsets come
-    out within 0.1 m of the truth and every gross weight within 3% (static, a model of fewer
-    modes on a coarser mesh than the record's)."""
+    out within 0.1 m of the truth, within 2 of their standard errors (which count the slab's
+    uncertainty: up to about 5 cm side by side, under 1 cm for the lone truck), and every
+    gross weight within 3% (static, a model of fewer modes on a coarser mesh than the
+    record's)."""
     site, path, trucks = two_lane_record
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -121,6 +123,8 @@ def test_process_weighs_each_truck_in_its_lane_with_its_offset(two_lane_record):
         assert row["gross_weight"] == pytest.approx(sum(truck["axle_weights"]), rel=0.03)
         assert row["transverse_offset"] == pytest.approx(truck["transverse_offset"], abs=0.1)
         assert 0 < row["transverse_offset_std"] < 0.1
+        error = abs(row["transverse_offset"] - truck["transverse_offset"])
+        assert error <= 2 * row["transverse_offset_std"]
     assert "identified with the other vehicles on the span" in rows[0]["quality"]
 
 
@@ -192,8 +196,8 @@ def test_process_on_a_record_of_the_independent_grillage(tmp_path):
     DOFs) - a sprung 2-axle truck alone, then a 3-axle sprung truck and a 5-axle one side by
     side crossing at mid-span, 0.2-0.4 m off their lane centres, gauge offsets, drift and 1%
     noise, per-lane detectors: the package's modal deck (8 modes, its default mesh) puts each
-    in its lane within 0.1 m of its offset and weighs each within 3% (static and the
-    smoother)."""
+    in its lane within 0.1 m of its offset, the error within 2 of its standard error (under
+    0.1 m), and weighs each within 3% (static and the smoother)."""
     from deck_traffic import DETECTORS, TRUCKS, traffic_record
 
     time, strains, signals, truth = traffic_record(TRUCKS[:3], duration=18.0)
@@ -214,3 +218,5 @@ def test_process_on_a_record_of_the_independent_grillage(tmp_path):
             assert row["gross_weight"] == pytest.approx(true["gross_weight"], rel=0.03), method
             assert row["transverse_offset"] == pytest.approx(true["transverse_offset"],
                                                              abs=0.1)
+            error = abs(row["transverse_offset"] - true["transverse_offset"])
+            assert error <= 2 * row["transverse_offset_std"] < 0.1

@@ -8,7 +8,9 @@ its wheel lines moved across the lane, and the transverse offset that best expla
 (least squares over all gauges and samples) is kept; the lane with the smallest misfit is
 the vehicle's. The offset's spread adds in quadrature two parts: the statistical one, read
 from the curvature of the misfit at its minimum (a Gauss-Newton standard error with the
-residual variance of the fit, its samples counted by the residuals' correlation time), and
+residual variance of the fit, its samples counted by the residuals' correlation time and
+their gauges by the residuals' independent patterns across them, :func:`independent_channels`),
+and
 the model's, the shift of the offset when the slab's rigidities (what shares a wheel's load
 among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer, every vehicle on the span
 refitted with it - the records' residuals
@@ -104,6 +106,20 @@ def constant_load_misfit(scenario, record: Record) -> float:
     return _misfit(scenario, record)[0]
 
 
+def independent_channels(residuals: np.ndarray) -> float:
+    """Effective number of independent channels of residuals (T, l), between 1 and l: the
+    participation ratio (tr C)^2 / tr(C^2) of their l x l second-moment matrix C. Channels
+    with equal, uncorrelated errors give l; one error pattern shared by all gives 1."""
+    r = np.asarray(residuals, dtype=float)
+    if r.ndim != 2 or r.shape[0] == 0:
+        return 1.0
+    moments = r.T @ r
+    square = float(np.sum(moments * moments))
+    if not square > 0:
+        return float(r.shape[1])
+    return float(min(max(np.trace(moments) ** 2 / square, 1.0), r.shape[1]))
+
+
 def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
     """The lane and transverse offset of vehicle ``vehicle`` (0-based) of a deck scenario.
 
@@ -154,9 +170,11 @@ def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
     misfit, offset, cost, low, high = fits[name]
     lane = next(lane for lane in candidates if lane.name == name)
     placed = _placed(scenario, vehicle, lane, offset)
-    # what the model cannot explain is slow: its samples count by their correlation time
+    # what the model cannot explain is slow and shared by the gauges of a section: its
+    # samples count by their correlation time and by the channels' independent patterns
     *_, residual, on_span = _misfit(placed, record, residuals=True)
-    inflation = np.sqrt(correlation_time(residual, on_span))
+    inflation = np.sqrt(correlation_time(residual, on_span) * residual.shape[1]
+                        / independent_channels(residual[on_span]))
     statistical = inflation * _offset_std(cost, offset, misfit, low, high)
     model = _slab_shift(scenario, record, vehicle, lane, offset, low, high)
     return LaneFit(name, offset, float(np.hypot(statistical, model)),
