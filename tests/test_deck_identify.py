@@ -27,7 +27,7 @@ from deck_cases import (
     deck_scenario,
     reference_vehicle,
 )
-from movingforce.identification.lanes import find_lane
+from movingforce.identification.lanes import find_lane, independent_channels
 
 RATE = 100.0
 DURATION = 1.9
@@ -175,6 +175,18 @@ def test_the_offsets_spread_covers_its_error_with_the_model_off(offset):
         assert fit.lane == "1"
         assert 0 < fit.offset_std < 0.04
         assert abs(fit.transverse_offset - offset) <= 2 * fit.offset_std
+
+
+def test_independent_channels_count_the_residuals_patterns():
+    """Limits of the participation ratio: l channels of equal independent noise count about
+    l, one pattern shared by all (any scales) counts 1, two independent patterns on disjoint
+    equal halves count 2."""
+    rng = np.random.default_rng(3)
+    assert independent_channels(rng.standard_normal((20000, 5))) == pytest.approx(5, rel=0.01)
+    pattern = rng.standard_normal((500, 1))
+    assert independent_channels(pattern * [1.0, -2.0, 0.5]) == pytest.approx(1.0)
+    halves = np.hstack([pattern * [1.0, 1.0], rng.standard_normal((500, 1)) * [1.0, 1.0]])
+    assert independent_channels(halves) == pytest.approx(2.0, rel=0.1)
 
 
 def test_find_lane_needs_a_deck_with_lanes():
