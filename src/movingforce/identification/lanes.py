@@ -9,12 +9,11 @@ its wheel lines moved across the lane, and the transverse offset that best expla
 the vehicle's. The offset's spread adds in quadrature two parts: the statistical one, read
 from the curvature of the misfit at its minimum (a Gauss-Newton standard error with the
 residual variance of the fit, its samples counted by the residuals' correlation time and
-their gauges by the residuals' independent patterns across them, :func:`independent_channels`),
-and
-the model's, the shift of the offset when the slab's rigidities (what shares a wheel's load
-among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer, every vehicle on the span
-refitted with it - the records' residuals
-are the model's slow error, so the first alone covers the noise and not the deck.
+its gauges by the residuals' independent patterns across them, :func:`independent_channels`),
+and the model's, the shift of the offset when the slab's rigidities (what shares a wheel's
+load among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer, every vehicle on the
+span refitted with it. The residuals are mostly the model's slow error, so the first alone
+would cover the noise and not the deck.
 
 The same distribution splits each axle between its wheels (:func:`wheel_loads`): constant
 loads on every wheel line fitted to the record, each axle's left share applied to its
@@ -208,6 +207,9 @@ def _slab_shift(scenario, record: Record, vehicle: int, lane, offset: float, low
     for j, spec in enumerate(placed.vehicles):
         if j == vehicle:
             room = min(offset - low, high - offset)
+        elif spec.wheel_lines is None:  # not placed: stays
+            steps.append(None)
+            continue
         else:
             room = min(spec.wheel_lines[0] - edge_left, edge_right - spec.wheel_lines[1])
         steps.append(max(min(0.1, room), 1e-3))
@@ -235,9 +237,9 @@ def _shifted(scenario, moves: dict):
 
 def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
     """Vehicle ``vehicle``'s part (m) of one Newton step of the constant-load misfit in the
-    transverse positions of the scenario's vehicles, by central differences of ``steps`` (m);
-    the vehicles the misfit does not depend on (off the span) stay; inf when the misfit is
-    not convex in this one."""
+    transverse positions of the scenario's vehicles, by central differences of ``steps`` (m,
+    None for a vehicle that stays); the vehicles the misfit does not depend on (off the span)
+    stay too; inf when the misfit is not convex in this one."""
     def cost(moves):
         return _misfit(_shifted(scenario, moves), record)[0]
 
@@ -246,6 +248,8 @@ def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
     gradient, hessian = np.zeros(count), np.zeros((count, count))
     plus, minus = np.zeros(count), np.zeros(count)
     for j, h in enumerate(steps):
+        if h is None:
+            continue
         plus[j], minus[j] = cost({j: h}), cost({j: -h})
         gradient[j] = (plus[j] - minus[j]) / (2 * h)
         hessian[j, j] = (plus[j] + minus[j] - 2 * centre) / h**2
