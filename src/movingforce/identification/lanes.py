@@ -6,9 +6,14 @@ the share of the response each girder takes says where the vehicle drove. For ea
 lane (those running the vehicle's direction) the vehicle's constant axle loads are fitted with
 its wheel lines moved across the lane, and the transverse offset that best explains the record
 (least squares over all gauges and samples) is kept; the lane with the smallest misfit is
-the vehicle's. The spread of the offset is read from the curvature of the misfit at its
-minimum (a Gauss-Newton standard error with the residual variance of the fit, its samples
-counted by the residuals' correlation time).
+the vehicle's. The offset's spread adds in quadrature two parts: the statistical one, read
+from the curvature of the misfit at its minimum (a Gauss-Newton standard error with the
+residual variance of the fit, its samples counted by the residuals' correlation time and
+its gauges by the residuals' independent patterns across them, :func:`independent_channels`),
+and the model's, the shift of the offset when the slab's rigidities (what shares a wheel's
+load among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer, every vehicle on the
+span refitted with it. The residuals are mostly the model's slow error, so the first alone
+would cover the noise and not the deck.
 
 The same distribution splits each axle between its wheels (:func:`wheel_loads`): constant
 loads on every wheel line fitted to the record, each axle's left share applied to its
@@ -32,6 +37,11 @@ OFFSET_SEARCH = 1.5
 
 #: Tolerance of the offset search, m.
 OFFSET_TOLERANCE = 0.05
+
+#: Relative uncertainty of the slab's flexural and torsional rigidities (a calibrated deck's
+#: typical one): the offset's shift with the slab that much softer or stiffer is the model's
+#: part of the offset's standard error.
+SLAB_UNCERTAINTY = 0.10
 
 #: Largest standard error of an axle's left share (of its weight) for the split to count as
 #: determined by the gauges.
@@ -95,6 +105,20 @@ def constant_load_misfit(scenario, record: Record) -> float:
     return _misfit(scenario, record)[0]
 
 
+def independent_channels(residuals: np.ndarray) -> float:
+    """Effective number of independent channels of residuals (T, l), between 1 and l: the
+    participation ratio (tr C)^2 / tr(C^2) of their l x l second-moment matrix C. Channels
+    with equal, uncorrelated errors give l; one error pattern shared by all gives 1."""
+    r = np.asarray(residuals, dtype=float)
+    if r.ndim != 2 or r.shape[0] == 0:
+        return 1.0
+    moments = r.T @ r
+    square = float(np.sum(moments * moments))
+    if not square > 0:
+        return float(r.shape[1])
+    return float(min(max(np.trace(moments) ** 2 / square, 1.0), r.shape[1]))
+
+
 def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
     """The lane and transverse offset of vehicle ``vehicle`` (0-based) of a deck scenario.
 
@@ -145,11 +169,103 @@ def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
     misfit, offset, cost, low, high = fits[name]
     lane = next(lane for lane in candidates if lane.name == name)
     placed = _placed(scenario, vehicle, lane, offset)
-    # what the model cannot explain is slow: its samples count by their correlation time
+    # what the model cannot explain is slow and shared by the gauges of a section: its
+    # samples count by their correlation time and by the channels' independent patterns
     *_, residual, on_span = _misfit(placed, record, residuals=True)
-    inflation = np.sqrt(correlation_time(residual, on_span))
-    return LaneFit(name, offset, inflation * _offset_std(cost, offset, misfit, low, high),
+    inflation = np.sqrt(correlation_time(residual, on_span) * residual.shape[1]
+                        / independent_channels(residual[on_span]))
+    statistical = inflation * _offset_std(cost, offset, misfit, low, high)
+    model = _slab_shift(scenario, record, vehicle, lane, offset, low, high)
+    return LaneFit(name, offset, float(np.hypot(statistical, model)),
                    {n: f[0] for n, f in fits.items()}, placed)
+
+
+def _slab_scaled(bridge, factor: float):
+    """``bridge`` (a deck, or a subset of a deck's modes) with both slab rigidities times
+    ``factor``."""
+    if hasattr(bridge, "kept"):
+        return replace(bridge, bridge=_slab_scaled(bridge.bridge, factor))
+    deck = bridge.deck
+    return replace(bridge, deck=replace(
+        deck, slab_flexural_rigidity=deck.slab_flexural_rigidity * factor,
+        slab_torsional_rigidity=deck.slab_torsional_rigidity * factor))
+
+
+def _slab_shift(scenario, record: Record, vehicle: int, lane, offset: float, low: float,
+                high: float) -> float:
+    """Root mean square shift (m) of vehicle ``vehicle``'s best offset in ``lane`` when the
+    slab's rigidities are :data:`SLAB_UNCERTAINTY` softer and stiffer.
+
+    Every vehicle on the span moves with it: a slab that shares the load otherwise moves
+    them all, and holding the others fixed would push the whole change onto this one. On
+    each such deck one Newton step of the constant-load misfit in the offsets of the vehicles
+    it depends on (gradient and Hessian by differences a step of 0.1 m at most, the shift a
+    few cm, where the misfit is quadratic) gives the shifted offsets."""
+    placed = _placed(scenario, vehicle, lane, offset)
+    edge_left, edge_right = scenario.bridge.deck.edges
+    steps = []
+    for j, spec in enumerate(placed.vehicles):
+        if j == vehicle:
+            room = min(offset - low, high - offset)
+        elif spec.wheel_lines is None:  # not placed: stays
+            steps.append(None)
+            continue
+        else:
+            room = min(spec.wheel_lines[0] - edge_left, edge_right - spec.wheel_lines[1])
+        steps.append(max(min(0.1, room), 1e-3))
+    shifts = []
+    for factor in (1 - SLAB_UNCERTAINTY, 1 + SLAB_UNCERTAINTY):
+        other = placed.with_changes(bridge=_slab_scaled(placed.bridge, factor))
+        shift = _newton_shifts(other, record, steps, vehicle)
+        if not np.isfinite(shift):
+            return float("inf")
+        shifts.append(float(np.clip(offset + shift, low, high)) - offset)
+    return float(np.sqrt(np.mean(np.square(shifts))))
+
+
+def _shifted(scenario, moves: dict):
+    """The scenario with vehicle j's wheel lines moved ``moves[j]`` (m) across."""
+    vehicles = tuple(
+        replace(spec, wheel_lines=(spec.wheel_lines[0] + moves[j],
+                                   spec.wheel_lines[1] + moves[j])) if moves.get(j) else spec
+        for j, spec in enumerate(scenario.vehicles))
+    bridge = scenario.bridge
+    if len(vehicles) == 1:
+        bridge = vehicle_path(bridge, vehicles[0])
+    return scenario.with_changes(vehicles=vehicles, bridge=bridge)
+
+
+def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
+    """Vehicle ``vehicle``'s part (m) of one Newton step of the constant-load misfit in the
+    transverse positions of the scenario's vehicles, by central differences of ``steps`` (m,
+    None for a vehicle that stays); the vehicles the misfit does not depend on (off the span)
+    stay too; inf when the misfit is not convex in this one."""
+    def cost(moves):
+        return _misfit(_shifted(scenario, moves), record)[0]
+
+    centre = cost({})
+    count = len(steps)
+    gradient, hessian = np.zeros(count), np.zeros((count, count))
+    plus, minus = np.zeros(count), np.zeros(count)
+    for j, h in enumerate(steps):
+        if h is None:
+            continue
+        plus[j], minus[j] = cost({j: h}), cost({j: -h})
+        gradient[j] = (plus[j] - minus[j]) / (2 * h)
+        hessian[j, j] = (plus[j] + minus[j] - 2 * centre) / h**2
+    active = [j for j in range(count) if hessian[j, j] > 0]
+    if vehicle not in active:
+        return float("inf")
+    for a, j in enumerate(active):
+        for k in active[a + 1:]:
+            both = cost({j: steps[j], k: steps[k]})
+            hessian[j, k] = hessian[k, j] = (both - plus[j] - plus[k] + centre) \
+                / (steps[j] * steps[k])
+    block = hessian[np.ix_(active, active)]
+    if np.linalg.eigvalsh(block)[0] <= 0:  # not convex jointly: this vehicle's own step
+        return float(-gradient[vehicle] / hessian[vehicle, vehicle])
+    step = -np.linalg.solve(block, gradient[active])
+    return float(step[active.index(vehicle)])
 
 
 def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
