@@ -59,6 +59,16 @@ def weigh(two_lanes, method, gauges=GIRDERS, **model):
     return result, weights
 
 
+def model_off(data: dict) -> None:
+    """A deck scenario (dict) made "the model off" the grillage's record, in place: 3% modal
+    damping instead of the Rayleigh pair and the slab 10% soft (the callers choose 6 modes
+    instead of 8)."""
+    data["bridge"].pop("rayleigh_damping")
+    data["bridge"]["damping_ratio"] = 0.03
+    for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
+        data["bridge"]["deck"][key] *= 0.9
+
+
 @pytest.mark.parametrize("method", ["smoother", "static"])
 @pytest.mark.parametrize("gauges", [GIRDERS, EDGES_AND_MIDDLE], ids=["5 girders", "3 girders"])
 def test_a_truck_in_its_lane_is_weighed_from_some_girders(method, gauges):
@@ -93,10 +103,7 @@ def test_static_weighs_with_a_model_a_little_off_as_its_stiffness_says():
     is M d / EI: the error the stiffness makes, and no more)."""
     time, strains, weights = grillage_record(False)
     data = deck_scenario((TRUCK,), rate=RATE, duration=DURATION, modes=6)
-    data["bridge"].pop("rayleigh_damping")
-    data["bridge"]["damping_ratio"] = 0.03
-    for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
-        data["bridge"]["deck"][key] *= 0.9
+    model_off(data)
     off = mf.scenario_from_dict(data)
     stiff = mf.scenario_from_dict(deck_scenario((TRUCK,), rate=RATE, duration=DURATION,
                                                 rigidity_scale=1.02))
@@ -161,14 +168,11 @@ def test_the_offsets_spread_covers_its_error_with_the_model_off(offset):
     up to about 2 cm while the noise alone gives a few mm), the error is within 2 standard
     errors; and the model matched, the spread stays a few cm at most."""
     time, strains = offset_strains(offset)
-    for model_off in (False, True):
+    for off in (False, True):
         data = deck_scenario((TRUCK,), gauges=EDGES_AND_MIDDLE, rate=RATE, duration=DURATION,
-                             modes=6 if model_off else 8)
-        if model_off:
-            data["bridge"].pop("rayleigh_damping")
-            data["bridge"]["damping_ratio"] = 0.03
-            for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
-                data["bridge"]["deck"][key] *= 0.9
+                             modes=6 if off else 8)
+        if off:
+            model_off(data)
         scenario = mf.scenario_from_dict(data)
         record = mf.measure(time, strains, scenario.sensors, noise_percent=1.0, seed=2)
         fit = find_lane(scenario, record)
@@ -243,10 +247,7 @@ def test_the_smoother_weighs_on_a_deck_whose_model_is_off():
     mismatch was explained by forces that swing: +3.2% gross)."""
     time, strains, weights = grillage_record(False)
     data = deck_scenario((TRUCK,), rate=RATE, duration=DURATION, modes=6)
-    data["bridge"].pop("rayleigh_damping")
-    data["bridge"]["damping_ratio"] = 0.03
-    for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
-        data["bridge"]["deck"][key] *= 0.9
+    model_off(data)
     off = mf.scenario_from_dict(data)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", mf.MovingForceWarning)
@@ -313,10 +314,7 @@ def test_a_truck_off_its_lane_centre_on_a_16_m_deck_is_found_and_weighed():
         RATE, substeps=4)
     data = deck_scenario((TRUCK,), gauges=EDGES_AND_MIDDLE, rate=RATE, duration=duration,
                          modes=6, span=span)
-    data["bridge"].pop("rayleigh_damping")
-    data["bridge"]["damping_ratio"] = 0.03
-    for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
-        data["bridge"]["deck"][key] *= 0.9
+    model_off(data)
     scenario = mf.scenario_from_dict(data)
     record = mf.measure(time, strains, scenario.sensors, noise_percent=1.0, seed=4)
     with warnings.catch_warnings():
