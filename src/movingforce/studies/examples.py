@@ -169,6 +169,14 @@ def _write_site_record(folder: Path, site: str, traffic: str) -> None:
                REFERENCE_COLUMNS)
 
 
+def _recording_model(*instruments: str, duration: float) -> str:
+    """The scenario sections an example's record is simulated from: the bridge with 6 modes
+    and 2.5% damping (its site models fewer and 2%: no inverse crime), the ``instruments``,
+    500 Hz for ``duration`` s, a smooth road."""
+    return "\n".join([_BRIDGE.format(damping=0.025, modes=6), *instruments,
+                      _record(500.0, duration), '[road]\nprofile = "smooth"\n'])
+
+
 def _site(folder: Path) -> dict[str, str]:
     site = "# A weigh-in-motion site: the bridge, its gauges and two axle detectors.\n\n" + \
         "\n".join([_BRIDGE.format(damping=0.02, modes=3), _GAUGES, _DETECTORS])
@@ -176,9 +184,7 @@ def _site(folder: Path) -> dict[str, str]:
     traffic = ("# The traffic the example record was simulated from: the bridge as it 'is'\n"
                "# (6 modes, 2.5% damping; the site file models it with 3 and 2%), the\n"
                "# gauges, the detectors and twelve trucks of both directions.\n\n"
-               + "\n".join([_BRIDGE.format(damping=0.025, modes=6), _GAUGES, _DETECTORS,
-                            _record(500.0, entries[-1] + 4.0),
-                            '[road]\nprofile = "smooth"\n'])
+               + _recording_model(_GAUGES, _DETECTORS, duration=entries[-1] + 4.0)
                + "\n" + "\n".join(_truck(c, o, m, t, d) for (c, o, m, d), t in
                                   zip(SITE_TRUCKS, entries, strict=True)))
     _write_site_record(folder, site, traffic)
@@ -212,9 +218,7 @@ def _traffic(folder: Path) -> dict[str, str]:
     entries = [1.0 + TRAFFIC_GAP * i for i in range(len(TRAFFIC_TRUCKS))]
     traffic = ("# The traffic the example record was simulated from (6 modes, 2.5% damping;\n"
                "# the site models 3 and 2%): ten two-axle trucks at 19.4-20.6 m/s.\n\n"
-               + "\n".join([_BRIDGE.format(damping=0.025, modes=6), _GAUGES,
-                            _record(500.0, entries[-1] + 4.0),
-                            '[road]\nprofile = "smooth"\n'])
+               + _recording_model(_GAUGES, duration=entries[-1] + 4.0)
                + "\n" + "\n".join(_truck(c, TRAFFIC_AXLES, m, t) for (c, m), t in
                                   zip(TRAFFIC_TRUCKS, entries, strict=True)))
     _write_site_record(folder, site, traffic)
