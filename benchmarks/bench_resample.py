@@ -9,7 +9,7 @@ smoother (the default method), the interpretive and the static method: eq. 24 ov
 crossing and the axle-weight errors, mean and spread (standard deviation) over the seeds,
 and the median time of an identify call (from cold), with resampling off and "auto":
 
-    .venv/bin/python benchmarks/bench_resample.py [--seeds 6] [--modes 4]
+    .venv/bin/python benchmarks/bench_resample.py [--seeds 6] [--modes 4] [--methods smoother]
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=6)
     parser.add_argument("--modes", type=int, default=4)
+    parser.add_argument("--methods", nargs="+", default=["smoother", "interpretive", "static"])
     args = parser.parse_args()
     model = scenario("bending_moment", args.modes)
     duration = mf.simulate(model).time[-1]
@@ -55,7 +56,7 @@ def main() -> None:
     print("| method | resample | eq. 24 (%) mean / spread | axle weights (%) mean / spread "
           "| time per call (s) |")
     print("| --- | --- | --- | --- | --- |")
-    for method in ("smoother", "interpretive", "static"):
+    for method in args.methods:
         for setting in ("off", "auto"):
             local = model.with_changes(record=replace(model.record, resample=setting))
             errors, weights, times = [], [], []

@@ -112,6 +112,11 @@ class Problem:
         Noise levels fitted on an earlier window of the same record (a method's
         ``details["noise_levels"]``): a method that searches noise levels tests them against
         this record and searches again only where the record rejects them.
+    noise_variance : (N, l) or None
+        Per-sample white-noise variance of every channel at this problem's rate, SI units
+        squared, where it is known better than the responses themselves tell it: a resampled
+        record's (identification.resampling.resampled_noise_variances, from the record as
+        sampled). None: estimated from the responses (:attr:`white_noise`).
     """
 
     scenario: Scenario
@@ -121,6 +126,17 @@ class Problem:
     response_filter: Callable[[np.ndarray], np.ndarray] | None = None
     groups: tuple[tuple[int, ...], ...] = ()
     held_levels: dict | None = None
+    noise_variance: np.ndarray | None = None
+
+    @cached_property
+    def white_noise(self) -> np.ndarray:
+        """(N, l) per-sample white-noise variance of every channel, SI units squared: the
+        given :attr:`noise_variance`, else estimated from the filtered responses
+        (observations.noise_variances)."""
+        if self.noise_variance is not None:
+            return self.noise_variance
+        from .observations import noise_variances
+        return noise_variances(self.filtered_responses)
 
     @cached_property
     def filtered_responses(self) -> np.ndarray:

@@ -29,6 +29,7 @@ from .resampling import (
     nearest_on_record_axis,
     resample_factor,
     resample_record,
+    resampled_noise_variances,
     to_record_axis,
 )
 from .sensor_checks import check_identification, keep_gauges, screen_gauges
@@ -176,9 +177,11 @@ def run_checks(problem: Problem, solve, weights: np.ndarray, rebuilt: np.ndarray
         record = Record(problem.operator.time, problem.responses, names,
                         problem.scenario.sensors.quantity)
         scenario, record = keep_gauges(problem.scenario, record, keep)
+        noise = (None if problem.noise_variance is None
+                 else problem.noise_variance[:, [int(j) for j in keep]])
         reduced = Problem(scenario, make_operator(scenario, record), record.values,
                           problem.interval, problem.response_filter, problem.groups,
-                          problem.held_levels)
+                          problem.held_levels, noise)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", MovingForceWarning)
@@ -195,9 +198,10 @@ def run_checks(problem: Problem, solve, weights: np.ndarray, rebuilt: np.ndarray
 
 
 def _solved(spec, settings: dict, scenario, record, interval: float, cutoff, filter_target,
-            group_spacing: float, held_levels):
+            group_spacing: float, held_levels, noise_variance=None):
     """The method's solution on the record: (problem, solution, forces), the low-pass (Hz, or
-    None) applied to the responses before or to the forces after, as ``filter_target`` says."""
+    None) applied to the responses before or to the forces after, as ``filter_target`` says;
+    ``noise_variance``: Problem.noise_variance (a resampled record's)."""
     rate = 1.0 / interval
     operator = make_operator(scenario, record)
     response_filter = None
@@ -206,7 +210,7 @@ def _solved(spec, settings: dict, scenario, record, interval: float, cutoff, fil
             return lowpass_filter(values, cutoff, rate)
     groups = axle_groups([v.layout for v in scenario.vehicles], group_spacing)
     problem = Problem(scenario, operator, np.asarray(record.values, dtype=float), interval,
-                      response_filter, groups, held_levels)
+                      response_filter, groups, held_levels, noise_variance)
     solution = spec.solve(problem, **settings)
     forces = solution.forces
     if cutoff is not None and filter_target == "forces":
@@ -217,17 +221,20 @@ def _solved(spec, settings: dict, scenario, record, interval: float, cutoff, fil
 
 def _model_and_band(scenario, record, interval: float, spec):
     """The model the method identifies with at the rate it runs at: (scenario, record,
-    interval s, resampling factor, notes). Modes the rate cannot resolve are carried
-    quasi-statically (identification_model); with ``[record] resample`` the record is first
-    brought down to the band the model resolves (identification.resampling)."""
+    interval s, resampling factor, noise variance or None, notes). Modes the rate cannot
+    resolve are carried quasi-statically (identification_model); with ``[record] resample``
+    the record is first brought down to the band the model resolves, its noise read off the
+    record as sampled (identification.resampling)."""
     model, dropped = identification_model(scenario, interval, spec.stiff_modes_quasi_static)
     factor = resample_factor(model.record.resample, model, 1.0 / interval)
+    noise = None
     if factor > 1:
+        noise = resampled_noise_variances(record.values, factor)
         record = resample_record(record, factor, band_edge(model))
         interval *= factor
         model, dropped = identification_model(scenario, interval,
                                               spec.stiff_modes_quasi_static)
-    return model, record, interval, factor, dropped
+    return model, record, interval, factor, noise, dropped
 
 
 def _on_record_axis(scenario, record, coarse_operator, forces, force_std, solution,
@@ -327,7 +334,7 @@ def identify_record(
             notes = []  # said already
     screening = screen_gauges(scenario, record)  # dead, stuck, flat gauges left out
     measured_record = screening.record
-    scenario, record, interval, factor, dropped = _model_and_band(
+    scenario, record, interval, factor, noise, dropped = _model_and_band(
         screening.scenario, screening.record, interval, spec)
     notes = [*notes, *(item["message"] for item in screening.findings), *dropped]
     for note in notes:
@@ -342,7 +349,7 @@ def identify_record(
     if cutoff is not None:
         check_cutoff(cutoff, rate)  # before any work
     problem, solution, forces = _solved(spec, settings, scenario, record, interval, cutoff,
-                                        filter_target, group_spacing, held_levels)
+                                        filter_target, group_spacing, held_levels, noise)
     operator, measured, groups = problem.operator, problem.responses, problem.groups
     details = dict(solution.details)
     if notes:

@@ -18,6 +18,15 @@ The anti-alias filter is a linear-phase FIR (:func:`anti_alias_filter`: Kaiser-w
 ``PASSBAND_RIPPLE`` above the new Nyquist frequency), applied with its delay compensated
 (``scipy.signal.resample_poly``), so the band passes with neither phase shift nor droop; an
 IIR decimator (``scipy.signal.decimate``) bends the phase near its cut-off.
+
+The measurement noise is read off the record as sampled (:func:`resampled_noise_variances`):
+the filter leaves the noise's spectral density in the band unchanged and removes it above,
+so the white noise the identifying model assumes at the new rate is the record's noise
+variance over the factor (the same density over the new, narrower Nyquist band). The fourth
+differences that estimate it (observations.noise_variances) weigh the top of the band most
+and would read the filtered record's noise where the filter has cut it: on Table 1's bridge,
+1 kHz to 250 Hz, a quarter of its level in the band, and the smoother then fits forces to
+the noise as if it were four times more precise.
 """
 
 from __future__ import annotations
@@ -124,6 +133,17 @@ def resample_record(record: Record, factor: int, edge: float) -> Record:
     kept = time[::factor]
     from dataclasses import replace
     return replace(record, time=kept, values=values[:kept.size])
+
+
+def resampled_noise_variances(values: np.ndarray, factor: int) -> np.ndarray:
+    """(M, l) per-sample white-noise variance of every channel at the rate of
+    :func:`resample_record` with ``factor``, SI units squared, from the record's values
+    (N, l) as sampled: their noise variance (observations.noise_variances) at the kept
+    samples, over ``factor``: the noise's spectral density in the band kept, spread as
+    white noise over the new Nyquist band (see the module)."""
+    from .observations import noise_variances
+
+    return noise_variances(np.asarray(values, dtype=float))[::factor] / factor
 
 
 def to_record_axis(time: np.ndarray, coarse_time: np.ndarray, values):

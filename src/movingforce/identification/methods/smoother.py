@@ -24,7 +24,7 @@ from ...schema import Range
 from ..base import Method, Option, Problem, Solution
 from ..constant_loads import AT_REST, fit_constant_loads
 from ..likelihood_ratio import climb, quadratic_model, rejection_level
-from ..observations import modal_observations, noise_variances, section_shares
+from ..observations import modal_observations, section_shares
 from ..state_space import (
     WITHIN_GROUP_SHARES,
     filter_pass,
@@ -272,7 +272,7 @@ class _RecordLikelihood:
                 "the record carries no load: the constant-load fit is zero (an all-zero record?)")
         self.influence = np.ascontiguousarray(operator.influence) * self.scale  # per unit
         self.discretisation = modal_discretisation(beam, problem.interval)
-        self.white = noise_variances(self.responses)
+        self.white = problem.white_noise
         self.direct = operator.direct * self.scale
         self.groups = _channel_groups(self.sensors.quantities)
         self.rms_squared = np.mean(self.responses**2, axis=0)

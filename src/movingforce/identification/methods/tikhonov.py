@@ -23,7 +23,7 @@ from ...errors import IdentificationError
 from ...schema import BOOLEAN, INTEGER, STRING, OneOf
 from ..base import Method, Option, Problem, Solution
 from ..constant_loads import fit_constant_loads
-from ..observations import modal_observations, noise_variances
+from ..observations import modal_observations
 from ..weights import weights_from_forces
 
 KNOT_RATE = 100.0  # knots per second, where the problem's size allows
@@ -171,7 +171,7 @@ class TikhonovMethod(Method):
         unknowns = sum(kn.size for kn in knots)
         values, state_rows, force_rows, _ = modal_observations(
             scenario.bridge, scenario.sensors.quantities, scenario.sensors.positions, responses,
-            noise_variances(responses), operator.influence, operator.direct,
+            problem.white_noise, operator.influence, operator.direct,
             scenario.sensors.neutral_axis_distances)
         H, bases = design(operator, knots, state_rows, force_rows)
         y = values.reshape(-1)
