@@ -11,6 +11,8 @@ from scipy import signal
 
 import movingforce as mf
 from movingforce.errors import IdentificationError, MovingForceWarning, ScenarioError
+from movingforce.identification.methods.smoother import held_force_noise
+from movingforce.identification.observations import noise_variances
 from movingforce.identification.resampling import (
     NYQUIST_MARGIN,
     PASSBAND_RIPPLE,
@@ -18,6 +20,7 @@ from movingforce.identification.resampling import (
     band_edge,
     resample_factor,
     resample_record,
+    resampled_noise_variances,
 )
 from movingforce.model.measure import Record
 
@@ -79,7 +82,7 @@ def test_the_rule_and_its_refusals():
 
 def test_the_record_key_is_checked():
     data = mf.example_scenario("table1")
-    assert data.record.resample == "off"
+    assert data.record.resample == "default"
     import tomllib
 
     from movingforce.scenario_files import example_text
@@ -168,3 +171,61 @@ def test_a_default_cut_off_above_the_band_is_moot_after_resampling():
         with pytest.raises(IdentificationError, match="Nyquist"):
             mf.identify(resampled, record, method="interpretive",
                         lowpass=0.6 * RATE / factor)
+
+
+def test_the_noise_level_at_the_new_rate_is_the_records_density_in_the_band():
+    """White noise of variance s^2 at 1 kHz has the one-sided density 2 s^2 / 1000 per Hz,
+    which the anti-alias filter keeps in the band: white noise of that density at 250 Hz has
+    the variance s^2 / 4. resampled_noise_variances gives it (to the estimator's few percent),
+    the resampled record's own density in the band (Welch) agrees, and the fourth
+    differences of the resampled record would read under half of it (the filter has cut the
+    top of the new Nyquist band, where they weigh most)."""
+    rng = np.random.default_rng(3)
+    time = np.arange(0.0, 60.0, 1.0 / RATE)
+    values = 5.0 + 2.0 * rng.standard_normal((time.size, 1))
+    coarse = resample_record(Record(time, values, ("S1",), "bending_moment"), FACTOR, EDGE)
+    level = resampled_noise_variances(values, FACTOR)
+    assert level.shape == coarse.values.shape
+    np.testing.assert_allclose(np.median(level), 4.0 / FACTOR, rtol=0.05)
+    frequency, density = signal.welch(coarse.values[:, 0], fs=RATE / FACTOR, nperseg=1024)
+    band = (frequency > 2.0) & (frequency < EDGE)
+    np.testing.assert_allclose(np.mean(density[band]) * 0.5 * RATE / FACTOR,
+                               np.median(level), rtol=0.05)
+    assert np.median(noise_variances(coarse.values)) < 0.5 * np.median(level)
+
+
+def test_a_held_random_walk_keeps_its_variance_per_second():
+    """A random walk's variance grows linearly with time: a level held per step of 1 ms is
+    four times larger per step of 4 ms; without an interval it is taken as given."""
+    held = {"force_noise_relative": 2e-8, "interval": 0.001}
+    assert held_force_noise(held, 0.004) == pytest.approx(8e-8, rel=1e-12)
+    assert held_force_noise(held, 0.001) == 2e-8
+    assert held_force_noise({"force_noise_relative": 2e-8}, 0.004) == 2e-8
+    assert held_force_noise({}, 0.004) is None
+
+
+def test_the_smoother_resamples_by_default_and_fits_the_same_physical_levels():
+    """On a 1 kHz record with 1% noise (eq. 23) the smoother runs on the band by default
+    (the static method does not; "off" keeps the record's rate), and at 250 Hz it finds the
+    force random walk per second within 25% of the 1 kHz one and the same weights within
+    0.1%: the noise level read off the record as sampled keeps the data's weight (read off
+    the resampled record it is a quarter, and the random walk comes out three times faster).
+    The 1 kHz levels, held at 250 Hz (scaled by the step), are not rejected."""
+    scenario = mf.example_scenario("table1")
+    scenario = scenario.with_changes(record=replace(scenario.record, noise_percent=1.0, seed=4))
+    record = mf.simulate(scenario).record
+    off = scenario.with_changes(record=replace(scenario.record, resample="off"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MovingForceWarning)
+        full = mf.identify(off, record, check_kinematics=False)
+        coarse = mf.identify(scenario, record, check_kinematics=False)
+        static = mf.identify(scenario, record, method="static")
+        held = mf.identify(scenario, record, check_kinematics=False,
+                           held_levels=full.details["noise_levels"])
+    assert "resampled" not in full.details and "resampled" not in static.details
+    assert coarse.details["resampled"]["factor"] == resample_factor("auto", scenario, RATE)
+    per_second = [r.details["noise_levels"]["force_noise_relative"]
+                  / r.details["noise_levels"]["interval"] for r in (full, coarse)]
+    assert per_second[1] == pytest.approx(per_second[0], rel=0.25)
+    np.testing.assert_allclose(coarse.axle_weights, full.axle_weights, rtol=1e-3)
+    assert held.details["noise_levels"]["source"] == "held"

@@ -177,10 +177,10 @@ def test_the_within_group_share_holds_or_ties_a_groups_axles():
     assert fit.groups == ((1, 2),)
     share = fit.details["within_group_share"]
     assert share in (1e-4, 1e-2, 1.0)
-    name = measured.names[0]
+    # the model error as the option takes it: a fraction of the RMS of the responses the
+    # smoother ran on (the resampled record's by default)
     levels = {"force_noise": fit.details["force_noise"], "within_group_share": share,
-              "model_error": fit.details["model_error_std"][name]
-              / np.sqrt(np.mean(measured.values[:, 0] ** 2))}
+              "model_error": fit.details["model_error_fractions"][0]}
     again = identify(scenario, measured, check_kinematics=False, options=levels)
     np.testing.assert_allclose(again.forces, fit.forces, rtol=1e-9, equal_nan=True)
     tied = identify(scenario, measured, check_kinematics=False,

@@ -104,8 +104,8 @@ def _lowpass_arg(text: str):
 
 
 def _resample_arg(text: str):
-    """``off``, ``auto`` or a positive rate in Hz (the [record] resample key)."""
-    if text.lower() in ("off", "auto"):
+    """``default``, ``off``, ``auto`` or a positive rate in Hz (the [record] resample key)."""
+    if text.lower() in ("default", "off", "auto"):
         return text.lower()
     return _positive_number(text)
 
@@ -132,10 +132,12 @@ def _method_parent() -> argparse.ArgumentParser:
     group.add_argument("--lowpass", type=_lowpass_arg, default="default", metavar="HZ|none",
                        help="zero-phase low-pass cut-off in Hz, 'none', or 'default' (the "
                             "method's own: 10%% of Nyquist for interpretive, none otherwise)")
-    group.add_argument("--resample", type=_resample_arg, default=None, metavar="off|auto|HZ",
+    group.add_argument("--resample", type=_resample_arg, default=None,
+                       metavar="default|off|auto|HZ",
                        help="identify on the band the model resolves: 'auto', a rate in Hz "
-                            "dividing the record's, or 'off' (default: the scenario's "
-                            "[record] resample, itself 'off' unless set)")
+                            "dividing the record's, 'off', or 'default' (the method's: 'auto' "
+                            "for smoother, 'off' otherwise; default: the scenario's [record] "
+                            "resample, itself 'default' unless set)")
     group.add_argument("--filter-target", choices=("responses", "forces"), default="responses",
                        help="filter the responses (paper) or the identified forces")
     group.add_argument("--group-spacing", type=_real(0, unit=" m"), default=DEFAULT_GROUP_SPACING,

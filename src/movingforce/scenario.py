@@ -277,7 +277,8 @@ class RecordSettings:
     drift_order: int = 1  # polynomial order of the drift (0: offset only)
     notch: tuple[float, ...] = ()  # Hz, lines removed with their harmonics
     max_gap_intervals: float = MAX_GAP_INTERVALS  # longest step resampled, in intervals
-    resample: str | float = "off"  # identification on the model's band: "off", "auto", Hz
+    #: identification on the model's band: "default" (the method's), "off", "auto" or Hz
+    resample: str | float = "default"
 
     @property
     def sampling_interval(self) -> float:
@@ -368,7 +369,7 @@ class NoiseLevels:
         sampled every ``interval`` s."""
         return {"force_noise_relative": float(self.force_noise * interval),
                 "model_error_fractions": [float(f) for f in self.model_error],
-                "source": "site"}
+                "source": "site", "interval": float(interval)}
 
 
 @dataclass(frozen=True)
@@ -696,18 +697,19 @@ FREQUENCIES = Type("numbers", lambda v: () if isinstance(v, list | tuple) and no
                    else NUMBERS.convert(v))
 
 def _resample(value):
-    if value in ("off", "auto"):
+    if value in ("default", "off", "auto"):
         return value
     if isinstance(value, str):
-        raise Invalid("must be 'off', 'auto' or a sampling rate in Hz", value)
+        raise Invalid("must be 'default', 'off', 'auto' or a sampling rate in Hz", value)
     rate = NUMBER.convert(value)
     if not rate > 0:
-        raise Invalid("must be 'off', 'auto' or a positive sampling rate in Hz", value)
+        raise Invalid("must be 'default', 'off', 'auto' or a positive sampling rate in Hz",
+                      value)
     return rate
 
 
-#: ``[record] resample``: "off", "auto" or a positive rate, Hz.
-RESAMPLE = Type("'off', 'auto' or a rate in Hz", _resample)
+#: ``[record] resample``: "default", "off", "auto" or a positive rate, Hz.
+RESAMPLE = Type("'default', 'off', 'auto' or a rate in Hz", _resample)
 
 RECORD = Table((
     Key("sampling_rate", NUMBER, 1000.0, POSITIVE),  # Hz
@@ -720,8 +722,9 @@ RECORD = Table((
     Key("drift_order", INTEGER, 1, Range(0, 3)),
     Key("notch", FREQUENCIES, (), POSITIVE),  # Hz
     Key("max_gap_intervals", NUMBER, MAX_GAP_INTERVALS, Range(1, low_open=True)),
-    # the identification's rate (identification/resampling.py): "off", "auto" or Hz
-    Key("resample", RESAMPLE, "off"),
+    # the identification's rate (identification/resampling.py): "default" (the method's:
+    # "auto" for the smoother, "off" for the others), "off", "auto" or Hz
+    Key("resample", RESAMPLE, "default"),
 ))
 
 SIMULATION = Table((

@@ -790,7 +790,8 @@ def noise_levels_of_runs(calibration: CalibrationInput, site: dict) -> dict | No
             except MovingForceError:
                 continue
         levels = result.details["noise_levels"]
-        interval = float(record.time[1] - record.time[0])
+        # per step of the rate it ran at (a resampled record's, not the record's own)
+        interval = float(levels.get("interval", record.time[1] - record.time[0]))
         rates.append(levels["force_noise_relative"] / interval)
         errors.append(levels["model_error_fractions"])
     if not rates or len({len(e) for e in errors}) != 1:

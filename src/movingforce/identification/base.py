@@ -8,6 +8,8 @@ A method is a :class:`Method` subclass in a module of :mod:`movingforce.identifi
   setting it takes (the CLI, studies and ``process`` read this one table);
 * ``default_lowpass_fraction``: the low-pass cut-off its ``lowpass="default"`` means, as a
   fraction of the Nyquist frequency (None: no filter);
+* ``default_resample``: what ``[record] resample = "default"`` means for it ("off" or
+  "auto", identification.resampling): "auto" only where it is measured not to cost accuracy;
 * ``needs``: scenario attributes it needs besides the bridge model and the sensors (e.g.
   ``"influence_lines"``); code that runs every method (the demo) skips a method whose
   scenario lacks one (:meth:`Method.missing`);
@@ -211,6 +213,7 @@ class Method:
     summary: str = ""
     options: tuple[Option, ...] = ()
     default_lowpass_fraction: float | None = None
+    default_resample: str = "off"
     needs: tuple[str, ...] = ()
     #: The method discretises the modes in time: modes at or above a quarter of the sampling
     #: rate are carried quasi-statically (modal_subset.quasi_static_modes).

@@ -221,20 +221,23 @@ def _solved(spec, settings: dict, scenario, record, interval: float, cutoff, fil
 
 def _model_and_band(scenario, record, interval: float, spec):
     """The model the method identifies with at the rate it runs at: (scenario, record,
-    interval s, resampling factor, noise variance or None, notes). Modes the rate cannot
-    resolve are carried quasi-statically (identification_model); with ``[record] resample``
-    the record is first brought down to the band the model resolves, its noise read off the
-    record as sampled (identification.resampling)."""
+    interval s, resampling factor, band edge Hz and noise variance (both None unresampled),
+    notes). Modes the rate cannot resolve are carried quasi-statically
+    (identification_model); with ``[record] resample`` the record is first brought down to
+    the band the model resolves, its noise read off the record as sampled
+    (identification.resampling)."""
     model, dropped = identification_model(scenario, interval, spec.stiff_modes_quasi_static)
-    factor = resample_factor(model.record.resample, model, 1.0 / interval)
-    noise = None
+    factor = resample_factor(model.record.resample, model, 1.0 / interval,
+                             spec.default_resample)
+    noise = edge = None
     if factor > 1:
+        edge = band_edge(model)
         noise = resampled_noise_variances(record.values, factor)
-        record = resample_record(record, factor, band_edge(model))
+        record = resample_record(record, factor, edge)
         interval *= factor
         model, dropped = identification_model(scenario, interval,
                                               spec.stiff_modes_quasi_static)
-    return model, record, interval, factor, noise, dropped
+    return model, record, interval, factor, edge, noise, dropped
 
 
 def _on_record_axis(scenario, record, coarse_operator, forces, force_std, solution,
@@ -334,7 +337,7 @@ def identify_record(
             notes = []  # said already
     screening = screen_gauges(scenario, record)  # dead, stuck, flat gauges left out
     measured_record = screening.record
-    scenario, record, interval, factor, noise, dropped = _model_and_band(
+    scenario, record, interval, factor, edge, noise, dropped = _model_and_band(
         screening.scenario, screening.record, interval, spec)
     notes = [*notes, *(item["message"] for item in screening.findings), *dropped]
     for note in notes:
@@ -344,7 +347,7 @@ def identify_record(
     # where the resampling's anti-alias filter already removed everything above it, it is moot
     cutoff = resolve_lowpass(lowpass, factor * rate, spec.default_lowpass_fraction)
     if factor > 1 and lowpass == "default" and cutoff is not None \
-            and cutoff >= band_edge(scenario):
+            and cutoff >= edge:
         cutoff = None
     if cutoff is not None:
         check_cutoff(cutoff, rate)  # before any work
@@ -366,7 +369,7 @@ def identify_record(
         measured = np.asarray(measured_record.values, dtype=float)
         record = measured_record
         details["resampled"] = {"rate": float(1.0 / interval), "factor": factor,
-                                "band_edge": band_edge(scenario)}
+                                "band_edge": edge}
     condition, ill = _conditioning(operator, solution)
     for item in checks[len(screening.findings):]:
         warnings.warn(item["message"], MovingForceWarning, stacklevel=2)

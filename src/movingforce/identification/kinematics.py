@@ -45,6 +45,7 @@ from .constant_loads import fit_constant_loads
 from .frame import identify_record
 from .likelihood_ratio import FALSE_ALARM, rejection_level
 from .observations import modal_observations, noise_variances
+from .resampling import resample_record, resampled_noise_variances
 from .state_space import WITHIN_GROUP_SHARES, filter_pass, prior
 from .weights import DEFAULT_GROUP_SPACING, axle_groups
 
@@ -202,12 +203,19 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
     if fit.method != "smoother":
         raise IdentificationError(
             f"the kinematics are judged with the smoother's likelihood, got a {fit.method!r} fit")
-    scenario, _ = identification_model(
-        scenario, check_time(np.asarray(record.time, dtype=float), "record"))
+    interval = check_time(np.asarray(record.time, dtype=float), "record")
+    resampled = fit.details.get("resampled")
+    if resampled:  # the fit ran on the band the model resolves: the profile runs there too
+        noise = resampled_noise_variances(record.values, resampled["factor"])
+        record = resample_record(record, resampled["factor"], resampled["band_edge"])
+        interval *= resampled["factor"]
+    else:
+        noise = noise_variances(np.asarray(record.values, dtype=float))
+    scenario, _ = identification_model(scenario, interval)
     responses = np.asarray(record.values, dtype=float)
     names = scenario.sensors.names
     error = np.array([fit.details["model_error_std"][name] for name in names])
-    variances = noise_variances(responses) + error**2
+    variances = noise + error**2
     operator = make_operator(scenario, record)
     if at_rest is None:
         at_rest = not operator.on_span[0].any()
@@ -390,7 +398,9 @@ def _inflation(fit) -> float:
     independent ones, so likelihood differences are divided by it
     (smoother.correlation_time)."""
     tau = fit.details.get("band_inflation", 1.0) ** 2
-    return float(np.clip(tau, 1.0, MAX_INFLATION))
+    # the cap is a time at the record's own rate: a resampled fit's samples are longer
+    factor = (fit.details.get("resampled") or {}).get("factor", 1)
+    return float(np.clip(tau, 1.0, max(1.0, MAX_INFLATION / factor)))
 
 
 # --- the check ---------------------------------------------------------------------------------

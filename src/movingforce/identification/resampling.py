@@ -2,7 +2,8 @@
 
 A model of n modes sees nothing of the record above its top mode but noise, and a 1 kHz
 record of a bridge whose top modelled mode is at 60 Hz carries ten times the samples the
-model needs. ``[record] resample`` ("off" by default, "auto", or a rate in Hz) has the
+model needs. ``[record] resample`` ("default", "off", "auto", or a rate in Hz; "default" is
+the method's ``default_resample``: "auto" for the smoother, "off" for the others) has the
 identification frame (frame.identify_record) run the method on the record low-passed and
 decimated by an integer factor; the forces, rebuilt responses and residuals are then given
 on the record's own time axis again (see :func:`to_record_axis`).
@@ -62,13 +63,16 @@ def band_edge(scenario) -> float:
     return RESAMPLE_MARGIN * max(top_mode, passage)
 
 
-def resample_factor(setting, scenario, rate: float) -> int:
+def resample_factor(setting, scenario, rate: float, default: str = "off") -> int:
     """The integer decimation factor of a ``[record] resample`` setting for a record sampled
-    at ``rate`` Hz: 1 for "off" (or a record already slow enough for "auto").
+    at ``rate`` Hz: 1 for "off" (or a record already slow enough for "auto"); "default" is
+    ``default`` (the method's ``default_resample``).
 
     A rate in Hz must divide the record's rate (within 1e-6) and keep the band edge
     (:func:`band_edge`) below its Nyquist frequency: IdentificationError otherwise.
     """
+    if setting == "default":
+        setting = default
     if setting in (None, "off"):
         return 1
     edge = band_edge(scenario)

@@ -159,7 +159,27 @@ def checked_levels(held) -> dict:
         if values.ndim != 1 or not np.all(np.isfinite(values) & (values > 0)):
             raise IdentificationError(f"held_levels['model_error_fractions'] must be a list "
                                       f"of positive numbers, got {fractions!r}")
+    interval = held.get("interval")
+    if interval is not None and not (isinstance(interval, int | float)
+                                     and not isinstance(interval, bool)
+                                     and np.isfinite(interval) and interval > 0):
+        raise IdentificationError(f"held_levels['interval'] must be a positive number of "
+                                  f"seconds, got {interval!r}")
     return held
+
+
+def held_force_noise(held: dict, interval: float):
+    """The held force random walk per step of ``interval`` s (in units of the force scale
+    squared), or None: a random walk's variance grows with time, so a level held per step
+    of another interval (``held['interval']``: a window or a site at another rate, a record
+    resampled) is scaled by the ratio of the steps to hold the same variance per second."""
+    noise = held.get("force_noise_relative")
+    if noise is None:
+        return None
+    step = held.get("interval")
+    if step is not None and step != interval:
+        noise = noise * (interval / step)
+    return float(noise)
 
 
 def held_errors(held: dict, groups_count: int):
@@ -186,6 +206,9 @@ def fitted_levels(loglik, start, low, high, model=None) -> np.ndarray:
 class SmootherMethod(Method):
     name = "smoother"
     stiff_modes_quasi_static = True
+    # on the band the model resolves by default: as accurate there on records of other
+    # models (docs/benchmarks.md, bench_resample.py), in a fraction of the time
+    default_resample = "auto"
     summary = ("Kalman filter + RTS smoother, forces as random walks, noise from the data, "
                "posterior standard deviations")
     options = (FORCE_NOISE, MODEL_ERROR, AT_REST, WITHIN_GROUP_SHARE)
@@ -198,7 +221,8 @@ class SmootherMethod(Method):
                                      scenario.sensors.quantities, at_rest).weights
         record = _RecordLikelihood(problem, weights, at_rest)
         log_noise, log_error, levels = _noise_levels(record, checked_levels(problem.held_levels),
-                                                     force_noise, model_error)
+                                                     force_noise, model_error,
+                                                     problem.interval)
         observed = record.observations(log_error)
         n, k = record.modes, record.axles
         correlation, p0, share = record.correlation, record.p0, None
@@ -242,7 +266,8 @@ class SmootherMethod(Method):
                 # levels were had: "fitted", "held" (the record does not reject them),
                 # "refitted" (it does) or "given"
                 "noise_levels": {"force_noise_relative": float(10.0**log_noise),
-                                 "model_error_fractions": fractions, "source": levels},
+                                 "model_error_fractions": fractions, "source": levels,
+                                 "interval": float(problem.interval)},  # s, the step
                 "model_error_std": dict(zip(scenario.sensors.names, map(float, error_level),
                                             strict=True)),
                 **({} if record.shares is None else {
@@ -340,14 +365,15 @@ class _RecordLikelihood:
         return float(search.x)
 
 
-def _noise_levels(record: _RecordLikelihood, held: dict, force_noise, model_error):
+def _noise_levels(record: _RecordLikelihood, held: dict, force_noise, model_error,
+                  interval: float):
     """(log10 force noise, log10 model error per channel group, how they were had) for a
     record: the options' values where given; else the levels a window before held (force
     random walk and model error together) unless the record rejects them (a likelihood-ratio
     test of their quadratic model), or searched by maximum likelihood on their logarithms -
     from the held levels where the record rejects them, from the model's first step."""
     scale, count = record.scale, record.groups_count
-    held_noise = held.get("force_noise_relative")
+    held_noise = held_force_noise(held, interval)
     around = None if held_noise is None else float(np.log10(held_noise))
     fixed_noise = None if force_noise is None else float(np.log10(force_noise / scale**2))
 
