@@ -31,6 +31,7 @@ them at its first estimate and searches again.
 
 from __future__ import annotations
 
+import threading
 import warnings
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -127,6 +128,12 @@ class LikelihoodProfile:
 TABLE_POINTS = 8193
 
 
+#: Row tables kept (RowTable.of), one per bridge and set of gauges.
+TABLES_KEPT = 4
+_tables: dict = {}
+_tables_lock = threading.Lock()  # a Dask worker may identify in several threads
+
+
 @dataclass(frozen=True)
 class RowTable:
     """What a unit force at x puts into the smoother's filter, tabulated over the span: the
@@ -145,7 +152,25 @@ class RowTable:
     @classmethod
     def of(cls, scenario: Scenario) -> RowTable:
         """The table of the scenario's bridge and sensors (no static correction where the
-        scenario has none)."""
+        scenario has none), kept for the last few bridges and gauges (the windows of a
+        record share them, and the static correction over the span is most of the cost)."""
+        beam, sensors = scenario.bridge, scenario.sensors
+        # by identity: the entry holds both, so their ids are not reused meanwhile
+        key = (id(beam), id(sensors), bool(scenario.static_correction))
+        with _tables_lock:
+            entry = _tables.get(key)
+        if entry is not None:
+            return entry[2]
+        table = cls._tabulated(scenario)
+        table.values.setflags(write=False)  # shared
+        with _tables_lock:
+            _tables[key] = (beam, sensors, table)
+            while len(_tables) > TABLES_KEPT:
+                _tables.pop(next(iter(_tables)))
+        return table
+
+    @classmethod
+    def _tabulated(cls, scenario: Scenario) -> RowTable:
         from ..model.static_correction import residual_static_influence
 
         beam, sensors = scenario.bridge, scenario.sensors

@@ -33,6 +33,7 @@ the noise as if it were four times more precise.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -95,7 +96,29 @@ def resample_factor(setting, scenario, rate: float, default: str = "off") -> int
 def anti_alias_filter(rate: float, factor: int, edge: float) -> np.ndarray:
     """Taps of the linear-phase low-pass FIR run before keeping every ``factor``-th sample
     of a record at ``rate`` Hz: gain within PASSBAND_RIPPLE of 1 up to ``edge`` Hz, at most
-    PASSBAND_RIPPLE from the new Nyquist frequency ``rate / (2 factor)`` up (Kaiser design)."""
+    PASSBAND_RIPPLE from the new Nyquist frequency ``rate / (2 factor)`` up (Kaiser design).
+    Kept per rate, factor and edge (read-only): every window of a record has the same."""
+    # a rate measured off a time axis differs from its nominal value in the last digits
+    key = (float(f"{rate:.9g}"), int(factor), float(f"{edge:.12g}"))
+    with _filters_lock:
+        taps = _filters.get(key)
+    if taps is None:
+        taps = _designed(*key)
+        taps.setflags(write=False)
+        with _filters_lock:
+            if len(_filters) >= FILTERS_KEPT:
+                _filters.pop(next(iter(_filters)))
+            _filters[key] = taps
+    return taps
+
+
+#: Anti-alias filters kept (anti_alias_filter), one per rate, factor and band edge.
+FILTERS_KEPT = 16
+_filters: dict = {}
+_filters_lock = threading.Lock()  # a Dask worker may identify in several threads
+
+
+def _designed(rate: float, factor: int, edge: float) -> np.ndarray:
     from scipy import signal
 
     nyquist = 0.5 * rate / factor

@@ -358,9 +358,14 @@ class ModalBridge:
                      np.broadcast_to(np.asarray(neutral_axis_distance, dtype=float),
                                      positions.shape))
         matrices = np.zeros((3, positions.size, self.modes))
-        for c, (quantity, x) in enumerate(zip(quantities, positions, strict=True)):
-            matrices[DERIVATIVE_ORDER.get(quantity, 0), c] = self.observation_matrix(
-                quantity, [x], distances[c:c + 1])[0]
+        quantities = tuple(quantities)
+        if len(quantities) != positions.size:
+            raise ValueError(f"{len(quantities)} quantities for {positions.size} positions")
+        # the sensors of one quantity in one call (one evaluation of the mode shapes)
+        for quantity in dict.fromkeys(quantities):
+            members = [c for c, q in enumerate(quantities) if q == quantity]
+            matrices[DERIVATIVE_ORDER.get(quantity, 0), members] = self.observation_matrix(
+                quantity, positions[members], distances[members])
         return matrices
 
 
