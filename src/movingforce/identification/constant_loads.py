@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import IdentificationError
-from ..model.least_squares import tall_least_squares
+from ..model.least_squares import ColumnBlocks, blocked_least_squares
 from ..schema import BOOLEAN
 from .base import Option
 
@@ -55,31 +55,33 @@ def fit_constant_loads(operator, responses: np.ndarray, quantities,
     on_span = operator.on_span
     if at_rest is None:
         at_rest = not on_span[0].any()
-    rows = on_span.any(axis=1) if at_rest else np.ones(on_span.shape[0], dtype=bool)
-    units = operator.unit_responses()
-    k = units.shape[2]
+    rows = operator.occupied if at_rest else slice(None)
+    if at_rest:  # one vehicle's samples are one run: a view of them, not a copy
+        index = np.flatnonzero(rows)
+        if index.size and index[-1] - index[0] + 1 == index.size:
+            rows = slice(index[0], index[-1] + 1)
+    parts = [operator.unit_responses()]
+    k = parts[0].shape[2]
     if not at_rest:  # free vibration already under way at the first sample: 2n unknowns more
-        units = np.concatenate([units, operator.free_responses()], axis=2)
-    units = units[rows]
+        parts.append(operator.free_responses())
+    parts = [part[rows] for part in parts]
     target = responses[rows]
     if len(set(quantities)) > 1:  # mixed units: weight channels by their RMS
         channel = np.sqrt(np.mean(target**2, axis=0))
-        units = units / channel[None, :, None]
+        parts = [part / channel[None, :, None] for part in parts]
         target = target / channel
-    design = units.reshape(-1, units.shape[2])
+    # the design [unit responses | free responses] block by block: never joined
+    design = ColumnBlocks([part.reshape(-1, part.shape[2]) for part in parts])
     target = target.reshape(-1)
-    scale = np.linalg.norm(design, axis=0)
-    if np.any(scale[:k] == 0):
-        axle = int(np.argmin(scale[:k])) + 1
+    solution, condition, norms = blocked_least_squares(design, target)
+    if np.any(norms[:k] == 0):
+        axle = int(np.argmin(norms[:k])) + 1
         raise IdentificationError(f"axle {axle} is never seen by the sensors in this record")
-    scale = np.where(scale > 0, scale, 1.0)
-    solution, condition = tall_least_squares(design / scale, target)
     if not np.isfinite(condition) or condition > SINGULAR_CONDITION:
         raise IdentificationError(
             "static identification is singular: the axles cannot be told apart from this record"
         )
-    solution = solution / scale
-    fit = design @ solution
+    fit = design.apply(solution)
     norm = np.linalg.norm(target)
     initial = None
     if not at_rest:

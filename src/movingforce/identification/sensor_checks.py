@@ -121,26 +121,29 @@ def keep_gauges(scenario, record: Record, keep) -> tuple[object, Record]:
     return scenario.with_changes(sensors=sensors, bridge=bridge), reduced
 
 
-def _longest_runs(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(l,) length of the longest run of identical consecutive values per column, and its
-    first row."""
-    lengths = np.zeros(values.shape[1], dtype=int)
-    starts = np.zeros(values.shape[1], dtype=int)
-    for j in range(values.shape[1]):
-        change = np.flatnonzero(np.diff(values[:, j]) != 0) + 1
-        edges = np.concatenate([[0], change, [values.shape[0]]])
+def _longest_runs(columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(l,) length of the longest run of identical consecutive values per row of ``columns``
+    (l, N) - one gauge's samples a contiguous row - and its first sample."""
+    lengths = np.zeros(columns.shape[0], dtype=int)
+    starts = np.zeros(columns.shape[0], dtype=int)
+    for j, column in enumerate(columns):
+        change = np.flatnonzero(column[1:] != column[:-1]) + 1
+        edges = np.concatenate([[0], change, [column.size]])
         runs = np.diff(edges)
         best = int(np.argmax(runs))
         lengths[j], starts[j] = runs[best], edges[best]
     return lengths, starts
 
 
-def _apparent_loads(unit: np.ndarray, measured: np.ndarray) -> np.ndarray:
-    """(l,) least-squares load of each gauge alone, N: measured ~ a_j * ``unit``, the
-    response to 1 N on every axle at once (NaN where the model predicts no response)."""
-    energy = np.einsum("tl,tl->l", unit, unit)
+def _apparent_loads(unit: np.ndarray, measured: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(l,) least-squares load of each gauge alone over the samples ``rows`` (N,) bool, N:
+    measured ~ a_j * ``unit`` (N, l), the response to 1 N on every axle at once (NaN where
+    the model predicts no response)."""
+    # the sums over the rows as products with their indicator: no copy of the samples
+    chosen = rows.astype(float)
+    energy = chosen @ (unit * unit)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(energy > 0, np.einsum("tl,tl->l", measured, unit) / energy, np.nan)
+        return np.where(energy > 0, chosen @ (measured * unit) / energy, np.nan)
 
 
 def find_faulty_gauges(scenario, record: Record, operator) -> dict:
@@ -155,29 +158,30 @@ def find_faulty_gauges(scenario, record: Record, operator) -> dict:
         The scenario's forward operator at the record's times (operator.make_operator).
     """
     values = np.asarray(record.values, dtype=float)
-    rows = operator.on_span.any(axis=1)
+    rows = operator.occupied
     faults = {}
-    spread = np.ptp(values, axis=0)
-    for j in np.flatnonzero(spread == 0):
+    # each gauge's samples as one contiguous row: the reductions below run along it
+    columns = np.ascontiguousarray(values.T)
+    high, low = columns.max(axis=1), columns.min(axis=1)
+    for j in np.flatnonzero(high == low):
         faults[int(j)] = f"dead: reads {values[0, j]:.4g} throughout"
-    used = values[rows]
+    used = columns if rows.all() else columns[:, rows]
     lengths, starts = _longest_runs(used)
-    limit = max(STUCK_MIN_SAMPLES, STUCK_FRACTION * used.shape[0])
+    limit = max(STUCK_MIN_SAMPLES, STUCK_FRACTION * used.shape[1])
     interval = float(record.time[1] - record.time[0])
     for j in np.flatnonzero(lengths > limit):
         if int(j) in faults:
             continue
-        value = used[starts[j], j]
-        share = 100 * lengths[j] / used.shape[0]
-        clipped = value in (values[:, j].max(), values[:, j].min())
+        value = used[j, starts[j]]
+        share = 100 * lengths[j] / used.shape[1]
+        clipped = value in (high[j], low[j])
         faults[int(j)] = (f"{'clipped (saturated)' if clipped else 'stuck'} at {value:.4g} for "
                           f"{lengths[j] * interval:.3g} s, {share:.0f}% of the crossing")
     quantities = scenario.sensors.quantities
     live = [j for j in range(values.shape[1])
             if j not in faults and quantities[j] in QUASI_STATIC]
     if len(live) >= 2:
-        every_axle = operator.unit_responses().sum(axis=2)  # 1 N on every axle at once
-        loads = _apparent_loads(every_axle[rows][:, live], used[:, live])
+        loads = _apparent_loads(operator.every_axle_responses(), values, rows)[live]
         for position, j in enumerate(live):
             others = np.delete(loads, position)
             reference = np.nanmedian(others) if np.isfinite(others).any() else np.nan

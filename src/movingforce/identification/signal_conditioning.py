@@ -431,6 +431,29 @@ def linear_detrend(values: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.moveaxis(centred, -1, axis)
 
 
+def welch_density(columns: np.ndarray, sampling_rate: float, segment: int
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies (f,) Hz, one-sided power spectral density (l, f), unit^2/Hz) of every
+    row of ``columns`` (l, N) by Welch's method as ``scipy.signal.welch`` computes it with
+    ``nperseg=segment`` and a linear detrend per segment: periodic Hann window, half
+    overlap, the segments' mean - every segment of every row detrended, windowed and
+    transformed at once."""
+    samples = columns.shape[1]
+    step = segment - segment // 2
+    count = (samples - segment) // step + 1
+    window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(segment) / segment)
+    pieces = np.lib.stride_tricks.sliding_window_view(columns, segment, axis=1)[:, ::step]
+    pieces = linear_detrend(pieces[:, :count]) * window
+    spectra = np.fft.rfft(pieces, axis=2)
+    power = (spectra.real**2 + spectra.imag**2).mean(axis=1)
+    power *= 1.0 / (sampling_rate * float(window @ window))
+    if segment % 2:
+        power[:, 1:] *= 2
+    else:
+        power[:, 1:-1] *= 2
+    return np.fft.rfftfreq(segment, 1.0 / sampling_rate), power
+
+
 def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
                names=None) -> list[dict]:
     """Strong narrow lines in the spectra of the gauges, at no bridge mode and not notched.
@@ -446,18 +469,18 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     -------
     list of dict: frequency (Hz), ratio, amplitude (SI), gauges (names), harmonics (Hz).
     """
-    from scipy import signal
-
     values = np.asarray(values, dtype=float).reshape(len(values), -1)
     samples = values.shape[0]
     names = list(names) if names is not None else [f"S{i + 1}" for i in range(values.shape[1])]
     segment = int(min(samples, max(256, 2 ** round(math.log2(2.0 * sampling_rate)))))
     if samples < 64:
         return []
-    freq, power = signal.welch(values, fs=sampling_rate, nperseg=segment,
-                               detrend=linear_detrend, axis=0)
+    columns = np.ascontiguousarray(values.T)  # one gauge a row: every pass below along it
+    freq, power = welch_density(columns, sampling_rate, segment)
+    power = power.T
     resolution = freq[1] - freq[0]
-    spread = np.ptp(linear_detrend(values, axis=0), axis=0)
+    detrended = linear_detrend(columns)
+    spread = detrended.max(axis=1) - detrended.min(axis=1)
     modes = np.asarray(modes_hz, dtype=float)
     found: dict[int, dict] = {}
     inner = np.arange(3, freq.size - 3)
@@ -613,14 +636,16 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     Returns the fitted polynomials at every sample, and the RMS misfit of the fit per channel
     (SI): what the constant-load model does not explain.
     """
+    from ..model.least_squares import ColumnBlocks, normal_least_squares
+
     values = np.asarray(values, dtype=float)
     samples, channels = values.shape
     time = operator.time
-    units = operator.unit_responses()
+    parts = [operator.unit_responses()]
     if at_rest is None:
         at_rest = not operator.on_span[0].any()
     if not at_rest:
-        units = np.concatenate([units, operator.free_responses()], axis=2)
+        parts.append(operator.free_responses())
     poly = polynomial_columns(time, order, time[0], time[-1])
     centre = values.mean(axis=0)
     target = values - centre
@@ -628,46 +653,46 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     if quantities is not None and len(set(quantities)) > 1:
         spread = np.ptp(target, axis=0)
         weight = 1.0 / np.where(spread > 0, spread, 1.0)
-    physical = units.shape[2]
     terms = order + 1
     if np.any(weight != 1.0):
-        units = units * weight[None, :, None]
+        parts = [part * weight[None, :, None] for part in parts]
     right_side = target * weight  # (N, l)
-    # the design [units | one polynomial block per channel] is never formed: its normal
-    # matrix and products come block by block (the polynomial columns of channel c meet
-    # only that channel's rows)
-    flat = units.reshape(-1, physical)
+    # the design [unit and free responses | one polynomial block per channel] is never
+    # formed: its normal matrix and products come block by block (the polynomial columns of
+    # channel c meet only that channel's rows)
+    flat = ColumnBlocks([part.reshape(-1, part.shape[2]) for part in parts])
+    physical = flat.columns
     poly_gram = poly.T @ poly
-    cross = np.stack([weight[c] * (units[:, c, :].T @ poly) for c in range(channels)])
+    # every channel's cross products with the polynomials at once: (terms, l, physical)
+    cross = np.concatenate([(poly.T @ part.reshape(samples, -1)).reshape(
+        terms, channels, part.shape[2]) for part in parts], axis=2)
     unknowns = physical + channels * terms
     gram = np.zeros((unknowns, unknowns))
-    gram[:physical, :physical] = flat.T @ flat
+    gram[:physical, :physical] = flat.gram()
     for c in range(channels):
         block = slice(physical + c * terms, physical + (c + 1) * terms)
-        gram[:physical, block] = cross[c]
-        gram[block, :physical] = cross[c].T
+        gram[:physical, block] = weight[c] * cross[:, c, :].T
+        gram[block, :physical] = weight[c] * cross[:, c, :]
         gram[block, block] = weight[c] ** 2 * poly_gram
     scale = np.sqrt(np.diag(gram))
     scale = np.where(scale > 0, scale, 1.0)
 
     def apply(x):  # design @ x, (N, l)
         x = x / scale
-        return ((flat @ x[:physical]).reshape(samples, channels)
+        return (flat.apply(x[:physical]).reshape(samples, channels)
                 + (poly @ x[physical:].reshape(channels, terms).T) * weight)
 
     def apply_transpose(r):  # design.T @ r for r (N, l)
-        on_units = flat.T @ r.reshape(-1)
+        on_units = flat.apply_transpose(r.reshape(-1))
         on_poly = (poly.T @ (r * weight)).T.reshape(-1)
         return np.concatenate([on_units, on_poly]) / scale
 
     def formed():
         design = np.zeros((samples, channels, unknowns))
-        design[:, :, :physical] = units
+        design[:, :, :physical] = flat.formed().reshape(samples, channels, physical)
         for c in range(channels):
             design[:, c, physical + c * terms:physical + (c + 1) * terms] = poly * weight[c]
         return design.reshape(samples * channels, -1) / scale, right_side.reshape(-1)
-
-    from ..model.least_squares import normal_least_squares
 
     solution, _ = normal_least_squares(gram / np.outer(scale, scale),
                                        apply_transpose(right_side),

@@ -156,16 +156,29 @@ def free_vibration(beam: Beam, tau, displacement, velocity):
     ``displacement``, ``velocity`` (n,): V_j and V_j' at tau = 0; ``tau`` (N,) s, >= 0.
     Returns (V, V', V'') each (N, n).
     """
+    n = beam.modes
+    x0, v0 = np.asarray(displacement, float), np.asarray(velocity, float)
+    return tuple(basis[:, :n] * x0 + basis[:, n:] * v0
+                 for basis in unit_free_vibrations(beam, tau))
+
+
+def unit_free_vibrations(beam: Beam, tau):
+    """Exact damped free vibration of every mode from a unit modal state at tau = 0: each of
+    (V, V', V'') is (N, 2n), column j from V_j = 1 and column n + j from V_j' = 1 (the other
+    coordinates at rest); ``tau`` (N,) s, >= 0. The modes are uncoupled, so any initial state
+    is these columns combined (:func:`free_vibration`)."""
     tau = np.asarray(tau, dtype=float)[:, None]
     # any modal model: free vibration needs only the frequencies and damping ratios
     omega, zeta = beam.angular_frequencies, beam.damping_ratios
     omega_d = omega * np.sqrt(1 - zeta**2)
+    phase = omega_d * tau
     decay = np.exp(-zeta * omega * tau)
-    cos_d, sin_d = np.cos(omega_d * tau), np.sin(omega_d * tau)
-    x0, v0 = np.asarray(displacement, float), np.asarray(velocity, float)
-    x = decay * (x0 * cos_d + (v0 + zeta * omega * x0) / omega_d * sin_d)
-    v = decay * (v0 * cos_d - (omega**2 * x0 + zeta * omega * v0) / omega_d * sin_d)
-    return x, v, -2 * zeta * omega * v - omega**2 * x
+    cos_d, sin_d = decay * np.cos(phase), decay * np.sin(phase)
+    x = np.concatenate([cos_d + (zeta * omega / omega_d) * sin_d, sin_d / omega_d], axis=1)
+    v = np.concatenate([-(omega**2 / omega_d) * sin_d,
+                        cos_d - (zeta * omega / omega_d) * sin_d], axis=1)
+    twice = np.concatenate([omega, omega])
+    return x, v, -2 * np.concatenate([zeta, zeta]) * twice * v - twice**2 * x
 
 
 def shear_force(beam: Beam, layout: AxleLayout, axle_loads, time, positions,

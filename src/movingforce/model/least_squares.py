@@ -60,3 +60,59 @@ def normal_least_squares(gram: np.ndarray, right: np.ndarray, refinement,
     design, target = design_and_target()
     solution, _, _, singular = np.linalg.lstsq(design, target, rcond=None)
     return solution, float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
+
+
+class ColumnBlocks:
+    """A tall design ``[B_1 B_2 ...]`` kept as its column blocks (each (M, p_i): views of
+    kept arrays, such as an operator's unit and free responses, flattened), never joined:
+    its normal matrix block by block, its products block by block, the joined design only
+    for the SVD when the normal matrix shows it is needed."""
+
+    def __init__(self, blocks):
+        self.blocks = [np.asarray(block, dtype=float) for block in blocks]
+        self.edges = np.cumsum([0, *(block.shape[1] for block in self.blocks)])
+
+    @property
+    def columns(self) -> int:
+        return int(self.edges[-1])
+
+    def gram(self) -> np.ndarray:
+        """(p, p) ``design.T @ design``."""
+        out = np.empty((self.columns, self.columns))
+        for a, first in enumerate(self.blocks):
+            rows = slice(self.edges[a], self.edges[a + 1])
+            for b in range(a, len(self.blocks)):
+                block = first.T @ self.blocks[b]
+                out[rows, self.edges[b]:self.edges[b + 1]] = block
+                out[self.edges[b]:self.edges[b + 1], rows] = block.T
+        return out
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        """(M,) ``design @ x``."""
+        total = self.blocks[0] @ x[self.edges[0]:self.edges[1]]
+        for a in range(1, len(self.blocks)):
+            total = total + self.blocks[a] @ x[self.edges[a]:self.edges[a + 1]]
+        return total
+
+    def apply_transpose(self, r: np.ndarray) -> np.ndarray:
+        """(p,) ``design.T @ r`` for r (M,)."""
+        return np.concatenate([r @ block for block in self.blocks])
+
+    def formed(self) -> np.ndarray:
+        """(M, p) the design itself."""
+        return np.concatenate(self.blocks, axis=1)
+
+
+def blocked_least_squares(design: ColumnBlocks, target: np.ndarray
+                          ) -> tuple[np.ndarray, float, np.ndarray]:
+    """(solution, condition number, column norms) of min ||design x - target|| for a tall
+    design given as :class:`ColumnBlocks`, ``target`` (M,): its columns scaled to unit norm
+    (the condition number is the scaled design's), then as :func:`normal_least_squares`."""
+    gram = design.gram()
+    norms = np.sqrt(np.diag(gram))
+    scale = np.where(norms > 0, norms, 1.0)
+    solution, condition = normal_least_squares(
+        gram / np.outer(scale, scale), design.apply_transpose(target) / scale,
+        lambda x: design.apply_transpose(target - design.apply(x / scale)) / scale,
+        lambda: (design.formed() / scale, target))
+    return solution / scale, condition, norms

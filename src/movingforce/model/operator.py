@@ -124,6 +124,14 @@ class MovingForceOperator:
         return self.beam.on_span(self.axle_positions)
 
     @cached_property
+    def occupied(self) -> np.ndarray:
+        """(N,) True where any axle is on the span."""
+        occupied = np.zeros(self.on_span.shape[0], dtype=bool)
+        for column in self.on_span.T:  # a few axles: faster than any(axis=1) on short rows
+            occupied |= column
+        return occupied
+
+    @cached_property
     def _axle_influence(self) -> np.ndarray:
         """(N, k, n): the storage behind ``influence``, one contiguous row of modes per axle."""
         if self.paths is None:
@@ -194,7 +202,9 @@ class MovingForceOperator:
     def direct_response(self, forces) -> np.ndarray:
         """(N, l) the static correction's part of the responses to the axle forces (N, k)."""
         forces = np.nan_to_num(np.asarray(forces, dtype=float))
-        return np.einsum("tlk,tk->tl", self.direct, forces)
+        if not self.static_correction:  # no correction: nothing to add
+            return np.zeros((self.time.size, len(self.positions)))
+        return _axle_sum(self.direct, forces)
 
     def stacked_modal(self, forces) -> np.ndarray:
         """(N, n * len(orders)): the modal coordinates of the orders in use, side by side."""
@@ -210,7 +220,7 @@ class MovingForceOperator:
     def modal_input(self, forces) -> np.ndarray:
         """(N, n) modal forcing 2 / (mu L) sum_i phi_j(x_i) P_i; NaN forces count as zero."""
         forces = np.nan_to_num(np.asarray(forces, dtype=float))
-        return np.einsum("tk,tkn->tn", forces, self._axle_influence)
+        return _axle_sum(np.swapaxes(self._axle_influence, 1, 2), forces)
 
     def modal_response(self, forces, orders=(0, 1, 2)):
         """(V, dV/dt, d2V/dt2), each (N, n), of the beam under the axle forces.
@@ -287,27 +297,28 @@ class MovingForceOperator:
         return free
 
     def _free_responses(self) -> np.ndarray:
-        from .closed_form import free_vibration
+        from .closed_form import unit_free_vibrations
 
         # the modes are uncoupled: a unit state of every mode at once gives each mode's
         # column, and a gauge's response to mode j's is its row's entry j times it
-        n = self.beam.modes
-        tau = self.time - self.time[0]
-        ones, zeros = np.ones(n), np.zeros(n)
-        out = np.empty((self.time.size, len(self.positions), 2 * n))
-        for half, state in enumerate((free_vibration(self.beam, tau, ones, zeros),
-                                      free_vibration(self.beam, tau, zeros, ones))):
-            block = out[:, :, half * n:(half + 1) * n]
-            first, *rest = self.orders
-            np.multiply(self.matrices[first][None, :, :], state[first][:, None, :], out=block)
-            for o in rest:
-                block += self.matrices[o][None, :, :] * state[o][:, None, :]
+        states = unit_free_vibrations(self.beam, self.time - self.time[0])  # each (N, 2n)
+        first, *rest = self.orders
+
+        def part(o):  # (N, l, 2n); einsum's loop beats a broadcast product on rows of 2n
+            return np.einsum("tm,cm->tcm", states[o], np.tile(self.matrices[o], 2))
+
+        out = part(first)
+        for o in rest:
+            out += part(o)
         return out
 
     def __call__(self, forces) -> np.ndarray:
         """Responses (N, l) at the sensors of the axle forces (N, k), in SI units: the modal
         response plus the static correction of the modes left out."""
-        return self.stacked_modal(forces) @ self.observation.T + self.direct_response(forces)
+        out = self.stacked_modal(forces) @ self.observation.T
+        if self.static_correction:
+            out += self.direct_response(forces)
+        return out
 
     def responses_of(self, forces) -> np.ndarray:
         """(N, l, K) responses to K axle-force histories at once, ``forces`` (N, k, K) in N:
@@ -339,6 +350,19 @@ class MovingForceOperator:
         if units is None:
             units = self.__dict__["_unit_kept"] = self._kept("unit", self._unit_responses)
         return units
+
+    def every_axle_responses(self) -> np.ndarray:
+        """(N, l) responses to a constant 1 N on every axle at once (:meth:`unit_responses`
+        summed over the axles), computed once per operator."""
+        total = self.__dict__.get("_every_axle")
+        if total is None:
+            units = self.unit_responses()
+            total = units[:, :, 0].copy()
+            for axle in range(1, units.shape[2]):  # a few axles: a strided sum is slower
+                total += units[:, :, axle]
+            total.setflags(write=False)
+            self.__dict__["_every_axle"] = total
+        return total
 
     def _unit_responses(self) -> np.ndarray:
         # a unit force on axle i drives the modes with its column of the influence: one pass
@@ -408,6 +432,18 @@ class MovingForceOperator:
         except TypeError:
             return None, None
         return key, gauges
+
+
+def _axle_sum(per_axle: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    """(N, m) ``sum_i per_axle[:, :, i] * forces[:, i]`` for ``per_axle`` (N, m, k) and
+    ``forces`` (N, k): axle by axle (a few), faster than a contraction over so short an
+    axis."""
+    if forces.shape[1] == 0:
+        return np.zeros(per_axle.shape[:2])
+    total = per_axle[:, :, 0] * forces[:, :1]
+    for axle in range(1, forces.shape[1]):
+        total += per_axle[:, :, axle] * forces[:, axle:axle + 1]
+    return total
 
 
 #: Bytes of unit and free responses kept across operators (the frame, the conditioning and

@@ -97,10 +97,11 @@ def _svd_least_squares(B, rhs, reference):
 def solve_steps(influence, modal_force, on_span, reference):
     """Least-squares axle forces at every step.
 
-    ``influence`` is (N, n, k), the matrix of eq. 4 at every step. Returns forces (N, k) (NaN
-    off the span) and condition numbers (N,) (NaN with no axle on, inf with an axle exactly on a
-    support). Steps worse conditioned than NORMAL_EQUATIONS_LIMIT are solved by SVD (minimum
-    norm), the others in one compiled pass by the normal equations.
+    ``influence`` is (N, n, k), the matrix of eq. 4 at every step (a transposed view of a
+    C-contiguous (N, k, n) array is taken as it is, without a copy). Returns forces (N, k)
+    (NaN off the span) and condition numbers (N,) (NaN with no axle on, inf with an axle
+    exactly on a support). Steps worse conditioned than NORMAL_EQUATIONS_LIMIT are solved by
+    SVD (minimum norm), the others in one compiled pass by the normal equations.
     """
     from ...model.numerics import moving_least_squares
 
@@ -119,6 +120,15 @@ def solve_steps(influence, modal_force, on_span, reference):
             with np.errstate(divide="ignore"):
                 condition[rows] = reference / sigma
     return forces, condition
+
+
+def projected_direct(inverse: np.ndarray, direct: np.ndarray) -> np.ndarray:
+    """(N, k, n) the static correction ``direct`` (N, l, k) seen through the modal
+    pseudo-inverse ``inverse`` (n, l): every axle's row of modes at every step, as one
+    matrix product (no batch of small ones)."""
+    steps, sensors, axles = direct.shape
+    rows = np.swapaxes(direct, 1, 2).reshape(steps * axles, sensors)  # (N k, l)
+    return (rows @ inverse.T).reshape(steps, axles, -1)
 
 
 CONDITION_LIMIT = Option(
@@ -157,25 +167,28 @@ class InterpretiveMethod(Method):
         # differentiated, so the part of the constant-load fit W, A(t) W, is removed first and
         # the rest, A(t) (P - W), enters eq. 4 quasi-statically: omega^2 A(t) added to the
         # load matrix (its time derivatives, (f / omega)^2 smaller, are neglected)
-        direct = np.einsum("nl,tlk->tnk", inverse, operator.direct)
         omega, zeta = beam.angular_frequencies, beam.damping_ratios
         modal = responses @ inverse.T
-        static_part = np.zeros_like(modal)
-        if np.any(direct):
+        # eq. 4's columns, one row of modes per axle (N, k, n): the operator's own storage
+        columns = np.swapaxes(operator.influence, 1, 2)
+        static_part = None
+        if operator.static_correction and np.any(operator.direct):
+            direct = projected_direct(inverse, operator.direct)  # (N, k, n)
             weights = fit_constant_loads(operator, responses, scenario.sensors.quantities).weights
-            static_part = direct @ weights
-        modal = modal - static_part
+            static_part = weights[0] * direct[:, 0]
+            for axle in range(1, direct.shape[1]):
+                static_part = static_part + weights[axle] * direct[:, axle]
+            modal = modal - static_part
+            columns = columns + (omega**2) * direct
         if problem.response_filter is not None:
             # a filter along time commutes with the projection across sensors: filtering the n
             # modal coordinates equals filtering the l >= n responses, at n / l of the cost
             modal = problem.response_filter(modal)
         velocity, acceleration = modal_derivatives(modal, problem.interval)
-        modal_force = acceleration + 2 * zeta * omega * velocity + omega**2 * (modal
-                                                                               + static_part)
-        influence = operator.influence + (omega**2)[None, :, None] * direct
-        forces, condition = solve_steps(
-            np.ascontiguousarray(influence), modal_force, on_span, reference_column_norm(beam)
-        )
+        stiffness = modal if static_part is None else modal + static_part
+        modal_force = acceleration + 2 * zeta * omega * velocity + omega**2 * stiffness
+        forces, condition = solve_steps(np.swapaxes(columns, 1, 2), modal_force, on_span,
+                                        reference_column_norm(beam))
         ill = np.zeros(condition.size, dtype=bool)
         if limit is not None:
             ill = ~np.isnan(condition) & (condition > limit)  # inf: axle on a support
