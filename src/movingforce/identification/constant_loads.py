@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import IdentificationError
-from ..model.least_squares import ColumnBlocks, blocked_least_squares
+from ..model.least_squares import ColumnBlocks, SeparableBlock, blocked_least_squares
 from ..schema import BOOLEAN
 from .base import Option
 
@@ -60,18 +60,20 @@ def fit_constant_loads(operator, responses: np.ndarray, quantities,
         index = np.flatnonzero(rows)
         if index.size and index[-1] - index[0] + 1 == index.size:
             rows = slice(index[0], index[-1] + 1)
-    parts = [operator.unit_responses()]
-    k = parts[0].shape[2]
+    units = operator.unit_responses()[rows]
+    k = units.shape[2]
+    free = None
     if not at_rest:  # free vibration already under way at the first sample: 2n unknowns more
-        parts.append(operator.free_responses())
-    parts = [part[rows] for part in parts]
+        free = SeparableBlock(*operator.free_vibration_terms()).rows(rows)
     target = responses[rows]
     if len(set(quantities)) > 1:  # mixed units: weight channels by their RMS
         channel = np.sqrt(np.mean(target**2, axis=0))
-        parts = [part / channel[None, :, None] for part in parts]
+        units = units / channel[None, :, None]
+        free = None if free is None else free.weighted(1.0 / channel)
         target = target / channel
-    # the design [unit responses | free responses] block by block: never joined
-    design = ColumnBlocks([part.reshape(-1, part.shape[2]) for part in parts])
+    # the design [unit responses | free responses] block by block: never joined, the free
+    # responses never formed
+    design = ColumnBlocks([units.reshape(-1, k)] + ([] if free is None else [free]))
     target = target.reshape(-1)
     solution, condition, norms = blocked_least_squares(design, target)
     if np.any(norms[:k] == 0):

@@ -401,19 +401,23 @@ def notch_filter(values, sampling_rate: float, frequencies,
 def _neighbourhood_medians(column: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     """The median of each peak's neighbourhood in ``column``: bins i-20..i+20 but its own
     i-2..i+2, cut at the ends; NaN where fewer than 8 bins remain. All peaks with a whole
-    neighbourhood at once (sliding windows), the few near the ends one by one."""
+    neighbourhood at once (sliding windows), those near the ends at once too (their bins
+    off the column NaN, left out of the median)."""
     size = column.size
     floors = np.full(peaks.size, np.nan)
     whole = (peaks >= 20) & (peaks + 21 <= size)
     if whole.any():
         windows = np.lib.stride_tricks.sliding_window_view(column, 41)[peaks[whole] - 20]
         floors[whole] = np.median(np.delete(windows, np.arange(18, 23), axis=1), axis=1)
-    for j in np.flatnonzero(~whole):
-        i = peaks[j]
-        low, high = max(0, i - 20), min(size, i + 21)
-        neighbours = np.concatenate([column[low:i - 2], column[i + 3:high]])
-        if neighbours.size >= 8:
-            floors[j] = float(np.median(neighbours))
+    cut = np.flatnonzero(~whole)
+    if cut.size:  # the neighbourhoods cut by an end, NaN where they run off it
+        offsets = np.delete(np.arange(-20, 21), np.arange(18, 23))
+        where = peaks[cut, None] + offsets
+        inside = (where >= 0) & (where < size)
+        neighbours = np.where(inside, column[np.clip(where, 0, size - 1)], np.nan)
+        enough = inside.sum(axis=1) >= 8
+        if enough.any():
+            floors[cut[enough]] = np.nanmedian(neighbours[enough], axis=1)
     return floors
 
 
@@ -427,7 +431,7 @@ def linear_detrend(values: np.ndarray, axis: int = -1) -> np.ndarray:
     energy = float(ramp @ ramp)
     centred = values - values.mean(axis=-1, keepdims=True)
     if energy > 0:
-        centred = centred - (centred @ ramp / energy)[..., None] * ramp
+        centred -= (centred @ ramp / energy)[..., None] * ramp
     return np.moveaxis(centred, -1, axis)
 
 
@@ -496,13 +500,13 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
         peaks = inner[clear & (column[inner] >= column[inner - 1])
                       & (column[inner] >= column[inner + 1])]
         floors = _neighbourhood_medians(column, peaks)
-        for i, floor in zip(peaks, floors, strict=True):
-            if not np.isfinite(floor):  # fewer than 8 neighbours
-                continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios = np.where(floors > 0, column[peaks] / floors, np.inf)
+        # a floor from fewer than 8 neighbours (NaN) judges nothing; the few peaks left
+        # are looked at one by one
+        strong = np.isfinite(floors) & (ratios >= LINE_RATIO)
+        for i, floor, ratio in zip(peaks[strong], floors[strong], ratios[strong], strict=True):
             f = freq[i]
-            ratio = column[i] / floor if floor > 0 else np.inf
-            if ratio < LINE_RATIO:
-                continue
             band = column[i - 2:i + 3]
             amplitude = math.sqrt(2.0 * max(float(np.sum(band - floor)), 0.0) * resolution)
             if amplitude < LINE_AMPLITUDE * spread[c]:
@@ -636,16 +640,18 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     Returns the fitted polynomials at every sample, and the RMS misfit of the fit per channel
     (SI): what the constant-load model does not explain.
     """
-    from ..model.least_squares import ColumnBlocks, normal_least_squares
+    from ..model.least_squares import ColumnBlocks, SeparableBlock, normal_least_squares
 
     values = np.asarray(values, dtype=float)
     samples, channels = values.shape
     time = operator.time
-    parts = [operator.unit_responses()]
+    units = operator.unit_responses()
+    axles = units.shape[2]
+    free = None
     if at_rest is None:
         at_rest = not operator.on_span[0].any()
     if not at_rest:
-        parts.append(operator.free_responses())
+        free = SeparableBlock(*operator.free_vibration_terms())
     poly = polynomial_columns(time, order, time[0], time[-1])
     centre = values.mean(axis=0)
     target = values - centre
@@ -655,17 +661,20 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
         weight = 1.0 / np.where(spread > 0, spread, 1.0)
     terms = order + 1
     if np.any(weight != 1.0):
-        parts = [part * weight[None, :, None] for part in parts]
+        units = units * weight[None, :, None]
+        free = None if free is None else free.weighted(weight)
     right_side = target * weight  # (N, l)
     # the design [unit and free responses | one polynomial block per channel] is never
     # formed: its normal matrix and products come block by block (the polynomial columns of
-    # channel c meet only that channel's rows)
-    flat = ColumnBlocks([part.reshape(-1, part.shape[2]) for part in parts])
+    # channel c meet only that channel's rows; the free responses come as their time
+    # histories and gains)
+    flat = ColumnBlocks([units.reshape(-1, axles)] + ([] if free is None else [free]))
     physical = flat.columns
     poly_gram = poly.T @ poly
     # every channel's cross products with the polynomials at once: (terms, l, physical)
-    cross = np.concatenate([(poly.T @ part.reshape(samples, -1)).reshape(
-        terms, channels, part.shape[2]) for part in parts], axis=2)
+    cross = (poly.T @ units.reshape(samples, -1)).reshape(terms, channels, axles)
+    if free is not None:
+        cross = np.concatenate([cross, free.time_products(poly)], axis=2)
     unknowns = physical + channels * terms
     gram = np.zeros((unknowns, unknowns))
     gram[:physical, :physical] = flat.gram()

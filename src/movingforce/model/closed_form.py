@@ -162,23 +162,36 @@ def free_vibration(beam: Beam, tau, displacement, velocity):
                  for basis in unit_free_vibrations(beam, tau))
 
 
-def unit_free_vibrations(beam: Beam, tau):
+def unit_free_vibrations(beam: Beam, tau, orders=(0, 1, 2)):
     """Exact damped free vibration of every mode from a unit modal state at tau = 0: each of
     (V, V', V'') is (N, 2n), column j from V_j = 1 and column n + j from V_j' = 1 (the other
-    coordinates at rest); ``tau`` (N,) s, >= 0. The modes are uncoupled, so any initial state
-    is these columns combined (:func:`free_vibration`)."""
+    coordinates at rest); ``tau`` (N,) s, >= 0. Only the time-derivative ``orders`` asked for
+    are computed, the others are None. The modes are uncoupled, so any initial state is
+    these columns combined (:func:`free_vibration`)."""
     tau = np.asarray(tau, dtype=float)[:, None]
+    n = beam.modes
     # any modal model: free vibration needs only the frequencies and damping ratios
     omega, zeta = beam.angular_frequencies, beam.damping_ratios
     omega_d = omega * np.sqrt(1 - zeta**2)
-    phase = omega_d * tau
     decay = np.exp(-zeta * omega * tau)
-    cos_d, sin_d = decay * np.cos(phase), decay * np.sin(phase)
-    x = np.concatenate([cos_d + (zeta * omega / omega_d) * sin_d, sin_d / omega_d], axis=1)
-    v = np.concatenate([-(omega**2 / omega_d) * sin_d,
-                        cos_d - (zeta * omega / omega_d) * sin_d], axis=1)
-    twice = np.concatenate([omega, omega])
-    return x, v, -2 * np.concatenate([zeta, zeta]) * twice * v - twice**2 * x
+    cos_d = decay * np.cos(omega_d * tau)
+    sin_d = decay * np.sin(omega_d * tau)
+    x = v = None
+    if 0 in orders or 2 in orders:
+        x = np.empty((tau.shape[0], 2 * n))
+        np.multiply(sin_d, zeta * omega / omega_d, out=x[:, :n])
+        x[:, :n] += cos_d
+        np.divide(sin_d, omega_d, out=x[:, n:])
+    if 1 in orders or 2 in orders:
+        v = np.empty((tau.shape[0], 2 * n))
+        np.multiply(sin_d, -(omega**2 / omega_d), out=v[:, :n])
+        np.multiply(sin_d, -(zeta * omega / omega_d), out=v[:, n:])
+        v[:, n:] += cos_d
+    a = None
+    if 2 in orders:
+        twice = np.concatenate([omega, omega])
+        a = -2 * np.concatenate([zeta, zeta]) * twice * v - twice**2 * x
+    return (x if 0 in orders else None, v if 1 in orders else None, a)
 
 
 def shear_force(beam: Beam, layout: AxleLayout, axle_loads, time, positions,

@@ -15,6 +15,10 @@ import numpy as np
 #: equations (with one refinement step, which brings their NORMAL_CONDITION^2 * eps ~ 1e-8
 #: relative error down to about NORMAL_CONDITION * eps); above, by the SVD.
 NORMAL_CONDITION = 1e4
+#: Below this condition number the normal equations' relative error, condition^2 * eps
+#: < 3e-12, is left as it is; above, one refinement step (one more pass over the design)
+#: brings it down to about condition * eps.
+REFINE_CONDITION = 1e2
 
 
 def tall_least_squares(design: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float]:
@@ -41,7 +45,8 @@ def normal_least_squares(gram: np.ndarray, right: np.ndarray, refinement,
     gram : (p, p) ``design.T @ design`` (columns of comparable norm: scale them first).
     right : (p,) or (p, m) ``design.T @ target``.
     refinement : callable, ``refinement(x) -> design.T @ (target - design @ x)`` (same shape
-        as ``right``): the residual's normal-equation image, for the one refinement step.
+        as ``right``): the residual's normal-equation image, for the one refinement step
+        (taken above REFINE_CONDITION only).
     design_and_target : callable, ``() -> (design (N, p), target)``: the problem formed, for
         the SVD when the normal matrix shows a condition number above NORMAL_CONDITION.
     """
@@ -53,23 +58,88 @@ def normal_least_squares(gram: np.ndarray, right: np.ndarray, refinement,
             return np.linalg.solve(factor.T, np.linalg.solve(factor, vector))
 
         solution = normal_solve(right)
-        # one step of refinement on the residual: the normal equations' error (condition^2
-        # times eps) falls to about the SVD's (condition times eps) for one more N p product
-        solution = solution + normal_solve(refinement(solution))
-        return solution, float(np.sqrt(eigenvalues[-1] / eigenvalues[0]))
+        condition = float(np.sqrt(eigenvalues[-1] / eigenvalues[0]))
+        if condition > REFINE_CONDITION:
+            # one step of refinement on the residual: the normal equations' error
+            # (condition^2 times eps) falls to about the SVD's (condition times eps) for one
+            # more N p product
+            solution = solution + normal_solve(refinement(solution))
+        return solution, condition
     design, target = design_and_target()
     solution, _, _, singular = np.linalg.lstsq(design, target, rcond=None)
     return solution, float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
 
 
+class SeparableBlock:
+    """Design columns (N l, p), rows sample-major (t, c), whose entries are
+    ``sum_o states[o][t, m] * gains[o][c, m]``: p unit causes each with one time history per
+    term o (N, p), seen by l channels through per-channel gains (l, p) - a modal model's free
+    vibration from unit initial states. Its products come from the histories and the gains,
+    never from its N l p entries.
+    """
+
+    def __init__(self, states, gains):
+        self.states = [np.asarray(s, dtype=float) for s in states]  # each (N, p)
+        self.gains = [np.asarray(g, dtype=float) for g in gains]  # each (l, p)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.states[0].shape[0] * self.gains[0].shape[0], self.states[0].shape[1]
+
+    def rows(self, selected) -> SeparableBlock:
+        """The block on the samples ``selected`` (a slice or a boolean mask of N)."""
+        return SeparableBlock([s[selected] for s in self.states], self.gains)
+
+    def weighted(self, weight: np.ndarray) -> SeparableBlock:
+        """The block with channel c's rows times ``weight[c]``."""
+        return SeparableBlock(self.states, [g * weight[:, None] for g in self.gains])
+
+    def matmul(self, x: np.ndarray) -> np.ndarray:
+        """(N l,) ``block @ x``."""
+        return sum(s @ (g * x).T for s, g in zip(self.states, self.gains, strict=True)).ravel()
+
+    def rmatmul(self, r: np.ndarray) -> np.ndarray:
+        """(p,) ``block.T @ r`` for r (N l,)."""
+        by_channel = r.reshape(self.states[0].shape[0], -1)
+        return sum(np.einsum("tm,tm->m", s, by_channel @ g)
+                   for s, g in zip(self.states, self.gains, strict=True))
+
+    def gram_with(self, other) -> np.ndarray:
+        """(p, q) ``block.T @ other`` for another SeparableBlock or a dense (N l, q) array."""
+        if isinstance(other, SeparableBlock):
+            return sum((s.T @ t) * (g.T @ h)
+                       for s, g in zip(self.states, self.gains, strict=True)
+                       for t, h in zip(other.states, other.gains, strict=True))
+        samples, channels = self.states[0].shape[0], self.gains[0].shape[0]
+        by_channel = other.reshape(samples, -1)  # (N, l q): one product over time
+        total = 0.0
+        for s, g in zip(self.states, self.gains, strict=True):
+            over_time = (s.T @ by_channel).reshape(s.shape[1], channels, -1)  # (p, l, q)
+            total = total + np.einsum("mcq,cm->mq", over_time, g)
+        return total
+
+    def time_products(self, history: np.ndarray) -> np.ndarray:
+        """(r, l, p) ``history.T @ block`` per channel, for ``history`` (N, r) shared by
+        every channel (a polynomial in time)."""
+        return sum((history.T @ s)[:, None, :] * g[None]
+                   for s, g in zip(self.states, self.gains, strict=True))
+
+    def formed(self) -> np.ndarray:
+        """(N l, p) the block itself."""
+        full = sum(s[:, None, :] * g[None] for s, g in zip(self.states, self.gains, strict=True))
+        return full.reshape(-1, self.shape[1])
+
+
 class ColumnBlocks:
     """A tall design ``[B_1 B_2 ...]`` kept as its column blocks (each (M, p_i): views of
-    kept arrays, such as an operator's unit and free responses, flattened), never joined:
-    its normal matrix block by block, its products block by block, the joined design only
-    for the SVD when the normal matrix shows it is needed."""
+    kept arrays, such as an operator's unit responses flattened, or a
+    :class:`SeparableBlock`), never joined: its normal matrix block by block, its products
+    block by block, the joined design only for the SVD when the normal matrix shows it is
+    needed."""
 
     def __init__(self, blocks):
-        self.blocks = [np.asarray(block, dtype=float) for block in blocks]
+        self.blocks = [block if isinstance(block, SeparableBlock)
+                       else np.asarray(block, dtype=float) for block in blocks]
         self.edges = np.cumsum([0, *(block.shape[1] for block in self.blocks)])
 
     @property
@@ -82,25 +152,36 @@ class ColumnBlocks:
         for a, first in enumerate(self.blocks):
             rows = slice(self.edges[a], self.edges[a + 1])
             for b in range(a, len(self.blocks)):
-                block = first.T @ self.blocks[b]
+                second = self.blocks[b]
+                if isinstance(first, SeparableBlock):
+                    block = first.gram_with(second)
+                elif isinstance(second, SeparableBlock):
+                    block = second.gram_with(first).T
+                else:
+                    block = first.T @ second
                 out[rows, self.edges[b]:self.edges[b + 1]] = block
                 out[self.edges[b]:self.edges[b + 1], rows] = block.T
         return out
 
     def apply(self, x: np.ndarray) -> np.ndarray:
         """(M,) ``design @ x``."""
-        total = self.blocks[0] @ x[self.edges[0]:self.edges[1]]
-        for a in range(1, len(self.blocks)):
-            total = total + self.blocks[a] @ x[self.edges[a]:self.edges[a + 1]]
+        total = 0.0
+        for a, block in enumerate(self.blocks):
+            part = x[self.edges[a]:self.edges[a + 1]]
+            # a few columns: einsum's loop beats BLAS's matrix-vector product on them
+            total = total + (block.matmul(part) if isinstance(block, SeparableBlock)
+                             else np.einsum("mp,p->m", block, part))
         return total
 
     def apply_transpose(self, r: np.ndarray) -> np.ndarray:
         """(p,) ``design.T @ r`` for r (M,)."""
-        return np.concatenate([r @ block for block in self.blocks])
+        return np.concatenate([block.rmatmul(r) if isinstance(block, SeparableBlock)
+                               else r @ block for block in self.blocks])
 
     def formed(self) -> np.ndarray:
         """(M, p) the design itself."""
-        return np.concatenate(self.blocks, axis=1)
+        return np.concatenate([block.formed() if isinstance(block, SeparableBlock) else block
+                               for block in self.blocks], axis=1)
 
 
 def blocked_least_squares(design: ColumnBlocks, target: np.ndarray

@@ -283,10 +283,31 @@ class MovingForceOperator:
 
     def free_response(self, displacement, velocity) -> np.ndarray:
         """(N, l) responses to the free vibration from a modal state (n,), (n,) at
-        ``time[0]``: :meth:`free_responses` (kept) combined, no new oscillation computed."""
+        ``time[0]``: :meth:`free_vibration_terms` (kept) combined, no new oscillation
+        computed."""
         state = np.concatenate([np.asarray(displacement, float), np.asarray(velocity, float)])
-        free = self.free_responses()
-        return (free.reshape(-1, free.shape[2]) @ state).reshape(free.shape[:2])
+        states, gains = self.free_vibration_terms()
+        return sum(history @ (gain * state).T for history, gain in zip(states, gains,
+                                                                         strict=True))
+
+    def free_vibration_terms(self) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+        """The free responses (:meth:`free_responses`) as ``sum_o states[o][t, m] *
+        gains[o][c, m]``: per time-derivative order o the sensors see, the unit free
+        vibrations (N, 2n) of every mode (first n from V_j = 1, last n from V_j' = 1) and
+        each sensor's gain on them (l, 2n). Computed once per operator; the fits over the
+        record use them without forming the (N, l, 2n) responses
+        (model.least_squares.SeparableBlock)."""
+        terms = self.__dict__.get("_free_terms")
+        if terms is None:
+            from .closed_form import unit_free_vibrations
+
+            states = unit_free_vibrations(self.beam, self.time - self.time[0], self.orders)
+            terms = (tuple(states[o] for o in self.orders),
+                     tuple(np.tile(self.matrices[o], 2) for o in self.orders))
+            for array in (*terms[0], *terms[1]):
+                array.setflags(write=False)
+            self.__dict__["_free_terms"] = terms
+        return terms
 
     def free_responses(self) -> np.ndarray:
         """(N, l, 2n) responses to a unit initial V_j (first n) and V_j' (last n); kept
@@ -297,19 +318,16 @@ class MovingForceOperator:
         return free
 
     def _free_responses(self) -> np.ndarray:
-        from .closed_form import unit_free_vibrations
-
         # the modes are uncoupled: a unit state of every mode at once gives each mode's
         # column, and a gauge's response to mode j's is its row's entry j times it
-        states = unit_free_vibrations(self.beam, self.time - self.time[0])  # each (N, 2n)
-        first, *rest = self.orders
+        states, gains = self.free_vibration_terms()
 
-        def part(o):  # (N, l, 2n); einsum's loop beats a broadcast product on rows of 2n
-            return np.einsum("tm,cm->tcm", states[o], np.tile(self.matrices[o], 2))
+        def part(history, gain):  # (N, l, 2n); einsum beats a broadcast product on 2n
+            return np.einsum("tm,cm->tcm", history, gain)
 
-        out = part(first)
-        for o in rest:
-            out += part(o)
+        out = part(states[0], gains[0])
+        for history, gain in zip(states[1:], gains[1:], strict=True):
+            out += part(history, gain)
         return out
 
     def __call__(self, forces) -> np.ndarray:
@@ -371,11 +389,12 @@ class MovingForceOperator:
         steps, k = self.on_span.shape
         u = np.ascontiguousarray(np.swapaxes(self._axle_influence, 1, 2))  # (N, n, k)
         modal = self._modal_orders(u)
-        n = u.shape[1]
-        out = np.zeros((len(self.positions), steps * k))
-        for o in self.orders:
-            out += self.matrices[o] @ np.swapaxes(modal[o], 0, 1).reshape(n, -1)
-        out = np.ascontiguousarray(np.swapaxes(out.reshape(-1, steps, k), 0, 1))
+        out = np.empty((steps, len(self.positions), k))
+        for axle in range(k):  # one (N, n) x (n, l) product per axle: no transposed copies
+            first, *rest = self.orders
+            out[:, :, axle] = modal[first][:, :, axle] @ self.matrices[first].T
+            for o in rest:
+                out[:, :, axle] += modal[o][:, :, axle] @ self.matrices[o].T
         if self.static_correction:
             out += self.direct
         return out
@@ -453,14 +472,19 @@ RESPONSES_KEPT = 128e6
 #: the operators of one window, and a long record's windows must not fill the bytes above.
 RESPONSES_KEPT_ENTRIES = 6
 _responses: dict = {}
+#: The operators :func:`make_operator` gave last, the most recent last (one record's whole
+#: set of gauges and a subset of them, as screening and checks ask).
+OPERATORS_KEPT = 2
+_operators: dict = {}
 _responses_lock = threading.Lock()  # a Dask worker may identify in several threads
 
 
 def forget_kept_responses() -> None:
-    """Drop every kept unit, free and static-correction response (a benchmark timing one
-    call from cold)."""
+    """Drop every kept unit, free and static-correction response and every kept operator (a
+    benchmark timing one call from cold)."""
     with _responses_lock:
         _responses.clear()
+        _operators.clear()
 
 
 def _keep_responses(key, entry) -> None:
@@ -481,7 +505,7 @@ def make_operator(scenario, record) -> MovingForceOperator:
     paths = None
     if any(getattr(v, "wheel_lines", None) is not None for v in scenario.vehicles):
         paths = tuple(vehicle_path(scenario.bridge, v) for v in scenario.vehicles)
-    return MovingForceOperator(
+    operator = MovingForceOperator(
         beam=scenario.bridge,
         layouts=tuple(v.layout for v in scenario.vehicles),
         time=np.asarray(record.time, dtype=float),
@@ -491,3 +515,17 @@ def make_operator(scenario, record) -> MovingForceOperator:
         neutral_axis_distance=scenario.sensors.neutral_axis_distances,
         paths=paths,
     )
+    key, gauges = operator._response_key_cached
+    if key is None:
+        return operator
+    # the conditioning, the gauge screening, the method and the checks of one record each
+    # ask for its operator: the same one serves them all (its axle positions, load
+    # matrices and responses computed once)
+    with _responses_lock:
+        kept = _operators.pop((key, gauges), None)
+        if kept is None:
+            kept = operator
+        _operators[(key, gauges)] = kept
+        while len(_operators) > OPERATORS_KEPT:
+            _operators.pop(next(iter(_operators)))
+    return kept
