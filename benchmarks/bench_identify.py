@@ -3,7 +3,8 @@
 A 60 s record at 1 kHz from 7 moment gauges (the Table 1 bridge, a slow two-axle crossing,
 1% noise). The loop does what the paper describes step by step: modal displacements by lstsq
 at every sample, central differences, then eq. 4 by lstsq at every sample. `identify` does the
-same work batched, plus filtering, condition numbers and the rebuilt responses.
+same work batched, plus filtering, condition numbers and the rebuilt responses. Both run on
+one core (single-threaded BLAS).
 
     .venv/bin/python benchmarks/bench_identify.py
 """
@@ -64,6 +65,15 @@ def loop_identify(scenario, record, operator):
 
 
 def main() -> None:
+    from threadpoolctl import threadpool_limits
+
+    # one core, as a field site's jobs run (field.engine): BLAS threads on a shared machine
+    # only wait for one another on these tall, narrow products
+    with threadpool_limits(limits=1):
+        run()
+
+
+def run() -> None:
     scenario, record, operator = long_record()
     print(f"record: {record.time.size} samples x {record.values.shape[1]} sensors")
     # the paper's method as the loop does it: without the static correction of the modes

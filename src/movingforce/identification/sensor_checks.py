@@ -34,7 +34,6 @@ the ratio is all the data say: both are named.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -112,7 +111,10 @@ def keep_sensors(sensors, keep):
 
 
 def keep_gauges(scenario, record: Record, keep) -> tuple[object, Record]:
-    """The scenario and record restricted to the gauges ``keep`` (0-based indices, in order)."""
+    """The scenario and record restricted to the gauges ``keep`` (0-based indices, in order;
+    every gauge in order: the scenario and record themselves)."""
+    if [int(j) for j in keep] == list(range(len(scenario.sensors.names))):
+        return scenario, record
     sensors = keep_sensors(scenario.sensors, keep)
     values = np.asarray(record.values, dtype=float)[:, [int(j) for j in keep]]
     reduced = Record(record.time, values, sensors.names, record.quantity, record.axle_signals,
@@ -227,7 +229,8 @@ def screen_gauges(scenario, record: Record) -> Screening:
 
 
 def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
-                weights: np.ndarray, rows: np.ndarray, iterations: int = 30) -> np.ndarray:
+                weights: np.ndarray, rows: np.ndarray, iterations: int = 30,
+                grams: np.ndarray | None = None) -> np.ndarray:
     """(l,) gain of every gauge against the others (median 1): see the module docstring.
 
     Parameters
@@ -236,19 +239,26 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
     units : (N, l, k) responses to a constant unit force on each axle (operator.unit_responses).
     weights : (k,) the identified axle weights, N.
     rows : (N,) bool, the samples to compare (an axle on the span).
+    grams : (l, k, k), optional
+        Every gauge's normal matrix of ``units`` over ``rows`` (:func:`unit_grams`), when
+        computed already (it depends on neither the measured nor the rebuilt responses).
     """
     from ..model.least_squares import normal_least_squares
 
-    static = units[rows]
-    target = (measured - rebuilt)[rows] + static @ weights
-    scale = np.linalg.norm(static.sum(axis=2), axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
+    every = bool(rows.all())  # all samples: views, no copies
+    static = units if every else units[rows]
+    target = measured - rebuilt
+    target = (target if every else target[rows]) + np.einsum("tjp,p->tj", static, weights)
+    if grams is None:
+        grams = unit_grams(units, rows)
     # every pass's design is the same gauges' blocks with other factors (gain / scale): its
-    # normal matrix and right side are sums of per-gauge ones computed once
+    # normal matrix and right side are sums of per-gauge ones computed once, and so are each
+    # gauge's response energy and its product with the target (quadratic forms of them)
+    rights = np.einsum("tjp,tj->jp", static, target)
+    scale = np.sqrt(np.maximum(grams.sum(axis=(1, 2)), 0.0))  # || unit responses summed ||
+    scale = np.where(scale > 0, scale, 1.0)
     axles = static.shape[2]
-    grams = np.stack([static[:, j].T @ static[:, j] for j in range(static.shape[1])])
-    rights = np.stack([static[:, j].T @ target[:, j] for j in range(static.shape[1])])
-    rows_of = static.reshape(-1, axles)  # (N l, k): the products below as BLAS calls
+    rows_of = static.reshape(-1, axles)  # (N l, k), for the refinement only
     gains = np.ones(measured.shape[1])
     for _ in range(iterations):  # alternating least squares of loads and gains (bilinear)
         factor = gains / scale
@@ -263,14 +273,20 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
 
         loads = normal_least_squares(np.einsum("j,jpq->pq", factor**2, grams),
                                      (factor / scale) @ rights, refinement, formed)[0]
-        response = (rows_of @ loads).reshape(target.shape)
-        energy = np.einsum("tl,tl->l", response, response)
-        new = np.einsum("tl,tl->l", target, response) / np.where(energy > 0, energy, np.nan)
+        energy = np.einsum("p,jpq,q->j", loads, grams, loads)
+        new = (rights @ loads) / np.where(energy > 0, energy, np.nan)
         new = new / np.nanmedian(new)
         if np.allclose(new, gains, rtol=0, atol=1e-6, equal_nan=True):
             return new
         gains = new
     return gains
+
+
+def unit_grams(units: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(l, k, k) every gauge's normal matrix of the unit responses ``units`` (N, l, k) over
+    the samples ``rows`` (N,) bool."""
+    static = units if rows.all() else units[rows]
+    return np.einsum("tjp,tjq->jpq", static, static)
 
 
 def _percent(gain: float) -> str:
@@ -302,22 +318,30 @@ def check_gains(problem, weights, rebuilt, refit, constant: bool = False) -> lis
     usable = np.array([q in QUASI_STATIC for q in quantities])
     if usable.sum() < 2:
         return []
+    every = bool(usable.all())  # every gauge quasi-static: views, no copies
+
+    def gauges_of(values):
+        return values if every else values[:, usable]
+
     operator = problem.operator
-    rows = operator.on_span.any(axis=1)
-    units = operator.unit_responses()[:, usable]
-    measured = problem.responses[:, usable]
+    rows = operator.occupied
+    measured = gauges_of(problem.responses)
+    difference = measured - gauges_of(rebuilt)
+    misfit = np.einsum("tl,tl->l", difference, difference)  # squared norms per gauge
+    if np.any(misfit > FAIR_RESIDUAL**2 * np.einsum("tl,tl->l", measured, measured)):
+        return []  # forces that do not explain the record ("poor") tell nothing of a gauge
+    units = gauges_of(operator.unit_responses())
     index = np.flatnonzero(usable)
+    grams = unit_grams(units, rows)  # shared by every pass below
 
     def gains_of(rebuilt_):
-        return gauge_gains(measured, rebuilt_[:, usable], units, weights, rows)
+        return gauge_gains(measured, gauges_of(rebuilt_), units, weights, rows, grams=grams)
 
-    misfit = np.linalg.norm(measured - rebuilt[:, usable], axis=0)
-    if np.any(misfit > FAIR_RESIDUAL * np.linalg.norm(measured, axis=0)):
-        return []  # forces that do not explain the record ("poor") tell nothing of a gauge
     gains = gains_of(rebuilt)
     deviation = np.abs(gains - 1)
     if usable.sum() < LEAVE_ONE_OUT_GAUGES:
-        static = gauge_gains(measured, units @ weights, units, weights, rows)
+        static = gauge_gains(measured, np.einsum("tjp,p->tj", units, weights), units, weights,
+                             rows, grams=grams)
         return _caveat(_few_gauge_gains([names[j] for j in index], static, gains), constant)
     if not np.nanmax(deviation) > GAIN_TRIGGER:
         return []
@@ -446,10 +470,12 @@ def check_identification(problem, weights, rebuilt, refit, forces=None) -> list[
              else len(v.layout.offsets) for v in problem.scenario.vehicles]
     constant = False
     if forces is not None:
-        on = np.where(problem.operator.on_span, forces, np.nan)
-        with warnings.catch_warnings():  # an axle with no identified step: all NaN
-            warnings.simplefilter("ignore", RuntimeWarning)
-            spread = np.nanmax(on, axis=0) - np.nanmin(on, axis=0)
+        spread = np.zeros(forces.shape[1])
+        for axle, column in enumerate(np.asarray(forces, dtype=float).T):
+            seen = column[problem.operator.on_span[:, axle]]  # one axle's steps at a time
+            seen = seen[~np.isnan(seen)]  # an axle with no identified step: no spread
+            if seen.size:
+                spread[axle] = seen.max() - seen.min()
         constant = bool(np.all(np.nan_to_num(spread) <= 1e-9 * np.max(np.abs(weights))))
     return (check_gains(problem, weights, rebuilt, refit, constant)
             + check_weights(weights, axles, problem.scenario.traffic))

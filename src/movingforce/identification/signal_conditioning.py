@@ -421,6 +421,13 @@ def _neighbourhood_medians(column: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     return floors
 
 
+def column_ranges(values: np.ndarray) -> np.ndarray:
+    """(l,) max - min of every column of ``values`` (N, l), along each column's own
+    contiguous copy (a reduction down the columns of a row-major array runs row by row)."""
+    rows = np.ascontiguousarray(np.asarray(values, dtype=float).T)
+    return rows.max(axis=1) - rows.min(axis=1)
+
+
 def linear_detrend(values: np.ndarray, axis: int = -1) -> np.ndarray:
     """``values`` less their least-squares straight line along ``axis`` (scipy.signal's
     "linear" detrend, in closed form: the mean and the centred ramp are orthogonal, so the
@@ -653,17 +660,18 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     if not at_rest:
         free = SeparableBlock(*operator.free_vibration_terms())
     poly = polynomial_columns(time, order, time[0], time[-1])
-    centre = values.mean(axis=0)
+    centre = np.ones(samples) @ values / samples  # the mean, as one product
     target = values - centre
     weight = np.ones(channels)
     if quantities is not None and len(set(quantities)) > 1:
         spread = np.ptp(target, axis=0)
         weight = 1.0 / np.where(spread > 0, spread, 1.0)
     terms = order + 1
-    if np.any(weight != 1.0):
+    weighted = bool(np.any(weight != 1.0))
+    if weighted:
         units = units * weight[None, :, None]
         free = None if free is None else free.weighted(weight)
-    right_side = target * weight  # (N, l)
+    right_side = target * weight if weighted else target  # (N, l)
     # the design [unit and free responses | one polynomial block per channel] is never
     # formed: its normal matrix and products come block by block (the polynomial columns of
     # channel c meet only that channel's rows; the free responses come as their time
@@ -688,12 +696,12 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
 
     def apply(x):  # design @ x, (N, l)
         x = x / scale
-        return (flat.apply(x[:physical]).reshape(samples, channels)
-                + (poly @ x[physical:].reshape(channels, terms).T) * weight)
+        coefficients = x[physical:].reshape(channels, terms).T * weight
+        return flat.apply(x[:physical]).reshape(samples, channels) + poly @ coefficients
 
     def apply_transpose(r):  # design.T @ r for r (N, l)
         on_units = flat.apply_transpose(r.reshape(-1))
-        on_poly = (poly.T @ (r * weight)).T.reshape(-1)
+        on_poly = ((poly.T @ r) * weight).T.reshape(-1)
         return np.concatenate([on_units, on_poly]) / scale
 
     def formed():
@@ -707,7 +715,8 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
                                        apply_transpose(right_side),
                                        lambda x: apply_transpose(right_side - apply(x)),
                                        formed)
-    misfit = np.sqrt(np.mean((apply(solution) - right_side) ** 2, axis=0)) / weight
+    residual = apply(solution) - right_side
+    misfit = np.sqrt(np.einsum("tl,tl->l", residual, residual) / samples) / weight
     coefficients = (solution / scale)[physical:].reshape(channels, terms).T
     return poly @ coefficients + centre, misfit
 
@@ -782,7 +791,7 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
         baseline, misfit = fit_quiet_baseline(time, values, kept, order,
                                               bridge.angular_frequencies,
                                               bridge.damping_ratios)
-        floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
+        floor = NEGLIGIBLE_BASELINE * column_ranges(values - baseline)
         return baseline, "quiet", np.maximum(floor, MISFIT_MULTIPLE * misfit)
     columns = scenario.axles + 2 * scenario.bridge.modes + values.shape[1] * (order + 1)
     if not with_loads or 8.0 * values.size * columns > FIT_MEMORY:
@@ -790,14 +799,14 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     operator = make_operator(scenario, record) if operator is None else operator
     baseline, misfit = fit_baseline_with_loads(operator, values, order, at_rest,
                                                scenario.sensors.quantities)
-    floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
+    floor = NEGLIGIBLE_BASELINE * column_ranges(values - baseline)
     return baseline, "fit", np.maximum(floor, MISFIT_MULTIPLE * misfit)
 
 
 def _share(estimate: np.ndarray, resolution: np.ndarray) -> np.ndarray:
     """(l,) the share of each gauge's baseline estimate (N, l) removed: none within its
     resolution, all far beyond it, ``1 - (resolution / size)^2`` between."""
-    size = np.max(np.abs(estimate), axis=0)
+    size = np.abs(np.ascontiguousarray(estimate.T)).max(axis=1)  # along each gauge's row
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(size > 0, np.clip(1.0 - (resolution / size) ** 2, 0.0, 1.0), 0.0)
 
@@ -826,10 +835,11 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
         estimate, how, resolution = estimate_baseline(scenario, record, order, at_rest, False)
         return estimate * _share(estimate, resolution), how
     whole = make_operator(scenario, record)
-    faults = {j for j, reason in find_faulty_gauges(scenario, record, whole).items()
+    first = find_faulty_gauges(scenario, record, whole)
+    faults = {j for j, reason in first.items()
               if not reason.startswith("flat")}  # flat is judged with the offsets out
     how = "none"
-    for _ in range(2):
+    for attempt in range(2):
         live = [j for j in range(count) if j not in faults]
         if not live:
             return np.zeros_like(baseline), how
@@ -842,8 +852,13 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
         baseline[:, live] = estimate * _share(estimate, resolution)
         if len(live) < 2:
             break
-        cleaned = replace(part, values=part.values - baseline[:, live])
-        flat = {live[j] for j in find_faulty_gauges(local, cleaned, operator)}
+        if attempt == 0 and not baseline.any():
+            # nothing removed: the live gauges' record is the one judged first, and its flat
+            # gauges are those found then (among the same gauges, on the same values)
+            flat = {j for j, reason in first.items() if reason.startswith("flat")}
+        else:
+            cleaned = replace(part, values=part.values - baseline[:, live])
+            flat = {live[j] for j in find_faulty_gauges(local, cleaned, operator)}
         if not flat:
             break
         faults |= flat
@@ -908,7 +923,7 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
     if settings.remove_offsets and scenario.vehicles:
         baseline, how = live_baseline(scenario, conditioned, settings.drift_order, at_rest,
                                       with_loads)
-        removed = np.any(baseline != 0, axis=0)
+        removed = np.ascontiguousarray(baseline.T).any(axis=1)  # along each gauge's row
         if removed.any():
             values = values - baseline
             conditioned = replace(record, time=time, values=values)

@@ -169,21 +169,53 @@ def unit_free_vibrations(beam: Beam, tau, orders=(0, 1, 2)):
     are computed, the others are None. The modes are uncoupled, so any initial state is
     these columns combined (:func:`free_vibration`)."""
     tau = np.asarray(tau, dtype=float)[:, None]
-    n = beam.modes
-    # any modal model: free vibration needs only the frequencies and damping ratios
     omega, zeta = beam.angular_frequencies, beam.damping_ratios
     omega_d = omega * np.sqrt(1 - zeta**2)
     decay = np.exp(-zeta * omega * tau)
-    cos_d = decay * np.cos(omega_d * tau)
-    sin_d = decay * np.sin(omega_d * tau)
+    return _unit_states(beam, decay * np.cos(omega_d * tau), decay * np.sin(omega_d * tau),
+                        orders)
+
+
+def uniform_unit_free_vibrations(beam: Beam, interval: float, count: int, orders=(0, 1, 2)):
+    """:func:`unit_free_vibrations` at tau = 0, ``interval``, ... (``count`` samples, s).
+
+    On a uniform grid the damped oscillation exp((-zeta omega + i omega_d) tau) at sample
+    b B + r is its value at b B times its value at r (B about sqrt(count)): some
+    2 sqrt(count) exponentials and trigonometric values per mode instead of 3 count, equal
+    to them within the rounding of their own arguments (omega tau eps)."""
+    omega, zeta = beam.angular_frequencies, beam.damping_ratios
+    omega_d = omega * np.sqrt(1 - zeta**2)
+    block = max(1, int(np.ceil(np.sqrt(count))))
+    blocks = -(-count // block)
+
+    def oscillation(tau):  # (m, n) real and imaginary parts of the damped oscillation
+        tau = tau[:, None]
+        decay = np.exp(-zeta * omega * tau)
+        return decay * np.cos(omega_d * tau), decay * np.sin(omega_d * tau)
+
+    coarse_cos, coarse_sin = oscillation(np.arange(blocks) * (block * interval))
+    fine_cos, fine_sin = oscillation(np.arange(block) * interval)
+    shape = (blocks * block, omega.size)
+    cos_d = (coarse_cos[:, None] * fine_cos[None] - coarse_sin[:, None] * fine_sin[None])
+    sin_d = (coarse_sin[:, None] * fine_cos[None] + coarse_cos[:, None] * fine_sin[None])
+    return _unit_states(beam, cos_d.reshape(shape)[:count], sin_d.reshape(shape)[:count],
+                        orders)
+
+
+def _unit_states(beam: Beam, cos_d, sin_d, orders):
+    """(V, V', V'') of :func:`unit_free_vibrations` from the damped oscillation's parts
+    exp(-zeta omega tau) cos(omega_d tau) and ... sin(...) (N, n) of every mode."""
+    n = beam.modes
+    omega, zeta = beam.angular_frequencies, beam.damping_ratios
+    omega_d = omega * np.sqrt(1 - zeta**2)
     x = v = None
     if 0 in orders or 2 in orders:
-        x = np.empty((tau.shape[0], 2 * n))
+        x = np.empty((cos_d.shape[0], 2 * n))
         np.multiply(sin_d, zeta * omega / omega_d, out=x[:, :n])
         x[:, :n] += cos_d
         np.divide(sin_d, omega_d, out=x[:, n:])
     if 1 in orders or 2 in orders:
-        v = np.empty((tau.shape[0], 2 * n))
+        v = np.empty((cos_d.shape[0], 2 * n))
         np.multiply(sin_d, -(omega**2 / omega_d), out=v[:, :n])
         np.multiply(sin_d, -(zeta * omega / omega_d), out=v[:, n:])
         v[:, n:] += cos_d

@@ -101,7 +101,7 @@ class SeparableBlock:
     def rmatmul(self, r: np.ndarray) -> np.ndarray:
         """(p,) ``block.T @ r`` for r (N l,)."""
         by_channel = r.reshape(self.states[0].shape[0], -1)
-        return sum(np.einsum("tm,tm->m", s, by_channel @ g)
+        return sum(((s.T @ by_channel) * g.T).sum(axis=1)
                    for s, g in zip(self.states, self.gains, strict=True))
 
     def gram_with(self, other) -> np.ndarray:
@@ -168,9 +168,8 @@ class ColumnBlocks:
         total = 0.0
         for a, block in enumerate(self.blocks):
             part = x[self.edges[a]:self.edges[a + 1]]
-            # a few columns: einsum's loop beats BLAS's matrix-vector product on them
             total = total + (block.matmul(part) if isinstance(block, SeparableBlock)
-                             else np.einsum("mp,p->m", block, part))
+                             else block @ part)
         return total
 
     def apply_transpose(self, r: np.ndarray) -> np.ndarray:

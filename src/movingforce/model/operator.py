@@ -299,9 +299,10 @@ class MovingForceOperator:
         (model.least_squares.SeparableBlock)."""
         terms = self.__dict__.get("_free_terms")
         if terms is None:
-            from .closed_form import unit_free_vibrations
+            from .closed_form import uniform_unit_free_vibrations
 
-            states = unit_free_vibrations(self.beam, self.time - self.time[0], self.orders)
+            states = uniform_unit_free_vibrations(self.beam, self.interval, self.time.size,
+                                                  self.orders)
             terms = (tuple(states[o] for o in self.orders),
                      tuple(np.tile(self.matrices[o], 2) for o in self.orders))
             for array in (*terms[0], *terms[1]):
