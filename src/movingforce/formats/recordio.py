@@ -670,8 +670,9 @@ def check_magnitudes(values, names: Sequence[str], source: str) -> None:
     if values.size == 0:
         return
     with np.errstate(invalid="ignore"):
-        peaks = np.nanmax(np.abs(values), axis=0) if values.ndim == 2 else np.array(
-            [np.nanmax(np.abs(values))])
+        # along each channel's own contiguous row: a reduction down the columns is slow
+        peaks = np.nanmax(np.abs(np.ascontiguousarray(values.T)), axis=1) \
+            if values.ndim == 2 else np.array([np.nanmax(np.abs(values))])
     for name, peak in zip(names, peaks, strict=False):
         if peak > MAX_MAGNITUDE:
             raise RecordError(f"{source}: column {name!r} reaches {peak:.3g}, beyond the "

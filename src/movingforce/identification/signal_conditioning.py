@@ -415,9 +415,15 @@ def _neighbourhood_medians(column: np.ndarray, peaks: np.ndarray) -> np.ndarray:
         where = peaks[cut, None] + offsets
         inside = (where >= 0) & (where < size)
         neighbours = np.where(inside, column[np.clip(where, 0, size - 1)], np.nan)
-        enough = inside.sum(axis=1) >= 8
+        counts = inside.sum(axis=1)
+        enough = counts >= 8
         if enough.any():
-            floors[cut[enough]] = np.nanmedian(neighbours[enough], axis=1)
+            # the median of each row's bins on the column: sorted, the NaN last
+            ordered = np.sort(neighbours[enough], axis=1)
+            middle = counts[enough]
+            rows = np.arange(ordered.shape[0])
+            floors[cut[enough]] = 0.5 * (ordered[rows, (middle - 1) // 2]
+                                         + ordered[rows, middle // 2])
     return floors
 
 
@@ -454,9 +460,10 @@ def welch_density(columns: np.ndarray, sampling_rate: float, segment: int
     count = (samples - segment) // step + 1
     window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(segment) / segment)
     pieces = np.lib.stride_tricks.sliding_window_view(columns, segment, axis=1)[:, ::step]
-    pieces = linear_detrend(pieces[:, :count]) * window
-    spectra = np.fft.rfft(pieces, axis=2)
-    power = (spectra.real**2 + spectra.imag**2).mean(axis=1)
+    spectra = np.fft.rfft(linear_detrend(pieces[:, :count]) * window, axis=2)
+    # the segments' mean of |X|^2, as two contractions over them (no |X|^2 array)
+    power = (np.einsum("lcf,lcf->lf", spectra.real, spectra.real)
+             + np.einsum("lcf,lcf->lf", spectra.imag, spectra.imag)) / count
     power *= 1.0 / (sampling_rate * float(window @ window))
     if segment % 2:
         power[:, 1:] *= 2
@@ -849,7 +856,8 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
         estimate, how, resolution = estimate_baseline(local, part, order, at_rest, with_loads,
                                                       operator)
         baseline[:] = 0.0
-        baseline[:, live] = estimate * _share(estimate, resolution)
+        baseline[:, live if len(live) < count else slice(None)] = \
+            estimate * _share(estimate, resolution)
         if len(live) < 2:
             break
         if attempt == 0 and not baseline.any():
