@@ -460,7 +460,9 @@ def welch_density(columns: np.ndarray, sampling_rate: float, segment: int
     count = (samples - segment) // step + 1
     window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(segment) / segment)
     pieces = np.lib.stride_tricks.sliding_window_view(columns, segment, axis=1)[:, ::step]
-    spectra = np.fft.rfft(linear_detrend(pieces[:, :count]) * window, axis=2)
+    detrended = linear_detrend(pieces[:, :count])
+    detrended *= window  # in place: one copy of the segments less
+    spectra = np.fft.rfft(detrended, axis=2)
     # the segments' mean of |X|^2, as two contractions over them (no |X|^2 array)
     power = (np.einsum("lcf,lcf->lf", spectra.real, spectra.real)
              + np.einsum("lcf,lcf->lf", spectra.imag, spectra.imag)) / count
