@@ -108,3 +108,26 @@ def test_static_correction_makes_a_slow_crossing_exact_with_any_number_of_modes(
     assert np.abs(v - exact_v).max() < 1e-3 * np.abs(exact_v).max()
     truncated = closed_form.bending_moment(beam, layout, [50e3], t, X, static_correction=False)
     assert np.abs(truncated - exact_m).max() > 10 * np.abs(m - exact_m).max()
+
+
+@pytest.mark.parametrize("count", [1, 2, 17, 4000])
+def test_free_vibration_on_a_uniform_grid_equals_the_closed_form(count):
+    """The angle-addition evaluation on a uniform grid equals the closed form at every
+    sample (to the rounding of omega tau), starts from the unit states (V_j = 1 or V_j' = 1),
+    and its acceleration is the equation of motion's."""
+    interval = 1e-3
+    tau = np.arange(count) * interval
+    direct = closed_form.unit_free_vibrations(BEAM, tau)
+    uniform = closed_form.uniform_unit_free_vibrations(BEAM, interval, count)
+    for exact, fast in zip(direct, uniform, strict=True):
+        np.testing.assert_allclose(fast, exact, rtol=0, atol=1e-12 * np.max(np.abs(exact)))
+    n = BEAM.modes
+    x, v, a = uniform
+    np.testing.assert_allclose(x[0], np.r_[np.ones(n), np.zeros(n)], atol=1e-15)
+    np.testing.assert_allclose(v[0], np.r_[np.zeros(n), np.ones(n)], atol=1e-15)
+    omega, zeta = np.tile(BEAM.angular_frequencies, 2), np.tile(BEAM.damping_ratios, 2)
+    np.testing.assert_allclose(a, -2 * zeta * omega * v - omega**2 * x, rtol=1e-12,
+                               atol=1e-12 * np.max(np.abs(a)))
+    only = closed_form.uniform_unit_free_vibrations(BEAM, interval, count, orders=(0,))
+    assert only[1] is None and only[2] is None
+    np.testing.assert_array_equal(only[0], x)

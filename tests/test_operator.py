@@ -132,3 +132,28 @@ def test_responses_kept_across_operators_are_each_gauges_own():
         np.testing.assert_array_equal(subset.direct, fresh.direct)
     columns = kept["unit_responses"]  # the deck's: one x, five girders, five responses
     assert np.max(np.abs(columns[:, 0] - columns[:, 4])) > 0.1 * np.max(np.abs(columns[:, 0]))
+
+
+def test_one_operator_serves_every_request_for_a_record():
+    """make_operator gives the same operator (its responses computed once) for the same
+    scenario and record times, another for other times or other gauges, and the free
+    responses it combines from their time histories and gains equal the formed ones."""
+    import movingforce as mf
+    from movingforce.identification.sensor_checks import keep_gauges
+    from movingforce.model.operator import forget_kept_responses
+
+    scenario = mf.example_scenario("table1")
+    record = mf.simulate(scenario).record
+    forget_kept_responses()
+    first = make_operator(scenario, record)
+    assert make_operator(scenario, record) is first
+    shorter = Record(record.time[:-10], record.values[:-10], record.names, record.quantity)
+    assert make_operator(scenario, shorter) is not first
+    local, part = keep_gauges(scenario, record, [0, 2])
+    assert make_operator(local, part) is not first
+    free = first.free_responses()
+    state = np.linspace(-1.0, 1.0, free.shape[2])
+    n = scenario.bridge.modes
+    np.testing.assert_allclose(first.free_response(state[:n], state[n:]),
+                               free.reshape(-1, free.shape[2]).dot(state).reshape(free.shape[:2]),
+                               rtol=0, atol=1e-12 * np.max(np.abs(free)))

@@ -380,3 +380,21 @@ def test_process_without_detectors_finds_and_weighs_vehicles_through_offsets(tmp
     for row, reference in zip(field, clean, strict=True):
         assert row["entry_time"] == pytest.approx(reference["entry_time"], abs=1 / RATE)
         assert row["gross_weight"] == pytest.approx(reference["gross_weight"], rel=5e-3)
+
+
+@pytest.mark.parametrize(("samples", "segment"), [(6001, 512), (300, 256), (1001, 333)])
+def test_welch_density_is_scipys_welch_with_a_linear_detrend(samples, segment):
+    """The line search's spectra (every segment at once) are scipy.signal.welch's with the
+    same segment length and a linear detrend per segment, even and odd segments alike."""
+    from scipy import signal
+
+    from movingforce.identification.signal_conditioning import linear_detrend, welch_density
+
+    rng = np.random.default_rng(samples)
+    values = rng.normal(size=(samples, 3)) + np.linspace(0.0, 5.0, samples)[:, None]
+    values[:, 1] += np.sin(2 * np.pi * 60.0 * np.arange(samples) / 1000.0)
+    frequency, power = signal.welch(values, fs=1000.0, nperseg=segment,
+                                    detrend=linear_detrend, axis=0)
+    mine, density = welch_density(np.ascontiguousarray(values.T), 1000.0, segment)
+    np.testing.assert_array_equal(mine, frequency)
+    np.testing.assert_allclose(density.T, power, rtol=1e-12, atol=1e-14 * power.max())

@@ -141,11 +141,15 @@ def _apparent_loads(unit: np.ndarray, measured: np.ndarray, rows: np.ndarray) ->
     """(l,) least-squares load of each gauge alone over the samples ``rows`` (N,) bool, N:
     measured ~ a_j * ``unit`` (N, l), the response to 1 N on every axle at once (NaN where
     the model predicts no response)."""
-    # the sums over the rows as products with their indicator: no copy of the samples
-    chosen = rows.astype(float)
-    energy = chosen @ (unit * unit)
+    if rows.all():  # every sample: the sums as contractions, no product array
+        energy = np.einsum("tl,tl->l", unit, unit)
+        cross = np.einsum("tl,tl->l", measured, unit)
+    else:  # the sums over the rows as products with their indicator: no copy of them
+        chosen = rows.astype(float)
+        energy = chosen @ (unit * unit)
+        cross = chosen @ (measured * unit)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(energy > 0, chosen @ (measured * unit) / energy, np.nan)
+        return np.where(energy > 0, cross / energy, np.nan)
 
 
 def find_faulty_gauges(scenario, record: Record, operator) -> dict:
