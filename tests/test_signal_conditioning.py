@@ -398,3 +398,28 @@ def test_welch_density_is_scipys_welch_with_a_linear_detrend(samples, segment):
     mine, density = welch_density(np.ascontiguousarray(values.T), 1000.0, segment)
     np.testing.assert_array_equal(mine, frequency)
     np.testing.assert_allclose(density.T, power, rtol=1e-12, atol=1e-14 * power.max())
+
+
+def test_the_conditioning_hands_on_the_gauges_it_judged_only_for_the_record_it_returns():
+    """With no baseline removed the conditioned record is the one whose gauges the
+    conditioning judged: its faults are find_faulty_gauges' on it (a dead gauge named);
+    with a baseline removed they are not handed on."""
+    import movingforce as mf
+    from movingforce.identification.sensor_checks import find_faulty_gauges
+    from movingforce.model.operator import make_operator
+
+    scenario = mf.example_scenario("table1")
+    record = mf.simulate(scenario).record
+    values = np.array(record.values)
+    values[:, 2] = 0.0
+    dead = replace(record, values=values)
+    conditioned, report = condition_record(scenario, dead)
+    assert not report.removed.any() and conditioned is dead
+    assert report.faults == find_faulty_gauges(scenario, conditioned,
+                                               make_operator(scenario, conditioned))
+    assert report.faults[2].startswith("dead")
+    shift = np.zeros(values.shape[1])
+    shift[0] = 5e3  # an offset on gauge 1: its baseline is removed
+    offset = replace(dead, values=values + shift)
+    _, shifted = condition_record(scenario, offset)
+    assert shifted.removed.any() and shifted.faults is None

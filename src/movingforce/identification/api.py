@@ -121,6 +121,8 @@ def identify(
     if conditioning is not None:
         for note in conditioning_warnings(conditioning, scenario.record.notch):
             warnings.warn(note, MovingForceWarning, stacklevel=2)
+    # the gauges the conditioning judged, on this record and scenario (not once either moves)
+    faults = conditioning.faults if conditioning is not None and found is None else None
     if refine_kinematics and found is None:
         with warnings.catch_warnings():  # the frame says them, once, below
             warnings.simplefilter("ignore", MovingForceWarning)
@@ -128,15 +130,17 @@ def identify(
             refined, report = refine(screening.scenario, screening.record, at_rest=at_rest,
                                      group_spacing=group_spacing)
         scenario = scenario.with_changes(vehicles=refined.vehicles)
+        faults = None
     fits = {}
     if find_lanes:
         for index in range(len(scenario.vehicles)):
             fits[index] = find_lane(scenario, record, index)
             scenario = fits[index].scenario
+        faults = None
     try:
         result = identify_record(scenario, record, method, lowpass, filter_target=filter_target,
                                  group_spacing=group_spacing, options=settings,
-                                 windowed=windowed, held_levels=held_levels)
+                                 windowed=windowed, held_levels=held_levels, faults=faults)
     except IdentificationError as error:
         if not (found and found.findings):
             raise

@@ -262,6 +262,7 @@ def identify_record(
     options: dict | None = None,
     windowed: bool | None = None,
     held_levels: dict | None = None,
+    faults: dict | None = None,
     **method_options,
 ) -> Identification:
     """Identify the axle forces of the scenario's vehicles from a record, as given.
@@ -304,6 +305,10 @@ def identify_record(
         ``details["noise_levels"]``; :class:`~movingforce.identification.base.Problem`): the
         smoother tests them and searches again only where this record rejects them. Windows
         hold the levels of the window before.
+    faults : dict, optional
+        The faulty gauges already found on this scenario and record (a conditioning's
+        ``Conditioning.faults``): the gauge screening takes them instead of judging again
+        (a record identified in windows is screened window by window).
 
     Returns
     -------
@@ -325,7 +330,7 @@ def identify_record(
             if result is not None:
                 return result
             notes = []  # said already
-    screening = screen_gauges(scenario, record)  # dead, stuck, flat gauges left out
+    screening = screen_gauges(scenario, record, faults)  # dead, stuck, flat gauges left out
     measured_record = screening.record
     scenario, record, interval, factor, dropped = _model_and_band(
         screening.scenario, screening.record, interval, spec)

@@ -201,8 +201,10 @@ def find_faulty_gauges(scenario, record: Record, operator) -> dict:
     return dict(sorted(faults.items()))
 
 
-def screen_gauges(scenario, record: Record) -> Screening:
-    """Leave out the dead, stuck, clipped and flat gauges of a record (see the module).
+def screen_gauges(scenario, record: Record, faults: dict | None = None) -> Screening:
+    """Leave out the dead, stuck, clipped and flat gauges of a record (see the module);
+    ``faults``: what :func:`find_faulty_gauges` found on this very scenario and record
+    already (a conditioning's ``faults``), not judged again.
 
     Raises
     ------
@@ -211,7 +213,8 @@ def screen_gauges(scenario, record: Record) -> Screening:
     """
     from ..model.operator import make_operator
 
-    faults = find_faulty_gauges(scenario, record, make_operator(scenario, record))
+    if faults is None:
+        faults = find_faulty_gauges(scenario, record, make_operator(scenario, record))
     if not faults:
         return Screening(scenario, record, {}, [])
     names = scenario.sensors.names

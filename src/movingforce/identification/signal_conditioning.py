@@ -112,6 +112,9 @@ class Conditioning:
     removed : (l,) True where the baseline was removed (False: negligible, or off).
     lines : strong lines found and not notched: dicts of frequency (Hz), ratio to the
         neighbouring spectrum, amplitude (SI) and gauges.
+    faults : {gauge index: reason} of the dead, stuck, clipped and flat gauges of the
+        conditioned record (sensor_checks.find_faulty_gauges) when the conditioning judged
+        that very record (no baseline removed from it), else None.
     """
 
     names: tuple[str, ...]
@@ -124,6 +127,7 @@ class Conditioning:
     drifts: np.ndarray = field(default_factory=lambda: np.zeros(0))
     removed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     lines: tuple[dict, ...] = ()
+    faults: dict | None = None
 
     def summary(self) -> dict:
         """JSON-ready: what was done, per gauge offset and drift in SI."""
@@ -832,6 +836,12 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
     one far beyond it, a share ``1 - (resolution / size)^2`` between (continuous in the data:
     a record rounded differently is weighed the same).
     """
+    return _live_baseline(scenario, record, order, at_rest, with_loads)[:2]
+
+
+def _live_baseline(scenario, record: Record, order: int, at_rest, with_loads: bool):
+    """:func:`live_baseline`, and the faults first found on the record as given (None when
+    none were looked for)."""
     from ..model.operator import make_operator
     from .sensor_checks import find_faulty_gauges, keep_gauges
 
@@ -842,7 +852,7 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
         # other's, and the model's responses of the whole record (memory growing with its
         # vehicles) are not needed
         estimate, how, resolution = estimate_baseline(scenario, record, order, at_rest, False)
-        return estimate * _share(estimate, resolution), how
+        return estimate * _share(estimate, resolution), how, None
     whole = make_operator(scenario, record)
     first = find_faulty_gauges(scenario, record, whole)
     faults = {j for j, reason in first.items()
@@ -851,7 +861,7 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
     for attempt in range(2):
         live = [j for j in range(count) if j not in faults]
         if not live:
-            return np.zeros_like(baseline), how
+            return np.zeros_like(baseline), how, first
         local, part = keep_gauges(scenario, record, live)
         # every gauge live: the same operator (it depends on the times, not the values)
         operator = whole if len(live) == count else make_operator(local, part)
@@ -873,7 +883,7 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
             break
         faults |= flat
         baseline[:, sorted(flat)] = 0.0
-    return baseline, how
+    return baseline, how, first
 
 
 # --- the whole record -------------------------------------------------------------------------
@@ -930,16 +940,18 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
     removed = np.zeros(count, dtype=bool)
     how = "off"
     conditioned = replace(record, time=time, values=values) if changed else record
+    faults = None
     if settings.remove_offsets and scenario.vehicles:
-        baseline, how = live_baseline(scenario, conditioned, settings.drift_order, at_rest,
-                                      with_loads)
+        baseline, how, faults = _live_baseline(scenario, conditioned, settings.drift_order,
+                                               at_rest, with_loads)
         removed = np.ascontiguousarray(baseline.T).any(axis=1)  # along each gauge's row
         if removed.any():
             values = values - baseline
             conditioned = replace(record, time=time, values=values)
+            faults = None  # judged on the record before: not this one
         offsets, drifts = baseline[0], baseline[-1] - baseline[0]
     report = Conditioning(tuple(record.names), interval, irregular, longest, notched, how,
-                          offsets, drifts, removed, tuple(lines))
+                          offsets, drifts, removed, tuple(lines), faults)
     return conditioned, report
 
 
