@@ -57,24 +57,21 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
             / bridge.angular_frequencies**2  # (..., k, n): quasi-static modal coordinates per 1 N
         modal = np.einsum("...kn,ln->...lk", modal_static, matrices[0])
         return np.where(on_span[..., None, :] & static[:, None], exact - modal, 0.0)
-    out = np.zeros(x.shape[:-1] + (positions.size, x.shape[-1]))
-    # only loads on the span respond: the work is over those alone, every sensor at once
-    where = np.nonzero(on_span)
-    inside = x[where]
-    modal_static = bridge.modal_force_factor * bridge.mode_shapes(inside) \
+    # every load position at once (those off the span zeroed after), each sensor a row
+    flat = x.reshape(-1)
+    modal_static = bridge.modal_force_factor * bridge.mode_shapes(flat) \
         / bridge.angular_frequencies**2  # (m, n): quasi-static modal coordinates per 1 N
-    modal_part = modal_static @ matrices[0].T  # (m, l)
-    values = np.zeros((inside.size, positions.size))
+    values = -(matrices[0] @ modal_static.T)  # (l, m): each sensor's row, less the modes'
     for c, (quantity, position) in enumerate(zip(quantities, positions, strict=True)):
-        if DERIVATIVE_ORDER.get(quantity, 0) != 0:
-            continue
-        row = matrices[0, c]
-        exact = _exact(bridge, quantity, position, inside, row)
-        if exact is None:
-            continue  # no known static influence line for this reading
-        values[:, c] = exact - modal_part[:, c]
-    np.moveaxis(out, -2, -1)[where] = values  # a view (..., k, l): each load's row
-    return out
+        exact = None
+        if DERIVATIVE_ORDER.get(quantity, 0) == 0:
+            exact = _exact(bridge, quantity, position, flat, matrices[0, c])
+        if exact is None:  # no static part, or no known static influence line for it
+            values[c] = 0.0
+        else:
+            values[c] += exact
+    values = np.where(on_span.reshape(-1), values, 0.0).reshape((positions.size,) + x.shape)
+    return np.ascontiguousarray(np.moveaxis(values, 0, -2))
 
 
 def _exact(bridge, quantity: str, position: float, x, row):
