@@ -254,14 +254,17 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
 
     every = bool(rows.all())  # all samples: views, no copies
     static = units if every else units[rows]
-    target = measured - rebuilt
-    target = (target if every else target[rows]) + np.einsum("tjp,p->tj", static, weights)
+    target = measured - rebuilt  # a new array: added to in place below
+    target = target if every else target[rows]
+    for axle, weight in enumerate(weights):  # a few axles: one pass over the samples each
+        target += weight * static[:, :, axle]
     if grams is None:
         grams = unit_grams(units, rows)
     # every pass's design is the same gauges' blocks with other factors (gain / scale): its
     # normal matrix and right side are sums of per-gauge ones computed once, and so are each
     # gauge's response energy and its product with the target (quadratic forms of them)
-    rights = np.einsum("tjp,tj->jp", static, target)
+    rights = np.stack([np.einsum("tj,tj->j", static[:, :, axle], target)
+                       for axle in range(static.shape[2])], axis=1)
     scale = np.sqrt(np.maximum(grams.sum(axis=(1, 2)), 0.0))  # || unit responses summed ||
     scale = np.where(scale > 0, scale, 1.0)
     axles = static.shape[2]
@@ -293,7 +296,13 @@ def unit_grams(units: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """(l, k, k) every gauge's normal matrix of the unit responses ``units`` (N, l, k) over
     the samples ``rows`` (N,) bool."""
     static = units if rows.all() else units[rows]
-    return np.einsum("tjp,tjq->jpq", static, static)
+    axles = static.shape[2]
+    grams = np.empty((static.shape[1], axles, axles))
+    for p in range(axles):  # axle pairs: one contraction over the samples each
+        for q in range(p, axles):
+            grams[:, p, q] = grams[:, q, p] = np.einsum("tj,tj->j", static[:, :, p],
+                                                         static[:, :, q])
+    return grams
 
 
 def _percent(gain: float) -> str:
