@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..errors import IdentificationError
@@ -37,7 +39,7 @@ def lowpass_filter(values: np.ndarray, cutoff_hz: float, sampling_rate: float) -
 
     check_cutoff(cutoff_hz, sampling_rate)
     nyquist = 0.5 * sampling_rate
-    sos = signal.butter(FILTER_ORDER, cutoff_hz / nyquist, output="sos")
+    sos = _butterworth(float(cutoff_hz / nyquist)).copy()  # scipy writes through its views
     values = np.asarray(values, dtype=float)
     if np.all(np.isfinite(values)):
         # sosfiltfilt's own edge padding, which the record must be longer than
@@ -59,6 +61,17 @@ def lowpass_filter(values: np.ndarray, cutoff_hz: float, sampling_rate: float) -
             flat[start:stop, c] = signal.sosfiltfilt(sos, run, padlen=max(padlen, 0)) \
                 if run.size > 1 else run
     return out
+
+
+@functools.lru_cache(maxsize=64)
+def _butterworth(normalised_cutoff: float) -> np.ndarray:
+    """The low-pass's second-order sections at a cut-off (fraction of Nyquist), designed once
+    (read-only): a search filters many records at the same cut-off."""
+    from scipy import signal
+
+    sos = signal.butter(FILTER_ORDER, normalised_cutoff, output="sos")
+    sos.setflags(write=False)
+    return sos
 
 
 def resolve_lowpass(lowpass_hz, sampling_rate: float,

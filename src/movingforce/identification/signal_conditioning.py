@@ -744,8 +744,8 @@ def quiet_samples(scenario, time) -> np.ndarray:
     for vehicle in scenario.vehicles:
         entries = vehicle.layout.entry_times()
         exits = vehicle.layout.exit_times(scenario.bridge.span)
-        busy |= ((time[:, None] >= entries[None, :] - QUIET_GUARD)
-                 & (time[:, None] <= exits[None, :] + QUIET_GUARD + period)).any(axis=1)
+        for entry, leaving in zip(entries, exits, strict=True):  # axle by axle: 1-D passes
+            busy |= (time >= entry - QUIET_GUARD) & (time <= leaving + QUIET_GUARD + period)
     return ~busy
 
 
