@@ -670,9 +670,11 @@ def check_magnitudes(values, names: Sequence[str], source: str) -> None:
     if values.size == 0:
         return
     with np.errstate(invalid="ignore"):
-        # along each channel's own contiguous row: a reduction down the columns is slow
-        peaks = np.nanmax(np.abs(np.ascontiguousarray(values.T)), axis=1) \
-            if values.ndim == 2 else np.array([np.nanmax(np.abs(values))])
+        if values.ndim == 2:  # along each channel's own contiguous row (a copy, made absolute)
+            rows = np.abs(np.ascontiguousarray(values.T))
+            peaks = np.nanmax(rows, axis=1) if np.isnan(rows).any() else rows.max(axis=1)
+        else:
+            peaks = np.array([np.nanmax(np.abs(values))])
     for name, peak in zip(names, peaks, strict=False):
         if peak > MAX_MAGNITUDE:
             raise RecordError(f"{source}: column {name!r} reaches {peak:.3g}, beyond the "

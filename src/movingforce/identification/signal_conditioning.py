@@ -448,7 +448,13 @@ def linear_detrend(values: np.ndarray, axis: int = -1) -> np.ndarray:
     energy = float(ramp @ ramp)
     centred = values - values.mean(axis=-1, keepdims=True)
     if energy > 0:
-        centred -= (centred @ ramp / energy)[..., None] * ramp
+        rows = centred.reshape(-1, size)  # a view: centred is a new array
+        slopes = rows @ (ramp / energy)
+        # the ramps taken off a few rows at a time: products of about a megabyte, reused in
+        # cache instead of one as large as the record
+        step = max(1, 2**17 // max(size, 1))
+        for start in range(0, rows.shape[0], step):
+            rows[start:start + step] -= slopes[start:start + step, None] * ramp
     return np.moveaxis(centred, -1, axis)
 
 
@@ -944,7 +950,8 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
     if settings.remove_offsets and scenario.vehicles:
         baseline, how, faults = _live_baseline(scenario, conditioned, settings.drift_order,
                                                at_rest, with_loads)
-        removed = np.ascontiguousarray(baseline.T).any(axis=1)  # along each gauge's row
+        removed = (np.ascontiguousarray(baseline.T).any(axis=1)  # along each gauge's row
+                   if baseline.any() else np.zeros(count, dtype=bool))
         if removed.any():
             values = values - baseline
             conditioned = replace(record, time=time, values=values)
