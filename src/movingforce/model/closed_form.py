@@ -168,8 +168,8 @@ def unit_free_vibrations(beam: Beam, tau, orders=(0, 1, 2)):
     coordinates at rest); ``tau`` (N,) s, >= 0. Only the time-derivative ``orders`` asked for
     are computed, the others are None. The modes are uncoupled, so any initial state is
     these columns combined (:func:`free_vibration`)."""
-    tau = np.asarray(tau, dtype=float)[:, None]
-    omega, zeta = beam.angular_frequencies, beam.damping_ratios
+    tau = np.asarray(tau, dtype=float)[None, :]
+    omega, zeta = beam.angular_frequencies[:, None], beam.damping_ratios[:, None]
     omega_d = omega * np.sqrt(1 - zeta**2)
     decay = np.exp(-zeta * omega * tau)
     return _unit_states(beam, decay * np.cos(omega_d * tau), decay * np.sin(omega_d * tau),
@@ -183,47 +183,48 @@ def uniform_unit_free_vibrations(beam: Beam, interval: float, count: int, orders
     b B + r is its value at b B times its value at r (B about sqrt(count)): some
     2 sqrt(count) exponentials and trigonometric values per mode instead of 3 count, equal
     to them within the rounding of their own arguments (omega tau eps)."""
-    omega, zeta = beam.angular_frequencies, beam.damping_ratios
+    omega, zeta = beam.angular_frequencies[:, None], beam.damping_ratios[:, None]
     omega_d = omega * np.sqrt(1 - zeta**2)
     block = max(1, int(np.ceil(np.sqrt(count))))
     blocks = -(-count // block)
 
-    def oscillation(tau):  # (m, n) real and imaginary parts of the damped oscillation
-        tau = tau[:, None]
+    def oscillation(tau):  # (n, m) real and imaginary parts of the damped oscillation
         decay = np.exp(-zeta * omega * tau)
         return decay * np.cos(omega_d * tau), decay * np.sin(omega_d * tau)
 
-    coarse_cos, coarse_sin = oscillation(np.arange(blocks) * (block * interval))
-    fine_cos, fine_sin = oscillation(np.arange(block) * interval)
-    shape = (blocks * block, omega.size)
-    cos_d = (coarse_cos[:, None] * fine_cos[None] - coarse_sin[:, None] * fine_sin[None])
-    sin_d = (coarse_sin[:, None] * fine_cos[None] + coarse_cos[:, None] * fine_sin[None])
-    return _unit_states(beam, cos_d.reshape(shape)[:count], sin_d.reshape(shape)[:count],
-                        orders)
+    coarse_cos, coarse_sin = oscillation(np.arange(blocks)[None, :] * (block * interval))
+    fine_cos, fine_sin = oscillation(np.arange(block)[None, :] * interval)
+    coarse_cos, coarse_sin = coarse_cos[:, :, None], coarse_sin[:, :, None]
+    fine_cos, fine_sin = fine_cos[:, None, :], fine_sin[:, None, :]
+    # mode by mode, every sample a contiguous row (n, blocks, block)
+    cos_d = (coarse_cos * fine_cos - coarse_sin * fine_sin).reshape(omega.size, -1)
+    sin_d = (coarse_sin * fine_cos + coarse_cos * fine_sin).reshape(omega.size, -1)
+    return _unit_states(beam, cos_d[:, :count], sin_d[:, :count], orders)
 
 
 def _unit_states(beam: Beam, cos_d, sin_d, orders):
     """(V, V', V'') of :func:`unit_free_vibrations` from the damped oscillation's parts
-    exp(-zeta omega tau) cos(omega_d tau) and ... sin(...) (N, n) of every mode."""
+    exp(-zeta omega tau) cos(omega_d tau) and ... sin(...) of every mode, (n, N): computed
+    mode by mode along rows (2n, N), returned as their (N, 2n) transposed views."""
     n = beam.modes
-    omega, zeta = beam.angular_frequencies, beam.damping_ratios
+    omega, zeta = beam.angular_frequencies[:, None], beam.damping_ratios[:, None]
     omega_d = omega * np.sqrt(1 - zeta**2)
     x = v = None
     if 0 in orders or 2 in orders:
-        x = np.empty((cos_d.shape[0], 2 * n))
-        np.multiply(sin_d, zeta * omega / omega_d, out=x[:, :n])
-        x[:, :n] += cos_d
-        np.divide(sin_d, omega_d, out=x[:, n:])
+        x = np.empty((2 * n, cos_d.shape[1]))
+        np.multiply(sin_d, zeta * omega / omega_d, out=x[:n])
+        x[:n] += cos_d
+        np.divide(sin_d, omega_d, out=x[n:])
     if 1 in orders or 2 in orders:
-        v = np.empty((cos_d.shape[0], 2 * n))
-        np.multiply(sin_d, -(omega**2 / omega_d), out=v[:, :n])
-        np.multiply(sin_d, -(zeta * omega / omega_d), out=v[:, n:])
-        v[:, n:] += cos_d
+        v = np.empty((2 * n, cos_d.shape[1]))
+        np.multiply(sin_d, -(omega**2 / omega_d), out=v[:n])
+        np.multiply(sin_d, -(zeta * omega / omega_d), out=v[n:])
+        v[n:] += cos_d
     a = None
     if 2 in orders:
         twice = np.concatenate([omega, omega])
-        a = -2 * np.concatenate([zeta, zeta]) * twice * v - twice**2 * x
-    return (x if 0 in orders else None, v if 1 in orders else None, a)
+        a = (-2 * np.concatenate([zeta, zeta]) * twice * v - twice**2 * x).T
+    return (x.T if 0 in orders else None, v.T if 1 in orders else None, a)
 
 
 def shear_force(beam: Beam, layout: AxleLayout, axle_loads, time, positions,
