@@ -283,8 +283,8 @@ class MovingForceOperator:
 
     def free_response(self, displacement, velocity) -> np.ndarray:
         """(N, l) responses to the free vibration from a modal state (n,), (n,) at
-        ``time[0]``: :meth:`free_vibration_terms` (kept) combined, no new oscillation
-        computed."""
+        ``time[0]``: :meth:`free_vibration_terms` (computed once per operator) combined, no
+        new oscillation computed."""
         state = np.concatenate([np.asarray(displacement, float), np.asarray(velocity, float)])
         states, gains = self.free_vibration_terms()
         return sum(history @ (gain * state).T for history, gain in zip(states, gains,
@@ -391,8 +391,8 @@ class MovingForceOperator:
         u = np.ascontiguousarray(np.swapaxes(self._axle_influence, 1, 2))  # (N, n, k)
         modal = self._modal_orders(u)
         out = np.empty((steps, len(self.positions), k))
+        first, *rest = self.orders
         for axle in range(k):  # one (N, n) x (n, l) product per axle: no transposed copies
-            first, *rest = self.orders
             out[:, :, axle] = modal[first][:, :, axle] @ self.matrices[first].T
             for o in rest:
                 out[:, :, axle] += modal[o][:, :, axle] @ self.matrices[o].T
