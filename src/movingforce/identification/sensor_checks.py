@@ -34,7 +34,6 @@ the ratio is all the data say: both are named.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -112,7 +111,10 @@ def keep_sensors(sensors, keep):
 
 
 def keep_gauges(scenario, record: Record, keep) -> tuple[object, Record]:
-    """The scenario and record restricted to the gauges ``keep`` (0-based indices, in order)."""
+    """The scenario and record restricted to the gauges ``keep`` (0-based indices, in order;
+    every gauge in order: the scenario and record themselves)."""
+    if [int(j) for j in keep] == list(range(len(scenario.sensors.names))):
+        return scenario, record
     sensors = keep_sensors(scenario.sensors, keep)
     values = np.asarray(record.values, dtype=float)[:, [int(j) for j in keep]]
     reduced = Record(record.time, values, sensors.names, record.quantity, record.axle_signals,
@@ -121,26 +123,33 @@ def keep_gauges(scenario, record: Record, keep) -> tuple[object, Record]:
     return scenario.with_changes(sensors=sensors, bridge=bridge), reduced
 
 
-def _longest_runs(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(l,) length of the longest run of identical consecutive values per column, and its
-    first row."""
-    lengths = np.zeros(values.shape[1], dtype=int)
-    starts = np.zeros(values.shape[1], dtype=int)
-    for j in range(values.shape[1]):
-        change = np.flatnonzero(np.diff(values[:, j]) != 0) + 1
-        edges = np.concatenate([[0], change, [values.shape[0]]])
+def _longest_runs(columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(l,) length of the longest run of identical consecutive values per row of ``columns``
+    (l, N) - one gauge's samples a contiguous row - and its first sample."""
+    lengths = np.zeros(columns.shape[0], dtype=int)
+    starts = np.zeros(columns.shape[0], dtype=int)
+    for j, column in enumerate(columns):
+        change = np.flatnonzero(column[1:] != column[:-1]) + 1
+        edges = np.concatenate([[0], change, [column.size]])
         runs = np.diff(edges)
         best = int(np.argmax(runs))
         lengths[j], starts[j] = runs[best], edges[best]
     return lengths, starts
 
 
-def _apparent_loads(unit: np.ndarray, measured: np.ndarray) -> np.ndarray:
-    """(l,) least-squares load of each gauge alone, N: measured ~ a_j * ``unit``, the
-    response to 1 N on every axle at once (NaN where the model predicts no response)."""
-    energy = np.einsum("tl,tl->l", unit, unit)
+def _apparent_loads(unit: np.ndarray, measured: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(l,) least-squares load of each gauge alone over the samples ``rows`` (N,) bool, N:
+    measured ~ a_j * ``unit`` (N, l), the response to 1 N on every axle at once (NaN where
+    the model predicts no response)."""
+    if rows.all():  # every sample: the sums as contractions, no product array
+        energy = np.einsum("tl,tl->l", unit, unit)
+        cross = np.einsum("tl,tl->l", measured, unit)
+    else:  # the sums over the rows as products with their indicator: no copy of them
+        chosen = rows.astype(float)
+        energy = chosen @ (unit * unit)
+        cross = chosen @ (measured * unit)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(energy > 0, np.einsum("tl,tl->l", measured, unit) / energy, np.nan)
+        return np.where(energy > 0, cross / energy, np.nan)
 
 
 def find_faulty_gauges(scenario, record: Record, operator) -> dict:
@@ -155,29 +164,30 @@ def find_faulty_gauges(scenario, record: Record, operator) -> dict:
         The scenario's forward operator at the record's times (operator.make_operator).
     """
     values = np.asarray(record.values, dtype=float)
-    rows = operator.on_span.any(axis=1)
+    rows = operator.occupied
     faults = {}
-    spread = np.ptp(values, axis=0)
-    for j in np.flatnonzero(spread == 0):
+    # each gauge's samples as one contiguous row: the reductions below run along it
+    columns = np.ascontiguousarray(values.T)
+    high, low = columns.max(axis=1), columns.min(axis=1)
+    for j in np.flatnonzero(high == low):
         faults[int(j)] = f"dead: reads {values[0, j]:.4g} throughout"
-    used = values[rows]
+    used = columns if rows.all() else columns[:, rows]
     lengths, starts = _longest_runs(used)
-    limit = max(STUCK_MIN_SAMPLES, STUCK_FRACTION * used.shape[0])
+    limit = max(STUCK_MIN_SAMPLES, STUCK_FRACTION * used.shape[1])
     interval = float(record.time[1] - record.time[0])
     for j in np.flatnonzero(lengths > limit):
         if int(j) in faults:
             continue
-        value = used[starts[j], j]
-        share = 100 * lengths[j] / used.shape[0]
-        clipped = value in (values[:, j].max(), values[:, j].min())
+        value = used[j, starts[j]]
+        share = 100 * lengths[j] / used.shape[1]
+        clipped = value in (high[j], low[j])
         faults[int(j)] = (f"{'clipped (saturated)' if clipped else 'stuck'} at {value:.4g} for "
                           f"{lengths[j] * interval:.3g} s, {share:.0f}% of the crossing")
     quantities = scenario.sensors.quantities
     live = [j for j in range(values.shape[1])
             if j not in faults and quantities[j] in QUASI_STATIC]
     if len(live) >= 2:
-        every_axle = operator.unit_responses().sum(axis=2)  # 1 N on every axle at once
-        loads = _apparent_loads(every_axle[rows][:, live], used[:, live])
+        loads = _apparent_loads(operator.every_axle_responses(), values, rows)[live]
         for position, j in enumerate(live):
             others = np.delete(loads, position)
             reference = np.nanmedian(others) if np.isfinite(others).any() else np.nan
@@ -191,8 +201,10 @@ def find_faulty_gauges(scenario, record: Record, operator) -> dict:
     return dict(sorted(faults.items()))
 
 
-def screen_gauges(scenario, record: Record) -> Screening:
-    """Leave out the dead, stuck, clipped and flat gauges of a record (see the module).
+def screen_gauges(scenario, record: Record, faults: dict | None = None) -> Screening:
+    """Leave out the dead, stuck, clipped and flat gauges of a record (see the module);
+    ``faults``: what :func:`find_faulty_gauges` found on this very scenario and record
+    already (a conditioning's ``faults``), not judged again.
 
     Raises
     ------
@@ -201,7 +213,8 @@ def screen_gauges(scenario, record: Record) -> Screening:
     """
     from ..model.operator import make_operator
 
-    faults = find_faulty_gauges(scenario, record, make_operator(scenario, record))
+    if faults is None:
+        faults = find_faulty_gauges(scenario, record, make_operator(scenario, record))
     if not faults:
         return Screening(scenario, record, {}, [])
     names = scenario.sensors.names
@@ -223,7 +236,8 @@ def screen_gauges(scenario, record: Record) -> Screening:
 
 
 def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
-                weights: np.ndarray, rows: np.ndarray, iterations: int = 30) -> np.ndarray:
+                weights: np.ndarray, rows: np.ndarray, iterations: int = 30,
+                grams: np.ndarray | None = None) -> np.ndarray:
     """(l,) gain of every gauge against the others (median 1): see the module docstring.
 
     Parameters
@@ -232,19 +246,29 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
     units : (N, l, k) responses to a constant unit force on each axle (operator.unit_responses).
     weights : (k,) the identified axle weights, N.
     rows : (N,) bool, the samples to compare (an axle on the span).
+    grams : (l, k, k), optional
+        Every gauge's normal matrix of ``units`` over ``rows`` (:func:`unit_grams`), when
+        computed already (it depends on neither the measured nor the rebuilt responses).
     """
     from ..model.least_squares import normal_least_squares
 
-    static = units[rows]
-    target = (measured - rebuilt)[rows] + static @ weights
-    scale = np.linalg.norm(static.sum(axis=2), axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
+    every = bool(rows.all())  # all samples: views, no copies
+    static = units if every else units[rows]
+    target = measured - rebuilt  # a new array: added to in place below
+    target = target if every else target[rows]
+    for axle, weight in enumerate(weights):  # a few axles: one pass over the samples each
+        target += weight * static[:, :, axle]
+    if grams is None:
+        grams = unit_grams(units, rows)
     # every pass's design is the same gauges' blocks with other factors (gain / scale): its
-    # normal matrix and right side are sums of per-gauge ones computed once
+    # normal matrix and right side are sums of per-gauge ones computed once, and so are each
+    # gauge's response energy and its product with the target (quadratic forms of them)
+    rights = np.stack([np.einsum("tj,tj->j", static[:, :, axle], target)
+                       for axle in range(static.shape[2])], axis=1)
+    scale = np.sqrt(np.maximum(grams.sum(axis=(1, 2)), 0.0))  # || unit responses summed ||
+    scale = np.where(scale > 0, scale, 1.0)
     axles = static.shape[2]
-    grams = np.stack([static[:, j].T @ static[:, j] for j in range(static.shape[1])])
-    rights = np.stack([static[:, j].T @ target[:, j] for j in range(static.shape[1])])
-    rows_of = static.reshape(-1, axles)  # (N l, k): the products below as BLAS calls
+    rows_of = static.reshape(-1, axles)  # (N l, k), for the refinement only
     gains = np.ones(measured.shape[1])
     for _ in range(iterations):  # alternating least squares of loads and gains (bilinear)
         factor = gains / scale
@@ -259,14 +283,26 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
 
         loads = normal_least_squares(np.einsum("j,jpq->pq", factor**2, grams),
                                      (factor / scale) @ rights, refinement, formed)[0]
-        response = (rows_of @ loads).reshape(target.shape)
-        energy = np.einsum("tl,tl->l", response, response)
-        new = np.einsum("tl,tl->l", target, response) / np.where(energy > 0, energy, np.nan)
+        energy = np.einsum("p,jpq,q->j", loads, grams, loads)
+        new = (rights @ loads) / np.where(energy > 0, energy, np.nan)
         new = new / np.nanmedian(new)
         if np.allclose(new, gains, rtol=0, atol=1e-6, equal_nan=True):
             return new
         gains = new
     return gains
+
+
+def unit_grams(units: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(l, k, k) every gauge's normal matrix of the unit responses ``units`` (N, l, k) over
+    the samples ``rows`` (N,) bool."""
+    static = units if rows.all() else units[rows]
+    axles = static.shape[2]
+    grams = np.empty((static.shape[1], axles, axles))
+    for p in range(axles):  # axle pairs: one contraction over the samples each
+        for q in range(p, axles):
+            grams[:, p, q] = grams[:, q, p] = np.einsum("tj,tj->j", static[:, :, p],
+                                                         static[:, :, q])
+    return grams
 
 
 def _percent(gain: float) -> str:
@@ -298,22 +334,30 @@ def check_gains(problem, weights, rebuilt, refit, constant: bool = False) -> lis
     usable = np.array([q in QUASI_STATIC for q in quantities])
     if usable.sum() < 2:
         return []
+    every = bool(usable.all())  # every gauge quasi-static: views, no copies
+
+    def gauges_of(values):
+        return values if every else values[:, usable]
+
     operator = problem.operator
-    rows = operator.on_span.any(axis=1)
-    units = operator.unit_responses()[:, usable]
-    measured = problem.responses[:, usable]
+    rows = operator.occupied
+    measured = gauges_of(problem.responses)
+    difference = measured - gauges_of(rebuilt)
+    misfit = np.einsum("tl,tl->l", difference, difference)  # squared norms per gauge
+    if np.any(misfit > FAIR_RESIDUAL**2 * np.einsum("tl,tl->l", measured, measured)):
+        return []  # forces that do not explain the record ("poor") tell nothing of a gauge
+    units = gauges_of(operator.unit_responses())
     index = np.flatnonzero(usable)
+    grams = unit_grams(units, rows)  # shared by every pass below
 
     def gains_of(rebuilt_):
-        return gauge_gains(measured, rebuilt_[:, usable], units, weights, rows)
+        return gauge_gains(measured, gauges_of(rebuilt_), units, weights, rows, grams=grams)
 
-    misfit = np.linalg.norm(measured - rebuilt[:, usable], axis=0)
-    if np.any(misfit > FAIR_RESIDUAL * np.linalg.norm(measured, axis=0)):
-        return []  # forces that do not explain the record ("poor") tell nothing of a gauge
     gains = gains_of(rebuilt)
     deviation = np.abs(gains - 1)
     if usable.sum() < LEAVE_ONE_OUT_GAUGES:
-        static = gauge_gains(measured, units @ weights, units, weights, rows)
+        static = gauge_gains(measured, np.einsum("tjp,p->tj", units, weights), units, weights,
+                             rows, grams=grams)
         return _caveat(_few_gauge_gains([names[j] for j in index], static, gains), constant)
     if not np.nanmax(deviation) > GAIN_TRIGGER:
         return []
@@ -442,10 +486,12 @@ def check_identification(problem, weights, rebuilt, refit, forces=None) -> list[
              else len(v.layout.offsets) for v in problem.scenario.vehicles]
     constant = False
     if forces is not None:
-        on = np.where(problem.operator.on_span, forces, np.nan)
-        with warnings.catch_warnings():  # an axle with no identified step: all NaN
-            warnings.simplefilter("ignore", RuntimeWarning)
-            spread = np.nanmax(on, axis=0) - np.nanmin(on, axis=0)
+        spread = np.zeros(forces.shape[1])
+        for axle, column in enumerate(np.asarray(forces, dtype=float).T):
+            seen = column[problem.operator.on_span[:, axle]]  # one axle's steps at a time
+            seen = seen[~np.isnan(seen)]  # an axle with no identified step: no spread
+            if seen.size:
+                spread[axle] = seen.max() - seen.min()
         constant = bool(np.all(np.nan_to_num(spread) <= 1e-9 * np.max(np.abs(weights))))
     return (check_gains(problem, weights, rebuilt, refit, constant)
             + check_weights(weights, axles, problem.scenario.traffic))

@@ -112,6 +112,9 @@ class Conditioning:
     removed : (l,) True where the baseline was removed (False: negligible, or off).
     lines : strong lines found and not notched: dicts of frequency (Hz), ratio to the
         neighbouring spectrum, amplitude (SI) and gauges.
+    faults : {gauge index: reason} of the dead, stuck, clipped and flat gauges of the
+        conditioned record (sensor_checks.find_faulty_gauges) when the conditioning judged
+        that very record (no baseline removed from it), else None.
     """
 
     names: tuple[str, ...]
@@ -124,6 +127,7 @@ class Conditioning:
     drifts: np.ndarray = field(default_factory=lambda: np.zeros(0))
     removed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     lines: tuple[dict, ...] = ()
+    faults: dict | None = None
 
     def summary(self) -> dict:
         """JSON-ready: what was done, per gauge offset and drift in SI."""
@@ -401,20 +405,37 @@ def notch_filter(values, sampling_rate: float, frequencies,
 def _neighbourhood_medians(column: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     """The median of each peak's neighbourhood in ``column``: bins i-20..i+20 but its own
     i-2..i+2, cut at the ends; NaN where fewer than 8 bins remain. All peaks with a whole
-    neighbourhood at once (sliding windows), the few near the ends one by one."""
+    neighbourhood at once (sliding windows), those near the ends at once too (their bins
+    off the column NaN, left out of the median)."""
     size = column.size
     floors = np.full(peaks.size, np.nan)
     whole = (peaks >= 20) & (peaks + 21 <= size)
     if whole.any():
         windows = np.lib.stride_tricks.sliding_window_view(column, 41)[peaks[whole] - 20]
         floors[whole] = np.median(np.delete(windows, np.arange(18, 23), axis=1), axis=1)
-    for j in np.flatnonzero(~whole):
-        i = peaks[j]
-        low, high = max(0, i - 20), min(size, i + 21)
-        neighbours = np.concatenate([column[low:i - 2], column[i + 3:high]])
-        if neighbours.size >= 8:
-            floors[j] = float(np.median(neighbours))
+    cut = np.flatnonzero(~whole)
+    if cut.size:  # the neighbourhoods cut by an end, NaN where they run off it
+        offsets = np.delete(np.arange(-20, 21), np.arange(18, 23))
+        where = peaks[cut, None] + offsets
+        inside = (where >= 0) & (where < size)
+        neighbours = np.where(inside, column[np.clip(where, 0, size - 1)], np.nan)
+        counts = inside.sum(axis=1)
+        enough = counts >= 8
+        if enough.any():
+            # the median of each row's bins on the column: sorted, the NaN last
+            ordered = np.sort(neighbours[enough], axis=1)
+            middle = counts[enough]
+            rows = np.arange(ordered.shape[0])
+            floors[cut[enough]] = 0.5 * (ordered[rows, (middle - 1) // 2]
+                                         + ordered[rows, middle // 2])
     return floors
+
+
+def column_ranges(values: np.ndarray) -> np.ndarray:
+    """(l,) max - min of every column of ``values`` (N, l), along each column's own
+    contiguous copy (a reduction down the columns of a row-major array runs row by row)."""
+    rows = np.ascontiguousarray(np.asarray(values, dtype=float).T)
+    return rows.max(axis=1) - rows.min(axis=1)
 
 
 def linear_detrend(values: np.ndarray, axis: int = -1) -> np.ndarray:
@@ -427,8 +448,40 @@ def linear_detrend(values: np.ndarray, axis: int = -1) -> np.ndarray:
     energy = float(ramp @ ramp)
     centred = values - values.mean(axis=-1, keepdims=True)
     if energy > 0:
-        centred = centred - (centred @ ramp / energy)[..., None] * ramp
+        rows = centred.reshape(-1, size)  # a view: centred is a new array
+        slopes = rows @ (ramp / energy)
+        # the ramps taken off a few rows at a time: products of about a megabyte, reused in
+        # cache instead of one as large as the record
+        step = max(1, 2**17 // max(size, 1))
+        for start in range(0, rows.shape[0], step):
+            rows[start:start + step] -= slopes[start:start + step, None] * ramp
     return np.moveaxis(centred, -1, axis)
+
+
+def welch_density(columns: np.ndarray, sampling_rate: float, segment: int
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies (f,) Hz, one-sided power spectral density (l, f), unit^2/Hz) of every
+    row of ``columns`` (l, N) by Welch's method as ``scipy.signal.welch`` computes it with
+    ``nperseg=segment`` and a linear detrend per segment: periodic Hann window, half
+    overlap, the segments' mean - every segment of every row detrended, windowed and
+    transformed at once."""
+    samples = columns.shape[1]
+    step = segment - segment // 2
+    count = (samples - segment) // step + 1
+    window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(segment) / segment)
+    pieces = np.lib.stride_tricks.sliding_window_view(columns, segment, axis=1)[:, ::step]
+    detrended = linear_detrend(pieces[:, :count])
+    detrended *= window  # in place: one copy of the segments less
+    spectra = np.fft.rfft(detrended, axis=2)
+    # the segments' mean of |X|^2, as two contractions over them (no |X|^2 array)
+    power = (np.einsum("lcf,lcf->lf", spectra.real, spectra.real)
+             + np.einsum("lcf,lcf->lf", spectra.imag, spectra.imag)) / count
+    power *= 1.0 / (sampling_rate * float(window @ window))
+    if segment % 2:
+        power[:, 1:] *= 2
+    else:
+        power[:, 1:-1] *= 2
+    return np.fft.rfftfreq(segment, 1.0 / sampling_rate), power
 
 
 def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
@@ -446,18 +499,18 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     -------
     list of dict: frequency (Hz), ratio, amplitude (SI), gauges (names), harmonics (Hz).
     """
-    from scipy import signal
-
     values = np.asarray(values, dtype=float).reshape(len(values), -1)
     samples = values.shape[0]
     names = list(names) if names is not None else [f"S{i + 1}" for i in range(values.shape[1])]
     segment = int(min(samples, max(256, 2 ** round(math.log2(2.0 * sampling_rate)))))
     if samples < 64:
         return []
-    freq, power = signal.welch(values, fs=sampling_rate, nperseg=segment,
-                               detrend=linear_detrend, axis=0)
+    columns = np.ascontiguousarray(values.T)  # one gauge a row: every pass below along it
+    freq, power = welch_density(columns, sampling_rate, segment)
+    power = power.T
     resolution = freq[1] - freq[0]
-    spread = np.ptp(linear_detrend(values, axis=0), axis=0)
+    detrended = linear_detrend(columns)
+    spread = detrended.max(axis=1) - detrended.min(axis=1)
     modes = np.asarray(modes_hz, dtype=float)
     found: dict[int, dict] = {}
     inner = np.arange(3, freq.size - 3)
@@ -473,13 +526,13 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
         peaks = inner[clear & (column[inner] >= column[inner - 1])
                       & (column[inner] >= column[inner + 1])]
         floors = _neighbourhood_medians(column, peaks)
-        for i, floor in zip(peaks, floors, strict=True):
-            if not np.isfinite(floor):  # fewer than 8 neighbours
-                continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios = np.where(floors > 0, column[peaks] / floors, np.inf)
+        # a floor from fewer than 8 neighbours (NaN) judges nothing; the few peaks left
+        # are looked at one by one
+        strong = np.isfinite(floors) & (ratios >= LINE_RATIO)
+        for i, floor, ratio in zip(peaks[strong], floors[strong], ratios[strong], strict=True):
             f = freq[i]
-            ratio = column[i] / floor if floor > 0 else np.inf
-            if ratio < LINE_RATIO:
-                continue
             band = column[i - 2:i + 3]
             amplitude = math.sqrt(2.0 * max(float(np.sum(band - floor)), 0.0) * resolution)
             if amplitude < LINE_AMPLITUDE * spread[c]:
@@ -613,67 +666,76 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     Returns the fitted polynomials at every sample, and the RMS misfit of the fit per channel
     (SI): what the constant-load model does not explain.
     """
+    from ..model.least_squares import ColumnBlocks, SeparableBlock, normal_least_squares
+
     values = np.asarray(values, dtype=float)
     samples, channels = values.shape
     time = operator.time
     units = operator.unit_responses()
+    axles = units.shape[2]
+    free = None
     if at_rest is None:
         at_rest = not operator.on_span[0].any()
     if not at_rest:
-        units = np.concatenate([units, operator.free_responses()], axis=2)
+        free = SeparableBlock(*operator.free_vibration_terms())
     poly = polynomial_columns(time, order, time[0], time[-1])
-    centre = values.mean(axis=0)
+    centre = np.ones(samples) @ values / samples  # the mean, as one product
     target = values - centre
     weight = np.ones(channels)
     if quantities is not None and len(set(quantities)) > 1:
         spread = np.ptp(target, axis=0)
         weight = 1.0 / np.where(spread > 0, spread, 1.0)
-    physical = units.shape[2]
     terms = order + 1
-    if np.any(weight != 1.0):
+    weighted = bool(np.any(weight != 1.0))
+    if weighted:
         units = units * weight[None, :, None]
-    right_side = target * weight  # (N, l)
-    # the design [units | one polynomial block per channel] is never formed: its normal
-    # matrix and products come block by block (the polynomial columns of channel c meet
-    # only that channel's rows)
-    flat = units.reshape(-1, physical)
+        free = None if free is None else free.weighted(weight)
+    right_side = target * weight if weighted else target  # (N, l)
+    # the design [unit and free responses | one polynomial block per channel] is never
+    # formed: its normal matrix and products come block by block (the polynomial columns of
+    # channel c meet only that channel's rows; the free responses come as their time
+    # histories and gains)
+    flat = ColumnBlocks([units.reshape(-1, axles)] + ([] if free is None else [free]))
+    physical = flat.columns
     poly_gram = poly.T @ poly
-    cross = np.stack([weight[c] * (units[:, c, :].T @ poly) for c in range(channels)])
+    # every channel's cross products with the polynomials at once: (terms, l, physical)
+    cross = (poly.T @ units.reshape(samples, -1)).reshape(terms, channels, axles)
+    if free is not None:
+        cross = np.concatenate([cross, free.time_products(poly)], axis=2)
     unknowns = physical + channels * terms
     gram = np.zeros((unknowns, unknowns))
-    gram[:physical, :physical] = flat.T @ flat
+    gram[:physical, :physical] = flat.gram()
     for c in range(channels):
         block = slice(physical + c * terms, physical + (c + 1) * terms)
-        gram[:physical, block] = cross[c]
-        gram[block, :physical] = cross[c].T
+        gram[:physical, block] = weight[c] * cross[:, c, :].T
+        gram[block, :physical] = weight[c] * cross[:, c, :]
         gram[block, block] = weight[c] ** 2 * poly_gram
     scale = np.sqrt(np.diag(gram))
     scale = np.where(scale > 0, scale, 1.0)
 
     def apply(x):  # design @ x, (N, l)
         x = x / scale
-        return ((flat @ x[:physical]).reshape(samples, channels)
-                + (poly @ x[physical:].reshape(channels, terms).T) * weight)
+        coefficients = x[physical:].reshape(channels, terms).T * weight
+        return flat.apply(x[:physical]).reshape(samples, channels) + poly @ coefficients
 
     def apply_transpose(r):  # design.T @ r for r (N, l)
-        on_units = flat.T @ r.reshape(-1)
-        on_poly = (poly.T @ (r * weight)).T.reshape(-1)
+        on_units = flat.apply_transpose(r.reshape(-1))
+        on_poly = ((poly.T @ r) * weight).T.reshape(-1)
         return np.concatenate([on_units, on_poly]) / scale
 
     def formed():
         design = np.zeros((samples, channels, unknowns))
-        design[:, :, :physical] = units
+        design[:, :, :physical] = flat.formed().reshape(samples, channels, physical)
         for c in range(channels):
             design[:, c, physical + c * terms:physical + (c + 1) * terms] = poly * weight[c]
         return design.reshape(samples * channels, -1) / scale, right_side.reshape(-1)
-
-    from ..model.least_squares import normal_least_squares
 
     solution, _ = normal_least_squares(gram / np.outer(scale, scale),
                                        apply_transpose(right_side),
                                        lambda x: apply_transpose(right_side - apply(x)),
                                        formed)
-    misfit = np.sqrt(np.mean((apply(solution) - right_side) ** 2, axis=0)) / weight
+    residual = apply(solution) - right_side
+    misfit = np.sqrt(np.einsum("tl,tl->l", residual, residual) / samples) / weight
     coefficients = (solution / scale)[physical:].reshape(channels, terms).T
     return poly @ coefficients + centre, misfit
 
@@ -688,8 +750,8 @@ def quiet_samples(scenario, time) -> np.ndarray:
     for vehicle in scenario.vehicles:
         entries = vehicle.layout.entry_times()
         exits = vehicle.layout.exit_times(scenario.bridge.span)
-        busy |= ((time[:, None] >= entries[None, :] - QUIET_GUARD)
-                 & (time[:, None] <= exits[None, :] + QUIET_GUARD + period)).any(axis=1)
+        for entry, leaving in zip(entries, exits, strict=True):  # axle by axle: 1-D passes
+            busy |= (time >= entry - QUIET_GUARD) & (time <= leaving + QUIET_GUARD + period)
     return ~busy
 
 
@@ -748,7 +810,7 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
         baseline, misfit = fit_quiet_baseline(time, values, kept, order,
                                               bridge.angular_frequencies,
                                               bridge.damping_ratios)
-        floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
+        floor = NEGLIGIBLE_BASELINE * column_ranges(values - baseline)
         return baseline, "quiet", np.maximum(floor, MISFIT_MULTIPLE * misfit)
     columns = scenario.axles + 2 * scenario.bridge.modes + values.shape[1] * (order + 1)
     if not with_loads or 8.0 * values.size * columns > FIT_MEMORY:
@@ -756,14 +818,14 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     operator = make_operator(scenario, record) if operator is None else operator
     baseline, misfit = fit_baseline_with_loads(operator, values, order, at_rest,
                                                scenario.sensors.quantities)
-    floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
+    floor = NEGLIGIBLE_BASELINE * column_ranges(values - baseline)
     return baseline, "fit", np.maximum(floor, MISFIT_MULTIPLE * misfit)
 
 
 def _share(estimate: np.ndarray, resolution: np.ndarray) -> np.ndarray:
     """(l,) the share of each gauge's baseline estimate (N, l) removed: none within its
     resolution, all far beyond it, ``1 - (resolution / size)^2`` between."""
-    size = np.max(np.abs(estimate), axis=0)
+    size = np.abs(np.ascontiguousarray(estimate.T)).max(axis=1)  # along each gauge's row
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(size > 0, np.clip(1.0 - (resolution / size) ** 2, 0.0, 1.0), 0.0)
 
@@ -780,6 +842,12 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
     one far beyond it, a share ``1 - (resolution / size)^2`` between (continuous in the data:
     a record rounded differently is weighed the same).
     """
+    return _live_baseline(scenario, record, order, at_rest, with_loads)[:2]
+
+
+def _live_baseline(scenario, record: Record, order: int, at_rest, with_loads: bool):
+    """:func:`live_baseline`, and the faults first found on the record as given (None when
+    none were looked for)."""
     from ..model.operator import make_operator
     from .sensor_checks import find_faulty_gauges, keep_gauges
 
@@ -790,31 +858,38 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
         # other's, and the model's responses of the whole record (memory growing with its
         # vehicles) are not needed
         estimate, how, resolution = estimate_baseline(scenario, record, order, at_rest, False)
-        return estimate * _share(estimate, resolution), how
+        return estimate * _share(estimate, resolution), how, None
     whole = make_operator(scenario, record)
-    faults = {j for j, reason in find_faulty_gauges(scenario, record, whole).items()
+    first = find_faulty_gauges(scenario, record, whole)
+    faults = {j for j, reason in first.items()
               if not reason.startswith("flat")}  # flat is judged with the offsets out
     how = "none"
-    for _ in range(2):
+    for attempt in range(2):
         live = [j for j in range(count) if j not in faults]
         if not live:
-            return np.zeros_like(baseline), how
+            return np.zeros_like(baseline), how, first
         local, part = keep_gauges(scenario, record, live)
         # every gauge live: the same operator (it depends on the times, not the values)
         operator = whole if len(live) == count else make_operator(local, part)
         estimate, how, resolution = estimate_baseline(local, part, order, at_rest, with_loads,
                                                       operator)
         baseline[:] = 0.0
-        baseline[:, live] = estimate * _share(estimate, resolution)
+        baseline[:, live if len(live) < count else slice(None)] = \
+            estimate * _share(estimate, resolution)
         if len(live) < 2:
             break
-        cleaned = replace(part, values=part.values - baseline[:, live])
-        flat = {live[j] for j in find_faulty_gauges(local, cleaned, operator)}
+        if attempt == 0 and not baseline.any():
+            # nothing removed: the live gauges' record is the one judged first, and its flat
+            # gauges are those found then (among the same gauges, on the same values)
+            flat = {j for j, reason in first.items() if reason.startswith("flat")}
+        else:
+            cleaned = replace(part, values=part.values - baseline[:, live])
+            flat = {live[j] for j in find_faulty_gauges(local, cleaned, operator)}
         if not flat:
             break
         faults |= flat
         baseline[:, sorted(flat)] = 0.0
-    return baseline, how
+    return baseline, how, first
 
 
 # --- the whole record -------------------------------------------------------------------------
@@ -871,16 +946,19 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
     removed = np.zeros(count, dtype=bool)
     how = "off"
     conditioned = replace(record, time=time, values=values) if changed else record
+    faults = None
     if settings.remove_offsets and scenario.vehicles:
-        baseline, how = live_baseline(scenario, conditioned, settings.drift_order, at_rest,
-                                      with_loads)
-        removed = np.any(baseline != 0, axis=0)
+        baseline, how, faults = _live_baseline(scenario, conditioned, settings.drift_order,
+                                               at_rest, with_loads)
+        removed = (np.ascontiguousarray(baseline.T).any(axis=1)  # along each gauge's row
+                   if baseline.any() else np.zeros(count, dtype=bool))
         if removed.any():
             values = values - baseline
             conditioned = replace(record, time=time, values=values)
+            faults = None  # judged on the record before: not this one
         offsets, drifts = baseline[0], baseline[-1] - baseline[0]
     report = Conditioning(tuple(record.names), interval, irregular, longest, notched, how,
-                          offsets, drifts, removed, tuple(lines))
+                          offsets, drifts, removed, tuple(lines), faults)
     return conditioned, report
 
 

@@ -124,6 +124,14 @@ class MovingForceOperator:
         return self.beam.on_span(self.axle_positions)
 
     @cached_property
+    def occupied(self) -> np.ndarray:
+        """(N,) True where any axle is on the span."""
+        occupied = np.zeros(self.on_span.shape[0], dtype=bool)
+        for column in self.on_span.T:  # a few axles: faster than any(axis=1) on short rows
+            occupied |= column
+        return occupied
+
+    @cached_property
     def _axle_influence(self) -> np.ndarray:
         """(N, k, n): the storage behind ``influence``, one contiguous row of modes per axle."""
         if self.paths is None:
@@ -194,7 +202,9 @@ class MovingForceOperator:
     def direct_response(self, forces) -> np.ndarray:
         """(N, l) the static correction's part of the responses to the axle forces (N, k)."""
         forces = np.nan_to_num(np.asarray(forces, dtype=float))
-        return np.einsum("tlk,tk->tl", self.direct, forces)
+        if not self.static_correction:  # no correction: nothing to add
+            return np.zeros((self.time.size, len(self.positions)))
+        return _axle_sum(self.direct, forces)
 
     def stacked_modal(self, forces) -> np.ndarray:
         """(N, n * len(orders)): the modal coordinates of the orders in use, side by side."""
@@ -210,7 +220,7 @@ class MovingForceOperator:
     def modal_input(self, forces) -> np.ndarray:
         """(N, n) modal forcing 2 / (mu L) sum_i phi_j(x_i) P_i; NaN forces count as zero."""
         forces = np.nan_to_num(np.asarray(forces, dtype=float))
-        return np.einsum("tk,tkn->tn", forces, self._axle_influence)
+        return _axle_sum(np.swapaxes(self._axle_influence, 1, 2), forces)
 
     def modal_response(self, forces, orders=(0, 1, 2)):
         """(V, dV/dt, d2V/dt2), each (N, n), of the beam under the axle forces.
@@ -273,10 +283,32 @@ class MovingForceOperator:
 
     def free_response(self, displacement, velocity) -> np.ndarray:
         """(N, l) responses to the free vibration from a modal state (n,), (n,) at
-        ``time[0]``: :meth:`free_responses` (kept) combined, no new oscillation computed."""
+        ``time[0]``: :meth:`free_vibration_terms` (computed once per operator) combined, no
+        new oscillation computed."""
         state = np.concatenate([np.asarray(displacement, float), np.asarray(velocity, float)])
-        free = self.free_responses()
-        return (free.reshape(-1, free.shape[2]) @ state).reshape(free.shape[:2])
+        states, gains = self.free_vibration_terms()
+        return sum(history @ (gain * state).T for history, gain in zip(states, gains,
+                                                                         strict=True))
+
+    def free_vibration_terms(self) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+        """The free responses (:meth:`free_responses`) as ``sum_o states[o][t, m] *
+        gains[o][c, m]``: per time-derivative order o the sensors see, the unit free
+        vibrations (N, 2n) of every mode (first n from V_j = 1, last n from V_j' = 1) and
+        each sensor's gain on them (l, 2n). Computed once per operator; the fits over the
+        record use them without forming the (N, l, 2n) responses
+        (model.least_squares.SeparableBlock)."""
+        terms = self.__dict__.get("_free_terms")
+        if terms is None:
+            from .closed_form import uniform_unit_free_vibrations
+
+            states = uniform_unit_free_vibrations(self.beam, self.interval, self.time.size,
+                                                  self.orders)
+            terms = (tuple(states[o] for o in self.orders),
+                     tuple(np.tile(self.matrices[o], 2) for o in self.orders))
+            for array in (*terms[0], *terms[1]):
+                array.setflags(write=False)
+            self.__dict__["_free_terms"] = terms
+        return terms
 
     def free_responses(self) -> np.ndarray:
         """(N, l, 2n) responses to a unit initial V_j (first n) and V_j' (last n); kept
@@ -287,27 +319,25 @@ class MovingForceOperator:
         return free
 
     def _free_responses(self) -> np.ndarray:
-        from .closed_form import free_vibration
-
         # the modes are uncoupled: a unit state of every mode at once gives each mode's
         # column, and a gauge's response to mode j's is its row's entry j times it
-        n = self.beam.modes
-        tau = self.time - self.time[0]
-        ones, zeros = np.ones(n), np.zeros(n)
-        out = np.empty((self.time.size, len(self.positions), 2 * n))
-        for half, state in enumerate((free_vibration(self.beam, tau, ones, zeros),
-                                      free_vibration(self.beam, tau, zeros, ones))):
-            block = out[:, :, half * n:(half + 1) * n]
-            first, *rest = self.orders
-            np.multiply(self.matrices[first][None, :, :], state[first][:, None, :], out=block)
-            for o in rest:
-                block += self.matrices[o][None, :, :] * state[o][:, None, :]
+        states, gains = self.free_vibration_terms()
+
+        def part(history, gain):  # (N, l, 2n); einsum beats a broadcast product on 2n
+            return np.einsum("tm,cm->tcm", history, gain)
+
+        out = part(states[0], gains[0])
+        for history, gain in zip(states[1:], gains[1:], strict=True):
+            out += part(history, gain)
         return out
 
     def __call__(self, forces) -> np.ndarray:
         """Responses (N, l) at the sensors of the axle forces (N, k), in SI units: the modal
         response plus the static correction of the modes left out."""
-        return self.stacked_modal(forces) @ self.observation.T + self.direct_response(forces)
+        out = self.stacked_modal(forces) @ self.observation.T
+        if self.static_correction:
+            out += self.direct_response(forces)
+        return out
 
     def responses_of(self, forces) -> np.ndarray:
         """(N, l, K) responses to K axle-force histories at once, ``forces`` (N, k, K) in N:
@@ -340,6 +370,19 @@ class MovingForceOperator:
             units = self.__dict__["_unit_kept"] = self._kept("unit", self._unit_responses)
         return units
 
+    def every_axle_responses(self) -> np.ndarray:
+        """(N, l) responses to a constant 1 N on every axle at once (:meth:`unit_responses`
+        summed over the axles), computed once per operator."""
+        total = self.__dict__.get("_every_axle")
+        if total is None:
+            units = self.unit_responses()
+            total = units[:, :, 0].copy()
+            for axle in range(1, units.shape[2]):  # a few axles: a strided sum is slower
+                total += units[:, :, axle]
+            total.setflags(write=False)
+            self.__dict__["_every_axle"] = total
+        return total
+
     def _unit_responses(self) -> np.ndarray:
         # a unit force on axle i drives the modes with its column of the influence: one pass
         # of the modal filters for the k axles, each order's sensor matrix one product, and
@@ -347,11 +390,12 @@ class MovingForceOperator:
         steps, k = self.on_span.shape
         u = np.ascontiguousarray(np.swapaxes(self._axle_influence, 1, 2))  # (N, n, k)
         modal = self._modal_orders(u)
-        n = u.shape[1]
-        out = np.zeros((len(self.positions), steps * k))
-        for o in self.orders:
-            out += self.matrices[o] @ np.swapaxes(modal[o], 0, 1).reshape(n, -1)
-        out = np.ascontiguousarray(np.swapaxes(out.reshape(-1, steps, k), 0, 1))
+        out = np.empty((steps, len(self.positions), k))
+        first, *rest = self.orders
+        for axle in range(k):  # one (N, n) x (n, l) product per axle: no transposed copies
+            out[:, :, axle] = modal[first][:, :, axle] @ self.matrices[first].T
+            for o in rest:
+                out[:, :, axle] += modal[o][:, :, axle] @ self.matrices[o].T
         if self.static_correction:
             out += self.direct
         return out
@@ -410,6 +454,18 @@ class MovingForceOperator:
         return key, gauges
 
 
+def _axle_sum(per_axle: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    """(N, m) ``sum_i per_axle[:, :, i] * forces[:, i]`` for ``per_axle`` (N, m, k) and
+    ``forces`` (N, k): axle by axle (a few), faster than a contraction over so short an
+    axis."""
+    if forces.shape[1] == 0:
+        return np.zeros(per_axle.shape[:2])
+    total = per_axle[:, :, 0] * forces[:, :1]
+    for axle in range(1, forces.shape[1]):
+        total += per_axle[:, :, axle] * forces[:, axle:axle + 1]
+    return total
+
+
 #: Bytes of unit and free responses kept across operators (the frame, the conditioning and
 #: the checks build operators of one record and bridge again and again); the oldest go first.
 RESPONSES_KEPT = 128e6
@@ -417,14 +473,19 @@ RESPONSES_KEPT = 128e6
 #: the operators of one window, and a long record's windows must not fill the bytes above.
 RESPONSES_KEPT_ENTRIES = 6
 _responses: dict = {}
+#: The operators :func:`make_operator` gave last, the most recent last (one record's whole
+#: set of gauges and a subset of them, as screening and checks ask).
+OPERATORS_KEPT = 2
+_operators: dict = {}
 _responses_lock = threading.Lock()  # a Dask worker may identify in several threads
 
 
 def forget_kept_responses() -> None:
-    """Drop every kept unit, free and static-correction response (a benchmark timing one
-    call from cold)."""
+    """Drop every kept unit, free and static-correction response and every kept operator (a
+    benchmark timing one call from cold)."""
     with _responses_lock:
         _responses.clear()
+        _operators.clear()
 
 
 def _keep_responses(key, entry) -> None:
@@ -445,7 +506,7 @@ def make_operator(scenario, record) -> MovingForceOperator:
     paths = None
     if any(getattr(v, "wheel_lines", None) is not None for v in scenario.vehicles):
         paths = tuple(vehicle_path(scenario.bridge, v) for v in scenario.vehicles)
-    return MovingForceOperator(
+    operator = MovingForceOperator(
         beam=scenario.bridge,
         layouts=tuple(v.layout for v in scenario.vehicles),
         time=np.asarray(record.time, dtype=float),
@@ -455,3 +516,17 @@ def make_operator(scenario, record) -> MovingForceOperator:
         neutral_axis_distance=scenario.sensors.neutral_axis_distances,
         paths=paths,
     )
+    key, gauges = operator._response_key_cached
+    if key is None:
+        return operator
+    # the conditioning, the gauge screening, the method and the checks of one record each
+    # ask for its operator: the same one serves them all (its axle positions, load
+    # matrices and responses computed once)
+    with _responses_lock:
+        kept = _operators.pop((key, gauges), None)
+        if kept is None:
+            kept = operator
+        _operators[(key, gauges)] = kept
+        while len(_operators) > OPERATORS_KEPT:
+            _operators.pop(next(iter(_operators)))
+    return kept
