@@ -398,129 +398,59 @@ def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
         L[2 * n + a, a] = 1.0
 
 
-# inlined into kalman_pass at numba's IR level: a call per step passing its arrays (reference
-# counts taken and dropped on each) cost more than the step's arithmetic
-@numba.njit(cache=True, fastmath=REASSOCIATE, inline="always")
-def _predict(n, k, a00, a01, a10, a11, h0, h1, r0, r1, B_now, B_next, force_noise,
-             force_correlation, x, P, Gt, Lt, T, LC):
-    """x <- F x and P <- F P F^T + force_noise L C L^T in place (F, L as _transition builds
-    them) by blocks, never forming F: with the state (modal m, forces f),
-    F = [[A, G], [0, I]] (A the modes' 2 x 2 blocks, their entries a00..a11 per mode; G the
-    forces' drive, from hold - ramp (h0, h1) and ramp (r0, r1) per mode) and L = [[Lm], [I]]:
-    T = A P_m. + G P_f. (2n x m; its last k columns are the new P_mf), P_mm = T_mm A^T +
-    P_mf' G^T, then q [[Lm C Lm^T, Lm C], [C Lm^T, C]] added. P_mm is symmetrised, P_mf and
-    P_fm written as one (P stays exactly symmetric). Loops run along rows (contiguous), G, L
-    and L C held transposed (Gt, Lt, LC: k x 2n) for it; T (2n, m) is work space.
+# The filter's sizes are compile-time constants: kalman_pass passes the numbers of modes and
+# axles as the lengths of two tuples, which numba types by their length, so every (n, k)
+# compiles (once; cached) a pass whose loops have fixed trip counts that LLVM unrolls and
+# vectorises whole. At state size 8 a loop's own overhead (its trip-count tests, remainder
+# and aliasing checks) cost as much as its arithmetic.
+# One compiled loop over the time steps, longer than the ~80 lines a function keeps to: the
+# block prediction and the channel updates share their work arrays, and a call per step
+# passing them (reference counts taken and dropped on each) cost about twice the step.
+@numba.njit(cache=True, fastmath=REASSOCIATE)
+def _filter(transition, hold, ramp, influence, observation, force_rows, values, variances,
+            force_noise, force_correlation, x0, p0, smooth, mode_sizes, axle_sizes):
+    """The forward pass of :func:`kalman_pass`: its log-likelihood, and with ``smooth`` the
+    filtered means (T, m), covariances (T, m, m) and predicted covariances (T, m, m) for the
+    backward sweep (else arrays of one step). ``mode_sizes``, ``axle_sizes``: tuples of
+    length n and k (their lengths are the sizes, known to the compiler).
+
+    The prediction runs by blocks, never forming F: with the state (modal m, forces f),
+    F = [[A, G], [0, I]] (A the modes' 2 x 2 blocks a00..a11 per mode, G the forces' drive
+    from hold - ramp (h0, h1) and ramp (r0, r1) per mode) and L = [[Lm], [I]]:
+    V = A P_mf, U = V + G P_ff (the new P_mf before the noise), P_mm = (A P_mm) A^T + U G^T
+    + G V^T + Lm qC Lm^T on the upper triangle, mirrored (P stays exactly symmetric),
+    P_mf = U + Lm qC, P_ff = P_ff + qC. G, L and Lm qC are held transposed (k x 2n) so
+    that the loops run along contiguous rows.
     """
+    n = len(mode_sizes)
+    k = len(axle_sizes)
     s = 2 * n
     f = s
-    for a in range(k):  # Gt, Lt (k, 2n): F's force columns and L's modal rows, transposed
-        for j in range(n):
-            b_next = B_next[j, a]
-            Gt[a, j] = h0[j] * B_now[j, a] + r0[j] * b_next
-            Gt[a, n + j] = h1[j] * B_now[j, a] + r1[j] * b_next
-            Lt[a, j] = r0[j] * b_next
-            Lt[a, n + j] = r1[j] * b_next
-    for j in range(n):  # the mean
-        x_d, x_v = x[j], x[n + j]
-        x[j] = a00[j] * x_d + a01[j] * x_v
-        x[n + j] = a10[j] * x_d + a11[j] * x_v
-    for b in range(k):
-        xf = x[f + b]
-        for i in range(s):
-            x[i] += Gt[b, i] * xf
-    # T = A P_mm + G P_fm (rows d and v of every mode), P_mf' = A P_mf + G P_ff
-    for j in range(n):
-        d, v = j, n + j
-        for c in range(s + k):
-            T[d, c] = a00[j] * P[d, c] + a01[j] * P[v, c]
-            T[v, c] = a10[j] * P[d, c] + a11[j] * P[v, c]
-    for i in range(s):
-        for b in range(k):
-            g = Gt[b, i]
-            for c in range(s + k):
-                T[i, c] += g * P[f + b, c]
-    # T's last k columns are P_mf'; P_mm = T_mm A^T + P_mf' G^T
-    for r in range(s):
-        for j in range(n):
-            t_d, t_v = T[r, j], T[r, n + j]
-            P[r, j] = a00[j] * t_d + a01[j] * t_v
-            P[r, n + j] = a10[j] * t_d + a11[j] * t_v
-        for b in range(k):
-            pmf = T[r, f + b]
-            for c in range(s):
-                P[r, c] += pmf * Gt[b, c]
-    for b in range(k):  # LC^T = q C Lt (k, 2n)
-        for i in range(s):
-            total = 0.0
-            for a in range(k):
-                total += force_correlation[b, a] * Lt[a, i]
-            LC[b, i] = force_noise * total
-    for r in range(s):
-        for b in range(k):
-            lrb = Lt[b, r]
-            for c in range(s):
-                P[r, c] += LC[b, c] * lrb
-    for r in range(s):  # symmetric against the rounding of the two products
-        for c in range(r + 1, s):
-            mean = 0.5 * (P[r, c] + P[c, r])
-            P[r, c] = mean
-            P[c, r] = mean
-    for r in range(s):
-        for a in range(k):
-            value = T[r, f + a] + LC[a, r]
-            P[r, f + a] = value
-            P[f + a, r] = value
-    for a in range(k):
-        for b in range(k):
-            P[f + a, f + b] += force_noise * force_correlation[a, b]
-
-
-# One compiled loop over the time steps, longer than the ~80 lines a function keeps to: the
-# block prediction is inlined (a call per step with its sixteen array arguments cost about
-# twice the step, their reference counting included), and the filter's and the smoother's
-# sweeps share the stored predictions.
-@numba.njit(cache=True, fastmath=REASSOCIATE)
-def kalman_pass(transition, hold, ramp, influence, observation, force_rows, values,
-                variances, force_noise, force_correlation, x0, p0, smooth):
-    """Kalman filter (and optionally Rauch-Tung-Striebel smoother) for moving forces.
-
-    State ``s = (V_1..V_n, V'_1..V'_n, P_1..P_k)``: modal displacements and velocities of the
-    beam and the axle forces, the forces a random walk ``P_{t+1} = P_t + w_t`` with
-    ``w_t ~ N(0, force_noise C)``, C = ``force_correlation`` (k, k) (the identity for
-    independent axles; axles of a group move together unless the data tell them apart). Mode j
-    is discretised exactly for a modal input that is
-    linear between samples (``transition`` (n, 2, 2), ``hold``, ``ramp`` (n, 2), see
-    :func:`movingforce.model.operator.modal_discretisation`), its input
-    ``u_j = sum_a B_ja(t) P_a`` with ``influence`` B (T, n, k).
-
-    Observations: ``values`` (T, l) = ``observation`` (T, l, 2n) . (V, V') +
-    ``force_rows`` (T, l, k) . P + noise of variance ``variances`` (T, l) (channels
-    independent; processed one at a time); the force rows carry the direct terms
-    (accelerations' B(t) P, the static correction). ``x0`` (m,), ``p0`` (m, m): the prior of
-    the state
-    at the first sample.
-
-    Returns the log-likelihood of the innovations and, when ``smooth``, the smoothed means
-    (T, m) and the diagonals of the smoothed covariances (T, m); otherwise those are empty.
-    """
-    steps, n, k = influence.shape
+    m = s + k
+    steps = influence.shape[0]
     channels = values.shape[1]
-    m = 2 * n + k
     store = steps if smooth else 1
     x_filtered = np.empty((store, m))
     p_filtered = np.empty((store, m, m))
     p_predicted = np.empty((store, m, m))
-    x = x0.copy()
-    P = p0.copy()
-    F = np.empty((m, m))
-    L = np.empty((m, k))
+    x = np.empty(m)
+    P = np.empty((m, m))
+    for i in range(m):
+        x[i] = x0[i]
+        for j in range(m):
+            P[i, j] = p0[i, j]
     h = np.empty(m)
-    Ph = np.empty(m)
-    Gt = np.empty((k, 2 * n))
-    Lt = np.empty((k, 2 * n))
-    T = np.empty((2 * n, m))
-    LC = np.empty((k, 2 * n))
+    w = np.empty(m)
+    Gt = np.empty((k, s))
+    Lt = np.empty((k, s))
+    LC = np.empty((k, s))
+    V = np.empty((s, k))
+    U = np.empty((s, k))
+    Y = np.empty((s, s))
+    qC = np.empty((k, k))
+    for a in range(k):
+        for b in range(k):
+            qC[a, b] = force_noise * force_correlation[a, b]
     a00 = np.empty(n)
     a01 = np.empty(n)
     a10 = np.empty(n)
@@ -541,48 +471,122 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
     product = 1.0
     for t in range(steps):
         if t > 0:  # predict from t-1
-            _predict(n, k, a00, a01, a10, a11, h0, h1, r0, r1, influence[t - 1],
-                     influence[t], force_noise, force_correlation, x, P, Gt, Lt, T, LC)
+            B_now = influence[t - 1]
+            B_next = influence[t]
+            for a in range(k):  # Gt, Lt: F's force columns and L's modal rows, transposed
+                for j in range(n):
+                    b_next = B_next[j, a]
+                    Gt[a, j] = h0[j] * B_now[j, a] + r0[j] * b_next
+                    Gt[a, n + j] = h1[j] * B_now[j, a] + r1[j] * b_next
+                    Lt[a, j] = r0[j] * b_next
+                    Lt[a, n + j] = r1[j] * b_next
+            for b in range(k):  # LC = qC Lt, the transposed Lm qC
+                for i in range(s):
+                    total = 0.0
+                    for a in range(k):
+                        total += qC[b, a] * Lt[a, i]
+                    LC[b, i] = total
+            for j in range(n):  # the mean
+                x_d, x_v = x[j], x[n + j]
+                x[j] = a00[j] * x_d + a01[j] * x_v
+                x[n + j] = a10[j] * x_d + a11[j] * x_v
+            for i in range(s):
+                total = x[i]
+                for b in range(k):
+                    total += Gt[b, i] * x[f + b]
+                x[i] = total
+            for j in range(n):  # V = A P_mf, Y = A P_mm
+                d, v = j, n + j
+                for b in range(k):
+                    p_d, p_v = P[d, f + b], P[v, f + b]
+                    V[d, b] = a00[j] * p_d + a01[j] * p_v
+                    V[v, b] = a10[j] * p_d + a11[j] * p_v
+                for c in range(s):
+                    p_d, p_v = P[d, c], P[v, c]
+                    Y[d, c] = a00[j] * p_d + a01[j] * p_v
+                    Y[v, c] = a10[j] * p_d + a11[j] * p_v
+            for i in range(s):  # U = V + G P_ff
+                for b in range(k):
+                    total = V[i, b]
+                    for a in range(k):
+                        total += Gt[a, i] * P[f + a, f + b]
+                    U[i, b] = total
+            for r in range(s):  # P_mm, upper triangle (c >= r), mirrored
+                for j in range(n):
+                    for half in range(2):
+                        c = j + half * n
+                        if c < r:
+                            continue
+                        if half == 0:
+                            total = a00[j] * Y[r, j] + a01[j] * Y[r, n + j]
+                        else:
+                            total = a10[j] * Y[r, j] + a11[j] * Y[r, n + j]
+                        for b in range(k):
+                            total += U[r, b] * Gt[b, c] + Gt[b, r] * V[c, b] \
+                                + LC[b, r] * Lt[b, c]
+                        P[r, c] = total
+                        P[c, r] = total
+            for i in range(s):
+                for b in range(k):
+                    value = U[i, b] + LC[b, i]
+                    P[i, f + b] = value
+                    P[f + b, i] = value
+            for a in range(k):
+                for b in range(k):
+                    P[f + a, f + b] += qC[a, b]
             if smooth:
                 p_predicted[t] = P
         for c in range(channels):  # sequential scalar updates
             r = variances[t, c]
             if not np.isfinite(values[t, c]) or not r > 0:
                 continue
-            for i in range(2 * n):
+            for i in range(s):
                 h[i] = observation[t, c, i]
             for a in range(k):
-                h[2 * n + a] = force_rows[t, c, a]
+                h[s + a] = force_rows[t, c, a]
             innovation = values[t, c]
             for i in range(m):
                 innovation -= h[i] * x[i]
-            for i in range(m):
-                total = 0.0
-                for j in range(m):
-                    total += P[i, j] * h[j]
-                Ph[i] = total
+            for i in range(m):  # w = P h, by rows of P (P symmetric)
+                w[i] = 0.0
+            for j in range(m):
+                h_j = h[j]
+                for i in range(m):
+                    w[i] += P[j, i] * h_j
             S = r
             for i in range(m):
-                S += h[i] * Ph[i]
+                S += h[i] * w[i]
             loglik -= 0.5 * innovation * innovation / S
             product *= 2 * np.pi * S
             if not 1e-150 < product < 1e150:
                 loglik -= 0.5 * np.log(product)
                 product = 1.0
+            # P -= (P h)(P h)^T / S as w w^T with w = P h / sqrt(S): w_i w_j and w_j w_i are
+            # the same number, so P stays exactly symmetric
+            root = 1.0 / np.sqrt(S)
+            scaled = innovation * root
             for i in range(m):
-                x[i] += Ph[i] * innovation / S
-            # the whole square at once (contiguous rows the compiler vectorises): with P
-            # symmetric, (Ph_i Ph_j) / S and (Ph_j Ph_i) / S are the same number, so P stays
-            # exactly symmetric
+                w[i] *= root
+                x[i] += w[i] * scaled
             for i in range(m):
+                w_i = w[i]
                 for j in range(m):
-                    P[i, j] -= Ph[i] * Ph[j] / S
+                    P[i, j] -= w_i * w[j]
         if smooth:
             x_filtered[t] = x
             p_filtered[t] = P
     loglik -= 0.5 * np.log(product)
-    if not smooth:
-        return loglik, np.empty((0, m)), np.empty((0, m))
+    return loglik, x_filtered, p_filtered, p_predicted
+
+
+@numba.njit(cache=True)
+def _smooth(transition, hold, ramp, influence, x_filtered, p_filtered, p_predicted):
+    """The Rauch-Tung-Striebel sweep of :func:`kalman_pass` over its filter's stored moments:
+    the smoothed means (T, m) and the diagonals of the smoothed covariances (T, m)."""
+    steps, n, k = influence.shape
+    m = 2 * n + k
+    F = np.empty((m, m))
+    L = np.empty((m, k))
     x_smooth = np.empty((steps, m))
     p_diagonal = np.empty((steps, m))
     x_smooth[steps - 1] = x_filtered[steps - 1]
@@ -603,4 +607,38 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
         for i in range(m):
             p_diagonal[t, i] = P_now[i, i]
         P_next = P_now
-    return loglik, x_smooth, p_diagonal
+    return x_smooth, p_diagonal
+
+
+def kalman_pass(transition, hold, ramp, influence, observation, force_rows, values,
+                variances, force_noise, force_correlation, x0, p0, smooth):
+    """Kalman filter (and optionally Rauch-Tung-Striebel smoother) for moving forces.
+
+    State ``s = (V_1..V_n, V'_1..V'_n, P_1..P_k)``: modal displacements and velocities of the
+    beam and the axle forces, the forces a random walk ``P_{t+1} = P_t + w_t`` with
+    ``w_t ~ N(0, force_noise C)``, C = ``force_correlation`` (k, k) (the identity for
+    independent axles; axles of a group move together unless the data tell them apart). Mode j
+    is discretised exactly for a modal input that is
+    linear between samples (``transition`` (n, 2, 2), ``hold``, ``ramp`` (n, 2), see
+    :func:`movingforce.model.operator.modal_discretisation`), its input
+    ``u_j = sum_a B_ja(t) P_a`` with ``influence`` B (T, n, k).
+
+    Observations: ``values`` (T, l) = ``observation`` (T, l, 2n) . (V, V') +
+    ``force_rows`` (T, l, k) . P + noise of variance ``variances`` (T, l) (channels
+    independent; processed one at a time; a NaN value or a variance that is not positive
+    is skipped); the force rows carry the direct terms (accelerations' B(t) P, the static
+    correction). ``x0`` (m,), ``p0`` (m, m): the prior of the state at the first sample.
+
+    Returns the log-likelihood of the innovations and, when ``smooth``, the smoothed means
+    (T, m) and the diagonals of the smoothed covariances (T, m); otherwise those are empty.
+    The first pass for each number of modes and axles compiles the filter for those sizes.
+    """
+    steps, n, k = influence.shape
+    m = 2 * n + k
+    loglik, x_filtered, p_filtered, p_predicted = _filter(
+        transition, hold, ramp, influence, observation, force_rows, values, variances,
+        float(force_noise), force_correlation, x0, p0, bool(smooth), (0,) * n, (0,) * k)
+    if not smooth:
+        return loglik, np.empty((0, m)), np.empty((0, m))
+    return (loglik, *_smooth(transition, hold, ramp, influence, x_filtered, p_filtered,
+                             p_predicted))
