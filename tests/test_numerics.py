@@ -188,3 +188,160 @@ def test_kalman_pass_equals_the_batch_gaussian(steps, modes, axles, channels, se
     np.testing.assert_allclose(smoothed[1], means, rtol=1e-7, atol=1e-7 * np.abs(means).max())
     np.testing.assert_allclose(smoothed[2], diagonals, rtol=1e-7,
                                atol=1e-7 * np.abs(diagonals).max())
+
+
+def dense_transition(transition, hold, ramp, influence, t):
+    """F and L of the step from t - 1 to t, formed densely from kalman_pass's documented
+    model (F = [[A, G], [0, I]], L = [[Lm], [I]])."""
+    _, n, k = influence.shape
+    m = 2 * n + k
+    F, L = np.zeros((m, m)), np.zeros((m, k))
+    for j in range(n):
+        F[[j, j, n + j, n + j], [j, n + j, j, n + j]] = transition[j].ravel()
+        for row, d in ((j, 0), (n + j, 1)):
+            F[row, 2 * n:] = ((hold[j, d] - ramp[j, d]) * influence[t - 1, j]
+                              + ramp[j, d] * influence[t, j])
+            L[row] = ramp[j, d] * influence[t, j]
+    F[2 * n:, 2 * n:] = np.eye(k)
+    L[2 * n:] = np.eye(k)
+    return F, L
+
+
+def dense_kalman(transition, hold, ramp, influence, observation, force_rows, values,
+                 variances, force_noise, correlation, x0, p0):
+    """A plain Kalman filter and RTS smoother in numpy: F and L formed densely at every step,
+    P = F P F^T + q L C L^T, one scalar update per channel (a NaN value or a variance that is
+    not positive skipped), the smoother's gain through a pseudo-inverse of the predicted
+    covariance (singular where a state is a fixed function of others). Returns the
+    log-likelihood, the smoothed means and the smoothed variances, and the largest condition
+    number of the predicted covariances (the smoother's gain divides by them)."""
+    steps = influence.shape[0]
+    x, P = x0.copy(), p0.copy()
+    loglik = 0.0
+    filtered, predicted, transitions = [], [], [None]
+    for t in range(steps):
+        if t > 0:
+            F, L = dense_transition(transition, hold, ramp, influence, t)
+            transitions.append(F)
+            x = F @ x
+            P = F @ P @ F.T + force_noise * L @ correlation @ L.T
+        predicted.append(P)
+        for c in range(values.shape[1]):
+            if not np.isfinite(values[t, c]) or not variances[t, c] > 0:
+                continue
+            h = np.concatenate([observation[t, c], force_rows[t, c]])
+            S = h @ P @ h + variances[t, c]
+            innovation = values[t, c] - h @ x
+            gain = P @ h / S
+            x = x + gain * innovation
+            P = P - np.outer(gain, h @ P)
+            loglik -= 0.5 * (np.log(2 * np.pi * S) + innovation**2 / S)
+        filtered.append((x, P))
+    x_s, P_s = filtered[-1]
+    means, variances_s = [x_s], [np.diag(P_s)]
+    for t in range(steps - 2, -1, -1):
+        x_f, P_f = filtered[t]
+        F = transitions[t + 1]
+        gain = P_f @ F.T @ np.linalg.pinv(predicted[t + 1], rcond=1e-11, hermitian=True)
+        x_s = x_f + gain @ (x_s - F @ x_f)
+        P_s = P_f + gain @ (P_s - predicted[t + 1]) @ gain.T
+        means.append(x_s)
+        variances_s.append(np.diag(P_s))
+    condition = max(np.linalg.cond(p) for p in predicted[1:]) if steps > 1 else 1.0
+    return loglik, np.array(means[::-1]), np.array(variances_s[::-1]), condition
+
+
+def random_moving_force_system(rng, steps, n, k, channels):
+    """A random stable system of kalman_pass's form: every mode's 2 x 2 transition scaled to
+    a spectral radius in [0.3, 0.98]; each axle on the span over its own stretch of steps
+    (its influence and its direct terms zero before it enters and after it leaves);
+    correlated force noise and a correlated prior."""
+    m = 2 * n + k
+    transition = rng.normal(size=(n, 2, 2))
+    for j in range(n):
+        radius = np.abs(np.linalg.eigvals(transition[j])).max()
+        transition[j] *= rng.uniform(0.3, 0.98) / radius
+    hold, ramp = rng.normal(size=(n, 2)), rng.normal(size=(n, 2))
+    influence = rng.normal(size=(steps, n, k))
+    observation = rng.normal(size=(steps, channels, 2 * n))
+    force_rows = rng.normal(size=(steps, channels, k))
+    for a in range(k):
+        entry = rng.integers(0, steps)
+        leave = rng.integers(entry, steps + 1)
+        off = np.r_[:entry, leave:steps]
+        influence[off, :, a] = 0.0
+        force_rows[off, :, a] = 0.0
+    values = rng.normal(size=(steps, channels))
+    variances = rng.uniform(0.5, 2.0, size=(steps, channels))
+    a = rng.normal(size=(k, k))
+    correlation = a @ a.T + 0.5 * np.eye(k)
+    b = rng.normal(size=(m, m))
+    return [transition, hold, ramp, influence, observation, force_rows, values, variances,
+            0.7, correlation, rng.normal(size=m), b @ b.T + np.eye(m)]
+
+
+def assert_matches_dense(arguments):
+    """kalman_pass against dense_kalman: the log-likelihood to 1e-9, the smoothed moments to
+    1e-9 plus the rounding the smoother's gain amplifies (1000 eps per unit of the predicted
+    covariances' condition number; the largest factor in 400 random systems was 84)."""
+    loglik, means, diagonals, condition = dense_kalman(*arguments)
+    filtered = kalman_pass(*arguments, False)
+    smoothed = kalman_pass(*arguments, True)
+    assert filtered[0] == pytest.approx(loglik, rel=1e-9, abs=1e-9)
+    assert smoothed[0] == filtered[0]
+    tolerance = 1e-9 + 1e3 * np.finfo(float).eps * condition
+    np.testing.assert_allclose(smoothed[1], means, rtol=tolerance,
+                               atol=tolerance * np.abs(means).max())
+    np.testing.assert_allclose(smoothed[2], diagonals, rtol=tolerance,
+                               atol=tolerance * np.abs(diagonals).max())
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(steps=st.integers(1, 40), modes=st.integers(1, 3), axles=st.integers(1, 3),
+       channels=st.integers(1, 4), gaps=st.floats(0.0, 0.5), seed=st.integers(0, 2**31))
+def test_kalman_pass_equals_a_dense_numpy_filter(steps, modes, axles, channels, gaps, seed):
+    """Oracle: a plain dense Kalman filter and RTS smoother (property over random stable
+    systems whose axles enter and leave the span, with channels missing at random: a NaN
+    value, or a variance of zero, below zero or NaN, all skipped)."""
+    rng = np.random.default_rng(seed)
+    arguments = random_moving_force_system(rng, steps, modes, axles, channels)
+    values, variances = arguments[6], arguments[7]
+    missing = rng.uniform(size=values.shape) < gaps
+    values[missing & (rng.uniform(size=values.shape) < 0.5)] = np.nan
+    variances[missing & np.isfinite(values)] = rng.choice([0.0, -1.0, np.nan])
+    assert_matches_dense(arguments)
+
+
+def test_kalman_pass_with_no_channel_on_is_the_prior_propagated():
+    """No observation at all: the log-likelihood is exactly 0 and the smoothed moments are
+    the prior carried through the model (the dense filter's predictions)."""
+    rng = np.random.default_rng(3)
+    arguments = random_moving_force_system(rng, 30, 2, 2, 3)
+    arguments[6][:] = np.nan
+    arguments[7][:, 0] = 0.0  # a variance of zero on a NaN value: skipped as well
+    loglik, means, diagonals = kalman_pass(*arguments, True)
+    assert loglik == 0.0
+    F, _ = dense_transition(*arguments[:4], 1)
+    assert means[1] == pytest.approx(F @ arguments[10], rel=1e-9)
+    assert_matches_dense(arguments)
+
+
+def test_kalman_pass_skips_a_channel_with_no_noise_and_no_row():
+    """A channel whose innovation variance would be zero (a zero observation row with a zero
+    noise variance) is skipped, not divided by: the pass equals the one without it, and a
+    singular prior (a state known exactly) leaves the smoother finite."""
+    rng = np.random.default_rng(5)
+    arguments = random_moving_force_system(rng, 25, 2, 2, 3)
+    without = [a.copy() if isinstance(a, np.ndarray) else a for a in arguments]
+    arguments[4][:, 1] = 0.0
+    arguments[5][:, 1] = 0.0
+    arguments[7][:, 1] = 0.0
+    without[6][:, 1] = np.nan
+    p0 = arguments[11]
+    p0[:, 0] = p0[0, :] = 0.0  # the first mode's displacement known at the first sample
+    without[11] = p0.copy()
+    result, reference = kalman_pass(*arguments, True), kalman_pass(*without, True)
+    assert np.isfinite(result[0]) and np.all(np.isfinite(result[1]))
+    assert result[0] == reference[0]
+    np.testing.assert_array_equal(result[1], reference[1])
+    assert_matches_dense(arguments)
