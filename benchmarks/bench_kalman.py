@@ -3,8 +3,11 @@ single-core dgemm, in one run: the fraction of the dgemm rate the kernel reaches
 
 The inputs are the smoother's own on one vehicle's crossing of a site record (saved to
 ``--data`` the first time, so both checkouts time the same numbers).
-Flops are those the kernel's loops perform (counted below, per step); the dgemm rate is
-numpy's matmul of 512 x 512 matrices, single-threaded BLAS. ``--vs SRC`` times another
+Flops are counted two ways (below): those this kernel's loops perform on these inputs, and
+those the textbook dense filter needs (F P F^T with F dense, scalar channel updates), the
+basis comparable across kernels (the baseline is reported on it only); the dgemm rate is
+numpy's matmul of 512 x 512 matrices, single-threaded BLAS, its fastest the fastest of all
+the runs. ``--vs SRC`` times another
 checkout's kernel on the same inputs in the same run (a process each, in turn). Medians
 and, under other load, the fastest pass against the fastest dgemm (both best of their
 repeats) are printed.
@@ -72,30 +75,42 @@ def inputs(path: Path):
     return (*args, False)
 
 
-def kernel_flops(n: int, k: int, c: int) -> int:
-    """Flops per step of kalman_pass's loops (multiplies, adds and divides as its block
-    prediction and sequential scalar updates perform them; the symmetrisation counted)."""
+def kernel_flops(args) -> int:
+    """Flops that kalman_pass's loops perform on these inputs (multiplies, adds, divides and
+    square roots as its block prediction and sequential scalar updates do them; the exact
+    zeros it skips - the drive of a step with no axle on the span, an observation row's
+    zero entries - not counted)."""
+    influence, observation, force_rows, values, variances = (args[3], args[4], args[5],
+                                                             args[6], args[7])
+    steps, n, k = influence.shape
     s = 2 * n
     m = s + k
-    drive = n * k * 8  # G and L's modal rows
-    mean = n * 6 + k * s * 2
-    blocks = (n * m * 6 + s * k * m * 2  # T = A P_m. + G P_f.
-              + s * n * 6 + s * k * s * 2)  # P_mm = T A^T + P_mf' G^T
-    noise = k * s * (2 * k + 1) + s * k * s * 2 + s * (s - 1) + s * k + 2 * k * k
-    update = c * (2 * m + 2 * m * m + 2 * m + 5 + 3 * m + 3 * m * m)
-    return drive + mean + blocks + noise + update
+    driven = np.any(influence != 0.0, axis=(1, 2))
+    full = driven[1:] | driven[:-1]
+    free = (n * 6 + n * k * 6 + n * s * 6  # the mean, A P_mf, Y = A P_mm
+            + s * (s + 1) // 2 * 3 + k * k)  # P_mm = Y A^T's upper triangle, P_ff
+    drive = n * k * 8 + 2 * k * k * s  # G and L's modal rows, L q C
+    blocks = (n * 6 + 2 * s * k  # the mean
+              + n * k * 6 + n * s * 6 + 2 * s * k * k  # V = A P_mf, Y = A P_mm, U
+              + s * (s + 1) // 2 * (3 + 6 * k)  # P_mm's upper triangle
+              + s * k + k * k)  # P_mf, P_ff
+    active = np.isfinite(values) & (variances > 0)
+    rows = np.concatenate([observation, force_rows], axis=2)
+    nonzero = np.count_nonzero(rows, axis=2)[active].sum()
+    update = active.sum() * (2 * m * m + 7 * m + 9) + 2 * m * nonzero
+    return int(full.sum() * (drive + blocks) + (~full).sum() * free + update)
 
 
-def dense_flops(n: int, k: int, c: int) -> int:
-    """Flops per step of the dense formulation the kernel's first version counted (F P F^T
-    with F's structure, q L C L^T, the scalar updates): the same work, counted the old way,
-    for a figure comparable with the earlier rows of docs/benchmarks.md."""
+def textbook_flops(n: int, k: int, c: int) -> int:
+    """Flops per step of the textbook dense filter on the same model: x = F x and
+    P = F P F^T + L (q C) L^T with F (m, m) and L (m, k) dense, then one scalar update per
+    whitened channel (P h, its variance, the gain, x and P updated). The basis the fraction
+    of dgemm is comparable on across kernels: it does not shrink when a kernel uses F's
+    structure."""
     m = 2 * n + k
-    transition = n * k * 8
-    predict = (2 * n * 2 * (2 + k) + 2 * n * m * 2 * (2 + k) + m * 2 * n * 2 * (2 + k)
-               + m * k * 2 * k + m * m * 2 * k)
-    update = c * (2 * m + 2 * m * m + 2 * m + 2 * m + 2 * m * m)
-    return transition + predict + update
+    predict = 2 * m * m + 4 * m**3 + 2 * m * k * k + 2 * m * m * k + m * m
+    update = c * (4 * m * m + 7 * m + 5)
+    return predict + update
 
 
 def dgemm_rate(size: int = 512, repeats: int = 7, best: bool = False) -> float:
@@ -160,24 +175,26 @@ def main() -> None:
         for name, source in trees.items():
             runs[name].append(run(source, args.data, args.repeats))
     steps, n, k, c = runs["this"][0]["shape"]
-    flops = kernel_flops(n, k, c) * steps
-    dense = dense_flops(n, k, c) * steps
+    performed = kernel_flops(inputs(args.data))
+    textbook = textbook_flops(n, k, c) * steps
     print(f"{steps} steps, {n} modes, {k} axles, {c} whitened channels: "
-          f"{kernel_flops(n, k, c)} flops per step in this kernel's loops "
-          f"({dense_flops(n, k, c)} counted as the dense formulation)")
+          f"{performed / steps:.0f} flops per step performed by this kernel's loops (mean), "
+          f"{textbook_flops(n, k, c)} in the textbook dense filter")
     for name, results in runs.items():
         seconds = statistics.median(r["seconds"] for r in results)
-        fraction = statistics.median(flops / r["seconds"] / r["dgemm"] for r in results)
-        print(f"{name:9s} {1e9 * seconds / steps:6.0f} ns per step, {flops / seconds / 1e9:.2f} "
-              f"GFlop/s = {100 * fraction:.1f}% of single-core dgemm "
-              f"({statistics.median(r['dgemm'] for r in results) / 1e9:.1f} GFlop/s); "
-              f"{100 * fraction * dense / flops:.1f}% counting the dense formulation's "
-              f"flops; log-likelihood {results[0]['loglik']:.6f}")
+        dgemm = statistics.median(r["dgemm"] for r in results)
         best = min(r["best"] for r in results)
-        peak = max(r["best_dgemm"] for r in results)
-        print(f"{'':9s} fastest pass {1e9 * best / steps:6.0f} ns per step = "
-              f"{100 * flops / best / peak:.1f}% of the fastest dgemm ({peak / 1e9:.1f} "
-              "GFlop/s): the figure least bent by other load on the machine")
+        peak = max(r["best_dgemm"] for group in runs.values() for r in group)
+        bases = [("textbook", textbook)] + ([("performed", performed)] if name == "this" else [])
+        print(f"{name:9s} {1e9 * seconds / steps:6.0f} ns per step (median), fastest pass "
+              f"{1e9 * best / steps:.0f} ns; single-core dgemm {dgemm / 1e9:.1f} GFlop/s "
+              f"(median), {peak / 1e9:.1f} (fastest); log-likelihood "
+              f"{results[0]['loglik']:.6f}")
+        for basis, flops in bases:
+            fraction = statistics.median(flops / r["seconds"] / r["dgemm"] for r in results)
+            print(f"{'':9s} {basis:9s} flops: {flops / seconds / 1e9:.2f} GFlop/s = "
+                  f"{100 * fraction:.1f}% of dgemm (medians); fastest pass "
+                  f"{100 * flops / best / peak:.1f}% of the fastest dgemm")
     if args.vs:
         ratio = statistics.median(a["seconds"] / b["seconds"]
                                   for a, b in zip(runs["this"], runs["baseline"], strict=True))

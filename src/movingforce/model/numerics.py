@@ -420,7 +420,10 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
     V = A P_mf, U = V + G P_ff (the new P_mf before the noise), P_mm = (A P_mm) A^T + U G^T
     + G V^T + Lm qC Lm^T on the upper triangle, mirrored (P stays exactly symmetric),
     P_mf = U + Lm qC, P_ff = P_ff + qC. G, L and Lm qC are held transposed (k x 2n) so
-    that the loops run along contiguous rows.
+    that the loops run along contiguous rows. A step with no axle on the span at either end
+    (B zero at t - 1 and t) has G = 0 and Lm = 0 and runs the prediction without them, and
+    the updates skip an observation row's zero entries: only exact zeros are left out, so
+    the sums are those of the full products.
     """
     n = len(mode_sizes)
     k = len(axle_sizes)
@@ -464,13 +467,57 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
         a10[j], a11[j] = transition[j, 1, 0], transition[j, 1, 1]
         h0[j], h1[j] = hold[j, 0] - ramp[j, 0], hold[j, 1] - ramp[j, 1]
         r0[j], r1[j] = ramp[j, 0], ramp[j, 1]
+    driven = np.zeros(steps, dtype=np.bool_)  # an axle on the span: B(t) not all zero
+    for t in range(steps):
+        for j in range(n):
+            for a in range(k):
+                if influence[t, j, a] != 0.0:
+                    driven[t] = True
     loglik = 0.0
     # the log-determinant part as a running product of the innovation variances, its log
     # taken when it leaves [1e-150, 1e150] and at the end: one log per many steps, not one
     # per channel and step
     product = 1.0
     for t in range(steps):
-        if t > 0:  # predict from t-1
+        if t > 0 and not driven[t - 1] and not driven[t]:
+            # no axle on the span at either end of the step: G = 0 and Lm = 0, so the
+            # forces neither drive the modes nor load their noise (the terms skipped below
+            # are exact zeros)
+            for j in range(n):
+                x_d, x_v = x[j], x[n + j]
+                x[j] = a00[j] * x_d + a01[j] * x_v
+                x[n + j] = a10[j] * x_d + a11[j] * x_v
+            for j in range(n):  # P_mf = A P_mf, Y = A P_mm
+                d, v = j, n + j
+                for b in range(k):
+                    p_d, p_v = P[d, f + b], P[v, f + b]
+                    P[d, f + b] = a00[j] * p_d + a01[j] * p_v
+                    P[v, f + b] = a10[j] * p_d + a11[j] * p_v
+                for c in range(s):
+                    p_d, p_v = P[d, c], P[v, c]
+                    Y[d, c] = a00[j] * p_d + a01[j] * p_v
+                    Y[v, c] = a10[j] * p_d + a11[j] * p_v
+            for r in range(s):  # P_mm = Y A^T, upper triangle, mirrored
+                for j in range(n):
+                    for half in range(2):
+                        c = j + half * n
+                        if c < r:
+                            continue
+                        if half == 0:
+                            total = a00[j] * Y[r, j] + a01[j] * Y[r, n + j]
+                        else:
+                            total = a10[j] * Y[r, j] + a11[j] * Y[r, n + j]
+                        P[r, c] = total
+                        P[c, r] = total
+            for i in range(s):
+                for b in range(k):
+                    P[f + b, i] = P[i, f + b]
+            for a in range(k):
+                for b in range(k):
+                    P[f + a, f + b] += qC[a, b]
+            if smooth:
+                p_predicted[t] = P
+        elif t > 0:  # predict from t-1
             B_now = influence[t - 1]
             B_next = influence[t]
             for a in range(k):  # Gt, Lt: F's force columns and L's modal rows, transposed
@@ -551,6 +598,8 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
                 w[i] = 0.0
             for j in range(m):
                 h_j = h[j]
+                if h_j == 0.0:  # sparse rows: gauges see no velocity, forces off the span
+                    continue  # have no direct term
                 for i in range(m):
                     w[i] += P[j, i] * h_j
             S = r
