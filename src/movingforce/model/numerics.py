@@ -329,7 +329,9 @@ def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
 SEMIDEFINITE_PIVOT = 1e-11
 
 
-@numba.njit(cache=True)
+# inlined at numba's IR level: in the smoother's sweep the sizes are then the caller's
+# compile-time constants
+@numba.njit(cache=True, inline="always")
 def semidefinite_solve(matrix, rhs):
     """Solve ``A X = B`` for symmetric positive semi-definite A (m, m), B (m, r), in place.
 
@@ -628,34 +630,77 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
     return loglik, x_filtered, p_filtered, p_predicted
 
 
-@numba.njit(cache=True)
-def _smooth(transition, hold, ramp, influence, x_filtered, p_filtered, p_predicted):
+# sized like _filter (the loops' trip counts compile-time constants), and every work array
+# allocated once: numpy's products here allocated per step and went through BLAS for 8 x 8
+# matrices, which made the sweep some thirty times the forward pass
+@numba.njit(cache=True, fastmath=REASSOCIATE)
+def _smooth(transition, hold, ramp, influence, x_filtered, p_filtered, p_predicted,
+            mode_sizes, axle_sizes):
     """The Rauch-Tung-Striebel sweep of :func:`kalman_pass` over its filter's stored moments:
     the smoothed means (T, m) and the diagonals of the smoothed covariances (T, m)."""
-    steps, n, k = influence.shape
+    n = len(mode_sizes)
+    k = len(axle_sizes)
     m = 2 * n + k
+    steps = influence.shape[0]
     F = np.empty((m, m))
     L = np.empty((m, k))
+    gain_t = np.empty((m, m))  # F P_f, then the transposed gain
+    factor = np.empty((m, m))
+    difference = np.empty((m, m))
+    product = np.empty((m, m))
+    P_next = np.empty((m, m))
+    delta = np.empty(m)
     x_smooth = np.empty((steps, m))
     p_diagonal = np.empty((steps, m))
-    x_smooth[steps - 1] = x_filtered[steps - 1]
-    P_next = p_filtered[steps - 1].copy()
     for i in range(m):
-        p_diagonal[steps - 1, i] = P_next[i, i]
+        x_smooth[steps - 1, i] = x_filtered[steps - 1, i]
+        p_diagonal[steps - 1, i] = p_filtered[steps - 1, i, i]
+        for j in range(m):
+            P_next[i, j] = p_filtered[steps - 1, i, j]
     for t in range(steps - 2, -1, -1):
         _transition(n, k, transition, hold, ramp, influence[t], influence[t + 1], F, L)
-        predicted_mean = F @ x_filtered[t]
+        x_f = x_filtered[t]
+        P_f = p_filtered[t]
+        P_p = p_predicted[t + 1]
+        for i in range(m):  # the smoothed mean's correction before the gain, F x_f
+            total = 0.0
+            for j in range(m):
+                total += F[i, j] * x_f[j]
+            delta[i] = x_smooth[t + 1, i] - total
+        for i in range(m):
+            for j in range(m):
+                gain_t[i, j] = 0.0
+                factor[i, j] = P_p[i, j]
+                difference[i, j] = P_next[i, j] - P_p[i, j]
+            for p in range(m):
+                f_ip = F[i, p]
+                if f_ip == 0.0:  # F is sparse (the forces' identity block)
+                    continue
+                for j in range(m):
+                    gain_t[i, j] += f_ip * P_f[p, j]
         # gain C = P_f F^T P_p^-1, from P_p C^T = F P_f; P_p may be singular (a stiff mode's
         # state is a fixed function of the forces), and F P_f lies in its range, so any
         # generalised inverse gives the smoothed moments
-        gain_t = F @ p_filtered[t]
-        semidefinite_solve(p_predicted[t + 1].copy(), gain_t)
-        gain = gain_t.T
-        x_smooth[t] = x_filtered[t] + gain @ (x_smooth[t + 1] - predicted_mean)
-        P_now = p_filtered[t] + gain @ (P_next - p_predicted[t + 1]) @ gain.T
-        for i in range(m):
-            p_diagonal[t, i] = P_now[i, i]
-        P_next = P_now
+        semidefinite_solve(factor, gain_t)
+        for i in range(m):  # x_s = x_f + C delta, product = C (P_next - P_p)
+            total = x_f[i]
+            for p in range(m):
+                total += gain_t[p, i] * delta[p]
+            x_smooth[t, i] = total
+            for j in range(m):
+                product[i, j] = 0.0
+            for p in range(m):
+                c_ip = gain_t[p, i]
+                for j in range(m):
+                    product[i, j] += c_ip * difference[p, j]
+        for i in range(m):  # P_s = P_f + product C^T
+            for j in range(m):
+                P_next[i, j] = P_f[i, j]
+            for p in range(m):
+                product_ip = product[i, p]
+                for j in range(m):
+                    P_next[i, j] += product_ip * gain_t[p, j]
+            p_diagonal[t, i] = P_next[i, i]
     return x_smooth, p_diagonal
 
 
@@ -690,4 +735,4 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
     if not smooth:
         return loglik, np.empty((0, m)), np.empty((0, m))
     return (loglik, *_smooth(transition, hold, ramp, influence, x_filtered, p_filtered,
-                             p_predicted))
+                             p_predicted, (0,) * n, (0,) * k))
