@@ -360,19 +360,21 @@ def semidefinite_solve(matrix, rhs):
                 total -= matrix[i, p] * matrix[j, p] * pivots[p]
             matrix[i, j] = total / d
     columns = rhs.shape[1]
-    for c in range(columns):
-        for i in range(m):  # L y = b
-            total = rhs[i, c]
-            for p in range(i):
-                total -= matrix[i, p] * rhs[p, c]
-            rhs[i, c] = total
-        for i in range(m):  # D z = y, zero on the dropped directions
+    # every column at once, along B's rows (contiguous); each entry's sums run in the same
+    # order as column by column
+    for i in range(m):  # L y = b
+        for p in range(i):
+            l_ip = matrix[i, p]
+            for c in range(columns):
+                rhs[i, c] -= l_ip * rhs[p, c]
+    for i in range(m):  # D z = y, zero on the dropped directions
+        for c in range(columns):
             rhs[i, c] = rhs[i, c] / pivots[i] if pivots[i] > 0.0 else 0.0
-        for i in range(m - 1, -1, -1):  # L^T x = z
-            total = rhs[i, c]
-            for p in range(i + 1, m):
-                total -= matrix[p, i] * rhs[p, c]
-            rhs[i, c] = total
+    for i in range(m - 1, -1, -1):  # L^T x = z
+        for p in range(i + 1, m):
+            l_pi = matrix[p, i]
+            for c in range(columns):
+                rhs[i, c] -= l_pi * rhs[p, c]
 
 
 @numba.njit(cache=True)
