@@ -165,6 +165,31 @@ def test_offsets_ten_times_the_peak_and_a_drift_give_the_clean_weights(entry, af
     assert np.all(np.abs(drift - slope) < 0.01 * peak)
 
 
+def test_an_offset_a_few_times_the_noise_is_removed_whole():
+    """Oracle: the offsets added. An offset and a drift of 4 times the noise's RMS per gauge
+    lie far beyond what the quiet stretches' hundreds of samples leave uncertain in the
+    baseline (the noise over the root of their count): each is removed whole, to within 10%
+    of itself (what the model's free vibration there leaves), and the weights are the clean
+    record's within 0.1%. A threshold at three times the noise's own RMS removed 70-76% of
+    some and nothing of the others (where the offset and the drift cancel to a smaller
+    baseline), and the weights came 0.46% off."""
+    ident, record, clean = _case(0.6, 1.0)
+    noise = record.values - simulate(_scenario(6, 0.02, 0.6, 1.0)).record.values
+    sigma = noise.std(axis=0)
+    t = (record.time - record.time[0]) / (record.time[-1] - record.time[0])
+    offset = 4 * sigma * np.where(np.arange(sigma.size) % 2, -1.0, 1.0)
+    slope = 4 * sigma
+    dirty = replace(record, values=record.values + offset + slope * t[:, None])
+    result = identify(ident, dirty)
+    report = result.details["conditioning"]
+    assert report["baseline_from"] == "quiet" and report["removed"] == list(record.names)
+    found = np.array([report["offsets"][n] for n in record.names])
+    drift = np.array([report["drifts"][n] for n in record.names])
+    assert np.all(np.abs(found / offset - 1) < 0.1)
+    assert np.all(np.abs(drift / slope - 1) < 0.1)
+    assert _relative(result.axle_weights, clean) < 1e-3
+
+
 @pytest.mark.parametrize("entry, after", [(0.6, 1.0), (0.0, 0.0)])
 def test_a_record_without_offsets_is_identified_as_measured(entry, after):
     """Oracle: identity - no offset, no conditioning: the weights of conditioning on and off

@@ -21,10 +21,11 @@ signal, and the time stamps jitter or skip a sample. :func:`condition_record` (c
    leaves, with the bridge's free vibration fitted there too; or, when the record has no
    quiet stretch on both sides, :func:`fit_baseline_with_loads`, the baseline as nuisance
    columns of the constant-load least-squares fit) is removed. A baseline within its
-   resolution (``NEGLIGIBLE_BASELINE`` of a gauge's response range; for the constant-load fit
-   at least ``MISFIT_MULTIPLE`` times its misfit) is left in the record, one far beyond it
-   removed whole, with a share ``1 - (resolution / size)^2`` between (continuous in the
-   data), so a record without offsets is identified as measured.
+   resolution (``NEGLIGIBLE_BASELINE`` of a gauge's response range, and at least
+   ``MISFIT_MULTIPLE`` times its uncertainty: from the quiet stretches their misfit over the
+   root of their independent samples, from the constant-load fit that fit's misfit) is left
+   in the record, one far beyond it removed whole, with a share ``1 - (resolution / size)^2``
+   between (continuous in the data), so a record without offsets is identified as measured.
 
 The :class:`Conditioning` result says what was done (per gauge offset and drift, lines,
 resampled steps) and goes into the identification's summary.
@@ -561,10 +562,13 @@ def fit_baseline(time, values, quiet, order: int = 1, angular_frequencies=(),
 
 
 def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=(),
-                       damping_ratios=()) -> tuple[np.ndarray, np.ndarray]:
-    """(baseline (N, l), misfit (l,)): :func:`fit_baseline` and the RMS of what it and each
-    quiet run's free vibration leave of the quiet samples - the noise where the stretches are
-    quiet, a vehicle's response where the kinematics that called them quiet are wrong."""
+                       damping_ratios=()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(baseline (N, l), misfit (l,), spread (l,)): :func:`fit_baseline`, the RMS of what it
+    and each quiet run's free vibration leave of the quiet samples - the noise where the
+    stretches are quiet, a vehicle's response where the kinematics that called them quiet
+    are wrong - and the baseline's standard error, the misfit over the square root of the
+    independent samples per coefficient (the quiet samples over the residual's correlation
+    time: white noise averages out, a slow response the stretch holds does not)."""
     time = np.asarray(time, dtype=float)
     values = np.asarray(values, dtype=float).reshape(time.size, -1)
     quiet = np.asarray(quiet, dtype=bool)
@@ -590,8 +594,15 @@ def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=
     solution = tall_least_squares(design / scale, target)[0] / scale[:, None]
     # the projection is linear: the fit's residual is what the baseline and the free
     # vibration leave of the quiet samples
-    misfit = np.sqrt(np.mean((target - design @ solution) ** 2, axis=0))
-    return poly @ solution + centre, misfit
+    residual = target - design @ solution
+    misfit = np.sqrt(np.mean(residual**2, axis=0))
+    from .methods.smoother import correlation_time
+
+    every = np.ones(residual.shape[0], dtype=bool)
+    taus = np.array([correlation_time(residual[:, [c]], every)
+                     for c in range(residual.shape[1])])
+    spread = misfit * np.sqrt(np.minimum(taus * (order + 1) / residual.shape[0], 1.0))
+    return poly @ solution + centre, misfit, spread
 
 
 #: The constant-load fit of the baseline is not attempted above this many bytes of design
@@ -728,10 +739,11 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     (baseline (N, l) SI, how, resolution (l,) SI)
         ``resolution``: below it a baseline is not told from what the estimate cannot
         separate from it - ``NEGLIGIBLE_BASELINE`` of the gauge's response range, and at
-        least ``MISFIT_MULTIPLE`` times the RMS misfit of the model it was fitted with: the
-        quiet stretches' residual for "quiet" (noise, or a vehicle the kinematics missed),
-        the constant-load model's for "fit" (the vehicles' dynamic loads and the model's own
-        error). "none": no quiet stretch on
+        least ``MISFIT_MULTIPLE`` times its uncertainty: for "quiet" the standard error of
+        the quiet stretches' fit (their RMS residual over the root of their independent
+        samples, :func:`fit_quiet_baseline`: small for noise, the RMS itself for a vehicle
+        the kinematics missed), for "fit" the RMS misfit of the constant-load model (the
+        vehicles' dynamic loads and the model's own error). "none": no quiet stretch on
         both sides and ``with_loads`` False (or the fit larger than ``FIT_MEMORY``); nothing
         estimated. ``operator``: the scenario's forward operator at the record's times, when
         built already (operator.make_operator).
@@ -743,13 +755,18 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     kept, before, after = usable_quiet(scenario, time, quiet_samples(scenario, time))
     if (before and after) or (order == 0 and (before or after)):
         bridge = scenario.bridge
-        # a baseline no larger than a few times what it leaves of the quiet stretches is
-        # not told from a vehicle that wrong kinematics put elsewhere (swapped detectors)
-        baseline, misfit = fit_quiet_baseline(time, values, kept, order,
-                                              bridge.angular_frequencies,
-                                              bridge.damping_ratios)
+        # a baseline no larger than a few times its standard error is not told from what
+        # the quiet stretches hold besides it: the noise, which averages out over their
+        # samples, or a vehicle that wrong kinematics put elsewhere (swapped detectors),
+        # whose slow response does not (its correlation time is the stretch's length, the
+        # error its RMS). The noise's RMS itself would leave a gauge's zero of a few times
+        # the noise partly in the record, and the girders' different zeros, so left, read
+        # as a load across the deck off its place and a weight about 1% off
+        baseline, _, spread = fit_quiet_baseline(time, values, kept, order,
+                                                 bridge.angular_frequencies,
+                                                 bridge.damping_ratios)
         floor = NEGLIGIBLE_BASELINE * np.ptp(values - baseline, axis=0)
-        return baseline, "quiet", np.maximum(floor, MISFIT_MULTIPLE * misfit)
+        return baseline, "quiet", np.maximum(floor, MISFIT_MULTIPLE * spread)
     columns = scenario.axles + 2 * scenario.bridge.modes + values.shape[1] * (order + 1)
     if not with_loads or 8.0 * values.size * columns > FIT_MEMORY:
         return np.zeros_like(values), "none", np.full(values.shape[1], np.inf)
