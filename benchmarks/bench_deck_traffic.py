@@ -11,7 +11,8 @@ values ("matched"), a model a little off ("model off": 6 modes instead of 8, 3% 
 instead of the Rayleigh pair, slab rigidities 10% soft) or girders 2% too stiff ("EI +2%"),
 with the smoother (the default method) and static (``--one-pair``: one pair of detectors
 across the road on the left approach instead, every lane from the response). Prints, per
-model and method: trucks found in the right lane, transverse offsets, gross weight errors and
+model and method: trucks found in the right lane, transverse offsets (the largest error, and
+how many are within 2 of their spread ``transverse_offset_std``), gross weight errors and
 the COST 323 class of the gross weights (field/accuracy.py, r2 / II):
 `.venv/bin/python benchmarks/bench_deck_traffic.py [--methods smoother,static] [--models ...]`.
 """
@@ -115,6 +116,9 @@ def main():
                      for r, t in zip(found, truth, strict=True)]
             offsets = [r["transverse_offset"] - t["transverse_offset"] if r else np.nan
                        for r, t in zip(found, truth, strict=True)]
+            # each offset's error in its own spreads (transverse_offset_std)
+            spreads = np.abs([e / r["transverse_offset_std"] if r else np.nan
+                              for e, r in zip(offsets, found, strict=True)])
             weighed = [t for r, t in zip(found, truth, strict=True) if r]
             errors = relative_errors([r for r in found if r], weighed)
             result = accuracy_class({"gross_weight": errors["gross_weight"]})
@@ -123,7 +127,9 @@ def main():
                     print(f"  unmatched row: {r['direction']} at {r['entry_time']} s, "
                           f"{r['axles']} axles: {r['quality']}", flush=True)
             print(f"| {model_name} | {method} | {right}/{len(truth)} (of {len(rows)} rows) | "
-                  f"within {np.nanmax(np.abs(offsets)):.2f} | "
+                  f"within {np.nanmax(np.abs(offsets)):.3f}, "
+                  f"{np.sum(spreads <= 2)}/{len(truth)} within 2 spreads "
+                  f"(worst {np.nanmax(spreads):.2f}) | "
                   f"{', '.join(f'{e:+.1f}' for e in gross)} | {np.nanmax(np.abs(gross)):.2f} | "
                   f"{result.klass} | {clock.perf_counter() - begun:.0f} |", flush=True)
 

@@ -181,6 +181,26 @@ def test_the_offsets_spread_covers_its_error_with_the_model_off(offset):
         assert abs(fit.transverse_offset - offset) <= 2 * fit.offset_std
 
 
+def test_the_offset_is_blind_to_the_gauges_zeros_and_drifts():
+    """Invariance: the offset fits a baseline (offset and linear drift) per gauge with the
+    axle loads, so zeros of +-0.3 microstrain on the edge girders (2% of the largest peak,
+    about what conditioning leaves of a gauge's zero when it is a few times the noise) and a
+    drift change neither the offset nor its spread. Fitted without them, the girders'
+    differing zeros read as the load shifted across: 4 to 7 cm here, up to 2 spreads."""
+    time, strains = offset_strains(0.5)
+    scenario = mf.scenario_from_dict(deck_scenario((TRUCK,), gauges=EDGES_AND_MIDDLE,
+                                                   rate=RATE, duration=DURATION))
+    record = mf.measure(time, strains, scenario.sensors, noise_percent=1.0, seed=2)
+    fit = find_lane(scenario, record)
+    baseline = np.array([0.3e-6, 0.0, -0.3e-6]) + np.outer(time / time[-1], [0.0, 0.2e-6, 0.1e-6])
+    moved = find_lane(scenario, mf.Record(record.time, record.values + baseline, record.names,
+                                          record.quantity))
+    assert fit.lane == moved.lane == "1"
+    assert abs(fit.transverse_offset - 0.5) < fit.offset_std
+    assert moved.transverse_offset == pytest.approx(fit.transverse_offset, abs=1e-3)
+    assert moved.offset_std == pytest.approx(fit.offset_std, rel=0.02)
+
+
 def test_independent_channels_count_the_residuals_patterns():
     """Limits of the participation ratio: l channels of equal independent noise count about
     l, one pattern shared by all (any scales) counts 1, two independent patterns on disjoint

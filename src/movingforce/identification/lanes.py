@@ -4,12 +4,16 @@ response.
 Gauges on several girders see a wheel on their girder far more than one two girders away, so
 the share of the response each girder takes says where the vehicle drove. For each candidate
 lane (those running the vehicle's direction) the vehicle's constant axle loads are fitted with
-its wheel lines moved across the lane, and the transverse offset that best explains the record
-(least squares over all gauges and samples) is kept; the lane with the smallest misfit is
-the vehicle's. The offset's spread adds in quadrature two parts: the statistical one, read
-from the curvature of the misfit at its minimum (a Gauss-Newton standard error with the
-residual variance of the fit, its samples counted by the residuals' correlation time and
-its gauges by the residuals' independent patterns across them, :func:`independent_channels`),
+its wheel lines moved across the lane, together with a baseline per gauge (its zero and drift:
+what conditioning leaves of them differs from girder to girder, which a load shifted across
+would explain too), and the transverse offset that best explains the record (least squares
+over all gauges and samples) is kept; the lane with the smallest misfit is the vehicle's.
+The offset's spread adds in quadrature two parts: the statistical one, read from the
+curvature of the misfit at its minimum with the loads and baselines fitted at every offset
+(so the Schur complement of the offset's information, those linear parameters its
+nuisance: a Gauss-Newton standard error with the residual variance of the fit, its samples
+counted by the residuals' correlation time and its gauges by the residuals' independent
+patterns across them, :func:`independent_channels`),
 and the model's, the shift of the offset when the slab's rigidities (what shares a wheel's
 load among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer, every vehicle on the
 span refitted with it. The residuals are mostly the model's slow error, so the first alone
@@ -31,6 +35,7 @@ from ..model.deck import vehicle_path
 from ..model.measure import Record
 from ..model.operator import make_operator
 from .methods.smoother import correlation_time
+from .signal_conditioning import polynomial_columns
 
 #: Largest transverse offset searched either side of a lane centre, m (about half a lane).
 OFFSET_SEARCH = 1.5
@@ -53,8 +58,8 @@ class LaneFit:
     """What :func:`find_lane` found for one vehicle.
 
     lane : the lane's name; transverse_offset, offset_std : m from its centre, and the
-    offset's standard error; misfits : {lane: sum of squared misfits relative to the record's
-    energy at the best offset}; scenario : the scenario with the vehicle there.
+    offset's standard error; misfits : {lane: :func:`constant_load_misfit` at the best
+    offset}; scenario : the scenario with the vehicle there.
     """
 
     lane: str
@@ -82,17 +87,40 @@ def _placed(scenario, index: int, lane, offset: float):
     return scenario.with_changes(vehicles=vehicles, bridge=bridge)
 
 
+def _baseline_basis(scenario, time) -> np.ndarray:
+    """(N, p) orthonormal columns spanning each gauge's baseline over ``time`` (s): the
+    polynomial of the scenario's ``drift_order`` (an offset and a linear drift by default),
+    the conditioning's model of a gauge's zero and drift."""
+    order = int(getattr(scenario.record, "drift_order", 1))
+    time = np.asarray(time, dtype=float)
+    if time.size <= order + 1:
+        return np.zeros((time.size, 0))
+    basis, _ = np.linalg.qr(polynomial_columns(time, order, time[0], time[-1]))
+    return basis
+
+
 def _misfit(scenario, record: Record, residuals: bool = False):
     """Sum of squared misfits of the best constant axle loads (the static method's model:
-    least squares over every sample) over the record's energy, and the number of samples
-    (with ``residuals``, the residuals (T, l) as well)."""
+    least squares over every sample) with a baseline per gauge (:func:`_baseline_basis`,
+    nuisance parameters projected out of the record and of every unit response), over the
+    energy of the record without its baselines, and the degrees of freedom left (with
+    ``residuals``, the residuals (T, l) as well).
+
+    The baseline is there because conditioning leaves part of a gauge's zero in the record
+    (a share within a few times the noise, ``signal_conditioning.live_baseline``): a
+    fraction of a microstrain, but unlike the gauges' differences in sign, the girders'
+    differing residual zeros read as a load shifted across."""
     operator = make_operator(scenario, record)
+    basis = _baseline_basis(scenario, record.time)
     units = operator.unit_responses()  # (N, l, k)
+    units = units - np.einsum("np,plk->nlk", basis, np.einsum("np,nlk->plk", basis, units))
     measured = np.asarray(record.values, dtype=float)
+    measured = measured - basis @ (basis.T @ measured)
     design = units.reshape(-1, units.shape[2])
     loads, *_ = np.linalg.lstsq(design, measured.ravel(), rcond=None)
     residual = measured.ravel() - design @ loads
-    misfit = float(residual @ residual / np.sum(measured**2)), measured.size
+    freedom = max(measured.size - basis.shape[1] * measured.shape[1] - design.shape[1], 1)
+    misfit = float(residual @ residual / np.sum(measured**2)), freedom
     if residuals:
         return misfit + (residual.reshape(measured.shape), operator.on_span.any(axis=1))
     return misfit
@@ -100,8 +128,9 @@ def _misfit(scenario, record: Record, residuals: bool = False):
 
 def constant_load_misfit(scenario, record: Record) -> float:
     """The misfit :func:`find_lane` minimises: the sum of squared misfits of the best
-    constant axle loads of every vehicle where the scenario puts it, over the record's
-    energy (dimensionless)."""
+    constant axle loads of every vehicle where the scenario puts it and a baseline per gauge
+    (the scenario's ``drift_order``), over the energy of the record without its baselines
+    (dimensionless)."""
     return _misfit(scenario, record)[0]
 
 
