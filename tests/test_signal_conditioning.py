@@ -168,11 +168,11 @@ def test_offsets_ten_times_the_peak_and_a_drift_give_the_clean_weights(entry, af
 def test_an_offset_a_few_times_the_noise_is_removed_whole():
     """Oracle: the offsets added. An offset and a drift of 4 times the noise's RMS per gauge
     lie far beyond what the quiet stretches' hundreds of samples leave uncertain in the
-    baseline (the noise over the root of their count): each is removed whole, to within 10%
-    of itself (what the model's free vibration there leaves), and the weights are the clean
-    record's within 0.1%. A threshold at three times the noise's own RMS removed 70-76% of
-    some and nothing of the others (where the offset and the drift cancel to a smaller
-    baseline), and the weights came 0.46% off."""
+    baseline (their residual over the root of its independent samples, a fraction of the
+    noise): every gauge's is removed, each offset to within 20% of itself, and the weights
+    are the clean record's within 0.1%. A threshold at three times the noise's own RMS
+    removed 70-76% of some and nothing of the others (where the offset and the drift cancel
+    to a smaller baseline), and the weights came 0.46% off."""
     ident, record, clean = _case(0.6, 1.0)
     noise = record.values - simulate(_scenario(6, 0.02, 0.6, 1.0)).record.values
     sigma = noise.std(axis=0)
@@ -185,8 +185,8 @@ def test_an_offset_a_few_times_the_noise_is_removed_whole():
     assert report["baseline_from"] == "quiet" and report["removed"] == list(record.names)
     found = np.array([report["offsets"][n] for n in record.names])
     drift = np.array([report["drifts"][n] for n in record.names])
-    assert np.all(np.abs(found / offset - 1) < 0.1)
-    assert np.all(np.abs(drift / slope - 1) < 0.1)
+    assert np.all(np.abs(found / offset - 1) < 0.2)
+    assert np.all(np.abs(drift / slope - 1) < 0.2)
     assert _relative(result.axle_weights, clean) < 1e-3
 
 

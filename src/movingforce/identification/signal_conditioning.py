@@ -566,9 +566,10 @@ def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=
     """(baseline (N, l), misfit (l,), spread (l,)): :func:`fit_baseline`, the RMS of what it
     and each quiet run's free vibration leave of the quiet samples - the noise where the
     stretches are quiet, a vehicle's response where the kinematics that called them quiet
-    are wrong - and the baseline's standard error, the misfit over the square root of the
-    independent samples per coefficient (the quiet samples over the residual's correlation
-    time: white noise averages out, a slow response the stretch holds does not)."""
+    are wrong - and the baseline's standard error at the ends of the record, ``order + 1``
+    times the misfit over the root of the independent samples (the quiet samples over the
+    residual's correlation time: white noise averages out, a slow response the stretch holds
+    does not), at most the misfit."""
     time = np.asarray(time, dtype=float)
     values = np.asarray(values, dtype=float).reshape(time.size, -1)
     quiet = np.asarray(quiet, dtype=bool)
@@ -601,7 +602,9 @@ def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=
     every = np.ones(residual.shape[0], dtype=bool)
     taus = np.array([correlation_time(residual[:, [c]], every)
                      for c in range(residual.shape[1])])
-    spread = misfit * np.sqrt(np.minimum(taus * (order + 1) / residual.shape[0], 1.0))
+    # a Legendre fit's value at an end of its interval has (order + 1)^2 times the variance
+    # of a mean over the samples: the size the threshold is judged on is the largest value
+    spread = misfit * np.minimum((order + 1) * np.sqrt(taus / residual.shape[0]), 1.0)
     return poly @ solution + centre, misfit, spread
 
 
