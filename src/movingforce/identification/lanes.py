@@ -99,6 +99,17 @@ def _baseline_basis(scenario, time) -> np.ndarray:
     return basis
 
 
+def _without_baselines(scenario, record: Record, units: np.ndarray):
+    """Unit responses (N, l, k) and the record's values (N, l) with each gauge's baseline
+    (:func:`_baseline_basis`) projected out, and the number of baseline parameters: the
+    least squares of the loads on them is that of loads and baselines together."""
+    basis = _baseline_basis(scenario, record.time)
+    units = units - np.einsum("np,plk->nlk", basis, np.einsum("np,nlk->plk", basis, units))
+    measured = np.asarray(record.values, dtype=float)
+    measured = measured - basis @ (basis.T @ measured)
+    return units, measured, basis.shape[1] * measured.shape[1]
+
+
 def _misfit(scenario, record: Record, residuals: bool = False):
     """Sum of squared misfits of the best constant axle loads (the static method's model:
     least squares over every sample) with a baseline per gauge (:func:`_baseline_basis`,
@@ -111,15 +122,12 @@ def _misfit(scenario, record: Record, residuals: bool = False):
     fraction of a microstrain, but unlike the gauges' differences in sign, the girders'
     differing residual zeros read as a load shifted across."""
     operator = make_operator(scenario, record)
-    basis = _baseline_basis(scenario, record.time)
-    units = operator.unit_responses()  # (N, l, k)
-    units = units - np.einsum("np,plk->nlk", basis, np.einsum("np,nlk->plk", basis, units))
-    measured = np.asarray(record.values, dtype=float)
-    measured = measured - basis @ (basis.T @ measured)
+    units, measured, baselines = _without_baselines(scenario, record,
+                                                    operator.unit_responses())
     design = units.reshape(-1, units.shape[2])
     loads, *_ = np.linalg.lstsq(design, measured.ravel(), rcond=None)
     residual = measured.ravel() - design @ loads
-    freedom = max(measured.size - basis.shape[1] * measured.shape[1] - design.shape[1], 1)
+    freedom = max(measured.size - baselines - design.shape[1], 1)
     misfit = float(residual @ residual / np.sum(measured**2)), freedom
     if residuals:
         return misfit + (residual.reshape(measured.shape), operator.on_span.any(axis=1))
@@ -302,8 +310,9 @@ def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
 
     Constant loads on each wheel line of every axle (2 per axle, the static method's model
     with the wheels apart) are fitted to the record by least squares over all gauges and
-    samples; an axle's left share L / (L + R) is applied to its identified weight
-    (``axle_weights``, N, all vehicles' axles in order), so left + right is that weight.
+    samples, with a baseline per gauge as :func:`find_lane` fits; an axle's left share
+    L / (L + R) is applied to its identified weight (``axle_weights``, N, all vehicles'
+    axles in order), so left + right is that weight.
     The share's standard error comes from the fit's covariance (the residual variance, its
     samples counted by their correlation time). Returns one dict per axle: ``left``,
     ``right`` (N), ``left_share``, ``left_share_std`` and ``determined`` (the standard
@@ -315,7 +324,6 @@ def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
     lines = [spec.wheel_lines for spec in scenario.vehicles]
     if any(line is None for line in lines):
         raise ScenarioError("scenario: wheel loads need a deck ([bridge.deck]) and its lanes")
-    measured = np.asarray(record.values, dtype=float)
     across = set(np.round(getattr(scenario.bridge, "transverse_positions", ()), 6).tolist())
     columns = []
     for side in (0, 1):  # every vehicle's wheels on one of its lines, the other line unloaded
@@ -325,7 +333,9 @@ def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
             else scenario.bridge
         placed = scenario.with_changes(vehicles=vehicles, bridge=bridge)
         columns.append(make_operator(placed, record).unit_responses())  # (N, l, k)
-    design = np.concatenate(columns, axis=2).reshape(-1, 2 * weights.size)
+    units, measured, baselines = _without_baselines(scenario, record,
+                                                    np.concatenate(columns, axis=2))
+    design = units.reshape(-1, 2 * weights.size)
     k = weights.size
     undetermined = [{"left": 0.5 * w, "right": 0.5 * w, "left_share": 0.5,
                      "left_share_std": float("inf"), "determined": False} for w in weights]
@@ -340,7 +350,7 @@ def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
         return undetermined
     on = (np.abs(columns[0]).sum(axis=(1, 2)) > 0)
     tau = correlation_time(residual.reshape(measured.shape), on)
-    variance = float(residual @ residual) / max(residual.size - 2 * k, 1) * tau
+    variance = float(residual @ residual) / max(residual.size - 2 * k - baselines, 1) * tau
     out = []
     for axle in range(k):
         left, right = loads[axle], loads[k + axle]
