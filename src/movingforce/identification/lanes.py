@@ -10,11 +10,11 @@ would explain too), and the transverse offset that best explains the record (lea
 over all gauges and samples) is kept; the lane with the smallest misfit is the vehicle's.
 The offset's spread adds in quadrature two parts: the statistical one, read from the
 curvature of the misfit at its minimum with the loads and baselines fitted at every offset
-(so the Schur complement of the offset's information, those linear parameters its
-nuisance: a Gauss-Newton standard error with the residual variance of the fit, its samples
-counted by the residuals' correlation time and its gauges by the residuals' independent
-patterns across them, :func:`independent_channels`),
-and the model's, the shift of the offset when the slab's rigidities (what shares a wheel's
+(so the Schur complement of the offset's information, those linear parameters and the other
+vehicles' offsets on the span its nuisance: a Gauss-Newton standard error with the residual
+variance of the fit, its samples counted by the residuals' correlation time and its gauges
+by the residuals' independent patterns across them, :func:`independent_channels`), and the
+model's, the shift of the offset when the slab's rigidities (what shares a wheel's
 load among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer, every vehicle on the
 span refitted with it. The residuals are mostly the model's slow error, so the first alone
 would cover the noise and not the deck.
@@ -203,16 +203,18 @@ def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
         raise IdentificationError(f"vehicle {vehicle + 1}: no lane leaves room for its wheels "
                                   "on the deck")
     name = min(fits, key=lambda n: fits[n][0])
-    misfit, offset, cost, low, high = fits[name]
+    misfit, offset, _, low, high = fits[name]
     lane = next(lane for lane in candidates if lane.name == name)
     placed = _placed(scenario, vehicle, lane, offset)
     # what the model cannot explain is slow and shared by the gauges of a section: its
     # samples count by their correlation time and by the channels' independent patterns
-    *_, residual, on_span = _misfit(placed, record, residuals=True)
+    _, freedom, residual, on_span = _misfit(placed, record, residuals=True)
     inflation = np.sqrt(correlation_time(residual, on_span) * residual.shape[1]
                         / independent_channels(residual[on_span]))
-    statistical = inflation * _offset_std(cost, offset, misfit, low, high)
-    model = _slab_shift(scenario, record, vehicle, lane, offset, low, high)
+    steps = _steps(placed, vehicle, offset, low, high)
+    _, hessian, active = _derivatives(placed, record, steps)
+    statistical = inflation * _offset_std(hessian, active, vehicle, misfit, freedom)
+    model = _slab_shift(placed, record, vehicle, steps, offset, low, high)
     return LaneFit(name, offset, float(np.hypot(statistical, model)),
                    {n: f[0] for n, f in fits.items()}, placed)
 
@@ -228,18 +230,11 @@ def _slab_scaled(bridge, factor: float):
         slab_torsional_rigidity=deck.slab_torsional_rigidity * factor))
 
 
-def _slab_shift(scenario, record: Record, vehicle: int, lane, offset: float, low: float,
-                high: float) -> float:
-    """Root mean square shift (m) of vehicle ``vehicle``'s best offset in ``lane`` when the
-    slab's rigidities are :data:`SLAB_UNCERTAINTY` softer and stiffer.
-
-    Every vehicle on the span moves with it: a slab that shares the load otherwise moves
-    them all, and holding the others fixed would push the whole change onto this one. On
-    each such deck one Newton step of the constant-load misfit in the offsets of the vehicles
-    it depends on (gradient and Hessian by differences a step of 0.1 m at most, the shift a
-    few cm, where the misfit is quadratic) gives the shifted offsets."""
-    placed = _placed(scenario, vehicle, lane, offset)
-    edge_left, edge_right = scenario.bridge.deck.edges
+def _steps(placed, vehicle: int, offset: float, low: float, high: float) -> list:
+    """The steps (m) of the differences in each vehicle's transverse position: 0.1 m, less
+    where the lane's bounds (``low``, ``high``, m from its centre, for vehicle ``vehicle`` at
+    ``offset``) or the deck's edges leave less room; None for a vehicle not placed."""
+    edge_left, edge_right = placed.bridge.deck.edges
     steps = []
     for j, spec in enumerate(placed.vehicles):
         if j == vehicle:
@@ -250,6 +245,19 @@ def _slab_shift(scenario, record: Record, vehicle: int, lane, offset: float, low
         else:
             room = min(spec.wheel_lines[0] - edge_left, edge_right - spec.wheel_lines[1])
         steps.append(max(min(0.1, room), 1e-3))
+    return steps
+
+
+def _slab_shift(placed, record: Record, vehicle: int, steps, offset: float, low: float,
+                high: float) -> float:
+    """Root mean square shift (m) of vehicle ``vehicle``'s best offset (``placed`` has it
+    there) when the slab's rigidities are :data:`SLAB_UNCERTAINTY` softer and stiffer.
+
+    Every vehicle on the span moves with it: a slab that shares the load otherwise moves
+    them all, and holding the others fixed would push the whole change onto this one. On
+    each such deck one Newton step of the constant-load misfit in the offsets of the vehicles
+    it depends on (gradient and Hessian by differences of ``steps``, 0.1 m at most, the
+    shift a few cm, where the misfit is quadratic) gives the shifted offsets."""
     shifts = []
     for factor in (1 - SLAB_UNCERTAINTY, 1 + SLAB_UNCERTAINTY):
         other = placed.with_changes(bridge=_slab_scaled(placed.bridge, factor))
@@ -272,11 +280,11 @@ def _shifted(scenario, moves: dict):
     return scenario.with_changes(vehicles=vehicles, bridge=bridge)
 
 
-def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
-    """Vehicle ``vehicle``'s part (m) of one Newton step of the constant-load misfit in the
-    transverse positions of the scenario's vehicles, by central differences of ``steps`` (m,
-    None for a vehicle that stays); the vehicles the misfit does not depend on (off the span)
-    stay too; inf when the misfit is not convex in this one."""
+def _derivatives(scenario, record: Record, steps):
+    """Gradient (n,), Hessian (n, n) of the constant-load misfit in the transverse positions
+    of the scenario's n vehicles by central differences of ``steps`` (m, None for a vehicle
+    that stays), and the vehicles it depends on (positive curvature: on the span); the other
+    rows and columns are zero."""
     def cost(moves):
         return _misfit(_shifted(scenario, moves), record)[0]
 
@@ -291,13 +299,22 @@ def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
         gradient[j] = (plus[j] - minus[j]) / (2 * h)
         hessian[j, j] = (plus[j] + minus[j] - 2 * centre) / h**2
     active = [j for j in range(count) if hessian[j, j] > 0]
-    if vehicle not in active:
-        return float("inf")
     for a, j in enumerate(active):
         for k in active[a + 1:]:
             both = cost({j: steps[j], k: steps[k]})
             hessian[j, k] = hessian[k, j] = (both - plus[j] - plus[k] + centre) \
                 / (steps[j] * steps[k])
+    return gradient, hessian, active
+
+
+def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
+    """Vehicle ``vehicle``'s part (m) of one Newton step of the constant-load misfit in the
+    transverse positions of the scenario's vehicles (:func:`_derivatives`); the vehicles the
+    misfit does not depend on (off the span) stay; inf when the misfit is not convex in this
+    one."""
+    gradient, hessian, active = _derivatives(scenario, record, steps)
+    if vehicle not in active:
+        return float("inf")
     block = hessian[np.ix_(active, active)]
     if np.linalg.eigvalsh(block)[0] <= 0:  # not convex jointly: this vehicle's own step
         return float(-gradient[vehicle] / hessian[vehicle, vehicle])
@@ -382,16 +399,19 @@ def _remembered(function):
     return cached
 
 
-def _offset_std(cost, offset: float, misfit: float, low: float, high: float) -> float:
-    """Standard error (m) of the offset: for a least-squares misfit S(d) relative to the
-    record's energy E over m samples, var(d) = 2 sigma^2 / S''(d) with sigma^2 = S(d) E / m,
-    here in relative units (the energy cancels)."""
-    step = 0.1
-    if offset - step < low or offset + step > high:
-        step = max(min(offset - low, high - offset), 1e-3)
-    left, samples = cost(offset - step)
-    right, _ = cost(offset + step)
-    curvature = (left + right - 2 * misfit) / step**2
-    if not curvature > 0:
+def _offset_std(hessian, active, vehicle: int, misfit: float, freedom: int) -> float:
+    """Standard error (m) of vehicle ``vehicle``'s offset with the other vehicles' on the
+    span as nuisance parameters: for a least-squares misfit S relative to the record's
+    energy E with m degrees of freedom, var(d_i) = 2 sigma^2 (H^-1)_ii with sigma^2 = S E / m
+    and H the Hessian of S in the offsets (:func:`_derivatives`, the loads and baselines
+    refitted at every point: their Schur complement), here in relative units (the energy
+    cancels). Where H is not positive definite over the vehicles on the span, the vehicle's
+    own curvature (the others held); inf where that is not positive either."""
+    if vehicle not in active:
         return float("inf")
-    return float(np.sqrt(2 * misfit / samples / curvature))
+    block = hessian[np.ix_(active, active)]
+    if np.linalg.eigvalsh(block)[0] > 0:
+        inverse = float(np.linalg.inv(block)[active.index(vehicle), active.index(vehicle)])
+    else:
+        inverse = 1.0 / float(hessian[vehicle, vehicle])
+    return float(np.sqrt(2 * misfit / freedom * inverse))
