@@ -128,7 +128,7 @@ def main():
                           f"{r['axles']} axles: {r['quality']}", flush=True)
             print(f"| {model_name} | {method} | {right}/{len(truth)} (of {len(rows)} rows) | "
                   f"within {np.nanmax(np.abs(offsets)):.3f}, "
-                  f"{np.sum(spreads <= 2)}/{len(truth)} within 2 spreads "
+                  f"{np.sum(spreads <= 2)}/{np.sum(np.isfinite(spreads))} within 2 spreads "
                   f"(worst {np.nanmax(spreads):.2f}) | "
                   f"{', '.join(f'{e:+.1f}' for e in gross)} | {np.nanmax(np.abs(gross)):.2f} | "
                   f"{result.klass} | {clock.perf_counter() - begun:.0f} |", flush=True)
