@@ -117,10 +117,10 @@ def _misfit(scenario, record: Record, residuals: bool = False):
     energy of the record without its baselines, and the degrees of freedom left (with
     ``residuals``, the residuals (T, l) as well).
 
-    The baseline is there because conditioning leaves part of a gauge's zero in the record
-    (a share within a few times the noise, ``signal_conditioning.live_baseline``): a
-    fraction of a microstrain, but unlike the gauges' differences in sign, the girders'
-    differing residual zeros read as a load shifted across."""
+    The baseline is there because conditioning may leave part of a gauge's zero in the
+    record (one within what its estimate cannot resolve, ``signal_conditioning.live_baseline``,
+    or a record not conditioned): a fraction of a microstrain, but the girders' differing
+    zeros read as a load shifted across."""
     operator = make_operator(scenario, record)
     units, measured, baselines = _without_baselines(scenario, record,
                                                     operator.unit_responses())
