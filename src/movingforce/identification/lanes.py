@@ -4,13 +4,17 @@ response.
 Gauges on several girders see a wheel on their girder far more than one two girders away, so
 the share of the response each girder takes says where the vehicle drove. For each candidate
 lane (those running the vehicle's direction) the vehicle's constant axle loads are fitted with
-its wheel lines moved across the lane, and the transverse offset that best explains the record
-(least squares over all gauges and samples) is kept; the lane with the smallest misfit is
-the vehicle's. The offset's spread adds in quadrature two parts: the statistical one, read
-from the curvature of the misfit at its minimum (a Gauss-Newton standard error with the
-residual variance of the fit, its samples counted by the residuals' correlation time and
-its gauges by the residuals' independent patterns across them, :func:`independent_channels`),
-and the model's, the shift of the offset when the slab's rigidities (what shares a wheel's
+its wheel lines moved across the lane, together with a baseline per gauge (its zero and drift:
+what conditioning leaves of them differs from girder to girder, which a load shifted across
+would explain too), and the transverse offset that best explains the record (least squares
+over all gauges and samples) is kept; the lane with the smallest misfit is the vehicle's.
+The offset's spread adds in quadrature two parts: the statistical one, read from the
+curvature of the misfit at its minimum with the loads and baselines fitted at every offset
+(so the Schur complement of the offset's information, those linear parameters and the other
+vehicles' offsets on the span its nuisance: a Gauss-Newton standard error with the residual
+variance of the fit, its samples counted by the residuals' correlation time and its gauges
+by the residuals' independent patterns across them, :func:`independent_channels`), and the
+model's, the shift of the offset when the slab's rigidities (what shares a wheel's
 load among the girders) are :data:`SLAB_UNCERTAINTY` softer or stiffer, every vehicle on the
 span refitted with it. The residuals are mostly the model's slow error, so the first alone
 would cover the noise and not the deck.
@@ -31,6 +35,7 @@ from ..model.deck import vehicle_path
 from ..model.measure import Record
 from ..model.operator import make_operator
 from .methods.smoother import correlation_time
+from .signal_conditioning import polynomial_columns
 
 #: Largest transverse offset searched either side of a lane centre, m (about half a lane).
 OFFSET_SEARCH = 1.5
@@ -53,8 +58,8 @@ class LaneFit:
     """What :func:`find_lane` found for one vehicle.
 
     lane : the lane's name; transverse_offset, offset_std : m from its centre, and the
-    offset's standard error; misfits : {lane: sum of squared misfits relative to the record's
-    energy at the best offset}; scenario : the scenario with the vehicle there.
+    offset's standard error; misfits : {lane: :func:`constant_load_misfit` at the best
+    offset}; scenario : the scenario with the vehicle there.
     """
 
     lane: str
@@ -82,17 +87,48 @@ def _placed(scenario, index: int, lane, offset: float):
     return scenario.with_changes(vehicles=vehicles, bridge=bridge)
 
 
+def _baseline_basis(scenario, time) -> np.ndarray:
+    """(N, p) orthonormal columns spanning each gauge's baseline over ``time`` (s): the
+    polynomial of the scenario's ``drift_order`` (an offset and a linear drift by default),
+    the conditioning's model of a gauge's zero and drift."""
+    order = int(getattr(scenario.record, "drift_order", 1))
+    time = np.asarray(time, dtype=float)
+    if time.size <= order + 1:
+        return np.zeros((time.size, 0))
+    basis, _ = np.linalg.qr(polynomial_columns(time, order, time[0], time[-1]))
+    return basis
+
+
+def _without_baselines(scenario, record: Record, units: np.ndarray):
+    """Unit responses (N, l, k) and the record's values (N, l) with each gauge's baseline
+    (:func:`_baseline_basis`) projected out, and the number of baseline parameters: the
+    least squares of the loads on them is that of loads and baselines together."""
+    basis = _baseline_basis(scenario, record.time)
+    units = units - np.einsum("np,plk->nlk", basis, np.einsum("np,nlk->plk", basis, units))
+    measured = np.asarray(record.values, dtype=float)
+    measured = measured - basis @ (basis.T @ measured)
+    return units, measured, basis.shape[1] * measured.shape[1]
+
+
 def _misfit(scenario, record: Record, residuals: bool = False):
     """Sum of squared misfits of the best constant axle loads (the static method's model:
-    least squares over every sample) over the record's energy, and the number of samples
-    (with ``residuals``, the residuals (T, l) as well)."""
+    least squares over every sample) with a baseline per gauge (:func:`_baseline_basis`,
+    nuisance parameters projected out of the record and of every unit response), over the
+    energy of the record without its baselines, and the degrees of freedom left (with
+    ``residuals``, the residuals (T, l) as well).
+
+    The baseline is there because conditioning may leave part of a gauge's zero in the
+    record (one within what its estimate cannot resolve, ``signal_conditioning.live_baseline``,
+    or a record not conditioned): a fraction of a microstrain, but the girders' differing
+    zeros read as a load shifted across."""
     operator = make_operator(scenario, record)
-    units = operator.unit_responses()  # (N, l, k)
-    measured = np.asarray(record.values, dtype=float)
+    units, measured, baselines = _without_baselines(scenario, record,
+                                                    operator.unit_responses())
     design = units.reshape(-1, units.shape[2])
     loads, *_ = np.linalg.lstsq(design, measured.ravel(), rcond=None)
     residual = measured.ravel() - design @ loads
-    misfit = float(residual @ residual / np.sum(measured**2)), measured.size
+    freedom = max(measured.size - baselines - design.shape[1], 1)
+    misfit = float(residual @ residual / np.sum(measured**2)), freedom
     if residuals:
         return misfit + (residual.reshape(measured.shape), operator.on_span.any(axis=1))
     return misfit
@@ -100,8 +136,9 @@ def _misfit(scenario, record: Record, residuals: bool = False):
 
 def constant_load_misfit(scenario, record: Record) -> float:
     """The misfit :func:`find_lane` minimises: the sum of squared misfits of the best
-    constant axle loads of every vehicle where the scenario puts it, over the record's
-    energy (dimensionless)."""
+    constant axle loads of every vehicle where the scenario puts it and a baseline per gauge
+    (the scenario's ``drift_order``), over the energy of the record without its baselines
+    (dimensionless)."""
     return _misfit(scenario, record)[0]
 
 
@@ -166,16 +203,18 @@ def find_lane(scenario, record: Record, vehicle: int = 0) -> LaneFit:
         raise IdentificationError(f"vehicle {vehicle + 1}: no lane leaves room for its wheels "
                                   "on the deck")
     name = min(fits, key=lambda n: fits[n][0])
-    misfit, offset, cost, low, high = fits[name]
+    misfit, offset, _, low, high = fits[name]
     lane = next(lane for lane in candidates if lane.name == name)
     placed = _placed(scenario, vehicle, lane, offset)
     # what the model cannot explain is slow and shared by the gauges of a section: its
     # samples count by their correlation time and by the channels' independent patterns
-    *_, residual, on_span = _misfit(placed, record, residuals=True)
+    _, freedom, residual, on_span = _misfit(placed, record, residuals=True)
     inflation = np.sqrt(correlation_time(residual, on_span) * residual.shape[1]
                         / independent_channels(residual[on_span]))
-    statistical = inflation * _offset_std(cost, offset, misfit, low, high)
-    model = _slab_shift(scenario, record, vehicle, lane, offset, low, high)
+    steps = _steps(placed, vehicle, offset, low, high)
+    _, hessian, active = _derivatives(placed, record, steps)
+    statistical = inflation * _offset_std(hessian, active, vehicle, misfit, freedom)
+    model = _slab_shift(placed, record, vehicle, steps, offset, low, high)
     return LaneFit(name, offset, float(np.hypot(statistical, model)),
                    {n: f[0] for n, f in fits.items()}, placed)
 
@@ -191,18 +230,11 @@ def _slab_scaled(bridge, factor: float):
         slab_torsional_rigidity=deck.slab_torsional_rigidity * factor))
 
 
-def _slab_shift(scenario, record: Record, vehicle: int, lane, offset: float, low: float,
-                high: float) -> float:
-    """Root mean square shift (m) of vehicle ``vehicle``'s best offset in ``lane`` when the
-    slab's rigidities are :data:`SLAB_UNCERTAINTY` softer and stiffer.
-
-    Every vehicle on the span moves with it: a slab that shares the load otherwise moves
-    them all, and holding the others fixed would push the whole change onto this one. On
-    each such deck one Newton step of the constant-load misfit in the offsets of the vehicles
-    it depends on (gradient and Hessian by differences a step of 0.1 m at most, the shift a
-    few cm, where the misfit is quadratic) gives the shifted offsets."""
-    placed = _placed(scenario, vehicle, lane, offset)
-    edge_left, edge_right = scenario.bridge.deck.edges
+def _steps(placed, vehicle: int, offset: float, low: float, high: float) -> list:
+    """The steps (m) of the differences in each vehicle's transverse position: 0.1 m, less
+    where the lane's bounds (``low``, ``high``, m from its centre, for vehicle ``vehicle`` at
+    ``offset``) or the deck's edges leave less room; None for a vehicle not placed."""
+    edge_left, edge_right = placed.bridge.deck.edges
     steps = []
     for j, spec in enumerate(placed.vehicles):
         if j == vehicle:
@@ -213,6 +245,19 @@ def _slab_shift(scenario, record: Record, vehicle: int, lane, offset: float, low
         else:
             room = min(spec.wheel_lines[0] - edge_left, edge_right - spec.wheel_lines[1])
         steps.append(max(min(0.1, room), 1e-3))
+    return steps
+
+
+def _slab_shift(placed, record: Record, vehicle: int, steps, offset: float, low: float,
+                high: float) -> float:
+    """Root mean square shift (m) of vehicle ``vehicle``'s best offset (``placed`` has it
+    there) when the slab's rigidities are :data:`SLAB_UNCERTAINTY` softer and stiffer.
+
+    Every vehicle on the span moves with it: a slab that shares the load otherwise moves
+    them all, and holding the others fixed would push the whole change onto this one. On
+    each such deck one Newton step of the constant-load misfit in the offsets of the vehicles
+    it depends on (gradient and Hessian by differences of ``steps``, 0.1 m at most, the
+    shift a few cm, where the misfit is quadratic) gives the shifted offsets."""
     shifts = []
     for factor in (1 - SLAB_UNCERTAINTY, 1 + SLAB_UNCERTAINTY):
         other = placed.with_changes(bridge=_slab_scaled(placed.bridge, factor))
@@ -235,11 +280,11 @@ def _shifted(scenario, moves: dict):
     return scenario.with_changes(vehicles=vehicles, bridge=bridge)
 
 
-def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
-    """Vehicle ``vehicle``'s part (m) of one Newton step of the constant-load misfit in the
-    transverse positions of the scenario's vehicles, by central differences of ``steps`` (m,
-    None for a vehicle that stays); the vehicles the misfit does not depend on (off the span)
-    stay too; inf when the misfit is not convex in this one."""
+def _derivatives(scenario, record: Record, steps):
+    """Gradient (n,), Hessian (n, n) of the constant-load misfit in the transverse positions
+    of the scenario's n vehicles by central differences of ``steps`` (m, None for a vehicle
+    that stays), and the vehicles it depends on (positive curvature: on the span); the other
+    rows and columns are zero."""
     def cost(moves):
         return _misfit(_shifted(scenario, moves), record)[0]
 
@@ -254,13 +299,22 @@ def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
         gradient[j] = (plus[j] - minus[j]) / (2 * h)
         hessian[j, j] = (plus[j] + minus[j] - 2 * centre) / h**2
     active = [j for j in range(count) if hessian[j, j] > 0]
-    if vehicle not in active:
-        return float("inf")
     for a, j in enumerate(active):
         for k in active[a + 1:]:
             both = cost({j: steps[j], k: steps[k]})
             hessian[j, k] = hessian[k, j] = (both - plus[j] - plus[k] + centre) \
                 / (steps[j] * steps[k])
+    return gradient, hessian, active
+
+
+def _newton_shifts(scenario, record: Record, steps, vehicle: int) -> float:
+    """Vehicle ``vehicle``'s part (m) of one Newton step of the constant-load misfit in the
+    transverse positions of the scenario's vehicles (:func:`_derivatives`); the vehicles the
+    misfit does not depend on (off the span) stay; inf when the misfit is not convex in this
+    one."""
+    gradient, hessian, active = _derivatives(scenario, record, steps)
+    if vehicle not in active:
+        return float("inf")
     block = hessian[np.ix_(active, active)]
     if np.linalg.eigvalsh(block)[0] <= 0:  # not convex jointly: this vehicle's own step
         return float(-gradient[vehicle] / hessian[vehicle, vehicle])
@@ -273,8 +327,9 @@ def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
 
     Constant loads on each wheel line of every axle (2 per axle, the static method's model
     with the wheels apart) are fitted to the record by least squares over all gauges and
-    samples; an axle's left share L / (L + R) is applied to its identified weight
-    (``axle_weights``, N, all vehicles' axles in order), so left + right is that weight.
+    samples, with a baseline per gauge as :func:`find_lane` fits; an axle's left share
+    L / (L + R) is applied to its identified weight (``axle_weights``, N, all vehicles'
+    axles in order), so left + right is that weight.
     The share's standard error comes from the fit's covariance (the residual variance, its
     samples counted by their correlation time). Returns one dict per axle: ``left``,
     ``right`` (N), ``left_share``, ``left_share_std`` and ``determined`` (the standard
@@ -286,7 +341,6 @@ def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
     lines = [spec.wheel_lines for spec in scenario.vehicles]
     if any(line is None for line in lines):
         raise ScenarioError("scenario: wheel loads need a deck ([bridge.deck]) and its lanes")
-    measured = np.asarray(record.values, dtype=float)
     across = set(np.round(getattr(scenario.bridge, "transverse_positions", ()), 6).tolist())
     columns = []
     for side in (0, 1):  # every vehicle's wheels on one of its lines, the other line unloaded
@@ -296,7 +350,9 @@ def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
             else scenario.bridge
         placed = scenario.with_changes(vehicles=vehicles, bridge=bridge)
         columns.append(make_operator(placed, record).unit_responses())  # (N, l, k)
-    design = np.concatenate(columns, axis=2).reshape(-1, 2 * weights.size)
+    units, measured, baselines = _without_baselines(scenario, record,
+                                                    np.concatenate(columns, axis=2))
+    design = units.reshape(-1, 2 * weights.size)
     k = weights.size
     undetermined = [{"left": 0.5 * w, "right": 0.5 * w, "left_share": 0.5,
                      "left_share_std": float("inf"), "determined": False} for w in weights]
@@ -311,7 +367,7 @@ def wheel_loads(scenario, record: Record, axle_weights) -> list[dict]:
         return undetermined
     on = (np.abs(columns[0]).sum(axis=(1, 2)) > 0)
     tau = correlation_time(residual.reshape(measured.shape), on)
-    variance = float(residual @ residual) / max(residual.size - 2 * k, 1) * tau
+    variance = float(residual @ residual) / max(residual.size - 2 * k - baselines, 1) * tau
     out = []
     for axle in range(k):
         left, right = loads[axle], loads[k + axle]
@@ -343,16 +399,19 @@ def _remembered(function):
     return cached
 
 
-def _offset_std(cost, offset: float, misfit: float, low: float, high: float) -> float:
-    """Standard error (m) of the offset: for a least-squares misfit S(d) relative to the
-    record's energy E over m samples, var(d) = 2 sigma^2 / S''(d) with sigma^2 = S(d) E / m,
-    here in relative units (the energy cancels)."""
-    step = 0.1
-    if offset - step < low or offset + step > high:
-        step = max(min(offset - low, high - offset), 1e-3)
-    left, samples = cost(offset - step)
-    right, _ = cost(offset + step)
-    curvature = (left + right - 2 * misfit) / step**2
-    if not curvature > 0:
+def _offset_std(hessian, active, vehicle: int, misfit: float, freedom: int) -> float:
+    """Standard error (m) of vehicle ``vehicle``'s offset with the other vehicles' on the
+    span as nuisance parameters: for a least-squares misfit S relative to the record's
+    energy E with m degrees of freedom, var(d_i) = 2 sigma^2 (H^-1)_ii with sigma^2 = S E / m
+    and H the Hessian of S in the offsets (:func:`_derivatives`, the loads and baselines
+    refitted at every point: their Schur complement), here in relative units (the energy
+    cancels). Where H is not positive definite over the vehicles on the span, the vehicle's
+    own curvature (the others held); inf where that is not positive either."""
+    if vehicle not in active:
         return float("inf")
-    return float(np.sqrt(2 * misfit / samples / curvature))
+    block = hessian[np.ix_(active, active)]
+    if np.linalg.eigvalsh(block)[0] > 0:
+        inverse = float(np.linalg.inv(block)[active.index(vehicle), active.index(vehicle)])
+    else:
+        inverse = 1.0 / float(hessian[vehicle, vehicle])
+    return float(np.sqrt(2 * misfit / freedom * inverse))
