@@ -127,6 +127,12 @@ def _hermite_x(xi, h):
     return values, curvature
 
 
+def _element_end_forces(EI, h, u):
+    """End forces (down positive) the nodes put on a girder element of length h and rigidity
+    EI with nodal (w1, w1', w2, w2') = u, no load inside: its stiffness times u."""
+    return EI * _transverse_beam(h) @ u
+
+
 class Grillage:
     """The full grillage's matrices, its load vectors and its girder moments."""
 
@@ -237,6 +243,53 @@ class Grillage:
                 weights.append(value)
         return np.stack(dofs, axis=1), np.stack(weights, axis=1) * on[:, None]
 
+    def static(self, x, y):
+        """Full DOF vector (fixed ones zero) of the static solution under a unit force at
+        (x, y)."""
+        d, w = self.load(x, y)
+        f = np.zeros(self.size)
+        np.add.at(f, d, w)
+        u = np.zeros(self.size)
+        K = self.K[np.ix_(self.free, self.free)]
+        u[self.free] = np.linalg.solve(K, f[self.free])
+        return u
+
+    def shear(self, u, x, g, loads=()):
+        """Shear force (N; positive where the part left of x is pushed up) of girder g at x:
+        from the end forces of the element there (the left end's, less the loads between its
+        left end and x on line g: the element's own clamped reactions to its loads added to its
+        nodal end forces)."""
+        i = int(min(np.searchsorted(self.x, x, side="right") - 1, self.x.size - 2))
+        h = self.x[i + 1] - self.x[i]
+        d = [self.dof(i, g, 0), self.dof(i, g, 1), self.dof(i + 1, g, 0), self.dof(i + 1, g, 1)]
+        # the node pushes the element's left end down by f[0]: the part left of the cut pushes
+        # the part right of it down by f[0], so the shear (upward on the left part) is -f[0]
+        value = -_element_end_forces(self.EI[g], h, u[d])[0]
+        for a, y, force in loads:
+            if self.x[i] <= a <= self.x[i + 1]:
+                share = transverse_load(self.girders, y)[2 * g] * force
+                p, b = a - self.x[i], self.x[i + 1] - a
+                value += share * b**2 * (3 * p + b) / h**3  # the clamped element's left reaction
+                if a < x:
+                    value -= share
+        return value
+
+    def reaction(self, u, support, g, loads=(), velocity=None, acceleration=None):
+        """Upward reaction (N) of the bearing under girder g at the support line at
+        ``support`` (m): the load the DOF w there receives (the loads' consistent shares on it)
+        less the deck's elastic, damping and inertial forces on it (full K, C and M rows)."""
+        node = int(np.argmin(np.abs(self.x - support)))
+        dof = self.dof(node, g, 0)
+        value = -self.K[dof] @ u
+        if velocity is not None:
+            value -= self.C[dof] @ velocity
+        if acceleration is not None:
+            value -= self.M[dof] @ acceleration
+        for a, y, force in loads:
+            d, w = self.load(a, y)
+            value += force * w[d == dof].sum()
+        return value
+
     def moment(self, u, x, g, loads=()):
         """Sagging moment (N m) of girder g at x for DOFs u, plus the clamped response of the
         element there to the point loads ``(x, y, force)`` in it (their share on line g)."""
@@ -274,8 +327,9 @@ def simulate_grillage(grillage, vehicles, gauges, duration, sampling_rate, subst
         static equilibrium (gravity 9.80665 m/s^2) on the springs; optionally
         left_shares (per axle, the share of its force on wheel_lines[0], default 0.5; the
         axle's spring sees the deflection under its wheels weighted alike).
-    gauges : list of (x, girder index, neutral_axis_distance or None): strain (with a
-        distance) or bending moment (without), of that girder at x.
+    gauges : list of (x, girder index, kind): kind a neutral axis distance (m) for a strain,
+        None for a bending moment, "shear_force" for the shear force of that girder at x,
+        "reaction" for the reaction of the bearing under it at the support at x.
 
     Returns (time (N,), readings (N, gauges), contact forces (N, total axles; NaN off the
     span), static axle weights (total axles,)).
@@ -349,11 +403,13 @@ def simulate_grillage(grillage, vehicles, gauges, duration, sampling_rate, subst
     u, vel, acc = np.zeros(n), np.zeros(n), np.zeros(n)
     readings, forces, times = [], [], []
 
-    def record(t, u, vel, cs):
+    def record(t, u, vel, acc, cs):
         full = np.zeros(total)
         full[keep] = u
         dot = np.zeros(total)
         dot[keep] = vel
+        ddot = np.zeros(total)
+        ddot[keep] = acc
         P, loads = [], []
         for vi, a, xa, d, w in cs:
             v = vehicles[vi]
@@ -372,15 +428,20 @@ def simulate_grillage(grillage, vehicles, gauges, duration, sampling_rate, subst
                           for y, part in zip(v["wheel_lines"], (share, 1.0 - share),
                                              strict=True)]
         values = []
-        for x, g, distance in gauges:
-            m = grillage.moment(full[:D], x, g, loads)
-            values.append(m if distance is None else m * distance / grillage.EI[g])
+        for x, g, kind in gauges:
+            if kind == "shear_force":
+                values.append(grillage.shear(full[:D], x, g, loads))
+            elif kind == "reaction":
+                values.append(grillage.reaction(full[:D], x, g, loads, dot[:D], ddot[:D]))
+            else:
+                m = grillage.moment(full[:D], x, g, loads)
+                values.append(m if kind is None else m * kind / grillage.EI[g])
         times.append(t)
         readings.append(values)
         forces.append(P)
 
     cs = contacts(0)
-    record(0.0, u, vel, cs)
+    record(0.0, u, vel, acc, cs)
     for step in range(1, steps + 1):
         t = step * dt
         cs = contacts(step)
@@ -414,6 +475,6 @@ def simulate_grillage(grillage, vehicles, gauges, duration, sampling_rate, subst
         vel = vel + 0.5 * dt * (acc + new_acc)
         u, acc = x, new_acc
         if step % substeps == 0:
-            record(t, u, vel, cs)
+            record(t, u, vel, acc, cs)
     return (np.asarray(times), np.asarray(readings), np.asarray(forces),
             np.concatenate(statics))

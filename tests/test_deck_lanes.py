@@ -185,17 +185,3 @@ def test_modes_dropped_for_the_sampling_rate_keep_each_vehicle_on_its_lines():
     weights = simulation.static_axle_weights
     assert listed[0]["gross_weight"] == pytest.approx(weights[:2].sum(), rel=0.005)
     assert listed[1]["gross_weight"] == pytest.approx(weights[2:].sum(), rel=0.005)
-
-
-@pytest.mark.parametrize("quantity", ["reaction", "shear_force"])
-def test_a_deck_refuses_the_beam_only_gauges_in_one_line(quantity):
-    """The grillage models girder bending and deck deflections, not a girder's shear or a
-    bearing's reaction: such a gauge beside strain gauges was read as a strain (about 1e-6
-    where newtons were meant), a silently wrong answer; it is refused, naming the gauge
-    (a ScenarioError: one line from the CLI)."""
-    data = deck_scenario([TRUCK], gauges=GIRDERS[:2])
-    data["sensors"]["quantities"] = ["strain", quantity]
-    data["sensors"]["positions"][1] = 0.0 if quantity == "reaction" else 5.0  # a support
-    del data["sensors"]["quantity"]
-    with pytest.raises(ScenarioError, match=f"gauge 2 is a {quantity} gauge, which a deck"):
-        simulate(scenario_from_dict(data))

@@ -34,6 +34,14 @@ lines (the overhang, at most half the edge spacing) the edge line extends rigidl
 ``w = w_g + w_y,g (y - y_g)``. A load at (x, y) enters the model through the same
 interpolation (consistent nodal loads), so responses obey Maxwell's reciprocity.
 
+Gauges on a girder read that girder: its bending moment M = -EI_g w_g'' (strain M d / EI_g)
+and its shear force V = -EI_g w_g''' (the girder element's end-force shear, constant along a
+Hermite element); a reaction gauge reads the bearing under a girder line on a support line,
+the jump of that girder's shear across it (the slab members on a support line carry nothing:
+w and w_y are fixed all along it). Their static responses add the loaded element's
+clamped-clamped solution to the nodal one, so the girders' moments and shears at a section
+add up to the whole deck's statics and the bearings of a support line to its reaction.
+
 Modes: the generalised eigenproblem of the reduced stiffness and mass matrices
 (:func:`scipy.linalg.eigh`), each mode scaled to the modal mass ``mu L / 2`` of the sine modes
 of a beam of the deck's mass per length (L the total length), so the modal equation reads as
@@ -71,6 +79,10 @@ MAX_DOFS = 1500
 
 #: Distance (m) within which a gauge counts as on a girder line.
 ON_LINE = 1e-6
+
+#: Distance (m per m of deck) either side of a support line at which a bearing's reaction
+#: reads the jump of its girder's shear; a load nearer the line stands on the bearing.
+AT_SUPPORT = 1e-9
 
 #: Share of a mode's largest nodal deflection the sign rule looks for.
 SIGN_THRESHOLD = 0.01
@@ -364,8 +376,8 @@ class Deck:
 
     def _interpolation(self, x, y, derivative: int = 0):
         """(indices, weights), each x.shape + (12,): the DOFs a field value at (x, y) reads and
-        their weights, for w (``derivative`` 0), dw/dx (1) or d2w/dx2 (2). Zero off the deck
-        longitudinally."""
+        their weights, for w (``derivative`` 0), dw/dx (1), d2w/dx2 (2) or d3w/dx3 (3). Zero
+        off the deck longitudinally."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         index, xi, h, on = self._locate(x)
         bay, across = self._transverse(y)
@@ -374,7 +386,7 @@ class Deck:
             linear = np.stack([1 - xi, xi], axis=-1)
         elif derivative == 1:
             linear = np.stack([-1 / h, 1 / h], axis=-1)
-        else:
+        else:  # the torsion element's slope w_y is linear in x
             linear = np.zeros(xi.shape + (2,))
         indices, weights = [], []
         for side, line in ((0, bay), (1, bay + 1)):
@@ -409,6 +421,23 @@ class Deck:
         y = np.asarray(self.girders)[np.asarray(girder)]
         return self._field(self._modes[1], x, y, derivative=2)
 
+    def girder_shears(self, x, girder) -> np.ndarray:
+        """Shear forces (N per unit modal coordinate) of girder line ``girder`` at x (m):
+        V = -EI_g d3 phi_j / dx3, the shear the girder element's end forces carry (constant
+        along a Hermite element; at a node line, the element right of it; zero off the deck)."""
+        girder = np.asarray(girder)
+        y = np.asarray(self.girders)[girder]
+        rigidity = np.asarray(self.girder_flexural_rigidity)[girder]
+        return -np.asarray(rigidity)[..., None] * self._field(self._modes[1], x, y, derivative=3)
+
+    def bearing_reactions(self, support, girder) -> np.ndarray:
+        """Upward reactions (N per unit modal coordinate) of the bearing under girder line
+        ``girder`` on the support line at ``support`` (m): the jump of the girder's shear
+        across it, V(s+) - V(s-) (the slab members on a support line are not strained: w and
+        w_y are fixed all along it, so the girder alone hands its load to its bearing)."""
+        s, near = np.asarray(support, dtype=float), AT_SUPPORT * self.span
+        return self.girder_shears(s + near, girder) - self.girder_shears(s - near, girder)
+
     # --- observation rows ------------------------------------------------------------------------
     def sensor_rows(self, quantities, positions, transverse_positions,
                     neutral_axis_distance=None) -> np.ndarray:
@@ -416,8 +445,10 @@ class Deck:
         :meth:`~movingforce.model.bridge.ModalBridge.sensor_matrices`.
 
         Displacement, velocity and acceleration read the deck at the point; bending moment
-        (N m) and strain (``neutral_axis_distance`` m below the girder's neutral axis) read
-        the girder whose line the gauge is on: M = -EI_g w_g''.
+        (N m), strain (``neutral_axis_distance`` m below the girder's neutral axis) and shear
+        force (N) read the girder whose line the gauge is on: M = -EI_g w_g'',
+        V = -EI_g w_g'''; a reaction (N, upward) reads the bearing under the girder line it is
+        on, on the support line at its x.
         """
         x = np.atleast_1d(np.asarray(positions, dtype=float))
         y = np.broadcast_to(np.asarray(transverse_positions, dtype=float), x.shape)
@@ -436,10 +467,13 @@ class Deck:
         if quantity not in RESPONSE_QUANTITIES:
             raise ScenarioError(f"sensors.quantity must be one of "
                                 f"{', '.join(RESPONSE_QUANTITIES)}, got {quantity!r}")
-        refuse_beam_only_gauge(quantity, c)
         if quantity in ("displacement", "velocity", "acceleration"):
             return self.deck_mode_shapes(x, y)
         girder = self._girder_of(y, c)
+        if quantity == "shear_force":
+            return self.girder_shears(x, girder)
+        if quantity == "reaction":
+            return self.bearing_reactions(self._support_of(x, c), girder)
         curvature = self.girder_curvatures(x, girder)
         if quantity == "bending_moment":
             return -self.girder_flexural_rigidity[girder] * curvature
@@ -454,8 +488,17 @@ class Deck:
         if abs(g[nearest] - y) > ON_LINE:
             raise ScenarioError(
                 f"sensors.transverse_positions[{c}] = {y:g} m is on no girder line (girders at "
-                f"{', '.join(f'{v:g}' for v in g)} m): strain and moment gauges read a girder's "
-                "bending")
+                f"{', '.join(f'{v:g}' for v in g)} m): strain, moment and shear gauges read a "
+                "girder, reaction gauges the bearing under one")
+        return nearest
+
+    def _support_of(self, x, c) -> float:
+        supports = self.supports_positions
+        nearest = float(supports[np.abs(supports - x).argmin()])
+        if abs(nearest - x) > 1e-9 * self.span:
+            raise ScenarioError(
+                f"sensors.positions[{c}] = {x:g} m is not a support: a reaction gauge reads a "
+                f"bearing on a support line (at {', '.join(f'{v:g}' for v in supports)} m)")
         return nearest
 
     # --- static influence --------------------------------------------------------------------
@@ -476,13 +519,14 @@ class Deck:
                          neutral_axis_distance=None) -> np.ndarray:
         """(..., l) static response of every gauge to a unit downward force (1 N) at each deck
         point (load_x, load_y) (m, broadcast to shape ...): deflections (m) at the gauges' points,
-        girder moments (N m) and strains; zero for velocities and accelerations and for loads
-        off the span.
+        girder moments (N m), strains and shear forces (N), bearing reactions (N, upward);
+        zero for velocities and accelerations and for loads off the span.
 
         The grillage solution, exact between nodes too: the girder element that carries the
         load adds its clamped-clamped response (to the load's share on that girder line), so a
-        girder's moment is exact for the model everywhere and the girders' moments at a
-        section add up to the statics of the whole deck.
+        girder's moment and shear are exact for the model everywhere, the girders' moments and
+        shears at a section add up to the statics of the whole deck, and the bearings'
+        reactions to the load.
         """
         x = np.atleast_1d(np.asarray(positions, dtype=float))
         y = np.broadcast_to(np.asarray(transverse_positions, dtype=float), x.shape)
@@ -497,9 +541,16 @@ class Deck:
         bay, across = self._transverse(load_y)
         out = np.zeros(load_x.shape + (x.size,))
         G = self._flexibility
+        load = (load_index, load_weight, element, xi_load, h_load, on, bay, across)
         for c, quantity in enumerate(quantities):
-            refuse_beam_only_gauge(quantity, c)
             if DERIVATIVE_ORDER.get(quantity, 0) != 0:
+                continue
+            if quantity in ("shear_force", "reaction"):
+                girder = self._girder_of(y[c], c)
+                value = (self._static_shear(x[c], girder, load) if quantity == "shear_force"
+                         else self._static_reaction(self._support_of(x[c], c), girder, load,
+                                                    load_x))
+                out[..., c] = np.where(on, value, 0.0)
                 continue
             if quantity == "displacement":
                 index, weight = self._interpolation(x[c], y[c])
@@ -540,6 +591,37 @@ class Deck:
                 value = value + np.where(same, local, 0.0)
             out[..., c] = np.where(on, value, 0.0)
         return out
+
+    def _static_shear(self, x: float, girder: int, load) -> np.ndarray:
+        """Static shear (N per N) of girder line ``girder`` at x (m; zero off the deck) under
+        unit loads ``load`` (what :meth:`static_responses` reads of them): the nodal solution's
+        element shear plus the clamped element's own, V = b^2 (3 a + b) / h^3 - [x > a], of
+        the load's share on the line when it stands in the gauge's element."""
+        load_index, load_weight, element, xi_load, h_load, on, bay, across = load
+        index, weight = self._interpolation(x, self.girders[girder], derivative=3)
+        row = -self.girder_flexural_rigidity[girder] * weight @ self._flexibility[index]
+        value = np.einsum("...a,...a->...", load_weight, row[load_index])
+        e_gauge, xi_gauge, h_gauge, gauge_on = self._locate(x)
+        if not gauge_on:
+            return np.zeros_like(value)
+        share = (np.where(bay == girder, across[..., 0], 0.0)
+                 + np.where(bay + 1 == girder, across[..., 2], 0.0))
+        p, b = xi_load * h_load, h_load - xi_load * h_load
+        clamped = b**2 * (3 * p + b) / h_load**3 - (xi_gauge * h_gauge > p)
+        return value + np.where((element == e_gauge) & on, share * clamped, 0.0)
+
+    def _static_reaction(self, support: float, girder: int, load, load_x) -> np.ndarray:
+        """Static upward reaction (N per N) of the bearing under girder line ``girder`` on the
+        support line at ``support`` (m): the jump of the girder's static shear across it, plus
+        the load's share on the line when it stands on the support line itself."""
+        bay, across = load[6], load[7]
+        near = AT_SUPPORT * self.span
+        direct = np.abs(load_x - support) <= near
+        share = (np.where(bay == girder, across[..., 0], 0.0)
+                 + np.where(bay + 1 == girder, across[..., 2], 0.0))
+        return (self._static_shear(support + near, girder, load)
+                - self._static_shear(support - near, girder, load)
+                + np.where(direct, share, 0.0))
 
     # --- views -------------------------------------------------------------------------------
     def wheel_lines(self, y_left, y_right, transverse_positions=()) -> WheelLines:
@@ -735,21 +817,6 @@ class DeckLanes(DeckView):
     mode_shapes = mode_shape_slopes = static_sensor_responses = _refuse
 
 
-#: Gauge quantities of a beam that a deck does not model: the grillage gives girder bending
-#: and deck deflections, not the shear of a girder or a bearing's reaction.
-BEAM_ONLY_QUANTITIES = ("shear_force", "reaction")
-
-
-def refuse_beam_only_gauge(quantity: str, index: int) -> None:
-    """ScenarioError for a shear or reaction gauge on a deck (read as anything else it would
-    be a silently wrong answer)."""
-    if quantity in BEAM_ONLY_QUANTITIES:
-        raise ScenarioError(
-            f"sensors: gauge {index + 1} is a {quantity} gauge, which a deck ([bridge.deck]) "
-            "does not model (it reads girder strain and moment, deflection, velocity and "
-            "acceleration); use a beam for shear and reaction gauges")
-
-
 def refuse_deck(bridge_or_data, what: str) -> None:
     """ScenarioError (one line) when ``bridge_or_data`` - a bridge model, or a scenario's
     ``[bridge]`` table as a mapping - is a deck, for what does not handle decks yet (``what``
@@ -836,15 +903,19 @@ def _hermite(xi, h) -> np.ndarray:
 
 
 def _hermite_derivative(xi, h, order: int) -> np.ndarray:
-    """x-derivative of order 0, 1 or 2 of the Hermite shape functions, (..., 4)."""
+    """x-derivative of order 0, 1, 2 or 3 of the Hermite shape functions, (..., 4)."""
     if order == 0:
         return _hermite(xi, h)
     if order == 1:
         xi2 = xi * xi
         return np.stack(((-6 * xi + 6 * xi2) / h, 1 - 4 * xi + 3 * xi2, (6 * xi - 6 * xi2) / h,
                          3 * xi2 - 2 * xi), axis=-1)
-    return np.stack(((12 * xi - 6) / h**2, (6 * xi - 4) / h, (6 - 12 * xi) / h**2,
-                     (6 * xi - 2) / h), axis=-1)
+    if order == 2:
+        return np.stack(((12 * xi - 6) / h**2, (6 * xi - 4) / h, (6 - 12 * xi) / h**2,
+                         (6 * xi - 2) / h), axis=-1)
+    one = np.ones_like(xi)  # a cubic's third derivative is constant along its element
+    return np.stack((12 * one / h**3, 6 * one / h**2, -12 * one / h**3, 6 * one / h**2),
+                    axis=-1)
 
 
 def _clamped_deflection(s, a, h, rigidity):
