@@ -14,6 +14,14 @@ across the road on the left approach instead, every lane from the response). Pri
 model and method: trucks found in the right lane, transverse offsets, gross weight errors and
 the COST 323 class of the gross weights (field/accuracy.py, r2 / II):
 `.venv/bin/python benchmarks/bench_deck_traffic.py [--methods smoother,static] [--models ...]`.
+
+``--nothing-on-the-road``: no axle detectors at all - the same trucks' record with load cells
+under every bearing of both support lines as well (tests/deck_traffic.py bearing_record: zero
+offsets, 1% noise), ``[axle_detection]`` on the bearings (each support line's total finds the
+axles on the deck's equivalent beam), each lane from the response; first three short records
+of single trucks (the 2-axle in lane 1, the 5-axle in lane 2 going right to left, both
+crossing each other at mid-span), then the 120 s traffic (``--singles`` for the first part
+only). Prints the speed errors as well.
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import movingforce as mf  # noqa: E402
 from deck_cases import EI, EI_S, GIRDERS, GJ, GJ_S, LANES, MU, NEUTRAL_AXIS, RAYLEIGH, L  # noqa: E402
-from deck_traffic import DETECTORS, ONE_PAIR, TRUCKS, traffic_record  # noqa: E402
+from deck_traffic import DETECTORS, ONE_PAIR, TRUCKS, bearing_record, traffic_record  # noqa: E402
 from movingforce.field.accuracy import accuracy_class, relative_errors  # noqa: E402
 from movingforce.field.process import process  # noqa: E402
 from movingforce.formats.recordio import write_record  # noqa: E402
@@ -63,6 +71,22 @@ def site(model, gauges=GIRDERS, detectors=DETECTORS):
                          else dict(detectors[0]))})
 
 
+def bearing_site(model):
+    """The site with nothing on the road (tests/test_deck_nothing_on_the_road.py's), the
+    model as in :data:`MODELS`."""
+    from test_deck_nothing_on_the_road import bearing_site as nothing_on_the_road
+
+    data = nothing_on_the_road(modes=model.get("modes", 8))
+    deck = data["bridge"]["deck"]
+    deck["girder_flexural_rigidity"] *= model.get("rigidity_scale", 1.0)
+    for key in ("slab_flexural_rigidity", "slab_torsional_rigidity"):
+        deck[key] *= model.get("slab", 1.0)
+    if "damping" in model:
+        data["bridge"].pop("rayleigh_damping")
+        data["bridge"]["damping_ratio"] = model["damping"]
+    return mf.scenario_from_dict(data)
+
+
 def matched_rows(rows, truth):
     """The found row of every truck (same direction and axle count, nearest entry time
     within 0.2 s), or None; numbered as the truth for field/accuracy."""
@@ -78,6 +102,52 @@ def matched_rows(rows, truth):
     return out
 
 
+def nothing_on_the_road(args):
+    """The trucks found from the bearings alone (see the module docstring)."""
+    from test_deck_nothing_on_the_road import FIVE, TWO
+
+    cases = [("2-axle, lane 1", [TWO], 5.0), ("5-axle, lane 2 (right to left)", [FIVE], 5.0),
+             ("both, crossing at mid-span", [TWO, FIVE], 5.0)]
+    if not args.singles:
+        cases.append(("120 s traffic (12 trucks)", list(TRUCKS), 120.0))
+    print("| record | model | method | found in lane | speed errors (%) | gross errors (%) "
+          "| max | s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for label, trucks, duration in cases:
+        time, values, truth = bearing_record(trucks, duration)
+        for true, v in zip(truth, sorted(trucks, key=lambda v: v["entry_time"]), strict=True):
+            true["entry_time"] = v["entry_time"]
+        folder = Path(tempfile.mkdtemp())
+        path = folder / "bearings.csv"
+        names = bearing_site({}).sensors.names
+        np.savetxt(path, np.column_stack([time, values]), delimiter=",",
+                   header="time," + ",".join(names), comments="")
+        for model_name in args.models.split(","):
+            for method in args.methods.split(","):
+                begun = clock.perf_counter()
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    rows = process(bearing_site(MODELS[model_name]), path, method=method,
+                                   progress=False)
+                found = matched_rows(rows, truth)
+                right = sum(r is not None and r["lane"] == t["lane"]
+                            for r, t in zip(found, truth, strict=True))
+                speed = [100 * (r["speed"] / t["speed"] - 1) if r else np.nan
+                         for r, t in zip(found, truth, strict=True)]
+                gross = [100 * (r["gross_weight"] / t["gross_weight"] - 1) if r else np.nan
+                         for r, t in zip(found, truth, strict=True)]
+                for r in rows:
+                    if not any(r is f or (f and f["entry_time"] == r["entry_time"])
+                               for f in found):
+                        print(f"  unmatched row: {r['direction']} at {r['entry_time']} s, "
+                              f"{r['axles']} axles: {r['quality']}", flush=True)
+                print(f"| {label} | {model_name} | {method} | {right}/{len(truth)} (of "
+                      f"{len(rows)} rows) | {', '.join(f'{e:+.2f}' for e in speed)} | "
+                      f"{', '.join(f'{e:+.1f}' for e in gross)} | "
+                      f"{np.nanmax(np.abs(gross)):.2f} | {clock.perf_counter() - begun:.0f} |",
+                      flush=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--methods", default="smoother,static")
@@ -85,7 +155,14 @@ def main():
     parser.add_argument("--one-pair", action="store_true",
                         help="one pair of detectors across the road (no lanes): every lane "
                              "from the response")
+    parser.add_argument("--nothing-on-the-road", action="store_true",
+                        help="no detectors: the trucks found from load cells under the bearings")
+    parser.add_argument("--singles", action="store_true",
+                        help="with --nothing-on-the-road: the single-truck records only")
     args = parser.parse_args()
+    if args.nothing_on_the_road:
+        nothing_on_the_road(args)
+        return
     detectors = ONE_PAIR if args.one_pair else DETECTORS
     started = clock.perf_counter()
     time, strains, signals, truth = traffic_record(detectors=detectors)

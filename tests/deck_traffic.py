@@ -121,33 +121,15 @@ def traffic_record(trucks=TRUCKS, duration=120.0, rate=200.0, gauges=GIRDERS, no
     transverse_offset, speed, axle_spacings, axle_weights and gross_weight, N: the static
     weights the reference computed).
     """
-    grillage = reference.Grillage(L, GIRDERS, EI, GJ, EI_S, GJ_S, MU, elements, RAYLEIGH)
     columns = [(L / 2, GIRDERS.index(y), NEUTRAL_AXIS) for y in gauges]
-    samples = int(round(duration * rate)) + 1
-    time = np.arange(samples) / rate
-    strains = np.zeros((samples, len(gauges)))
-    statics = {}
-    for group in groups(trucks):
-        start = max(0.0, np.floor((min(v["entry_time"] for v in group) - 0.5) * rate) / rate)
-        end = min(duration, max(crossing(v)[1] for v in group) + QUIET)
-        first = int(round(start * rate))
-        t, readings, _, weights = reference.simulate_grillage(
-            grillage, [reference_truck(v, v["entry_time"] - start) for v in group], columns,
-            end - start, rate, substeps=substeps)
-        rows = slice(first, first + t.size)
-        strains[rows] += readings[: samples - first]
-        k = 0
-        for v in group:
-            count = len(v["axle_offsets"])
-            statics[id(v)] = weights[k:k + count]
-            k += count
+    time, strains, statics = integrated(trucks, columns, duration, rate, elements, substeps)
     rng = np.random.default_rng(seed)
     peak = np.abs(strains).max(axis=0)
     offsets = rng.uniform(-10e-6, 10e-6, len(gauges))
     drifts = rng.uniform(-4e-6, 4e-6, len(gauges)) / duration
     measured = (strains + offsets + drifts * time[:, None]
                 + noise * peak * rng.standard_normal(strains.shape))
-    signals = np.zeros((samples, 2 * len(detectors)))
+    signals = np.zeros((time.size, 2 * len(detectors)))
     for p, pair in enumerate(detectors):
         for v in trucks:
             if pair.get("lane") not in (None, v["lane"]):
@@ -165,6 +147,39 @@ def traffic_record(trucks=TRUCKS, duration=120.0, rate=200.0, gauges=GIRDERS, no
     signals += 0.02 * height * rng.standard_normal(signals.shape)
     signals += 0.2 * height * np.sin(2 * np.pi * 0.05 * time[:, None]
                                      + rng.uniform(0, 6.3, signals.shape[1]))
+    truth = truth_rows(trucks, statics)
+    return time, measured, signals, truth
+
+
+def integrated(trucks, columns, duration, rate, elements=32, substeps=2):
+    """(time (N,), readings (N, columns), {id(truck): its static axle weights}) of the
+    reference grillage under ``trucks``, group by group (:func:`groups`), ``columns`` as
+    reference_grillage.simulate_grillage's gauges."""
+    grillage = reference.Grillage(L, GIRDERS, EI, GJ, EI_S, GJ_S, MU, elements, RAYLEIGH)
+    samples = int(round(duration * rate)) + 1
+    time = np.arange(samples) / rate
+    out = np.zeros((samples, len(columns)))
+    statics = {}
+    for group in groups(trucks):
+        start = max(0.0, np.floor((min(v["entry_time"] for v in group) - 0.5) * rate) / rate)
+        end = min(duration, max(crossing(v)[1] for v in group) + QUIET)
+        first = int(round(start * rate))
+        t, readings, _, weights = reference.simulate_grillage(
+            grillage, [reference_truck(v, v["entry_time"] - start) for v in group], columns,
+            end - start, rate, substeps=substeps)
+        rows = slice(first, first + t.size)
+        out[rows] += readings[: samples - first]
+        k = 0
+        for v in group:
+            count = len(v["axle_offsets"])
+            statics[id(v)] = weights[k:k + count]
+            k += count
+    return time, out, statics
+
+
+def truth_rows(trucks, statics):
+    """One dict per truck in entry order (vehicle from 1, lane, direction,
+    transverse_offset, speed, axle_spacings, axle_weights and gross_weight, N)."""
     truth = []
     for number, v in enumerate(sorted(trucks, key=lambda v: v["entry_time"]), start=1):
         weights = statics[id(v)]
@@ -174,4 +189,26 @@ def traffic_record(trucks=TRUCKS, duration=120.0, rate=200.0, gauges=GIRDERS, no
                       "axle_spacings": list(np.diff(v["axle_offsets"])),
                       "axle_weights": [float(w) for w in weights],
                       "gross_weight": float(np.sum(weights))})
-    return time, measured, signals, truth
+    return truth
+
+
+#: Load cells under every bearing of both support lines: what finds the axles when nothing is
+#: on the road (their totals step by each axle's load as it enters and leaves the span).
+BEARINGS = tuple((x, g, "reaction") for x in (0.0, L) for g in range(len(GIRDERS)))
+BEARING_NAMES = tuple(f"R{side}{g + 1}" for side in ("L", "R") for g in range(len(GIRDERS)))
+
+
+def bearing_record(trucks, duration, rate=200.0, noise=0.01, seed=11, elements=32,
+                   substeps=2):
+    """(time (N,), readings (N, 5 strains + 10 reactions), truth rows) of ``trucks`` with
+    nothing on the road: mid-span strain gauges under every girder, then the reactions of
+    every bearing (:data:`BEARINGS`, N, upward), each channel with a zero offset (+-10
+    microstrain, +-1 kN) and white noise of ``noise`` times its peak."""
+    columns = [(L / 2, g, NEUTRAL_AXIS) for g in range(len(GIRDERS))] + list(BEARINGS)
+    time, readings, statics = integrated(trucks, columns, duration, rate, elements, substeps)
+    rng = np.random.default_rng(seed)
+    peak = np.abs(readings).max(axis=0)
+    scale = np.r_[np.full(len(GIRDERS), 10e-6), np.full(len(BEARINGS), 1e3)]
+    measured = (readings + rng.uniform(-1, 1, scale.size) * scale
+                + noise * peak * rng.standard_normal(readings.shape))
+    return time, measured, truth_rows(trucks, statics)

@@ -121,12 +121,13 @@ def test_two_vehicles_in_lanes_agree_with_the_direct_grillage_integration():
 
 def test_process_and_follow_without_axle_detectors_refuse_a_deck_saying_what_it_needs(
         tmp_path, capsys):
-    """process and follow without [[axle_sensors]] would weigh a vehicle in a lane it did not
-    drive: on a deck they refuse in one line naming what is needed ([[axle_sensors]], per lane
-    or across the road) and why the alternative cannot stand in - the matched filter's
-    nominal vehicle drives no lane; [axle_detection] has only the deck's girder bending to
-    find axles by (no shear or reaction gauges on a deck). The CLI exits 2 with that line; a
-    beam site with [axle_detection] is not refused (calibrate and plan do handle decks:
+    """process without [[axle_sensors]] or [axle_detection], and follow without
+    [[axle_sensors]], would weigh a vehicle in a lane it did not drive (the matched filter's
+    nominal vehicle drives no lane): on a deck they refuse in one line naming what is needed.
+    [axle_detection] on gauges that do not read every girder of a section is refused before
+    any record is read, naming the section and the girders missing (a section's total over
+    its girders finds the axles, whatever the lane). The CLI exits 2 with that line; a beam
+    site with [axle_detection] is not refused (calibrate and plan do handle decks:
     tests/test_deck_calibration.py, tests/test_deck_planning.py)."""
     from movingforce.cli import main
     from movingforce.field.calibration import toml_text
@@ -136,12 +137,15 @@ def test_process_and_follow_without_axle_detectors_refuse_a_deck_saying_what_it_
     data = deck_scenario([TRUCK])
     data["sensors"] = {**data["sensors"], "names": ["G1", "G2", "G3", "G4", "G5"]}
     need = r"bridge.deck: process on a deck needs \[\[axle_sensors\]\] \(one pair per lane"
-    with pytest.raises(ScenarioError, match=need + r".*matched filter's nominal vehicle"):
+    with pytest.raises(ScenarioError, match=need + r".* or \[axle_detection\] \(shear_force or "
+                                               r"reaction gauges.*matched filter's nominal"):
         process(scenario_from_dict(data), [])
     found = {**{k: v for k, v in data.items() if k != "vehicles"},
              "axle_detection": {"sensors": ["G1", "G5"]}}
-    with pytest.raises(ScenarioError, match=need + r".*\[axle_detection\] does not find "
-                                               r"vehicles on a deck.*no shear_force or reaction"):
+    missing = (r"axle_detection.sensors: on a deck each detecting section needs its "
+               r"bending_moment on every girder .* at x = 12.5 m \(G1, G5\) the girders at "
+               r"3, 5.5, 8 m are not gauged")
+    with pytest.raises(ScenarioError, match=missing):
         process(scenario_from_dict(found), [])
     folder = tmp_path / "logger"
     folder.mkdir()
@@ -155,8 +159,8 @@ def test_process_and_follow_without_axle_detectors_refuse_a_deck_saying_what_it_
         main(["process", str(site), str(record), "-o", str(tmp_path / "out.csv")])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
-    assert err.startswith("movingforce: error: bridge.deck: process on a deck needs "
-                          "[[axle_sensors]]") and err.count("\n") == 1
+    assert err.startswith("movingforce: error: axle_detection.sensors: on a deck each "
+                          "detecting section") and err.count("\n") == 1
     beam = {"bridge": {"span": 20.0, "flexural_rigidity": 1e10, "mass_per_length": 1e4},
             "sensors": {"quantities": ["reaction", "reaction"], "positions": [0.0, 20.0],
                         "names": ["RL", "RR"]},

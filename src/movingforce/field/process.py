@@ -897,26 +897,32 @@ class ProcessInterrupted(KeyboardInterrupt):
 
 
 def require_deck_detectors(scenario: Scenario, command: str) -> None:
-    """Refuse ``command`` ("process", "follow") on a deck without ``[[axle_sensors]]`` in one
-    line saying what it needs (ScenarioError); nothing on a beam or with detectors.
+    """Refuse ``command`` ("process", "follow") on a deck that has no way to find its
+    vehicles with their directions, in one line saying what it needs (ScenarioError); nothing
+    on a beam, with ``[[axle_sensors]]``, or for process with ``[axle_detection]``.
 
     A vehicle on a deck is weighed in its lane, so it must be found with its direction first:
-    the matched filter's nominal vehicle drives no lane, and the gauges' own axle finding
-    (``[axle_detection]``) needs sharp signatures a deck's gauges do not give - the deck reads
-    girder bending (strain, moment) and deflections only, no shear_force or reaction gauges,
-    and kinks alone miss axles (docs/methods.md, Nothing on the road).
+    the matched filter's nominal vehicle drives no lane. ``process`` finds them in the
+    deck's own gauges (``[axle_detection]``: each section's total over its girders,
+    :func:`movingforce.identification.deck_axles.deck_sections`); ``follow`` does not find
+    vehicles from the gauges on any bridge.
     """
     bridge = getattr(scenario.bridge, "bridge", scenario.bridge)  # through a modal subset
     if scenario.axle_sensors is not None or not isinstance(bridge, DeckView):
         return
+    if scenario.axle_detection is not None and command == "process":
+        from ..identification.deck_axles import deck_sections
+
+        # the detecting sections checked before any record is read
+        deck_sections(scenario, scenario.axle_detection.channels(scenario.sensors.names))
+        return
     need = (f"bridge.deck: {command} on a deck needs [[axle_sensors]] (one pair per lane, "
             "each with its lane, or one pair across the road: the lane then comes from the "
             "response)")
-    if scenario.axle_detection is not None:
-        raise ScenarioError(
-            f"{need}; [axle_detection] does not find vehicles on a deck: its gauges read "
-            "girder bending, whose kinks miss axles, and a deck has no shear_force or "
-            "reaction gauges")
+    if command == "process":
+        raise ScenarioError(f"{need} or [axle_detection] (shear_force or reaction gauges on "
+                            "every girder of two sections or support lines); the matched "
+                            "filter's nominal vehicle drives no lane")
     raise ScenarioError(f"{need}; the matched filter's nominal vehicle drives no lane")
 
 
@@ -938,9 +944,10 @@ def process(scenario: Scenario, records, *, method: str = DEFAULT_METHOD, option
         the record its entry time is in.
     method, options, lowpass, group_spacing
         Those of :func:`movingforce.identification` (``group_spacing`` in m).
-    On a deck (``[bridge.deck]``, axle detectors needed) each vehicle takes the lane of the
-    pair of ``[[axle_sensors]]`` that saw it, or, from a pair without a lane, the lane its
-    response says (:mod:`movingforce.field.lane_assignment`); the rows carry ``lane`` and
+    On a deck (``[bridge.deck]``, axle detectors or ``[axle_detection]`` needed) each
+    vehicle takes the lane of the pair of ``[[axle_sensors]]`` that saw it, or, found by a
+    pair without a lane or by the deck's own gauges, the lane its response says
+    (:mod:`movingforce.field.lane_assignment`); the rows carry ``lane`` and
     ``transverse_offset`` (m from the lane centre) with its ``transverse_offset_std``.
     forces_dir : path, optional
         One axle-force CSV per vehicle (a sub-folder per record when there are several,

@@ -10,6 +10,12 @@ Memory is bounded by the block, not the record: each block owns ``BLOCK`` second
 with the longest crossing (the bridge plus the traffic's longest vehicle at the slowest speed
 searched) after it and before it, so that a vehicle entering in the block is whole in what is
 read; a vehicle belongs to the block its entry time falls in, and is found there only.
+
+On a deck (``[bridge.deck]``) the axles are found in each detecting section's total over its
+girders, read by the deck's equivalent beam
+(:func:`movingforce.identification.deck_axles.deck_sections`); each vehicle comes back with
+its direction and no lane, which ``process`` then finds from the response
+(:mod:`movingforce.field.lane_assignment`).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import numpy as np
 
 from ..errors import RecordError
 from ..identification.axle_finding import AXLE_RULES, detected_vehicles, find_vehicles
+from ..identification.deck_axles import deck_sections, on_deck
 from ..model.vehicles import DetectedVehicle
 from ..scenario import Scenario
 
@@ -43,9 +50,13 @@ def _find(scenario: Scenario, time, detecting) -> list[DetectedVehicle]:
     sensors = scenario.sensors
     distances = (None if sensors.neutral_axis_distances is None else
                  tuple(sensors.neutral_axis_distances[c] for c in channels))
-    fits = find_vehicles(scenario.bridge, time, detecting,
-                         [sensors.quantities[c] for c in channels],
-                         [sensors.positions[c] for c in channels], distances,
+    bridge, quantities = scenario.bridge, [sensors.quantities[c] for c in channels]
+    positions = [sensors.positions[c] for c in channels]
+    if on_deck(bridge):  # the sections' totals, on the equivalent beam
+        bridge, combination, quantities, positions = deck_sections(scenario, channels)
+        detecting = np.asarray(detecting) @ combination.T
+        distances = None
+    fits = find_vehicles(bridge, time, detecting, quantities, positions, distances,
                          directions=scenario.traffic.directions,
                          speeds=(detection.min_speed, detection.max_speed),
                          static_correction=scenario.static_correction,

@@ -73,6 +73,7 @@ from ..model.operator import MovingForceOperator
 from ..model.static_correction import static_influence
 from ..model.traffic import DEFAULT_LIMITS
 from ..model.vehicles import DIRECTIONS, AxleLayout, DetectedVehicle
+from .deck_axles import deck_sections, on_deck
 
 #: Speeds searched (m/s) by default: a walking pace in a traffic jam to 180 km/h.
 SEARCH_SPEEDS = (3.0, 50.0)
@@ -989,9 +990,12 @@ def estimate_layouts(scenario, record):
                  tuple(sensors.neutral_axis_distances[c] for c in channels))
     values = np.asarray(record.values, dtype=float)[:, channels]
     directions = tuple(dict.fromkeys(scenario.vehicles[i].layout.direction for i in wanted))
-    fits = find_vehicles(scenario.bridge, record.time, values,
-                         [sensors.quantities[c] for c in channels],
-                         [sensors.positions[c] for c in channels], distances,
+    bridge, quantities = scenario.bridge, [sensors.quantities[c] for c in channels]
+    positions = [sensors.positions[c] for c in channels]
+    if on_deck(bridge):  # the sections' totals over their girders, on the equivalent beam
+        bridge, combination, quantities, positions = deck_sections(scenario, channels)
+        values, distances = values @ combination.T, None
+    fits = find_vehicles(bridge, record.time, values, quantities, positions, distances,
                          directions=directions, speeds=speeds,
                          static_correction=scenario.static_correction,
                          min_axle_load=scenario.traffic.min_axle_weight,

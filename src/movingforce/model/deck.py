@@ -598,17 +598,24 @@ class Deck:
         element shear plus the clamped element's own, V = b^2 (3 a + b) / h^3 - [x > a], of
         the load's share on the line when it stands in the gauge's element."""
         load_index, load_weight, element, xi_load, h_load, on, bay, across = load
-        index, weight = self._interpolation(x, self.girders[girder], derivative=3)
-        row = -self.girder_flexural_rigidity[girder] * weight @ self._flexibility[index]
-        value = np.einsum("...a,...a->...", load_weight, row[load_index])
         e_gauge, xi_gauge, h_gauge, gauge_on = self._locate(x)
         if not gauge_on:
-            return np.zeros_like(value)
+            return np.zeros(element.shape)
+        row = self._shear_row(x, girder)
+        value = np.einsum("...a,...a->...", load_weight, row[load_index])
+        same = (element == e_gauge) & on
+        if not np.any(same):
+            return value
         share = (np.where(bay == girder, across[..., 0], 0.0)
                  + np.where(bay + 1 == girder, across[..., 2], 0.0))
         p, b = xi_load * h_load, h_load - xi_load * h_load
         clamped = b**2 * (3 * p + b) / h_load**3 - (xi_gauge * h_gauge > p)
-        return value + np.where((element == e_gauge) & on, share * clamped, 0.0)
+        return value + np.where(same, share * clamped, 0.0)
+
+    def _shear_row(self, x: float, girder: int) -> np.ndarray:
+        """(D,) girder ``girder``'s static shear at x (m) per unit force on every DOF."""
+        index, weight = self._interpolation(x, self.girders[girder], derivative=3)
+        return -self.girder_flexural_rigidity[girder] * weight @ self._flexibility[index]
 
     def _static_reaction(self, support: float, girder: int, load, load_x) -> np.ndarray:
         """Static upward reaction (N per N) of the bearing under girder line ``girder`` on the
