@@ -20,8 +20,8 @@ under every bearing of both support lines as well (tests/deck_traffic.py bearing
 offsets, 1% noise), ``[axle_detection]`` on the bearings (each support line's total finds the
 axles on the deck's equivalent beam), each lane from the response; first three short records
 of single trucks (the 2-axle in lane 1, the 5-axle in lane 2 going right to left, both
-crossing each other at mid-span), then the 120 s traffic (``--singles`` for the first part
-only). Prints the speed errors as well.
+crossing each other at mid-span), then the 120 s traffic (``--records singles`` or
+``traffic`` for one part only). Prints the speed errors as well.
 """
 
 from __future__ import annotations
@@ -106,9 +106,12 @@ def nothing_on_the_road(args):
     """The trucks found from the bearings alone (see the module docstring)."""
     from test_deck_nothing_on_the_road import FIVE, TWO
 
-    cases = [("2-axle, lane 1", [TWO], 5.0), ("5-axle, lane 2 (right to left)", [FIVE], 5.0),
-             ("both, crossing at mid-span", [TWO, FIVE], 5.0)]
-    if not args.singles:
+    cases = []
+    if args.records in ("singles", "all"):
+        cases += [("2-axle, lane 1", [TWO], 5.0),
+                  ("5-axle, lane 2 (right to left)", [FIVE], 5.0),
+                  ("both, crossing at mid-span", [TWO, FIVE], 5.0)]
+    if args.records in ("traffic", "all"):
         cases.append(("120 s traffic (12 trucks)", list(TRUCKS), 120.0))
     print("| record | model | method | found in lane | speed errors (%) | gross errors (%) "
           "| max | s |")
@@ -157,8 +160,9 @@ def main():
                              "from the response")
     parser.add_argument("--nothing-on-the-road", action="store_true",
                         help="no detectors: the trucks found from load cells under the bearings")
-    parser.add_argument("--singles", action="store_true",
-                        help="with --nothing-on-the-road: the single-truck records only")
+    parser.add_argument("--records", choices=("singles", "traffic", "all"), default="all",
+                        help="with --nothing-on-the-road: the single-truck records, the 120 s "
+                             "traffic or both")
     args = parser.parse_args()
     if args.nothing_on_the_road:
         nothing_on_the_road(args)

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import RecordError
 from ..identification.axle_finding import AXLE_RULES, detected_vehicles, find_vehicles
-from ..identification.deck_axles import deck_sections, on_deck
+from ..identification.deck_axles import detecting_channels
 from ..model.vehicles import DetectedVehicle
 from ..scenario import Scenario
 
@@ -47,15 +47,9 @@ def _find(scenario: Scenario, time, detecting) -> list[DetectedVehicle]:
     """Vehicles in ``detecting`` (N, d): the detecting channels only, SI units."""
     detection = scenario.axle_detection
     channels = _detecting(scenario)
-    sensors = scenario.sensors
-    distances = (None if sensors.neutral_axis_distances is None else
-                 tuple(sensors.neutral_axis_distances[c] for c in channels))
-    bridge, quantities = scenario.bridge, [sensors.quantities[c] for c in channels]
-    positions = [sensors.positions[c] for c in channels]
-    if on_deck(bridge):  # the sections' totals, on the equivalent beam
-        bridge, combination, quantities, positions = deck_sections(scenario, channels)
-        detecting = np.asarray(detecting) @ combination.T
-        distances = None
+    # on a deck the sections' totals, on the equivalent beam
+    bridge, detecting, quantities, positions, distances = detecting_channels(
+        scenario, channels, detecting)
     fits = find_vehicles(bridge, time, detecting, quantities, positions, distances,
                          directions=scenario.traffic.directions,
                          speeds=(detection.min_speed, detection.max_speed),

@@ -73,7 +73,7 @@ from ..model.operator import MovingForceOperator
 from ..model.static_correction import static_influence
 from ..model.traffic import DEFAULT_LIMITS
 from ..model.vehicles import DIRECTIONS, AxleLayout, DetectedVehicle
-from .deck_axles import deck_sections, on_deck
+from .deck_axles import detecting_channels
 
 #: Speeds searched (m/s) by default: a walking pace in a traffic jam to 180 km/h.
 SEARCH_SPEEDS = (3.0, 50.0)
@@ -986,15 +986,11 @@ def estimate_layouts(scenario, record):
                 if scenario.axle_detection is not None else list(range(sensors.count)))
     speeds = ((scenario.axle_detection.min_speed, scenario.axle_detection.max_speed)
               if scenario.axle_detection is not None else SEARCH_SPEEDS)
-    distances = (None if sensors.neutral_axis_distances is None else
-                 tuple(sensors.neutral_axis_distances[c] for c in channels))
     values = np.asarray(record.values, dtype=float)[:, channels]
     directions = tuple(dict.fromkeys(scenario.vehicles[i].layout.direction for i in wanted))
-    bridge, quantities = scenario.bridge, [sensors.quantities[c] for c in channels]
-    positions = [sensors.positions[c] for c in channels]
-    if on_deck(bridge):  # the sections' totals over their girders, on the equivalent beam
-        bridge, combination, quantities, positions = deck_sections(scenario, channels)
-        values, distances = values @ combination.T, None
+    # on a deck the sections' totals over their girders, on the equivalent beam
+    bridge, values, quantities, positions, distances = detecting_channels(scenario, channels,
+                                                                          values)
     fits = find_vehicles(bridge, record.time, values, quantities, positions, distances,
                          directions=directions, speeds=speeds,
                          static_correction=scenario.static_correction,

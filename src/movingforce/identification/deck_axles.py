@@ -17,12 +17,6 @@ from ..errors import ScenarioError
 from ..model.bridge import Beam
 from ..model.deck import DeckView
 
-
-def on_deck(bridge) -> bool:
-    """Whether ``bridge`` (a scenario's, or a subset of its modes) is a deck."""
-    return isinstance(getattr(bridge, "bridge", bridge), DeckView)
-
-
 #: Gauges within this distance (m) along the span read one cross-section (or support line).
 SECTION_TOLERANCE = 1e-3
 
@@ -30,6 +24,11 @@ SECTION_TOLERANCE = 1e-3
 #: section reads on the equivalent beam.
 DECK_DETECTING = {"shear_force": "shear_force", "reaction": "reaction",
                   "bending_moment": "bending_moment", "strain": "bending_moment"}
+
+
+def on_deck(bridge) -> bool:
+    """Whether ``bridge`` (a scenario's, or a subset of its modes) is a deck."""
+    return isinstance(getattr(bridge, "bridge", bridge), DeckView)
 
 
 def deck_sections(scenario, channels):
@@ -115,3 +114,18 @@ def deck_sections(scenario, channels):
     modes = int(np.sqrt(deck.frequencies[-1] / beam.frequencies[0]))
     beam = replace(beam, modes=max(1, modes))
     return beam, np.array(rows), kinds, where
+
+
+def detecting_channels(scenario, channels, values):
+    """(bridge, values (N, d'), quantities, positions (m), neutral axis distances) the axle
+    finding reads for the detecting ``channels`` (indices among the scenario's sensors) of
+    ``values`` (N, len(channels)): on a beam the channels themselves, on a deck the totals of
+    their sections on the equivalent beam (:func:`deck_sections`)."""
+    sensors = scenario.sensors
+    if on_deck(scenario.bridge):
+        beam, combination, quantities, positions = deck_sections(scenario, channels)
+        return beam, np.asarray(values) @ combination.T, quantities, positions, None
+    distances = (None if sensors.neutral_axis_distances is None else
+                 tuple(sensors.neutral_axis_distances[c] for c in channels))
+    return (scenario.bridge, values, [sensors.quantities[c] for c in channels],
+            [sensors.positions[c] for c in channels], distances)
