@@ -31,6 +31,8 @@ from ..formats.units import UNITS
 WEAK_SHARE = 0.25
 #: Two lanes side by side are hard to tell apart beyond this condition number.
 POOR_CONDITION = 10.0
+#: Gauge quantities with a static influence surface on a deck.
+STATIC_QUANTITIES = ("displacement", "bending_moment", "strain", "shear_force", "reaction")
 #: Load positions along the span for the influence lines.
 POSITIONS = 201
 #: A unit axle's weight in the printed table (N): sensitivities are printed per 100 kN.
@@ -62,9 +64,9 @@ def lane_influence_lines(scenario, positions: int = POSITIONS, track_width: floa
         raise ScenarioError("plan across the deck needs a [bridge.deck] with [[lanes]]")
     deck, across, lanes = found
     sensors = scenario.sensors
-    if any(q not in ("displacement", "bending_moment", "strain") for q in sensors.quantities):
-        raise ScenarioError("plan across the deck: every gauge must measure displacement, "
-                            "bending_moment or strain (a static response)")
+    if any(q not in STATIC_QUANTITIES for q in sensors.quantities):
+        raise ScenarioError("plan across the deck: every gauge must measure "
+                            f"{', '.join(STATIC_QUANTITIES)} (a static response)")
     if track_width is None:
         vehicles = [v for v in scenario.vehicles if v.wheel_lines is not None]
         track_width = (abs(vehicles[0].wheel_lines[1] - vehicles[0].wheel_lines[0])

@@ -189,6 +189,11 @@ def plan_axle_detection(scenario, speeds, sampling_rate: float, noise: float = 2
     if not scenario.vehicles:
         raise ScenarioError("plan: the scenario needs one [vehicle] (the truck to plan for)")
     bridge, sensors = scenario.bridge, scenario.sensors
+    if getattr(bridge, "deck", None) is not None:
+        raise ScenarioError(
+            "plan: the [axle_detection] plan is for a beam; on a deck the axles are found in "
+            "each section's total over its girders, which plan does not model yet (plan the "
+            "weighing gauges without --detection-only and --speeds)")
     channels = detection.channels(sensors.names)
     quantities = [sensors.quantities[c] for c in channels]
     positions = [sensors.positions[c] for c in channels]
