@@ -179,3 +179,22 @@ def test_identify_finds_the_layout_of_a_vehicle_given_without_it_on_a_deck():
     speed = kinematics["parameters"][0]
     assert speed["parameter"] == "speed"
     assert speed["refined"] == pytest.approx(truth[0]["speed"], rel=0.01)
+
+
+def test_plan_reads_the_bearings_per_lane_and_refuses_a_decks_detection_plan():
+    """plan across the deck takes the bearings' static responses: each lane is seen most by
+    the bearings under the girder nearest its centre (lane 1 at 3 m: girder 2's, lane 2 at
+    7 m: girder 4's); the closed-form detection plan is a beam's and is refused on a deck in
+    one line."""
+    from movingforce.studies.deck_planning import plan_deck
+    from movingforce.studies.planning import plan_axle_detection
+
+    data = bearing_site()
+    data["vehicle"] = {"lane": "1", "speed": 20.0, "axle_offsets": [0.0, 4.5]}
+    scenario = scenario_from_dict(data)
+    plan = plan_deck(scenario)
+    sensitivity = np.asarray(plan["sensitivity"])[:, G:]  # the bearings
+    assert [plan["gauges"][G + int(np.argmax(row[:G]))] for row in sensitivity] == ["RL2",
+                                                                                    "RL4"]
+    with pytest.raises(ScenarioError, match="plan: the \\[axle_detection\\] plan is for a beam"):
+        plan_axle_detection(scenario, [20.0], 200.0)
