@@ -198,3 +198,22 @@ def test_plan_reads_the_bearings_per_lane_and_refuses_a_decks_detection_plan():
                                                                                     "RL4"]
     with pytest.raises(ScenarioError, match="plan: the \\[axle_detection\\] plan is for a beam"):
         plan_axle_detection(scenario, [20.0], 200.0)
+
+
+@pytest.mark.slow
+def test_a_truck_followed_closely_by_a_heavier_one_is_found_too():
+    """Two trucks 1.6 s apart in lane 1, both on the span together: the lighter one ahead
+    (2 axles, 24 m/s) holds the strongest step, but the speed around it that aligns the most
+    energy is the heavier one's behind (3 axles, 21 m/s). Each is found, with its axles and
+    speed within 1% (before, the detection's own step was masked with the heavier truck's and
+    the lighter one lost its rear axle, then itself)."""
+    from deck_traffic import TRUCKS
+
+    pair = [{**TRUCKS[5], "entry_time": 0.5}, {**TRUCKS[6], "entry_time": 2.1}]
+    time, values, truth = bearing_record(pair, 4.6, rate=100.0, elements=16)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        found = find_in_record(scenario_from_dict(bearing_site(rate=100.0)), time, values)
+    assert [len(v.axle_offsets) for v in found] == [2, 3]
+    for vehicle, true in zip(found, truth, strict=True):
+        assert vehicle.speed == pytest.approx(true["speed"], rel=0.01)

@@ -791,6 +791,7 @@ def _detected_groups(detector, allowed, max_vehicles: int, crossing) -> list[tup
     weak one inside a stronger one's crossing (under LEFTOVER_RATIO of it) is what the
     stronger one leaves, not a vehicle."""
     groups = []
+    spared = set()
     for _ in range(max_vehicles):
         z, direction, speed, when = _strongest(detector, allowed)
         if z < DETECTION_Z:
@@ -802,7 +803,15 @@ def _detected_groups(detector, allowed, max_vehicles: int, crossing) -> list[tup
                    for g in groups):
             groups.append((z, direction, speed, candidates, strengths))
         detector.mask(direction, speed, np.append(candidates, when))
-        detector.mask(direction, found_speed, [found_when])  # the detection's own spikes
+        # the detection's own spikes, unless the vehicle's speed took a stronger vehicle
+        # following it (its axles are then not among the candidates): once masked, that one
+        # no longer outweighs it, and the next search finds the detection's own vehicle
+        near = 0.5 * detector.rules.min_spacing / speed
+        key = (direction, round(found_when, 6))
+        if np.min(np.abs(candidates - found_when)) <= near or key in spared:
+            detector.mask(direction, found_speed, [found_when])
+        else:
+            spared.add(key)
     return groups
 
 
