@@ -24,7 +24,8 @@ each signature's position. Vehicles are found in four steps:
 2. Candidates. At that direction and speed the statistic's peaks above ``CANDIDATE_Z``
    within the farthest spacing of each other (:data:`AXLE_RULES` of the traffic: a road
    vehicle's or a train's) are the candidate axles of one vehicle; their spikes (and the
-   detection's own) are masked and the next vehicle sought, until none reaches
+   detection's own, unless the speed went to a stronger vehicle close behind it, which then
+   no longer outweighs it) are masked and the next vehicle sought, until none reaches
    ``DETECTION_Z``. A detection below ``LEFTOVER_RATIO`` of a stronger vehicle's, within its
    crossing, is what that vehicle's steps leave beyond the mask, and is not fitted.
 3. Model selection and maximum likelihood. The detecting channels in the vehicle's window
