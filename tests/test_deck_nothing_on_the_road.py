@@ -25,9 +25,12 @@ FIVE = forced("2", 19.0, 1.0, [0, 3.6, 4.9, 10.9, 12.2],
               [62000, 85000, 85000, 72000, 72000], 0.0)
 
 
-def bearing_site(rate=200.0, modes=8, **deck):
+def bearing_site(rate=200.0, modes=8, min_speed=12.0, **deck):
     """A site (dict, no vehicles): mid-span strain gauges under every girder, load cells under
-    every bearing of both support lines (they find the axles), both directions."""
+    every bearing of both support lines (they find the axles), both directions, speeds from
+    ``min_speed`` (m/s) to 35 m/s. (With two step positions only, one truck's entry steps and
+    the exit steps of another close behind it align at a speed far below both: 8.9 m/s for
+    trucks at 24 and 21 m/s 1.6 s apart. A site's lowest speed keeps that alias out.)"""
     data = deck_scenario([], rate=rate, modes=modes)
     data.pop("vehicles")
     data["bridge"]["deck"].update(deck)
@@ -37,7 +40,7 @@ def bearing_site(rate=200.0, modes=8, **deck):
         "transverse_positions": list(GIRDERS) + [GIRDERS[g] for _, g, _ in BEARINGS],
         "neutral_axis_distance": [NEUTRAL_AXIS] * G + [0.0] * len(BEARINGS),
         "names": list(STRAINS + BEARING_NAMES)}
-    data["axle_detection"] = {"sensors": list(BEARING_NAMES), "min_speed": 8.0,
+    data["axle_detection"] = {"sensors": list(BEARING_NAMES), "min_speed": min_speed,
                               "max_speed": 35.0}
     return data
 
