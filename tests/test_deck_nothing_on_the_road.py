@@ -99,6 +99,7 @@ def record(trucks, duration, rate=200.0, elements=32):
                           duration, rate=rate, elements=elements)
 
 
+@pytest.mark.slow  # the grillage's record and the finding's first call: 5-15 s
 def test_a_truck_is_found_from_the_bearings_alone():
     """The 2-axle truck of the independent grillage (12 elements, 100 Hz, 1% noise): found
     with its direction, two axles, speed within 1% and spacing within 3%, from the bearings'
@@ -162,6 +163,7 @@ def test_process_finds_trucks_side_by_side(tmp_path):
     check(rows, truth)
 
 
+@pytest.mark.slow
 def test_identify_finds_the_layout_of_a_vehicle_given_without_it_on_a_deck():
     """identify with the vehicle's lane and axle count only (no speed, entry time or
     spacings): the layout comes from the bearings' totals first, then the deck weighs it in
