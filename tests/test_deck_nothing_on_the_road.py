@@ -205,6 +205,7 @@ def test_plan_reads_the_bearings_per_lane_and_refuses_a_decks_detection_plan():
         plan_axle_detection(scenario, [20.0], 200.0)
 
 
+@pytest.mark.slow  # 2-4 s on an idle machine (its record and the finding's first call)
 def test_a_truck_followed_closely_by_a_heavier_one_is_found_too():
     """Two trucks 1.6 s apart in lane 1, both on the span together: the lighter one ahead
     (2 axles, 24 m/s) holds the strongest step, but the speed around it that aligns the most
