@@ -24,7 +24,8 @@ each signature's position. Vehicles are found in four steps:
 2. Candidates. At that direction and speed the statistic's peaks above ``CANDIDATE_Z``
    within the farthest spacing of each other (:data:`AXLE_RULES` of the traffic: a road
    vehicle's or a train's) are the candidate axles of one vehicle; their spikes (and the
-   detection's own) are masked and the next vehicle sought, until none reaches
+   detection's own, unless the speed went to a stronger vehicle close behind it, which then
+   no longer outweighs it) are masked and the next vehicle sought, until none reaches
    ``DETECTION_Z``. A detection below ``LEFTOVER_RATIO`` of a stronger vehicle's, within its
    crossing, is what that vehicle's steps leave beyond the mask, and is not fitted.
 3. Model selection and maximum likelihood. The detecting channels in the vehicle's window
@@ -73,6 +74,7 @@ from ..model.operator import MovingForceOperator
 from ..model.static_correction import static_influence
 from ..model.traffic import DEFAULT_LIMITS
 from ..model.vehicles import DIRECTIONS, AxleLayout, DetectedVehicle
+from .deck_axles import detecting_channels
 
 #: Speeds searched (m/s) by default: a walking pace in a traffic jam to 180 km/h.
 SEARCH_SPEEDS = (3.0, 50.0)
@@ -790,6 +792,7 @@ def _detected_groups(detector, allowed, max_vehicles: int, crossing) -> list[tup
     weak one inside a stronger one's crossing (under LEFTOVER_RATIO of it) is what the
     stronger one leaves, not a vehicle."""
     groups = []
+    spared = set()
     for _ in range(max_vehicles):
         z, direction, speed, when = _strongest(detector, allowed)
         if z < DETECTION_Z:
@@ -801,7 +804,15 @@ def _detected_groups(detector, allowed, max_vehicles: int, crossing) -> list[tup
                    for g in groups):
             groups.append((z, direction, speed, candidates, strengths))
         detector.mask(direction, speed, np.append(candidates, when))
-        detector.mask(direction, found_speed, [found_when])  # the detection's own spikes
+        # the detection's own spikes, unless the vehicle's speed took a stronger vehicle
+        # following it (its axles are then not among the candidates): once masked, that one
+        # no longer outweighs it, and the next search finds the detection's own vehicle
+        near = 0.5 * detector.rules.min_spacing / speed
+        key = (direction, round(found_when, 6))
+        if np.min(np.abs(candidates - found_when)) <= near or key in spared:
+            detector.mask(direction, found_speed, [found_when])
+        else:
+            spared.add(key)
     return groups
 
 
@@ -985,13 +996,12 @@ def estimate_layouts(scenario, record):
                 if scenario.axle_detection is not None else list(range(sensors.count)))
     speeds = ((scenario.axle_detection.min_speed, scenario.axle_detection.max_speed)
               if scenario.axle_detection is not None else SEARCH_SPEEDS)
-    distances = (None if sensors.neutral_axis_distances is None else
-                 tuple(sensors.neutral_axis_distances[c] for c in channels))
     values = np.asarray(record.values, dtype=float)[:, channels]
     directions = tuple(dict.fromkeys(scenario.vehicles[i].layout.direction for i in wanted))
-    fits = find_vehicles(scenario.bridge, record.time, values,
-                         [sensors.quantities[c] for c in channels],
-                         [sensors.positions[c] for c in channels], distances,
+    # on a deck the sections' totals over their girders, on the equivalent beam
+    bridge, values, quantities, positions, distances = detecting_channels(scenario, channels,
+                                                                          values)
+    fits = find_vehicles(bridge, record.time, values, quantities, positions, distances,
                          directions=directions, speeds=speeds,
                          static_correction=scenario.static_correction,
                          min_axle_load=scenario.traffic.min_axle_weight,
