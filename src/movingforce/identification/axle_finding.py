@@ -88,6 +88,9 @@ SPEED_RATIO = 1.005
 COARSE = 4
 #: Local maxima of the coarse pass searched on the fine grid.
 COARSE_CANDIDATES = 6
+#: Elements (speeds x samples) of the statistic evaluated at once: bounds the memory of the
+#: vectorised search (16 MB a block of float64) on a long record.
+STATISTIC_BLOCK = 1 << 21
 #: The detection runs on the record averaged down to at most this rate (Hz).
 DETECTION_RATE = 400.0
 #: An axle is there only where every signature's z-score reaches this (the intersection-union
@@ -272,13 +275,11 @@ class _Detector:
         interval = float(self.time[1] - self.time[0])
         return int(np.ceil(0.5 * lag * (ratio - 1.0) / interval))
 
-    def statistic(self, direction: int, speed: float, times=None, widen: int = 0):
-        """(N,) weakest signed z-score over the signatures of an axle entering at each time;
-        with ``widen`` each score is first the largest within that many samples (a coarse
-        speed step then misses no alignment)."""
-        times = self.time if times is None else times
+    def _signed(self, direction: int, widen: int) -> np.ndarray:
+        """(E, N) scores signed for the direction (an axle's spikes positive), each the largest
+        within ``widen`` samples (a coarse speed step then misses no alignment)."""
         key = (widen, direction)
-        if key not in self.widened:  # signed for the direction: an axle's spikes positive
+        if key not in self.widened:
             signs = np.array([direction ** s.order for s in self.signatures], dtype=float)
             scores = self.scores * signs[:, None]
             if widen > 0:
@@ -286,15 +287,52 @@ class _Detector:
 
                 scores = maximum_filter1d(scores, 2 * widen + 1, axis=1)
             self.widened[key] = scores
-        scores = self.widened[key]
-        weakest = total = None
-        for s, score in zip(self.signatures, scores, strict=True):
-            distance = s.position if direction > 0 else self.span - s.position
-            value = np.interp(times + distance / speed, self.time, score, left=0.0, right=0.0)
-            weakest = value if weakest is None else np.minimum(weakest, value)
-            total = value if total is None else total + value
-        combined = total / np.sqrt(len(self.signatures))
-        return np.where(weakest >= PRESENCE_Z, np.maximum(combined, weakest), weakest)
+        return self.widened[key]
+
+    def statistics(self, direction: int, speeds, times=None, ratio: float | None = None,
+                   widen: int = 0) -> np.ndarray:
+        """(S, N) statistic of an axle entering at each of ``times`` (s, default every
+        sample) at each of ``speeds`` (m/s): the signatures' signed z-scores read where the
+        axle passes them, combined as the intersection-union test of the module docstring.
+        Each score is widened by ``widen`` samples, or with ``ratio`` by the
+        :meth:`tolerance` of a grid of that step at each speed. Evaluated a block of speeds
+        at a time (one gather per signature: the record is uniformly sampled)."""
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        times = self.time if times is None else np.asarray(times, dtype=float)
+        widens = (np.array([self.tolerance(v, ratio) for v in speeds]) if ratio is not None
+                  else np.full(speeds.size, int(widen)))
+        out = np.empty((speeds.size, times.size))
+        t0, interval = float(self.time[0]), float(self.time[1] - self.time[0])
+        last = self.time.size - 1
+        rows = max(1, STATISTIC_BLOCK // max(times.size, 1))
+        distances = np.array([s.position if direction > 0 else self.span - s.position
+                              for s in self.signatures])
+        scale = np.sqrt(len(self.signatures))
+        for w in np.unique(widens):
+            scores = self._signed(direction, int(w))
+            chosen = np.flatnonzero(widens == w)
+            for block in range(0, chosen.size, rows):
+                which = chosen[block:block + rows]
+                weakest = total = None
+                for distance, score in zip(distances, scores, strict=True):
+                    # linear interpolation on the uniform grid, zero outside the record
+                    position = (times[None, :] + distance / speeds[which, None] - t0) / interval
+                    inside = (position >= 0.0) & (position <= last)
+                    low = np.clip(np.floor(position).astype(np.intp), 0, max(last - 1, 0))
+                    fraction = position - low
+                    value = score[low] * (1.0 - fraction) + score[np.minimum(low + 1, last)] \
+                        * fraction
+                    value = np.where(inside, value, 0.0)
+                    weakest = value if weakest is None else np.minimum(weakest, value)
+                    total = value if total is None else total + value
+                combined = total / scale
+                out[which] = np.where(weakest >= PRESENCE_Z, np.maximum(combined, weakest),
+                                      weakest)
+        return out
+
+    def statistic(self, direction: int, speed: float, times=None, widen: int = 0):
+        """(N,) the statistic (:meth:`statistics`) at one speed."""
+        return self.statistics(direction, [speed], times, widen=widen)[0]
 
     def vehicle_speed(self, direction: int, when: float) -> tuple[float, float]:
         """(speed, strongest axle's entry time) of the vehicle around an axle found at
@@ -302,16 +340,15 @@ class _Detector:
         largest. One axle's best speed may pair it with a neighbour's spike at another
         section (a tandem's axles at two sections align at a speed a few percent off); at the
         vehicle's speed every axle aligns at every section."""
-        best = (-np.inf, float(self.speeds[0]), when)
-        for speed in self.speeds:
-            reach = self.rules.max_length / speed
-            inside = (self.time >= when - reach) & (self.time <= when + reach)
-            z = self.statistic(direction, speed, self.time[inside],
-                               widen=self.tolerance(speed, SPEED_RATIO))
-            energy = float(np.sum(np.clip(z, 0.0, None) ** 2))
-            if energy > best[0]:
-                best = (energy, float(speed), float(self.time[inside][int(np.argmax(z))]))
-        return best[1], best[2]
+        reach = self.rules.max_length / self.speeds
+        inside = (self.time >= when - reach.max()) & (self.time <= when + reach.max())
+        times = self.time[inside]
+        z = self.statistics(direction, self.speeds, times, ratio=SPEED_RATIO)
+        # each speed's own reach: the vehicle's longest crossing of one section at that speed
+        z = np.where(np.abs(times[None, :] - when) <= reach[:, None], z, -np.inf)
+        energy = np.sum(np.clip(z, 0.0, None) ** 2, axis=1)
+        best = int(np.argmax(energy))
+        return float(self.speeds[best]), float(times[int(np.argmax(z[best]))])
 
     def mask(self, direction: int, speed: float, entries) -> None:
         """Clear every signature's scores where axles entering at ``entries`` pass it: their
@@ -890,22 +927,21 @@ def _strongest(detector: _Detector, allowed):
     then the fine grid around the best speed of each direction."""
     best = (-np.inf, 1, float(detector.speeds[0]), float(detector.time[0]))
     speeds = detector.speeds
-    coarse_ratio = SPEED_RATIO ** COARSE
+    coarse = np.arange(0, speeds.size, COARSE)
     for direction in allowed:
-        coarse = np.arange(0, speeds.size, COARSE)
-        peaks = np.array([float(detector.statistic(direction, speeds[i], widen=(
-            detector.tolerance(speeds[i], coarse_ratio))).max()) for i in coarse])
+        peaks = detector.statistics(direction, speeds[coarse],
+                                    ratio=SPEED_RATIO ** COARSE).max(axis=1)
         # the widened statistic ranks speeds roughly: the best few local maxima are searched
         local = [j for j in range(peaks.size) if peaks[j] >= peaks[max(j - 1, 0)]
                  and peaks[j] >= peaks[min(j + 1, peaks.size - 1)]]
-        for j in sorted(local, key=lambda j: -peaks[j])[:COARSE_CANDIDATES]:
-            centre = int(coarse[j])
-            for speed in speeds[max(0, centre - COARSE):centre + COARSE + 1]:
-                z = detector.statistic(direction, speed,
-                                       widen=detector.tolerance(speed, SPEED_RATIO))
-                i = int(np.argmax(z))
-                if z[i] > best[0]:
-                    best = (float(z[i]), direction, float(speed), float(detector.time[i]))
+        fine = sorted({i for j in sorted(local, key=lambda j: -peaks[j])[:COARSE_CANDIDATES]
+                       for i in range(max(0, int(coarse[j]) - COARSE),
+                                      min(speeds.size, int(coarse[j]) + COARSE + 1))})
+        z = detector.statistics(direction, speeds[fine], ratio=SPEED_RATIO)
+        row, i = np.unravel_index(int(np.argmax(z)), z.shape)
+        if z[row, i] > best[0]:
+            best = (float(z[row, i]), direction, float(speeds[fine[row]]),
+                    float(detector.time[i]))
     return best
 
 
