@@ -289,40 +289,46 @@ class _Detector:
             self.widened[key] = scores
         return self.widened[key]
 
-    def statistics(self, direction: int, speeds, times=None, ratio: float | None = None,
+    def statistics(self, direction: int, speeds, samples=None, ratio: float | None = None,
                    widen: int = 0) -> np.ndarray:
-        """(S, N) statistic of an axle entering at each of ``times`` (s, default every
-        sample) at each of ``speeds`` (m/s): the signatures' signed z-scores read where the
-        axle passes them, combined as the intersection-union test of the module docstring.
-        Each score is widened by ``widen`` samples, or with ``ratio`` by the
-        :meth:`tolerance` of a grid of that step at each speed. Evaluated a block of speeds
-        at a time (one gather per signature: the record is uniformly sampled)."""
+        """(S, n) statistic of an axle entering at each sample of the slice ``samples``
+        (default all: the entry times ``time[samples]``) at each of ``speeds`` (m/s): the
+        signatures' signed z-scores read where the axle passes them, combined as the
+        intersection-union test of the module docstring. Each score is widened by ``widen``
+        samples, or with ``ratio`` by the :meth:`tolerance` of a grid of that step at each
+        speed. The entries are samples, so each signature's reading at one speed is the
+        score shifted by its lag d / v: a whole number of samples and one fraction, a slice
+        and a linear interpolation (zero outside the record), a block of speeds at a time."""
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-        times = self.time if times is None else np.asarray(times, dtype=float)
+        samples = slice(0, self.time.size) if samples is None else samples
+        start, stop, _ = samples.indices(self.time.size)
+        n = max(stop - start, 0)
         widens = (np.array([self.tolerance(v, ratio) for v in speeds]) if ratio is not None
                   else np.full(speeds.size, int(widen)))
-        out = np.empty((speeds.size, times.size))
-        t0, interval = float(self.time[0]), float(self.time[1] - self.time[0])
-        last = self.time.size - 1
-        rows = max(1, STATISTIC_BLOCK // max(times.size, 1))
+        out = np.empty((speeds.size, n))
+        interval = float(self.time[1] - self.time[0])
         distances = np.array([s.position if direction > 0 else self.span - s.position
                               for s in self.signatures])
+        # lags in samples of every (signature, speed), their whole and fractional parts
+        lags = distances[:, None] / (speeds[None, :] * interval)
+        whole = np.floor(lags).astype(np.intp)
+        fraction = lags - whole
+        # each score padded with zeros so that every shifted slice is inside it
+        pad = int(whole.max(initial=0)) + 2
+        rows = max(1, STATISTIC_BLOCK // max(n, 1))
         scale = np.sqrt(len(self.signatures))
+        window = np.arange(n)
         for w in np.unique(widens):
-            scores = self._signed(direction, int(w))
+            scores = np.zeros((len(self.signatures), start + pad + n + 1))
+            scores[:, :self.time.size - start] = self._signed(direction, int(w))[:, start:]
             chosen = np.flatnonzero(widens == w)
             for block in range(0, chosen.size, rows):
                 which = chosen[block:block + rows]
                 weakest = total = None
-                for distance, score in zip(distances, scores, strict=True):
-                    # linear interpolation on the uniform grid, zero outside the record
-                    position = (times[None, :] + distance / speeds[which, None] - t0) / interval
-                    inside = (position >= 0.0) & (position <= last)
-                    low = np.clip(np.floor(position).astype(np.intp), 0, max(last - 1, 0))
-                    fraction = position - low
-                    value = score[low] * (1.0 - fraction) + score[np.minimum(low + 1, last)] \
-                        * fraction
-                    value = np.where(inside, value, 0.0)
+                for e, score in enumerate(scores):
+                    index = whole[e, which, None] + window[None, :]
+                    f = fraction[e, which, None]
+                    value = score[index] * (1.0 - f) + score[index + 1] * f
                     weakest = value if weakest is None else np.minimum(weakest, value)
                     total = value if total is None else total + value
                 combined = total / scale
@@ -330,9 +336,9 @@ class _Detector:
                                       weakest)
         return out
 
-    def statistic(self, direction: int, speed: float, times=None, widen: int = 0):
-        """(N,) the statistic (:meth:`statistics`) at one speed."""
-        return self.statistics(direction, [speed], times, widen=widen)[0]
+    def statistic(self, direction: int, speed: float, samples=None, widen: int = 0):
+        """(n,) the statistic (:meth:`statistics`) at one speed."""
+        return self.statistics(direction, [speed], samples, widen=widen)[0]
 
     def vehicle_speed(self, direction: int, when: float) -> tuple[float, float]:
         """(speed, strongest axle's entry time) of the vehicle around an axle found at
@@ -341,9 +347,11 @@ class _Detector:
         section (a tandem's axles at two sections align at a speed a few percent off); at the
         vehicle's speed every axle aligns at every section."""
         reach = self.rules.max_length / self.speeds
-        inside = (self.time >= when - reach.max()) & (self.time <= when + reach.max())
-        times = self.time[inside]
-        z = self.statistics(direction, self.speeds, times, ratio=SPEED_RATIO)
+        inside = np.flatnonzero((self.time >= when - reach.max())
+                                & (self.time <= when + reach.max()))
+        samples = slice(int(inside[0]), int(inside[-1]) + 1)
+        times = self.time[samples]
+        z = self.statistics(direction, self.speeds, samples, ratio=SPEED_RATIO)
         # each speed's own reach: the vehicle's longest crossing of one section at that speed
         z = np.where(np.abs(times[None, :] - when) <= reach[:, None], z, -np.inf)
         energy = np.sum(np.clip(z, 0.0, None) ** 2, axis=1)
@@ -678,13 +686,16 @@ def _beats_null(residual, centred, search_penalty: float) -> bool:
 
 def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: float,
                 candidates, strengths, limits, counts=None,
-                search_penalty: float = 0.0) -> VehicleFit | None:
+                search_penalty: float = 0.0, memo: dict | None = None) -> VehicleFit | None:
     """The vehicle of the candidate axles (entry times, s) in the window: the number of axles
     by BIC (over ``counts``, default 1 .. candidates, each started at the strongest), then
     speed and entry times by maximum likelihood with their covariance. None if no admissible
     fit exists, or none beats the no-vehicle model by ``search_penalty`` (on the -2 log
     likelihood scale: the multiplicity of the detection's search, 2 log of the hypotheses
-    it tried, so that the best of many noise peaks is no vehicle)."""
+    it tried, so that the best of many noise peaks is no vehicle). ``memo`` (a dict, filled
+    in) keeps the least-squares fit of each axle count, and the maximum likelihood from each
+    start, for another call on the same window, values and candidates: they depend on
+    nothing else."""
     fitter = _Fitter(model, time, values, weights, direction, limits)
     order = np.argsort(strengths)[::-1]
     n = values.size
@@ -697,12 +708,17 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     best, best_bic, worse = None, np.inf, 0
     for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
                     reverse=True):
-        start = np.sort(np.asarray(candidates)[order[:k]])
-        v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
-        e_sorted = np.sort(e)
-        admissible = (np.all(loads > 0) and (k == 1 or np.min(np.diff(e_sorted)) * v
-                                              >= rules.min_spacing))
+        if memo is not None and k in memo:
+            v, e, loads, r, admissible = memo[k]
+        else:
+            start = np.sort(np.asarray(candidates)[order[:k]])
+            v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
+            e_sorted = np.sort(e)
+            admissible = (np.all(loads > 0) and (k == 1 or np.min(np.diff(e_sorted)) * v
+                                                  >= rules.min_spacing))
         fits[k] = (v, e, loads, r, admissible)
+        if memo is not None:
+            memo[k] = fits[k]
         if len(fits) == 1 and admissible and not _beats_null(
                 r.reshape(time.size, -1), centred, search_penalty):
             return None  # not even the richest model is a vehicle: no fewer axles can be
@@ -715,7 +731,7 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
             # admissible model's residual (the first: the counts fall)
             residual = r.reshape(time.size, -1)
             effective = max(_effective_fraction(residual) * n, 10.0)
-            whiten = _whitener(residual)
+            whiten, richest = _whitener(residual), k
             samples = whiten(np.zeros((time.size, values.shape[1]))).size
         rss = float(np.sum(whiten(r.reshape(time.size, -1)) ** 2))
         bic = samples * np.log(max(rss, 1e-300) / samples) + (2 * k + values.shape[1]) * \
@@ -739,13 +755,21 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     if null <= best_bic + search_penalty:  # the vehicle pays for the search that found it
         return None
     _, e, _, _, _ = fits[best]
-    fitter.whiten = whiten  # maximum likelihood under the AR errors: generalised least squares
-    v, e, _, r, J = fitter.fit(speed, e, free_speed=True)
+    refined = ("maximum likelihood", best, richest)  # its start and its errors' model
+    if memo is not None and refined in memo:
+        v, e, r, J, loads = memo[refined]
+    else:
+        fitter.whiten = whiten  # maximum likelihood under the AR errors: generalised least
+        # squares
+        v, e, _, r, J = fitter.fit(speed, e, free_speed=True)
+        # the steps place the axles, the level of the whole response weighs them: the
+        # constant loads at the kinematics found are the ordinary fit's (the innovations
+        # leave the level)
+        fitter.whiten = None
+        loads = fitter.linear(v, e)[0]
+        if memo is not None:
+            memo[refined] = (v, e, r, J, loads)
     rss = float(r @ r)
-    # the steps place the axles, the level of the whole response weighs them: the constant
-    # loads at the kinematics found are the ordinary fit's (the innovations leave the level)
-    fitter.whiten = None
-    loads = fitter.linear(v, e)[0]
     # the innovations are (nearly) white: the Gauss-Newton curvature needs no correlation
     # correction (the ordinary fit's would, by its effective samples)
     dof = max(r.size - J.shape[1] - best - values.shape[1], 1)
@@ -886,6 +910,47 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
     penalty = 2.0 * np.log(detector.time.size * grid.size * len(allowed))
     fits: list[VehicleFit | None] = [None] * len(groups)
     pools = [(g[3], g[4]) for g in groups]
+    # each group's last fit: its inputs, the others' vehicles (their axle counts) and the
+    # answer. A fit is deterministic: asked again with the same start and values that differ
+    # from the last ones by less than one noise variance in all, it is not redone; nor is a
+    # group no vehicle explained while the others' vehicles are the same ones (a refinement of
+    # their speeds and loads moves their responses by far less than the spikes the group
+    # left unexplained: it is tried again when another vehicle is found or lost, or changes
+    # its axle count)
+    attempts = [(None, None, None, None)] * len(groups)
+
+    def default_counts(candidates: int) -> range:  # fit_vehicle's axle counts by default
+        most = min(candidates, rules.max_axles)
+        return range(max(1, most - rules.dropped), most + 1)
+
+    def vehicles_besides(i) -> tuple:
+        return tuple((j, f.entries.size) for j, f in enumerate(fits)
+                     if j != i and f is not None)
+
+    memos = [None] * len(groups)
+
+    def memo_of(i, direction, speed, candidates, strengths, values) -> dict:
+        """Group i's fits kept from its last call, if that one fitted the same values from the
+        same start, else an empty memo."""
+        key, last, _, _ = attempts[i]
+        if (memos[i] is not None and key[:4] == (direction, speed, tuple(candidates),
+                                                 tuple(strengths))
+                and np.array_equal(values, last)):
+            return memos[i]
+        return {}
+
+    def repeated(i, direction, speed, candidates, strengths, counts, values):
+        """The answer of group i's last fit if this one is the same, else False."""
+        key, last, besides, answer = attempts[i]
+        if key is None or key != (direction, speed, tuple(candidates), tuple(strengths),
+                                  None if counts is None else tuple(counts)):
+            return False
+        if answer is None and besides == vehicles_besides(i):
+            return None
+        if values.shape != last.shape or float(np.sum(((values - last) * weights) ** 2)) \
+                >= 1.0:
+            return False
+        return answer
     # all candidates of each while the others are unknown, then the axle count of each with
     # all the others subtracted, then once more from there
     for sweep in range(3 if len(groups) > 1 else 1):
@@ -905,12 +970,25 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
                 counts = range(previous.entries.size - 1, previous.entries.size + 2)
             else:  # the axle count chosen with the others subtracted
                 counts = None
-            fit = fit_vehicle(model, time[inside], target[inside], weights, direction, speed,
-                              candidates, strengths, (low, high), counts, penalty)
-            if fit is None and counts is not None:
+            fit = repeated(i, direction, speed, candidates, strengths, counts, target[inside])
+            if fit is False:
+                memo = memos[i] = memo_of(i, direction, speed, candidates, strengths,
+                                          target[inside])
                 fit = fit_vehicle(model, time[inside], target[inside], weights, direction,
-                                  speed, candidates, strengths, (low, high),
-                                  search_penalty=penalty)
+                                  speed, candidates, strengths, (low, high), counts, penalty,
+                                  memo)
+                answered = counts  # the counts whose fit answered: without a vehicle from
+                # its own, the default ones (the same when they are the same counts)
+                if fit is None and counts is not None:
+                    answered = None
+                    if (set(counts) & set(range(1, len(candidates) + 1))
+                            != set(default_counts(len(candidates)))):
+                        fit = fit_vehicle(model, time[inside], target[inside], weights,
+                                          direction, speed, candidates, strengths,
+                                          (low, high), search_penalty=penalty, memo=memo)
+                attempts[i] = ((direction, speed, tuple(candidates), tuple(strengths),
+                                None if answered is None else tuple(answered)),
+                               target[inside], vehicles_besides(i), fit)
             if fit is not None:
                 fits[i] = fit
                 if sweep == 1:  # the last sweep starts from the fitted axles
