@@ -67,6 +67,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ..errors import IdentificationError, MovingForceWarning
 from ..model.operator import MovingForceOperator
@@ -317,18 +318,20 @@ class _Detector:
         pad = int(whole.max(initial=0)) + 2
         rows = max(1, STATISTIC_BLOCK // max(n, 1))
         scale = np.sqrt(len(self.signatures))
-        window = np.arange(n)
         for w in np.unique(widens):
-            scores = np.zeros((len(self.signatures), start + pad + n + 1))
+            scores = np.zeros((len(self.signatures), pad + n + 1))
             scores[:, :self.time.size - start] = self._signed(direction, int(w))[:, start:]
+            # row k of a signature's view is its score from sample k on (no copy): a speed's
+            # reading is one row, and the next row's difference its interpolation
+            views = sliding_window_view(scores, n, axis=1)
+            steps = sliding_window_view(np.diff(scores, axis=1), n, axis=1)
             chosen = np.flatnonzero(widens == w)
             for block in range(0, chosen.size, rows):
                 which = chosen[block:block + rows]
                 weakest = total = None
-                for e, score in enumerate(scores):
-                    index = whole[e, which, None] + window[None, :]
-                    f = fraction[e, which, None]
-                    value = score[index] * (1.0 - f) + score[index + 1] * f
+                for e in range(len(self.signatures)):
+                    value = views[e][whole[e, which]]
+                    value += fraction[e, which, None] * steps[e][whole[e, which]]
                     weakest = value if weakest is None else np.minimum(weakest, value)
                     total = value if total is None else total + value
                 combined = total / scale
