@@ -348,18 +348,26 @@ class _Detector:
         ``when``: the speed at which the statistic's energy over the vehicle's reach is
         largest. One axle's best speed may pair it with a neighbour's spike at another
         section (a tandem's axles at two sections align at a speed a few percent off); at the
-        vehicle's speed every axle aligns at every section."""
-        reach = self.rules.max_length / self.speeds
-        inside = np.flatnonzero((self.time >= when - reach.max())
-                                & (self.time <= when + reach.max()))
+        vehicle's speed every axle aligns at every section. Coarse to fine as
+        :func:`_strongest`: the energy of the statistic widened for a grid COARSE times wider
+        ranks the speeds, the fine grid is searched around its best few local maxima."""
+        speeds = self.speeds
+        reach = self.rules.max_length / speeds
+        inside = np.flatnonzero(np.abs(self.time - when) <= reach.max())
         samples = slice(int(inside[0]), int(inside[-1]) + 1)
         times = self.time[samples]
-        z = self.statistics(direction, self.speeds, samples, ratio=SPEED_RATIO)
-        # each speed's own reach: the vehicle's longest crossing of one section at that speed
-        z = np.where(np.abs(times[None, :] - when) <= reach[:, None], z, -np.inf)
-        energy = np.sum(np.clip(z, 0.0, None) ** 2, axis=1)
+
+        def energies(which, ratio):
+            z = self.statistics(direction, speeds[which], samples, ratio=ratio)
+            # each speed's own reach: the vehicle's longest crossing of one section
+            z = np.where(np.abs(times[None, :] - when) <= reach[which, None], z, -np.inf)
+            return np.sum(np.clip(z, 0.0, None) ** 2, axis=1), z
+
+        fine = _refined(speeds.size, energies(np.arange(0, speeds.size, COARSE),
+                                              SPEED_RATIO ** COARSE)[0])
+        energy, z = energies(fine, SPEED_RATIO)
         best = int(np.argmax(energy))
-        return float(self.speeds[best]), float(times[int(np.argmax(z[best]))])
+        return float(speeds[fine[best]]), float(times[int(np.argmax(z[best]))])
 
     def mask(self, direction: int, speed: float, entries) -> None:
         """Clear every signature's scores where axles entering at ``entries`` pass it: their
@@ -509,6 +517,12 @@ class VehicleFit:
 BIC_STOP = 10.0
 #: Order of the autoregressive model of the misfit whose innovations the likelihood weighs.
 AR_ORDER = 2
+#: Where the fits stop: a step below 1e-4 of the entries' norm (in samples: a vehicle's
+#: entries span up to ~10^2 of them, so 0.01-0.02 sample, a tenth of the sampling floor's
+#: spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-5 (its BIC
+#: then moves by ~10^-2, a thousandth of BIC_STOP). Tighter only repeats the trust region's
+#: steps on the templates' piecewise-linear interpolation.
+TOLERANCES = {"xtol": 1e-4, "ftol": 1e-5}
 
 
 def _whitener(residual: np.ndarray):
@@ -641,11 +655,11 @@ class _Fitter:
         if free_speed:  # templates of the start speed stretched, then of the speed found
             self.anchor = speed
             result = optimize.least_squares(residual, x0, jac=jacobian, bounds=(lower, upper),
-                                            method="trf", x_scale=1.0, max_nfev=60)
+                                            method="trf", x_scale=1.0, max_nfev=60, **TOLERANCES)
             self.anchor = unpack(result.x)[0]
         result = optimize.least_squares(residual, result.x if free_speed else x0, jac=jacobian,
                                         bounds=(lower, upper), method="trf", x_scale=1.0,
-                                        max_nfev=60)
+                                        max_nfev=60, **TOLERANCES)
         v, e = unpack(result.x)
         loads, offsets, r = self.linear(v, e)
         J = jacobian(result.x)
@@ -1003,21 +1017,26 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
                   key=lambda f: f.entries[0])
 
 
+def _refined(size: int, coarse: np.ndarray) -> np.ndarray:
+    """Indices of the fine grid (``size`` speeds) within COARSE of the best
+    COARSE_CANDIDATES local maxima of ``coarse`` (a value on every COARSE-th speed)."""
+    local = [j for j in range(coarse.size) if coarse[j] >= coarse[max(j - 1, 0)]
+             and coarse[j] >= coarse[min(j + 1, coarse.size - 1)]]
+    return np.array(sorted({i for j in sorted(local, key=lambda j: -coarse[j])
+                            [:COARSE_CANDIDATES]
+                            for i in range(max(0, COARSE * j - COARSE),
+                                           min(size, COARSE * j + COARSE + 1))}))
+
+
 def _strongest(detector: _Detector, allowed):
     """(z, direction, speed, time) of the strongest axle: over a grid COARSE times wider,
-    then the fine grid around the best speed of each direction."""
+    then the fine grid around the best speeds of each direction."""
     best = (-np.inf, 1, float(detector.speeds[0]), float(detector.time[0]))
     speeds = detector.speeds
-    coarse = np.arange(0, speeds.size, COARSE)
     for direction in allowed:
-        peaks = detector.statistics(direction, speeds[coarse],
-                                    ratio=SPEED_RATIO ** COARSE).max(axis=1)
         # the widened statistic ranks speeds roughly: the best few local maxima are searched
-        local = [j for j in range(peaks.size) if peaks[j] >= peaks[max(j - 1, 0)]
-                 and peaks[j] >= peaks[min(j + 1, peaks.size - 1)]]
-        fine = sorted({i for j in sorted(local, key=lambda j: -peaks[j])[:COARSE_CANDIDATES]
-                       for i in range(max(0, int(coarse[j]) - COARSE),
-                                      min(speeds.size, int(coarse[j]) + COARSE + 1))})
+        fine = _refined(speeds.size, detector.statistics(
+            direction, speeds[::COARSE], ratio=SPEED_RATIO ** COARSE).max(axis=1))
         z = detector.statistics(direction, speeds[fine], ratio=SPEED_RATIO)
         row, i = np.unravel_index(int(np.argmax(z)), z.shape)
         if z[row, i] > best[0]:
