@@ -276,9 +276,11 @@ class _Detector:
         interval = float(self.time[1] - self.time[0])
         return int(np.ceil(0.5 * lag * (ratio - 1.0) / interval))
 
-    def _signed(self, direction: int, widen: int) -> np.ndarray:
-        """(E, N) scores signed for the direction (an axle's spikes positive), each the largest
-        within ``widen`` samples (a coarse speed step then misses no alignment)."""
+    def _signed(self, direction: int, widen: int) -> tuple[np.ndarray, np.ndarray]:
+        """(E, N + P) scores signed for the direction (an axle's spikes positive), each the
+        largest within ``widen`` samples (a coarse speed step then misses no alignment),
+        followed by P zeros (the longest lag of any signature at any speed searched, beyond
+        the record), and their differences along time."""
         key = (widen, direction)
         if key not in self.widened:
             signs = np.array([direction ** s.order for s in self.signatures], dtype=float)
@@ -287,7 +289,12 @@ class _Detector:
                 from scipy.ndimage import maximum_filter1d
 
                 scores = maximum_filter1d(scores, 2 * widen + 1, axis=1)
-            self.widened[key] = scores
+            interval = float(self.time[1] - self.time[0])
+            longest = max(max(s.position, self.span - s.position) for s in self.signatures)
+            padded = np.zeros((scores.shape[0], scores.shape[1]
+                               + int(np.ceil(longest / (self.speeds.min() * interval))) + 3))
+            padded[:, :scores.shape[1]] = scores
+            self.widened[key] = (padded, np.diff(padded, axis=1))
         return self.widened[key]
 
     def statistics(self, direction: int, speeds, samples=None, ratio: float | None = None,
@@ -315,16 +322,18 @@ class _Detector:
         whole = np.floor(lags).astype(np.intp)
         fraction = lags - whole
         # each score padded with zeros so that every shifted slice is inside it
-        pad = int(whole.max(initial=0)) + 2
+        reach = start + int(whole.max(initial=0)) + n + 1
         rows = max(1, STATISTIC_BLOCK // max(n, 1))
         scale = np.sqrt(len(self.signatures))
         for w in np.unique(widens):
-            scores = np.zeros((len(self.signatures), pad + n + 1))
-            scores[:, :self.time.size - start] = self._signed(direction, int(w))[:, start:]
-            # row k of a signature's view is its score from sample k on (no copy): a speed's
-            # reading is one row, and the next row's difference its interpolation
-            views = sliding_window_view(scores, n, axis=1)
-            steps = sliding_window_view(np.diff(scores, axis=1), n, axis=1)
+            scores, differences = self._signed(direction, int(w))
+            if reach + 1 > scores.shape[1]:  # a speed below the grid's: longer lags
+                more = ((0, 0), (0, reach + 1 - scores.shape[1]))
+                scores, differences = np.pad(scores, more), np.pad(differences, more)
+            # row k of a signature's view is its score from sample start + k on (no copy): a
+            # speed's reading is one row, and the next row's difference its interpolation
+            views = sliding_window_view(scores[:, start:reach + 1], n, axis=1)
+            steps = sliding_window_view(differences[:, start:reach], n, axis=1)
             chosen = np.flatnonzero(widens == w)
             for block in range(0, chosen.size, rows):
                 which = chosen[block:block + rows]
