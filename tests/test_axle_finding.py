@@ -398,17 +398,17 @@ def test_kink_only_detection_warns():
 
 
 @functools.cache
-def short_span_moments():
-    """(time, values) of moment gauges at 0.25 L and 0.75 L of a 6 m span at 1 kHz under a
-    2-axle truck at 20 m/s, simulated with 6 modes and 2% damping, noise-free."""
-    span = 6.0
+def short_span_moments(span=6.0, rate=1000.0):
+    """(time, values) of moment gauges at 0.25 L and 0.75 L of a 6 m span (or ``span``) at
+    1 kHz (or ``rate``) under a 2-axle truck at 20 m/s, simulated with 6 modes and 2%
+    damping, noise-free."""
     data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
                        "damping_ratio": 0.02, "modes": 6},
             "sensors": {"quantities": ["bending_moment"] * 2,
                         "positions": [0.25 * span, 0.75 * span]},
             "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
                         "model": "forces", "axle_weights": [50e3, 90e3]},
-            "record": {"sampling_rate": 1000.0, "duration": 1.8}}
+            "record": {"sampling_rate": rate, "duration": 1.3 + (span + 4.2) / 20.0}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", mf.MovingForceWarning)
         sim = mf.simulate(mf.scenario_from_dict(data))
@@ -434,6 +434,46 @@ def test_kink_only_site_finds_the_truck_on_a_short_span(noise):
     assert len(fits) == 1 and fits[0].direction == 1 and fits[0].entries.size == 2
     assert fits[0].speed == pytest.approx(20.0, rel=5e-3)
     assert np.diff(fits[0].axle_offsets)[0] == pytest.approx(4.2, rel=0.02)
+
+
+def kink_fits(span, rate, noise):
+    """find_vehicles on :func:`short_span_moments` with noise of ``noise`` % of each
+    channel's peak, identified with 4 modes, EI 3% high, 1.5% damping."""
+    time, clean = short_span_moments(span, rate)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        values = clean + (np.random.default_rng(1).normal(size=clean.shape) * noise / 100
+                          * np.abs(clean).max(axis=0))
+        beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
+        return find_vehicles(beam, time, values, ["bending_moment"] * 2,
+                             [0.25 * span, 0.75 * span])
+
+
+def test_kinks_at_one_place_are_combined_by_their_size():
+    """Oracle: the simulated truck - at 250 Hz and 1% noise a moment gauge's kinks at the far
+    support ((L - x) / L = 0.25 of the one under the gauge) are under the noise alone; combined
+    with the other gauge's kink at that support, weighed by their sizes (the matched test),
+    the place sees both axles: the truck is found with both, speed within 0.5%, spacing
+    within 2%."""
+    fits = kink_fits(6.0, 250.0, 1.0)
+    assert len(fits) == 1 and fits[0].entries.size == 2 and fits[0].detected(0, 6.0).usable
+    assert fits[0].speed == pytest.approx(20.0, rel=5e-3)
+    assert np.diff(fits[0].axle_offsets)[0] == pytest.approx(4.2, rel=0.02)
+
+
+@pytest.mark.parametrize("noise", [0.3, 1.0])
+def test_kinks_that_cannot_resolve_the_axles_say_so(noise):
+    """Oracle: the closed form of a kink's score - on a 15 m span a 90 kN axle's kink at
+    20 m/s and 1 kHz, 0.5 P v / rate, is under twice the noise of the second difference at
+    some detecting place (the noise grows with the span's response, the kink does not): no
+    vehicle found may be a confident wrong one. Each is the truck (both axles, speed within
+    1%) or says that its axles are not resolved (a problem in its row, no spreads)."""
+    for fit in kink_fits(15.0, 1000.0, noise):
+        row = fit.detected(0, 15.0)
+        if any("not resolved" in p for p in row.problems):
+            assert not row.usable and np.isnan(row.speed_std)
+        else:
+            assert fit.entries.size == 2 and fit.speed == pytest.approx(20.0, rel=0.01)
 
 
 def test_kink_prewhitening_removes_the_ringing_and_keeps_the_impulse():

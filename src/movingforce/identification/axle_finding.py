@@ -241,8 +241,8 @@ class _Detector:
     """The detection statistic of a record (step 1 of the module docstring)."""
 
     time: np.ndarray  # (N,) s, times of the differenced samples
-    scores: np.ndarray  # (E, N) signed z-scores of every signature, before the direction
-    signatures: list
+    scores: np.ndarray  # (E, N) signed z-scores of every place, before the direction
+    signatures: list  # one per place: its position and order (weight: its gain, 1/units)
     span: float
     speeds: np.ndarray
     rules: AxleRules
@@ -261,10 +261,21 @@ class _Detector:
         diff = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="same"), 0, diff)
         sigma = _robust_sigma(diff)
         sigma = np.where(sigma > 0, sigma, np.inf)
-        sigma = np.broadcast_to(sigma, diff.shape)
-        scores = np.stack([np.sign(s.weight) * diff[:, s.channel] / sigma[:, s.channel]
-                           for s in signatures])
-        return cls(t, scores, signatures, float(span), speeds, rules)
+        # one score per place: the signatures there (a moment gauge's kinks at a support,
+        # several gauges') combined as the matched test, each z-score weighed by its
+        # spike's size in noise units, |weight| / sigma (with one signature, its z-score)
+        places, scores = [], []
+        for x in sorted({s.position for s in signatures}):
+            here = [s for s in signatures if s.position == x]
+            gains = np.array([abs(s.weight) / sigma[s.channel] for s in here])
+            if not np.any(gains > 0):
+                continue
+            scores.append(sum(g * np.sign(s.weight) * diff[:, s.channel] / sigma[s.channel]
+                              for g, s in zip(gains, here, strict=True))
+                          / np.sqrt(np.sum(gains ** 2)))
+            places.append(Signature(here[int(np.argmax(gains))].channel, x, order,
+                                    float(np.sqrt(np.sum(gains ** 2)))))
+        return cls(t, np.array(scores), places, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
 
@@ -378,6 +389,18 @@ class _Detector:
         best = int(np.argmax(energy))
         return float(speeds[fine[best]]), float(times[int(np.argmax(z[best]))])
 
+    def weakest_place(self, load: float, speed: float) -> tuple[float, float]:
+        """(z, position m): the most an axle of ``load`` (N) at ``speed`` (m/s) can score at
+        the place where it scores least. A step of w P reads w P / dt in the first
+        difference, a kink's slope jump w P v reads w P v / dt in the second (whitening
+        keeps an impulse), at most half of it after the 3-sample triangle; each place's
+        score is that in its gain's units (|weight| / sigma, combined)."""
+        interval = float(self.time[1] - self.time[0])
+        z = [0.5 * load * speed ** (s.order - 1) / interval * s.weight
+             for s in self.signatures]
+        i = int(np.argmin(z))
+        return float(z[i]), float(self.signatures[i].position)
+
     def mask(self, direction: int, speed: float, entries) -> None:
         """Clear every signature's scores where axles entering at ``entries`` pass it: their
         spikes are explained, and no other vehicle may claim them."""
@@ -485,6 +508,8 @@ class VehicleFit:
     bic: float
     tried: dict
     at_limit: bool = False
+    #: why the detection cannot have resolved these axles ("" when it can)
+    unresolved: str = ""
 
     @property
     def axle_offsets(self) -> np.ndarray:
@@ -512,6 +537,8 @@ class VehicleFit:
         if self.at_limit:
             problems.append(f"speed at the search limit: the record fits best at "
                             f"{self.speed:.2f} m/s, an end of the speeds searched")
+        if self.unresolved:
+            problems.append(self.unresolved)
         return DetectedVehicle(
             index, float(self.speed), speed_std, tuple(float(d) for d in self.axle_offsets),
             tuple(float(s) for s in self.offsets_std()), float(self.entries[0]), entry_std,
@@ -1022,8 +1049,29 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
                                                                            fit.entries))),
                                 np.concatenate((np.full(fit.entries.size, np.inf),
                                                 strengths[~np.isin(candidates, fit.entries)])))
-    return sorted((f for f in fits if f is not None and f.loads.max() >= min_axle_load),
-                  key=lambda f: f.entries[0])
+    kept = [f for f in fits if f is not None and f.loads.max() >= min_axle_load]
+    return sorted((_resolved(f, detector) for f in kept), key=lambda f: f.entries[0])
+
+
+def _resolved(fit: VehicleFit, detector: _Detector) -> VehicleFit:
+    """The fit, marked (:attr:`VehicleFit.unresolved`, no spreads) when even its heaviest
+    axle cannot reach PRESENCE_Z at one of the detecting places: the detection that started
+    it cannot have been of these axles (the bridge's ringing or noise aligned at some speed),
+    so its speed and axles are not measured. Kinks at long spans: the spike P v / rate of a
+    kink against the noise of a second difference, which grows with the response's peak
+    (the span) while the kink does not."""
+    from dataclasses import replace
+
+    load = float(fit.loads.max())
+    z, where = detector.weakest_place(load, fit.speed)
+    if z >= PRESENCE_Z:
+        return fit
+    kind = "kinks" if detector.signatures[0].order == 2 else "steps"
+    return replace(fit, covariance=None, unresolved=(
+        f"axles not resolved: the {kind} of its heaviest axle ({load / 1e3:.0f} kN at "
+        f"{fit.speed:.1f} m/s) score at most z = {z:.1f} at {where:g} m, below the "
+        f"detection's {PRESENCE_Z:g}: speed, entry and axles are not measured (use shear "
+        "or reaction gauges, or a lower noise)"))
 
 
 def _refined(size: int, coarse: np.ndarray) -> np.ndarray:
@@ -1102,11 +1150,15 @@ class LayoutReport:
                 "method": "axle_finding (BIC over the axle count, maximum likelihood)"}
 
     def findings(self) -> list[dict]:
-        """"suspect": a speed found at the limit of the speeds searched."""
-        return [{"check": "kinematics", "severity": "suspect",
-                 "message": f"vehicle {i + 1} speed at the search limit: the record fits best "
-                            f"at {fit.speed:.2f} m/s, an end of the speeds searched"}
-                for i, fit in self.fits.items() if fit.at_limit]
+        """"suspect": a speed found at the limit of the speeds searched, or axles the
+        detection cannot have resolved (:attr:`VehicleFit.unresolved`)."""
+        limits = [{"check": "kinematics", "severity": "suspect",
+                   "message": f"vehicle {i + 1} speed at the search limit: the record fits "
+                              f"best at {fit.speed:.2f} m/s, an end of the speeds searched"}
+                  for i, fit in self.fits.items() if fit.at_limit]
+        return limits + [{"check": "kinematics", "severity": "suspect",
+                          "message": f"vehicle {i + 1} {fit.unresolved}"}
+                         for i, fit in self.fits.items() if fit.unresolved]
 
 
 def estimate_layouts(scenario, record):
