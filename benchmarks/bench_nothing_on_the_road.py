@@ -188,7 +188,8 @@ def part_three() -> None:
 
     print("\nmoment gauges only at 0.25 L and 0.75 L (kinks), 2 axles (50 + 90 kN), 20 m/s; "
           "10 modes vs 4, EI 3% high")
-    print(" span rate Hz noise % | found: direction axles speed err % spacings m | s")
+    print(" span rate Hz noise % | found: direction axles speed err % spacings m "
+          "(not resolved: its heaviest axle's kinks under the detection's level) | s")
     cases = [(6.0, rate, noise) for rate in (250.0, 500.0, 1000.0, 2000.0)
              for noise in (0.1, 0.3, 1.0, 2.0)]
     cases += [(15.0, 1000.0, noise) for noise in (0.03, 0.1, 0.3, 1.0)]
@@ -214,6 +215,7 @@ def part_three() -> None:
         found = "; ".join(f"{f.direction:+d} {f.entries.size} "
                           f"{100 * (f.speed / 20.0 - 1):+.2f} "
                           f"{np.round(np.diff(f.axle_offsets), 3).tolist()}"
+                          + (" not resolved" if getattr(f, "unresolved", "") else "")
                           for f in fits) or "none"
         print(f" {span:4.0f} {rate:7.0f} {noise:7.2f} | {found} | {seconds:.1f}")
 

@@ -64,10 +64,11 @@ each signature's position. Vehicles are found in four steps:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
+from numpy.lib.stride_tricks import as_strided
 
 from ..errors import IdentificationError, MovingForceWarning
 from ..model.operator import MovingForceOperator
@@ -236,6 +237,15 @@ def _prewhitened(diff: np.ndarray) -> np.ndarray:
     return out
 
 
+def _rows(series: np.ndarray, n: int) -> np.ndarray:
+    """(E, M - n + 1, n) read-only view of (E, M) whose row k of each is series[e, k:k + n]
+    (numpy's sliding window, without its checks: it is built for every speed block)."""
+    e, m = series.shape
+    return as_strided(series, (e, m - n + 1, n),
+                      (series.strides[0], series.strides[1], series.strides[1]),
+                      writeable=False)
+
+
 @dataclass
 class _Detector:
     """The detection statistic of a record (step 1 of the module docstring)."""
@@ -343,8 +353,8 @@ class _Detector:
                 scores, differences = np.pad(scores, more), np.pad(differences, more)
             # row k of a signature's view is its score from sample start + k on (no copy): a
             # speed's reading is one row, and the next row's difference its interpolation
-            views = sliding_window_view(scores[:, start:reach + 1], n, axis=1)
-            steps = sliding_window_view(differences[:, start:reach], n, axis=1)
+            views = _rows(scores[:, start:reach + 1], n)
+            steps = _rows(differences[:, start:reach], n)
             chosen = np.flatnonzero(widens == w)
             for block in range(0, chosen.size, rows):
                 which = chosen[block:block + rows]
@@ -865,14 +875,23 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     -------
     list of VehicleFit, in entry order.
     """
-    from threadpoolctl import threadpool_limits
-
     # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
     # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
-    with threadpool_limits(limits=1):
+    with _blas_controller().limit(limits=1):
         return _find_vehicles(bridge, time, values, quantities, positions,
                               neutral_axis_distance, directions, speeds, static_correction,
                               max_vehicles, min_axle_load, traffic)
+
+
+@functools.cache
+def _blas_controller():
+    """The process's BLAS thread pools (numpy's and scipy's), found once: finding them
+    walks the loaded libraries (tens of ms, a short record's whole detection)."""
+    import scipy.linalg  # noqa: F401  (scipy's own BLAS, loaded before it is looked for)
+    import scipy.optimize  # noqa: F401
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def _detecting_signatures(bridge, quantities, positions, neutral_axis_distance):
@@ -1077,12 +1096,11 @@ def _resolved(fit: VehicleFit, detector: _Detector) -> VehicleFit:
 def _refined(size: int, coarse: np.ndarray) -> np.ndarray:
     """Indices of the fine grid (``size`` speeds) within COARSE of the best
     COARSE_CANDIDATES local maxima of ``coarse`` (a value on every COARSE-th speed)."""
-    local = [j for j in range(coarse.size) if coarse[j] >= coarse[max(j - 1, 0)]
-             and coarse[j] >= coarse[min(j + 1, coarse.size - 1)]]
-    return np.array(sorted({i for j in sorted(local, key=lambda j: -coarse[j])
-                            [:COARSE_CANDIDATES]
-                            for i in range(max(0, COARSE * j - COARSE),
-                                           min(size, COARSE * j + COARSE + 1))}))
+    padded = np.concatenate((coarse[:1], coarse, coarse[-1:]))
+    local = np.flatnonzero((coarse >= padded[:-2]) & (coarse >= padded[2:]))
+    best = local[np.argsort(-coarse[local], kind="stable")[:COARSE_CANDIDATES]]
+    near = (COARSE * best[:, None] + np.arange(-COARSE, COARSE + 1)[None, :]).ravel()
+    return np.unique(near[(near >= 0) & (near < size)])
 
 
 def _strongest(detector: _Detector, allowed):
