@@ -11,16 +11,21 @@ each signature's position. Vehicles are found in four steps:
 
 1. Detection. Every channel's m-th difference (a kink's second difference prewhitened by
    its own AR model: it sits in coloured noise) is normalised by its robust noise (a
-   z-score; spikes are rare) and signed so that an axle's spike is positive. For every direction and
-   speed of a geometric grid the z-scores of all signatures are read at the times one axle
-   reaches their positions from the entry support. An axle is there only if every signature
-   saw it (an intersection-union test, each at least ``PRESENCE_Z``: one channel's spike
-   never passes for an axle at any speed); there the statistic is their combined z-score.
-   Its largest value over speeds and times is the strongest axle of the record. The
-   vehicle's speed is then the one at which the statistic's energy over the vehicle's reach
-   is largest (every axle aligned at every section), the lag between the sections. The grid
-   reaches ``SEARCH_MARGIN`` beyond the speeds allowed, so that a vehicle just outside them
-   is still found, and then reported at the limit.
+   z-score; spikes are rare) and signed so that an axle's spike is positive. The signatures
+   at one place (a moment gauge's kinks at a support, several gauges' there) are one score,
+   their z-scores weighed by their spikes' sizes in noise units (the matched test: a
+   gauge's kink at the far support, a quarter of the one under it, no longer vetoes the
+   axle alone). For every direction and speed of a geometric grid the places' scores are
+   read at the times one axle reaches them from the entry support. An axle is there only if
+   every place saw it (an intersection-union test, each at least ``PRESENCE_Z``: one
+   channel's spike never passes for an axle at any speed); there the statistic is their
+   combined z-score. Its largest value over speeds and times is the strongest axle of the
+   record (coarse to fine: on every ``COARSE``-th speed with the scores widened by the
+   lag's change over a coarse step, then the fine grid around the best few). The vehicle's
+   speed is then the one at which the statistic's energy over the vehicle's reach is
+   largest (every axle aligned at every section), the lag between the sections, searched
+   coarse to fine as well. The grid reaches ``SEARCH_MARGIN`` beyond the speeds allowed, so
+   that a vehicle just outside them is still found, and then reported at the limit.
 2. Candidates. At that direction and speed the statistic's peaks above ``CANDIDATE_Z``
    within the farthest spacing of each other (:data:`AXLE_RULES` of the traffic: a road
    vehicle's or a train's) are the candidate axles of one vehicle; their spikes (and the
@@ -59,7 +64,16 @@ each signature's position. Vehicles are found in four steps:
    count chosen again with all the others' fitted responses subtracted, then once more from
    there: vehicles on the span together are told apart. A fit whose every axle is lighter
    than the site's ``[checks] min_axle_weight`` (1 t by default) is what another vehicle's
-   misfit at its steps leaves, not a vehicle, and is dropped.
+   misfit at its steps leaves, not a vehicle, and is dropped. A fit asked again with the
+   same start and values is not redone; a group no vehicle explained is tried again only
+   when the others' vehicles change.
+5. Resolution. A fit whose heaviest axle's own spikes cannot start a detection
+   (``DETECTION_Z`` combined, ``PRESENCE_Z`` at every place; its spike P / dt, or P v / dt
+   for a kink, at the highest the whitening and the triangle make of it, in each place's
+   noise units) was not started by its own axles: the bridge's ringing or noise aligned at
+   some speed. It is kept with the finding "axles not resolved" and no spreads: kinks on
+   longer spans, where the response's peak, and with it the noise, grows and the kink P v
+   does not.
 """
 
 from __future__ import annotations
@@ -213,7 +227,7 @@ def _robust_sigma(values, axis=0):
 KINK_AR_ORDER = 8
 
 
-def _prewhitened(diff: np.ndarray) -> np.ndarray:
+def _prewhitened(diff: np.ndarray, models: list | None = None) -> np.ndarray:
     """(N - p, l) innovations of each channel's second difference (N, l) under its own
     AR(KINK_AR_ORDER) model. A kink is an impulse in the second difference, but what it sits
     in is not white: white noise's second difference is MA(2) (lag-1 correlation -2/3), and
@@ -222,7 +236,8 @@ def _prewhitened(diff: np.ndarray) -> np.ndarray:
     coloured noise is not the matched test; on the innovations it is (the impulse passes,
     the predictable ringing after it does not). The AR model is fitted by least squares,
     then once more without the samples beyond 3 robust sigma (the spikes: rare, but large
-    enough to bias the first fit)."""
+    enough to bias the first fit). ``models`` (a list) receives each channel's AR
+    coefficients."""
     p = KINK_AR_ORDER
     out = np.empty((diff.shape[0] - p, diff.shape[1]))
     for c in range(diff.shape[1]):
@@ -234,7 +249,35 @@ def _prewhitened(diff: np.ndarray) -> np.ndarray:
             innovations = x[p:] - lagged @ a
             keep = np.abs(innovations) <= 3.0 * _robust_sigma(innovations)
         out[:, c] = innovations
+        if models is not None:
+            models.append(a)
     return out
+
+
+#: The detection's 3-sample triangle: a spike between two samples still reads most of its
+#: height.
+TRIANGLE = np.array([0.25, 0.5, 0.25])
+
+
+def _spike_heights(order: int, models: list | None, channels: int) -> np.ndarray:
+    """(channels,) the highest any sample of the detection's processed difference reaches
+    under a unit spike (a step's first difference, a kink's second difference of unit area
+    at any phase between two samples), after each channel's whitening (its AR model spreads
+    and, against the second difference's negative correlation, raises an impulse) and the
+    triangle. Steps: 0.5."""
+    heights = np.zeros(channels)
+    for c in range(channels):
+        a = None if models is None else models[c]
+        best = 0.0
+        for f in np.linspace(0.0, 1.0, 9) if order == 2 else [0.0]:
+            x = np.zeros(KINK_AR_ORDER + 8)
+            x[0], x[1] = (1.0 - f, f) if order == 2 else (1.0, 0.0)
+            if a is not None:  # the innovations x[n] - sum_j a_j x[n - 1 - j]
+                x = x - np.array([sum(a[j] * x[n - 1 - j] for j in range(a.size)
+                                      if n - 1 - j >= 0) for n in range(x.size)])
+            best = max(best, float(np.convolve(x, TRIANGLE).max()))
+        heights[c] = best
+    return heights
 
 
 def _rows(series: np.ndarray, n: int) -> np.ndarray:
@@ -252,7 +295,8 @@ class _Detector:
 
     time: np.ndarray  # (N,) s, times of the differenced samples
     scores: np.ndarray  # (E, N) signed z-scores of every place, before the direction
-    signatures: list  # one per place: its position and order (weight: its gain, 1/units)
+    signatures: list  # one per place: position, order, weight: the most a unit spike
+    # (1 N step or 1 N m/s kink per sample interval) scores there
     span: float
     speeds: np.ndarray
     rules: AxleRules
@@ -263,12 +307,12 @@ class _Detector:
         interval = float((time[-1] - time[0]) / (time.size - 1))
         diff = np.diff(values, n=order, axis=0) / interval**order
         t = time[:diff.shape[0]] + 0.5 * order * interval
+        models = [] if order == 2 else None
         if order == 2:  # a kink's spike sits in coloured noise: whitened, then matched
-            diff = _prewhitened(diff)
+            diff = _prewhitened(diff, models)
             t = t[t.size - diff.shape[0]:]
-        # a 3-sample triangle: a spike between two samples still reads most of its height
-        kernel = np.array([0.25, 0.5, 0.25])
-        diff = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="same"), 0, diff)
+        heights = _spike_heights(order, models, diff.shape[1])
+        diff = np.apply_along_axis(lambda v: np.convolve(v, TRIANGLE, mode="same"), 0, diff)
         sigma = _robust_sigma(diff)
         sigma = np.where(sigma > 0, sigma, np.inf)
         # one score per place: the signatures there (a moment gauge's kinks at a support,
@@ -283,8 +327,11 @@ class _Detector:
             scores.append(sum(g * np.sign(s.weight) * diff[:, s.channel] / sigma[s.channel]
                               for g, s in zip(gains, here, strict=True))
                           / np.sqrt(np.sum(gains ** 2)))
+            # the most a unit spike there can score: the combined gain times the highest
+            # processed sample of any of its channels
             places.append(Signature(here[int(np.argmax(gains))].channel, x, order,
-                                    float(np.sqrt(np.sum(gains ** 2)))))
+                                    float(np.sqrt(np.sum(gains ** 2)) * max(
+                                        heights[s.channel] for s in here))))
         return cls(t, np.array(scores), places, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
@@ -399,17 +446,18 @@ class _Detector:
         best = int(np.argmax(energy))
         return float(speeds[fine[best]]), float(times[int(np.argmax(z[best]))])
 
-    def weakest_place(self, load: float, speed: float) -> tuple[float, float]:
-        """(z, position m): the most an axle of ``load`` (N) at ``speed`` (m/s) can score at
-        the place where it scores least. A step of w P reads w P / dt in the first
-        difference, a kink's slope jump w P v reads w P v / dt in the second (whitening
-        keeps an impulse), at most half of it after the 3-sample triangle; each place's
-        score is that in its gain's units (|weight| / sigma, combined)."""
+    def axle_reach(self, load: float, speed: float) -> tuple[float, float, float]:
+        """(combined z, z, position m): the most an axle of ``load`` (N) at ``speed`` (m/s)
+        can score, noise aside, in the detection's statistic (the places' scores combined)
+        and at the place where it scores least. A step of w P is a spike of area w P
+        in the first difference, a kink's slope jump w P v one of area w P v dt in the
+        second: w P / dt and w P v / dt in the detection's units, whose processed height is
+        at most the place's weight per unit."""
         interval = float(self.time[1] - self.time[0])
-        z = [0.5 * load * speed ** (s.order - 1) / interval * s.weight
-             for s in self.signatures]
+        z = np.array([load * speed ** (s.order - 1) / interval * s.weight
+                      for s in self.signatures])
         i = int(np.argmin(z))
-        return float(z[i]), float(self.signatures[i].position)
+        return float(z.sum() / np.sqrt(z.size)), float(z[i]), float(self.signatures[i].position)
 
     def mask(self, direction: int, speed: float, entries) -> None:
         """Clear every signature's scores where axles entering at ``entries`` pass it: their
@@ -563,12 +611,13 @@ class VehicleFit:
 BIC_STOP = 10.0
 #: Order of the autoregressive model of the misfit whose innovations the likelihood weighs.
 AR_ORDER = 2
-#: Where the fits stop: a step below 1e-4 of the entries' norm (in samples: a vehicle's
-#: entries span up to ~10^2 of them, so 0.01-0.02 sample, a tenth of the sampling floor's
-#: spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-5 (its BIC
-#: then moves by ~10^-2, a thousandth of BIC_STOP). Tighter only repeats the trust region's
-#: steps on the templates' piecewise-linear interpolation.
-TOLERANCES = {"xtol": 1e-4, "ftol": 1e-5}
+#: Where the fits stop: a step below 1e-5 of the entries' norm (in samples: a vehicle's
+#: entries span up to ~10^2 of them, so 10^-3 sample, a hundredth of the sampling floor's
+#: spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-6 (its BIC
+#: then moves by ~10^-3). Tighter only repeats the trust region's steps on the templates'
+#: piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the 60 s
+#: traffic bench at 6.7% (a sample's travel) instead of 3.1%.
+TOLERANCES = {"xtol": 1e-5, "ftol": 1e-6}
 
 
 def _whitener(residual: np.ndarray):
@@ -1074,23 +1123,23 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
 
 def _resolved(fit: VehicleFit, detector: _Detector) -> VehicleFit:
     """The fit, marked (:attr:`VehicleFit.unresolved`, no spreads) when even its heaviest
-    axle cannot reach PRESENCE_Z at one of the detecting places: the detection that started
-    it cannot have been of these axles (the bridge's ringing or noise aligned at some speed),
-    so its speed and axles are not measured. Kinks at long spans: the spike P v / rate of a
-    kink against the noise of a second difference, which grows with the response's peak
-    (the span) while the kink does not."""
+    axle's own spikes cannot start a detection (DETECTION_Z combined, PRESENCE_Z at every
+    place, noise aside): the detection that started it was not of these axles (the bridge's
+    ringing or noise aligned at some speed), so its speed and axles are not measured. Kinks
+    at long spans: a kink's spike P v / rate against the noise of a second difference,
+    which grows with the response's peak (the span) while the kink does not."""
     from dataclasses import replace
 
     load = float(fit.loads.max())
-    z, where = detector.weakest_place(load, fit.speed)
-    if z >= PRESENCE_Z:
+    combined, z, where = detector.axle_reach(load, fit.speed)
+    if combined >= DETECTION_Z and z >= PRESENCE_Z:
         return fit
     kind = "kinks" if detector.signatures[0].order == 2 else "steps"
     return replace(fit, covariance=None, unresolved=(
         f"axles not resolved: the {kind} of its heaviest axle ({load / 1e3:.0f} kN at "
-        f"{fit.speed:.1f} m/s) score at most z = {z:.1f} at {where:g} m, below the "
-        f"detection's {PRESENCE_Z:g}: speed, entry and axles are not measured (use shear "
-        "or reaction gauges, or a lower noise)"))
+        f"{fit.speed:.1f} m/s) score at most z = {combined:.1f} combined and {z:.1f} at "
+        f"{where:g} m, below the detection's {DETECTION_Z:g} and {PRESENCE_Z:g}: speed, "
+        "entry and axles are not measured (use shear or reaction gauges, or a lower noise)"))
 
 
 def _refined(size: int, coarse: np.ndarray) -> np.ndarray:
