@@ -11,16 +11,21 @@ each signature's position. Vehicles are found in four steps:
 
 1. Detection. Every channel's m-th difference (a kink's second difference prewhitened by
    its own AR model: it sits in coloured noise) is normalised by its robust noise (a
-   z-score; spikes are rare) and signed so that an axle's spike is positive. For every direction and
-   speed of a geometric grid the z-scores of all signatures are read at the times one axle
-   reaches their positions from the entry support. An axle is there only if every signature
-   saw it (an intersection-union test, each at least ``PRESENCE_Z``: one channel's spike
-   never passes for an axle at any speed); there the statistic is their combined z-score.
-   Its largest value over speeds and times is the strongest axle of the record. The
-   vehicle's speed is then the one at which the statistic's energy over the vehicle's reach
-   is largest (every axle aligned at every section), the lag between the sections. The grid
-   reaches ``SEARCH_MARGIN`` beyond the speeds allowed, so that a vehicle just outside them
-   is still found, and then reported at the limit.
+   z-score; spikes are rare) and signed so that an axle's spike is positive. The signatures
+   at one place (a moment gauge's kinks at a support, several gauges' there) are one score,
+   their z-scores weighed by their spikes' sizes in noise units (the matched test: a
+   gauge's kink at the far support, a quarter of the one under it, no longer vetoes the
+   axle alone). For every direction and speed of a geometric grid the places' scores are
+   read at the times one axle reaches them from the entry support. An axle is there only if
+   every place saw it (an intersection-union test, each at least ``PRESENCE_Z``: one
+   channel's spike never passes for an axle at any speed); there the statistic is their
+   combined z-score. Its largest value over speeds and times is the strongest axle of the
+   record (coarse to fine: on every ``COARSE``-th speed with the scores widened by the
+   lag's change over a coarse step, then the fine grid around the best few). The vehicle's
+   speed is then the one at which the statistic's energy over the vehicle's reach is
+   largest (every axle aligned at every section), the lag between the sections, searched
+   coarse to fine as well. The grid reaches ``SEARCH_MARGIN`` beyond the speeds allowed, so
+   that a vehicle just outside them is still found, and then reported at the limit.
 2. Candidates. At that direction and speed the statistic's peaks above ``CANDIDATE_Z``
    within the farthest spacing of each other (:data:`AXLE_RULES` of the traffic: a road
    vehicle's or a train's) are the candidate axles of one vehicle; their spikes (and the
@@ -60,14 +65,25 @@ each signature's position. Vehicles are found in four steps:
    count chosen again with all the others' fitted responses subtracted, then once more from
    there: vehicles on the span together are told apart. A fit whose every axle is lighter
    than the site's ``[checks] min_axle_weight`` (1 t by default) is what another vehicle's
-   misfit at its steps leaves, not a vehicle, and is dropped.
+   misfit at its steps leaves, not a vehicle, and is dropped. A fit asked again with the
+   same start and values is not redone; a group no vehicle explained is tried again only
+   when the others' vehicles change.
+5. Resolution. A fit whose heaviest axle's own spikes cannot start a detection
+   (``DETECTION_Z`` combined, ``PRESENCE_Z`` at every place; its spike P / dt, or P v / dt
+   for a kink, at the highest the whitening and the triangle make of it, in each place's
+   noise units) was not started by its own axles: the bridge's ringing or noise aligned at
+   some speed. It is kept with the finding "axles not resolved" and no spreads: kinks on
+   longer spans, where the response's peak, and with it the noise, grows and the kink P v
+   does not.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from ..errors import IdentificationError, MovingForceWarning
 from ..model.operator import MovingForceOperator
@@ -90,6 +106,9 @@ SPEED_RATIO = 1.005
 COARSE = 4
 #: Local maxima of the coarse pass searched on the fine grid.
 COARSE_CANDIDATES = 6
+#: Elements (speeds x samples) of the statistic evaluated at once: bounds the memory of the
+#: vectorised search (16 MB a block of float64) on a long record.
+STATISTIC_BLOCK = 1 << 21
 #: The detection runs on the record averaged down to at most this rate (Hz).
 DETECTION_RATE = 400.0
 #: An axle is there only where every signature's z-score reaches this (the intersection-union
@@ -210,7 +229,7 @@ def _robust_sigma(values, axis=0):
 KINK_AR_ORDER = 8
 
 
-def _prewhitened(diff: np.ndarray) -> np.ndarray:
+def _prewhitened(diff: np.ndarray, models: list | None = None) -> np.ndarray:
     """(N - p, l) innovations of each channel's second difference (N, l) under its own
     AR(KINK_AR_ORDER) model. A kink is an impulse in the second difference, but what it sits
     in is not white: white noise's second difference is MA(2) (lag-1 correlation -2/3), and
@@ -219,7 +238,8 @@ def _prewhitened(diff: np.ndarray) -> np.ndarray:
     coloured noise is not the matched test; on the innovations it is (the impulse passes,
     the predictable ringing after it does not). The AR model is fitted by least squares,
     then once more without the samples beyond 3 robust sigma (the spikes: rare, but large
-    enough to bias the first fit)."""
+    enough to bias the first fit). ``models`` (a list) receives each channel's AR
+    coefficients."""
     p = KINK_AR_ORDER
     out = np.empty((diff.shape[0] - p, diff.shape[1]))
     for c in range(diff.shape[1]):
@@ -231,7 +251,44 @@ def _prewhitened(diff: np.ndarray) -> np.ndarray:
             innovations = x[p:] - lagged @ a
             keep = np.abs(innovations) <= 3.0 * _robust_sigma(innovations)
         out[:, c] = innovations
+        if models is not None:
+            models.append(a)
     return out
+
+
+#: The detection's 3-sample triangle: a spike between two samples still reads most of its
+#: height.
+TRIANGLE = np.array([0.25, 0.5, 0.25])
+
+
+def _spike_heights(order: int, models: list | None, channels: int) -> np.ndarray:
+    """(channels,) the highest any sample of the detection's processed difference reaches
+    under a unit spike (a step's first difference, a kink's second difference of unit area
+    at any phase between two samples), after each channel's whitening (its AR model spreads
+    and, against the second difference's negative correlation, raises an impulse) and the
+    triangle. Steps: 0.5."""
+    heights = np.zeros(channels)
+    for c in range(channels):
+        a = None if models is None else models[c]
+        best = 0.0
+        for f in np.linspace(0.0, 1.0, 9) if order == 2 else [0.0]:
+            x = np.zeros(KINK_AR_ORDER + 8)
+            x[0], x[1] = (1.0 - f, f) if order == 2 else (1.0, 0.0)
+            if a is not None:  # the innovations x[n] - sum_j a_j x[n - 1 - j]
+                x = x - np.array([sum(a[j] * x[n - 1 - j] for j in range(a.size)
+                                      if n - 1 - j >= 0) for n in range(x.size)])
+            best = max(best, float(np.convolve(x, TRIANGLE).max()))
+        heights[c] = best
+    return heights
+
+
+def _rows(series: np.ndarray, n: int) -> np.ndarray:
+    """(E, M - n + 1, n) read-only view of (E, M) whose row k of each is series[e, k:k + n]
+    (numpy's sliding window, without its checks: it is built for every speed block)."""
+    e, m = series.shape
+    return as_strided(series, (e, m - n + 1, n),
+                      (series.strides[0], series.strides[1], series.strides[1]),
+                      writeable=False)
 
 
 @dataclass
@@ -239,8 +296,9 @@ class _Detector:
     """The detection statistic of a record (step 1 of the module docstring)."""
 
     time: np.ndarray  # (N,) s, times of the differenced samples
-    scores: np.ndarray  # (E, N) signed z-scores of every signature, before the direction
-    signatures: list
+    scores: np.ndarray  # (E, N) signed z-scores of every place, before the direction
+    signatures: list  # one per place: position, order, weight: the most a unit spike
+    # (1 N step or 1 N m/s kink per sample interval) scores there
     span: float
     speeds: np.ndarray
     rules: AxleRules
@@ -251,18 +309,32 @@ class _Detector:
         interval = float((time[-1] - time[0]) / (time.size - 1))
         diff = np.diff(values, n=order, axis=0) / interval**order
         t = time[:diff.shape[0]] + 0.5 * order * interval
+        models = [] if order == 2 else None
         if order == 2:  # a kink's spike sits in coloured noise: whitened, then matched
-            diff = _prewhitened(diff)
+            diff = _prewhitened(diff, models)
             t = t[t.size - diff.shape[0]:]
-        # a 3-sample triangle: a spike between two samples still reads most of its height
-        kernel = np.array([0.25, 0.5, 0.25])
-        diff = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="same"), 0, diff)
+        heights = _spike_heights(order, models, diff.shape[1])
+        diff = np.apply_along_axis(lambda v: np.convolve(v, TRIANGLE, mode="same"), 0, diff)
         sigma = _robust_sigma(diff)
         sigma = np.where(sigma > 0, sigma, np.inf)
-        sigma = np.broadcast_to(sigma, diff.shape)
-        scores = np.stack([np.sign(s.weight) * diff[:, s.channel] / sigma[:, s.channel]
-                           for s in signatures])
-        return cls(t, scores, signatures, float(span), speeds, rules)
+        # one score per place: the signatures there (a moment gauge's kinks at a support,
+        # several gauges') combined as the matched test, each z-score weighed by its
+        # spike's size in noise units, |weight| / sigma (with one signature, its z-score)
+        places, scores = [], []
+        for x in sorted({s.position for s in signatures}):
+            here = [s for s in signatures if s.position == x]
+            gains = np.array([abs(s.weight) / sigma[s.channel] for s in here])
+            if not np.any(gains > 0):
+                continue
+            scores.append(sum(g * np.sign(s.weight) * diff[:, s.channel] / sigma[s.channel]
+                              for g, s in zip(gains, here, strict=True))
+                          / np.sqrt(np.sum(gains ** 2)))
+            # the most a unit spike there can score: the combined gain times the highest
+            # processed sample of any of its channels
+            places.append(Signature(here[int(np.argmax(gains))].channel, x, order,
+                                    float(np.sqrt(np.sum(gains ** 2)) * max(
+                                        heights[s.channel] for s in here))))
+        return cls(t, np.array(scores), places, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
 
@@ -274,46 +346,120 @@ class _Detector:
         interval = float(self.time[1] - self.time[0])
         return int(np.ceil(0.5 * lag * (ratio - 1.0) / interval))
 
-    def statistic(self, direction: int, speed: float, times=None, widen: int = 0):
-        """(N,) weakest signed z-score over the signatures of an axle entering at each time;
-        with ``widen`` each score is first the largest within that many samples (a coarse
-        speed step then misses no alignment)."""
-        times = self.time if times is None else times
+    def _signed(self, direction: int, widen: int) -> tuple[np.ndarray, np.ndarray]:
+        """(E, N + P) scores signed for the direction (an axle's spikes positive), each the
+        largest within ``widen`` samples (a coarse speed step then misses no alignment),
+        followed by P zeros (the longest lag of any signature at any speed searched, beyond
+        the record), and their differences along time."""
         key = (widen, direction)
-        if key not in self.widened:  # signed for the direction: an axle's spikes positive
+        if key not in self.widened:
             signs = np.array([direction ** s.order for s in self.signatures], dtype=float)
             scores = self.scores * signs[:, None]
             if widen > 0:
                 from scipy.ndimage import maximum_filter1d
 
                 scores = maximum_filter1d(scores, 2 * widen + 1, axis=1)
-            self.widened[key] = scores
-        scores = self.widened[key]
-        weakest = total = None
-        for s, score in zip(self.signatures, scores, strict=True):
-            distance = s.position if direction > 0 else self.span - s.position
-            value = np.interp(times + distance / speed, self.time, score, left=0.0, right=0.0)
-            weakest = value if weakest is None else np.minimum(weakest, value)
-            total = value if total is None else total + value
-        combined = total / np.sqrt(len(self.signatures))
-        return np.where(weakest >= PRESENCE_Z, np.maximum(combined, weakest), weakest)
+            interval = float(self.time[1] - self.time[0])
+            longest = max(max(s.position, self.span - s.position) for s in self.signatures)
+            padded = np.zeros((scores.shape[0], scores.shape[1]
+                               + int(np.ceil(longest / (self.speeds.min() * interval))) + 3))
+            padded[:, :scores.shape[1]] = scores
+            self.widened[key] = (padded, np.diff(padded, axis=1))
+        return self.widened[key]
+
+    def statistics(self, direction: int, speeds, samples=None, ratio: float | None = None,
+                   widen: int = 0) -> np.ndarray:
+        """(S, n) statistic of an axle entering at each sample of the slice ``samples``
+        (default all: the entry times ``time[samples]``) at each of ``speeds`` (m/s): the
+        signatures' signed z-scores read where the axle passes them, combined as the
+        intersection-union test of the module docstring. Each score is widened by ``widen``
+        samples, or with ``ratio`` by the :meth:`tolerance` of a grid of that step at each
+        speed. The entries are samples, so each signature's reading at one speed is the
+        score shifted by its lag d / v: a whole number of samples and one fraction, a slice
+        and a linear interpolation (zero outside the record), a block of speeds at a time."""
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        samples = slice(0, self.time.size) if samples is None else samples
+        start, stop, _ = samples.indices(self.time.size)
+        n = max(stop - start, 0)
+        widens = (np.array([self.tolerance(v, ratio) for v in speeds]) if ratio is not None
+                  else np.full(speeds.size, int(widen)))
+        out = np.empty((speeds.size, n))
+        interval = float(self.time[1] - self.time[0])
+        distances = np.array([s.position if direction > 0 else self.span - s.position
+                              for s in self.signatures])
+        # lags in samples of every (signature, speed), their whole and fractional parts
+        lags = distances[:, None] / (speeds[None, :] * interval)
+        whole = np.floor(lags).astype(np.intp)
+        fraction = lags - whole
+        # each score padded with zeros so that every shifted slice is inside it
+        reach = start + int(whole.max(initial=0)) + n + 1
+        rows = max(1, STATISTIC_BLOCK // max(n, 1))
+        scale = np.sqrt(len(self.signatures))
+        for w in np.unique(widens):
+            scores, differences = self._signed(direction, int(w))
+            if reach + 1 > scores.shape[1]:  # a speed below the grid's: longer lags
+                more = ((0, 0), (0, reach + 1 - scores.shape[1]))
+                scores, differences = np.pad(scores, more), np.pad(differences, more)
+            # row k of a signature's view is its score from sample start + k on (no copy): a
+            # speed's reading is one row, and the next row's difference its interpolation
+            views = _rows(scores[:, start:reach + 1], n)
+            steps = _rows(differences[:, start:reach], n)
+            chosen = np.flatnonzero(widens == w)
+            for block in range(0, chosen.size, rows):
+                which = chosen[block:block + rows]
+                weakest = total = None
+                for e in range(len(self.signatures)):
+                    value = views[e][whole[e, which]]
+                    value += fraction[e, which, None] * steps[e][whole[e, which]]
+                    weakest = value if weakest is None else np.minimum(weakest, value)
+                    total = value if total is None else total + value
+                combined = total / scale
+                out[which] = np.where(weakest >= PRESENCE_Z, np.maximum(combined, weakest),
+                                      weakest)
+        return out
+
+    def statistic(self, direction: int, speed: float, samples=None, widen: int = 0):
+        """(n,) the statistic (:meth:`statistics`) at one speed."""
+        return self.statistics(direction, [speed], samples, widen=widen)[0]
 
     def vehicle_speed(self, direction: int, when: float) -> tuple[float, float]:
         """(speed, strongest axle's entry time) of the vehicle around an axle found at
         ``when``: the speed at which the statistic's energy over the vehicle's reach is
         largest. One axle's best speed may pair it with a neighbour's spike at another
         section (a tandem's axles at two sections align at a speed a few percent off); at the
-        vehicle's speed every axle aligns at every section."""
-        best = (-np.inf, float(self.speeds[0]), when)
-        for speed in self.speeds:
-            reach = self.rules.max_length / speed
-            inside = (self.time >= when - reach) & (self.time <= when + reach)
-            z = self.statistic(direction, speed, self.time[inside],
-                               widen=self.tolerance(speed, SPEED_RATIO))
-            energy = float(np.sum(np.clip(z, 0.0, None) ** 2))
-            if energy > best[0]:
-                best = (energy, float(speed), float(self.time[inside][int(np.argmax(z))]))
-        return best[1], best[2]
+        vehicle's speed every axle aligns at every section. Coarse to fine as
+        :func:`_strongest`: the energy of the statistic widened for a grid COARSE times wider
+        ranks the speeds, the fine grid is searched around its best few local maxima."""
+        speeds = self.speeds
+        reach = self.rules.max_length / speeds
+        inside = np.flatnonzero(np.abs(self.time - when) <= reach.max())
+        samples = slice(int(inside[0]), int(inside[-1]) + 1)
+        times = self.time[samples]
+
+        def energies(which, ratio):
+            z = self.statistics(direction, speeds[which], samples, ratio=ratio)
+            # each speed's own reach: the vehicle's longest crossing of one section
+            z = np.where(np.abs(times[None, :] - when) <= reach[which, None], z, -np.inf)
+            return np.sum(np.clip(z, 0.0, None) ** 2, axis=1), z
+
+        fine = _refined(speeds.size, energies(np.arange(0, speeds.size, COARSE),
+                                              SPEED_RATIO ** COARSE)[0])
+        energy, z = energies(fine, SPEED_RATIO)
+        best = int(np.argmax(energy))
+        return float(speeds[fine[best]]), float(times[int(np.argmax(z[best]))])
+
+    def axle_reach(self, load: float, speed: float) -> tuple[float, float, float]:
+        """(combined z, z, position m): the most an axle of ``load`` (N) at ``speed`` (m/s)
+        can score, noise aside, in the detection's statistic (the places' scores combined)
+        and at the place where it scores least. A step of w P is a spike of area w P
+        in the first difference, a kink's slope jump w P v one of area w P v dt in the
+        second: w P / dt and w P v / dt in the detection's units, whose processed height is
+        at most the place's weight per unit."""
+        interval = float(self.time[1] - self.time[0])
+        z = np.array([load * speed ** (s.order - 1) / interval * s.weight
+                      for s in self.signatures])
+        i = int(np.argmin(z))
+        return float(z.sum() / np.sqrt(z.size)), float(z[i]), float(self.signatures[i].position)
 
     def mask(self, direction: int, speed: float, entries) -> None:
         """Clear every signature's scores where axles entering at ``entries`` pass it: their
@@ -422,6 +568,8 @@ class VehicleFit:
     bic: float
     tried: dict
     at_limit: bool = False
+    #: why the detection cannot have resolved these axles ("" when it can)
+    unresolved: str = ""
 
     @property
     def axle_offsets(self) -> np.ndarray:
@@ -449,6 +597,8 @@ class VehicleFit:
         if self.at_limit:
             problems.append(f"speed at the search limit: the record fits best at "
                             f"{self.speed:.2f} m/s, an end of the speeds searched")
+        if self.unresolved:
+            problems.append(self.unresolved)
         return DetectedVehicle(
             index, float(self.speed), speed_std, tuple(float(d) for d in self.axle_offsets),
             tuple(float(s) for s in self.offsets_std()), float(self.entries[0]), entry_std,
@@ -463,6 +613,13 @@ class VehicleFit:
 BIC_STOP = 10.0
 #: Order of the autoregressive model of the misfit whose innovations the likelihood weighs.
 AR_ORDER = 2
+#: Where the fits stop: a step below 1e-5 of the entries' norm (in samples: a vehicle's
+#: entries span up to ~10^2 of them, so 10^-3 sample, a hundredth of the sampling floor's
+#: spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-6 (its BIC
+#: then moves by ~10^-3). Tighter only repeats the trust region's steps on the templates'
+#: piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the 60 s
+#: traffic bench at 6.7% (a sample's travel) instead of 3.1%.
+TOLERANCES = {"xtol": 1e-5, "ftol": 1e-6}
 
 
 def _whitener(residual: np.ndarray):
@@ -595,11 +752,11 @@ class _Fitter:
         if free_speed:  # templates of the start speed stretched, then of the speed found
             self.anchor = speed
             result = optimize.least_squares(residual, x0, jac=jacobian, bounds=(lower, upper),
-                                            method="trf", x_scale=1.0, max_nfev=60)
+                                            method="trf", x_scale=1.0, max_nfev=60, **TOLERANCES)
             self.anchor = unpack(result.x)[0]
         result = optimize.least_squares(residual, result.x if free_speed else x0, jac=jacobian,
                                         bounds=(lower, upper), method="trf", x_scale=1.0,
-                                        max_nfev=60)
+                                        max_nfev=60, **TOLERANCES)
         v, e = unpack(result.x)
         loads, offsets, r = self.linear(v, e)
         J = jacobian(result.x)
@@ -643,13 +800,16 @@ def _beats_null(residual, centred, search_penalty: float) -> bool:
 
 def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: float,
                 candidates, strengths, limits, counts=None,
-                search_penalty: float = 0.0) -> VehicleFit | None:
+                search_penalty: float = 0.0, memo: dict | None = None) -> VehicleFit | None:
     """The vehicle of the candidate axles (entry times, s) in the window: the number of axles
     by BIC (over ``counts``, default 1 .. candidates, each started at the strongest), then
     speed and entry times by maximum likelihood with their covariance. None if no admissible
     fit exists, or none beats the no-vehicle model by ``search_penalty`` (on the -2 log
     likelihood scale: the multiplicity of the detection's search, 2 log of the hypotheses
-    it tried, so that the best of many noise peaks is no vehicle)."""
+    it tried, so that the best of many noise peaks is no vehicle). ``memo`` (a dict, filled
+    in) keeps the least-squares fit of each axle count, and the maximum likelihood from each
+    start, for another call on the same window, values and candidates: they depend on
+    nothing else."""
     fitter = _Fitter(model, time, values, weights, direction, limits)
     order = np.argsort(strengths)[::-1]
     n = values.size
@@ -662,12 +822,17 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     best, best_bic, worse = None, np.inf, 0
     for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
                     reverse=True):
-        start = np.sort(np.asarray(candidates)[order[:k]])
-        v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
-        e_sorted = np.sort(e)
-        admissible = (np.all(loads > 0) and (k == 1 or np.min(np.diff(e_sorted)) * v
-                                              >= rules.min_spacing))
+        if memo is not None and k in memo:
+            v, e, loads, r, admissible = memo[k]
+        else:
+            start = np.sort(np.asarray(candidates)[order[:k]])
+            v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
+            e_sorted = np.sort(e)
+            admissible = (np.all(loads > 0) and (k == 1 or np.min(np.diff(e_sorted)) * v
+                                                  >= rules.min_spacing))
         fits[k] = (v, e, loads, r, admissible)
+        if memo is not None:
+            memo[k] = fits[k]
         if len(fits) == 1 and admissible and not _beats_null(
                 r.reshape(time.size, -1), centred, search_penalty):
             return None  # not even the richest model is a vehicle: no fewer axles can be
@@ -680,7 +845,7 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
             # admissible model's residual (the first: the counts fall)
             residual = r.reshape(time.size, -1)
             effective = max(_effective_fraction(residual) * n, 10.0)
-            whiten = _whitener(residual)
+            whiten, richest = _whitener(residual), k
             samples = whiten(np.zeros((time.size, values.shape[1]))).size
         rss = float(np.sum(whiten(r.reshape(time.size, -1)) ** 2))
         bic = samples * np.log(max(rss, 1e-300) / samples) + (2 * k + values.shape[1]) * \
@@ -704,13 +869,21 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     if null <= best_bic + search_penalty:  # the vehicle pays for the search that found it
         return None
     _, e, _, _, _ = fits[best]
-    fitter.whiten = whiten  # maximum likelihood under the AR errors: generalised least squares
-    v, e, _, r, J = fitter.fit(speed, e, free_speed=True)
+    refined = ("maximum likelihood", best, richest)  # its start and its errors' model
+    if memo is not None and refined in memo:
+        v, e, r, J, loads = memo[refined]
+    else:
+        fitter.whiten = whiten  # maximum likelihood under the AR errors: generalised least
+        # squares
+        v, e, _, r, J = fitter.fit(speed, e, free_speed=True)
+        # the steps place the axles, the level of the whole response weighs them: the
+        # constant loads at the kinematics found are the ordinary fit's (the innovations
+        # leave the level)
+        fitter.whiten = None
+        loads = fitter.linear(v, e)[0]
+        if memo is not None:
+            memo[refined] = (v, e, r, J, loads)
     rss = float(r @ r)
-    # the steps place the axles, the level of the whole response weighs them: the constant
-    # loads at the kinematics found are the ordinary fit's (the innovations leave the level)
-    fitter.whiten = None
-    loads = fitter.linear(v, e)[0]
     # the innovations are (nearly) white: the Gauss-Newton curvature needs no correlation
     # correction (the ordinary fit's would, by its effective samples)
     dof = max(r.size - J.shape[1] - best - values.shape[1], 1)
@@ -753,14 +926,23 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     -------
     list of VehicleFit, in entry order.
     """
-    from threadpoolctl import threadpool_limits
-
     # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
     # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
-    with threadpool_limits(limits=1):
+    with _blas_controller().limit(limits=1):
         return _find_vehicles(bridge, time, values, quantities, positions,
                               neutral_axis_distance, directions, speeds, static_correction,
                               max_vehicles, min_axle_load, traffic)
+
+
+@functools.cache
+def _blas_controller():
+    """The process's BLAS thread pools (numpy's and scipy's), found once: finding them
+    walks the loaded libraries (tens of ms, a short record's whole detection)."""
+    import scipy.linalg  # noqa: F401  (scipy's own BLAS, loaded before it is looked for)
+    import scipy.optimize  # noqa: F401
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def _detecting_signatures(bridge, quantities, positions, neutral_axis_distance):
@@ -860,6 +1042,47 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
     penalty = 2.0 * np.log(detector.time.size * grid.size * len(allowed))
     fits: list[VehicleFit | None] = [None] * len(groups)
     pools = [(g[3], g[4]) for g in groups]
+    # each group's last fit: its inputs, the others' vehicles (their axle counts) and the
+    # answer. A fit is deterministic: asked again with the same start and values that differ
+    # from the last ones by less than one noise variance in all, it is not redone; nor is a
+    # group no vehicle explained while the others' vehicles are the same ones (a refinement of
+    # their speeds and loads moves their responses by far less than the spikes the group
+    # left unexplained: it is tried again when another vehicle is found or lost, or changes
+    # its axle count)
+    attempts = [(None, None, None, None)] * len(groups)
+
+    def default_counts(candidates: int) -> range:  # fit_vehicle's axle counts by default
+        most = min(candidates, rules.max_axles)
+        return range(max(1, most - rules.dropped), most + 1)
+
+    def vehicles_besides(i) -> tuple:
+        return tuple((j, f.entries.size) for j, f in enumerate(fits)
+                     if j != i and f is not None)
+
+    memos = [None] * len(groups)
+
+    def memo_of(i, direction, speed, candidates, strengths, values) -> dict:
+        """Group i's fits kept from its last call, if that one fitted the same values from the
+        same start, else an empty memo."""
+        key, last, _, _ = attempts[i]
+        if (memos[i] is not None and key[:4] == (direction, speed, tuple(candidates),
+                                                 tuple(strengths))
+                and np.array_equal(values, last)):
+            return memos[i]
+        return {}
+
+    def repeated(i, direction, speed, candidates, strengths, counts, values):
+        """The answer of group i's last fit if this one is the same, else False."""
+        key, last, besides, answer = attempts[i]
+        if key is None or key != (direction, speed, tuple(candidates), tuple(strengths),
+                                  None if counts is None else tuple(counts)):
+            return False
+        if answer is None and besides == vehicles_besides(i):
+            return None
+        if values.shape != last.shape or float(np.sum(((values - last) * weights) ** 2)) \
+                >= 1.0:
+            return False
+        return answer
     # all candidates of each while the others are unknown, then the axle count of each with
     # all the others subtracted, then once more from there
     for sweep in range(3 if len(groups) > 1 else 1):
@@ -879,12 +1102,25 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
                 counts = range(previous.entries.size - 1, previous.entries.size + 2)
             else:  # the axle count chosen with the others subtracted
                 counts = None
-            fit = fit_vehicle(model, time[inside], target[inside], weights, direction, speed,
-                              candidates, strengths, (low, high), counts, penalty)
-            if fit is None and counts is not None:
+            fit = repeated(i, direction, speed, candidates, strengths, counts, target[inside])
+            if fit is False:
+                memo = memos[i] = memo_of(i, direction, speed, candidates, strengths,
+                                          target[inside])
                 fit = fit_vehicle(model, time[inside], target[inside], weights, direction,
-                                  speed, candidates, strengths, (low, high),
-                                  search_penalty=penalty)
+                                  speed, candidates, strengths, (low, high), counts, penalty,
+                                  memo)
+                answered = counts  # the counts whose fit answered: without a vehicle from
+                # its own, the default ones (the same when they are the same counts)
+                if fit is None and counts is not None:
+                    answered = None
+                    if (set(counts) & set(range(1, len(candidates) + 1))
+                            != set(default_counts(len(candidates)))):
+                        fit = fit_vehicle(model, time[inside], target[inside], weights,
+                                          direction, speed, candidates, strengths,
+                                          (low, high), search_penalty=penalty, memo=memo)
+                attempts[i] = ((direction, speed, tuple(candidates), tuple(strengths),
+                                None if answered is None else tuple(answered)),
+                               target[inside], vehicles_besides(i), fit)
             if fit is not None:
                 fits[i] = fit
                 if sweep == 1:  # the last sweep starts from the fitted axles
@@ -892,31 +1128,55 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
                                                                            fit.entries))),
                                 np.concatenate((np.full(fit.entries.size, np.inf),
                                                 strengths[~np.isin(candidates, fit.entries)])))
-    return sorted((f for f in fits if f is not None and f.loads.max() >= min_axle_load),
-                  key=lambda f: f.entries[0])
+    kept = [f for f in fits if f is not None and f.loads.max() >= min_axle_load]
+    return sorted((_resolved(f, detector) for f in kept), key=lambda f: f.entries[0])
+
+
+def _resolved(fit: VehicleFit, detector: _Detector) -> VehicleFit:
+    """The fit, marked (:attr:`VehicleFit.unresolved`, no spreads) when even its heaviest
+    axle's own spikes cannot start a detection (DETECTION_Z combined, PRESENCE_Z at every
+    place, noise aside): the detection that started it was not of these axles (the bridge's
+    ringing or noise aligned at some speed), so its speed and axles are not measured. Kinks
+    at long spans: a kink's spike P v / rate against the noise of a second difference,
+    which grows with the response's peak (the span) while the kink does not."""
+    from dataclasses import replace
+
+    load = float(fit.loads.max())
+    combined, z, where = detector.axle_reach(load, fit.speed)
+    if combined >= DETECTION_Z and z >= PRESENCE_Z:
+        return fit
+    kind = "kinks" if detector.signatures[0].order == 2 else "steps"
+    return replace(fit, covariance=None, unresolved=(
+        f"axles not resolved: the {kind} of its heaviest axle ({load / 1e3:.0f} kN at "
+        f"{fit.speed:.1f} m/s) score at most z = {combined:.1f} combined and {z:.1f} at "
+        f"{where:g} m, below the detection's {DETECTION_Z:g} and {PRESENCE_Z:g}: speed, "
+        "entry and axles are not measured (use shear or reaction gauges, or a lower noise)"))
+
+
+def _refined(size: int, coarse: np.ndarray) -> np.ndarray:
+    """Indices of the fine grid (``size`` speeds) within COARSE of the best
+    COARSE_CANDIDATES local maxima of ``coarse`` (a value on every COARSE-th speed)."""
+    padded = np.concatenate((coarse[:1], coarse, coarse[-1:]))
+    local = np.flatnonzero((coarse >= padded[:-2]) & (coarse >= padded[2:]))
+    best = local[np.argsort(-coarse[local], kind="stable")[:COARSE_CANDIDATES]]
+    near = (COARSE * best[:, None] + np.arange(-COARSE, COARSE + 1)[None, :]).ravel()
+    return np.unique(near[(near >= 0) & (near < size)])
 
 
 def _strongest(detector: _Detector, allowed):
     """(z, direction, speed, time) of the strongest axle: over a grid COARSE times wider,
-    then the fine grid around the best speed of each direction."""
+    then the fine grid around the best speeds of each direction."""
     best = (-np.inf, 1, float(detector.speeds[0]), float(detector.time[0]))
     speeds = detector.speeds
-    coarse_ratio = SPEED_RATIO ** COARSE
     for direction in allowed:
-        coarse = np.arange(0, speeds.size, COARSE)
-        peaks = np.array([float(detector.statistic(direction, speeds[i], widen=(
-            detector.tolerance(speeds[i], coarse_ratio))).max()) for i in coarse])
         # the widened statistic ranks speeds roughly: the best few local maxima are searched
-        local = [j for j in range(peaks.size) if peaks[j] >= peaks[max(j - 1, 0)]
-                 and peaks[j] >= peaks[min(j + 1, peaks.size - 1)]]
-        for j in sorted(local, key=lambda j: -peaks[j])[:COARSE_CANDIDATES]:
-            centre = int(coarse[j])
-            for speed in speeds[max(0, centre - COARSE):centre + COARSE + 1]:
-                z = detector.statistic(direction, speed,
-                                       widen=detector.tolerance(speed, SPEED_RATIO))
-                i = int(np.argmax(z))
-                if z[i] > best[0]:
-                    best = (float(z[i]), direction, float(speed), float(detector.time[i]))
+        fine = _refined(speeds.size, detector.statistics(
+            direction, speeds[::COARSE], ratio=SPEED_RATIO ** COARSE).max(axis=1))
+        z = detector.statistics(direction, speeds[fine], ratio=SPEED_RATIO)
+        row, i = np.unravel_index(int(np.argmax(z)), z.shape)
+        if z[row, i] > best[0]:
+            best = (float(z[row, i]), direction, float(speeds[fine[row]]),
+                    float(detector.time[i]))
     return best
 
 
@@ -968,11 +1228,15 @@ class LayoutReport:
                 "method": "axle_finding (BIC over the axle count, maximum likelihood)"}
 
     def findings(self) -> list[dict]:
-        """"suspect": a speed found at the limit of the speeds searched."""
-        return [{"check": "kinematics", "severity": "suspect",
-                 "message": f"vehicle {i + 1} speed at the search limit: the record fits best "
-                            f"at {fit.speed:.2f} m/s, an end of the speeds searched"}
-                for i, fit in self.fits.items() if fit.at_limit]
+        """"suspect": a speed found at the limit of the speeds searched, or axles the
+        detection cannot have resolved (:attr:`VehicleFit.unresolved`)."""
+        limits = [{"check": "kinematics", "severity": "suspect",
+                   "message": f"vehicle {i + 1} speed at the search limit: the record fits "
+                              f"best at {fit.speed:.2f} m/s, an end of the speeds searched"}
+                  for i, fit in self.fits.items() if fit.at_limit]
+        return limits + [{"check": "kinematics", "severity": "suspect",
+                          "message": f"vehicle {i + 1} {fit.unresolved}"}
+                         for i, fit in self.fits.items() if fit.unresolved]
 
 
 def estimate_layouts(scenario, record):
