@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 from movingforce.errors import IdentificationError, MovingForceWarning, RecordError
 from movingforce.identification import identify
-from movingforce.identification.frame import relative_residuals
+from movingforce.identification.frame import relative_noise, relative_residuals
+from movingforce.identification.quality import misfit_beyond_noise
 from movingforce.simulate import simulate
 from scenarios import noisy, table1
 
@@ -77,6 +78,58 @@ def test_relative_residual_is_the_rms_misfit_per_channel(seed, misfit):
     assert np.allclose(relative_residuals(measured, rebuilt), direct, rtol=1e-12)
     measured[:, 2] = 0.0
     assert np.isnan(relative_residuals(measured, rebuilt)[2])
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31), level=st.sampled_from([1e-3, 1e-2, 0.1]))
+def test_relative_noise_reads_white_noise_off_a_slow_signal(seed, level):
+    """Oracle: the fourth difference of white noise of variance s^2 has variance 70 s^2 and
+    that of a signal far below Nyquist next to none, so on slow sines plus noise of RMS
+    ``level`` times theirs the estimate is that ratio (20 000 samples: within 3%, the
+    estimator's own sampling spread being about 1.5%)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(20_000) / 1000.0
+    signal = np.column_stack([np.sin(2 * np.pi * f * t + rng.uniform(0, 6)) for f in (1, 3, 7)])
+    rms = np.sqrt(np.mean(signal**2, axis=0))
+    measured = signal + level * rms * rng.standard_normal(signal.shape)
+    truth = level * rms / np.sqrt(np.mean(measured**2, axis=0))
+    assert np.allclose(relative_noise(measured), truth, rtol=0.03)
+
+
+def test_misfit_beyond_noise_takes_the_noise_variance_out():
+    """Oracle: variances of independent parts add - sqrt(r^2 - n^2), none below the noise,
+    and the residuals themselves when the noise is not known."""
+    class Result:
+        residuals = np.array([0.05, 0.03, 0.01])
+        noise_fractions = np.array([0.04, 0.0, 0.02])
+    assert np.allclose(misfit_beyond_noise(Result), [0.03, 0.03, 0.0], atol=1e-15)
+    Result.noise_fractions = None
+    assert np.array_equal(misfit_beyond_noise(Result), Result.residuals)
+
+
+def test_the_verdict_grades_the_fit_not_the_noise_on_gauges_that_read_little(table1_crossing):
+    """Oracle: the same white noise on every gauge (6% of the least-loaded gauge's RMS) leaves
+    each gauge a residual of about its own noise ratio, which no force history can fit: with
+    the right kinematics the misfit beyond the noise is under 3% and the verdict `good`
+    though the largest residual is 6%; at a wrong speed (23 for 20 m/s) the misfit is still
+    far beyond the noise and the verdict not good."""
+    scenario, sim = table1_crossing
+    record = sim.record
+    rms = np.sqrt(np.mean(record.values**2, axis=0))
+    rng = np.random.default_rng(3)
+    noisy_record = replace(record, values=record.values
+                           + 0.06 * rms.min() * rng.standard_normal(record.values.shape))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MovingForceWarning)
+        right = identify(scenario, noisy_record, method="static")
+        wrong = identify(scenario.with_changes(vehicles=(replace(
+            scenario.vehicle, layout=replace(scenario.vehicle.layout, speed=23.0)),)),
+            noisy_record, method="static")
+    assert right.residuals.max() > 0.05
+    assert misfit_beyond_noise(right).max() < 0.03
+    assert right.verdict.startswith("good") and "beyond the noise" in right.verdict
+    assert misfit_beyond_noise(wrong).max() > 0.10
+    assert not wrong.verdict.startswith("good")
 
 
 # --- record checks ----------------------------------------------------------------------------

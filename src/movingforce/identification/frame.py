@@ -58,6 +58,9 @@ class Identification:
         (modal response, static correction and any initial free vibration,
         see MovingForceOperator.stacked_modal).
     residuals : (l,) relative RMS difference between measured and rebuilt responses per sensor.
+    noise_fractions : (l,) the record's noise RMS per sensor relative to its RMS (the fourth
+        differences' estimate, observations.noise_variances), or None: the part of a residual
+        no model of the forces can explain, which the verdict grades without.
     lowpass_hz : cut-off of the zero-phase low-pass filter, Hz, or None.
     lowpass_target : "responses", "forces" or None.
     on_span : (N, k) True where the axle is on the span.
@@ -89,6 +92,7 @@ class Identification:
     details: dict = field(default_factory=dict)
     force_std: np.ndarray | None = None
     groups: tuple[tuple[int, ...], ...] = ()
+    noise_fractions: np.ndarray | None = None
 
     @property
     def gross_weight(self) -> float:
@@ -139,6 +143,8 @@ class Identification:
             "lowpass_target": self.lowpass_target,
             "residuals": dict(zip(self.sensor_names, map(float, self.residuals), strict=True)),
             "max_residual": float(np.max(self.residuals)),
+            "noise_fractions": (None if self.noise_fractions is None else dict(zip(
+                self.sensor_names, map(float, self.noise_fractions), strict=True))),
             "ill_conditioned_steps": int(self.ill_conditioned.sum()),
             "max_condition_number": float(np.nanmax(self.condition_numbers))
             if np.isfinite(self.condition_numbers).any() else None,
@@ -162,6 +168,22 @@ def relative_residuals(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
     difference = measured - rebuilt
     error = np.sqrt(np.einsum("tl,tl->l", difference, difference))
     return error / np.where(energy > 0, energy, np.nan)
+
+
+def relative_noise(measured: np.ndarray) -> np.ndarray:
+    """Noise RMS per channel relative to the channel's RMS, from the squared fourth
+    differences (the variance of white noise's is 70 times the noise's, a signal sampled well
+    above its band has next to none; observations.noise_variances, averaged over the record):
+    on a gauge that reads little of the load (a far girder, a bearing at the other end) the
+    noise is most of the residual of any fit."""
+    measured = np.asarray(measured, dtype=float)
+    energy = np.sqrt(np.mean(measured**2, axis=0))
+    if measured.shape[0] < 5:
+        return np.zeros(measured.shape[1])
+    fourth = (measured[:-4] - 4 * measured[1:-3] + 6 * measured[2:-2] - 4 * measured[3:-1]
+              + measured[4:])
+    noise = np.sqrt(np.mean(fourth**2, axis=0) / 70.0)
+    return noise / np.where(energy > 0, energy, np.nan)
 
 
 def run_checks(problem: Problem, solve, weights: np.ndarray, rebuilt: np.ndarray,
@@ -396,6 +418,7 @@ def identify_record(
         ill_conditioned=ill,
         rebuilt=predicted,
         residuals=relative_residuals(measured, predicted),
+        noise_fractions=relative_noise(measured),
         lowpass_hz=cutoff,
         lowpass_target=filter_target if cutoff is not None else None,
         on_span=operator.on_span,
@@ -564,7 +587,8 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
         method=result.method, time=time, forces=np.where(on_span, forces, np.nan),
         axle_weights=weights, weights_from=result.weights_from, options=dict(settings),
         condition_numbers=condition, ill_conditioned=ill, rebuilt=rebuilt,
-        residuals=relative_residuals(values, rebuilt), lowpass_hz=result.lowpass_hz,
+        residuals=relative_residuals(values, rebuilt), noise_fractions=relative_noise(values),
+        lowpass_hz=result.lowpass_hz,
         lowpass_target=result.lowpass_target, on_span=on_span,
         sensor_names=tuple(scenario.sensors.names),
         rebuilt_sensor_index=int(np.argmin(np.abs(positions - 0.5 * span))),

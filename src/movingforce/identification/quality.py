@@ -65,14 +65,32 @@ def findings(result) -> list[dict]:
     return list(result.details.get("checks", ()))
 
 
-def _residual_grade(worst: float) -> tuple[str, str]:
+def misfit_beyond_noise(result) -> np.ndarray:
+    """(l,) each gauge's relative residual with its noise taken out,
+    sqrt(max(residual^2 - noise^2, 0)): white noise adds its variance to a residual's, and no
+    model of the forces fits it, so a gauge that reads little of the load (most of its
+    residual the noise) grades the fit no worse than one that reads it well. The residuals
+    themselves when the noise is not known."""
+    residuals = np.asarray(result.residuals, dtype=float)
+    noise = getattr(result, "noise_fractions", None)
+    if noise is None:
+        return residuals
+    noise = np.nan_to_num(np.asarray(noise, dtype=float), nan=0.0)
+    return np.sqrt(np.maximum(residuals**2 - noise**2, 0.0))
+
+
+def _residual_grade(result) -> tuple[str, str]:
+    worst = float(np.max(misfit_beyond_noise(result)))
+    raw = float(np.max(result.residuals))
+    said = f"largest residual {100 * raw:.1f}%"
+    if abs(raw - worst) >= 0.0005:  # say what the grade is of where the noise changed it
+        said = f"{said}, {100 * worst:.1f}% beyond the noise"
     if worst < GOOD_RESIDUAL:
-        return "good", f"largest residual {100 * worst:.1f}% < {100 * GOOD_RESIDUAL:g}%"
+        return "good", f"{said} < {100 * GOOD_RESIDUAL:g}%"
     if worst < FAIR_RESIDUAL:
-        return "fair", (f"largest residual {100 * worst:.1f}%, {100 * GOOD_RESIDUAL:g}-"
-                        f"{100 * FAIR_RESIDUAL:g}%")
-    return "poor", (f"largest residual {100 * worst:.1f}% > {100 * FAIR_RESIDUAL:g}%: check "
-                    "speed, axle offsets and entry time, or lower the low-pass cut-off")
+        return "fair", f"{said}, {100 * GOOD_RESIDUAL:g}-{100 * FAIR_RESIDUAL:g}%"
+    return "poor", (f"{said} > {100 * FAIR_RESIDUAL:g}%: check speed, axle offsets and entry "
+                    "time, or lower the low-pass cut-off")
 
 
 def quality_label(result) -> str:
@@ -85,7 +103,7 @@ def quality_label(result) -> str:
     for severity in ("implausible", "suspect"):
         if severity in severities:
             return severity
-    grade, _ = _residual_grade(float(np.max(result.residuals)))
+    grade, _ = _residual_grade(result)
     if grade == "good" and severities:
         return "fair"
     return grade
@@ -97,7 +115,7 @@ def quality_verdict(result) -> str:
     e.g. ``"good (largest residual 0.4% < 3%)"``, ``"suspect: gauge S2 reads 11.0% high against
     the others; largest residual 0.6% < 3%"``, ``"implausible: axle 1 weighs 4 kg ..."``.
     """
-    grade, residual = _residual_grade(float(np.max(result.residuals)))
+    grade, residual = _residual_grade(result)
     label = quality_label(result)
     items = findings(result)
     if not items:
