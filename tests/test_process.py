@@ -228,7 +228,9 @@ def test_a_vehicle_crossing_from_one_file_to_the_next_is_found_once(fleet, fleet
     the one record they were cut from: the same rows where the noise levels are the same (the
     first file's), and where a file's first window fits them anew instead of holding the
     window before's, the same rows but for what the levels move - weights to 0.1%, their
-    standard deviations to 10%, the dynamic factor to 5%."""
+    standard deviations to 15%, the dynamic factor to 5%. (The last vehicle's window refits
+    a random walk 1.5 times slower than the one the whole record refits there, under a
+    model error of 1e-4 instead of 3e-6 of the RMS: its deviations are 11% smaller.)"""
     scenario, sim, path = fleet
     paths = _pieces(sim.record, tmp_path, (".csv", ".csv", ".csv"))
     rows = process(scenario, [paths[2], str(tmp_path / "part[01].csv")], progress=False)
@@ -247,7 +249,7 @@ def test_a_vehicle_crossing_from_one_file_to_the_next_is_found_once(fleet, fleet
     theirs = _same([{k: v for k, v in r.items() if k not in drop} for r in whole])
     assert ours[:2] == theirs[:2]
     moved = {"axle_weights": 1e-3, "group_weights": 1e-3, "gross_weight": 1e-3,
-             "axle_weights_std": 0.1, "max_dynamic_factor": 0.05}
+             "axle_weights_std": 0.15, "max_dynamic_factor": 0.05}
     for a, b in zip(ours[2:], theirs[2:], strict=True):
         assert {k: v for k, v in a.items() if k not in moved} == \
             {k: v for k, v in b.items() if k not in moved}

@@ -1,9 +1,12 @@
 """The smoother (identification/methods/smoother.py) against the accuracy targets of the roadmap."""
 
+import warnings
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from movingforce.errors import IdentificationError
+from movingforce.errors import IdentificationError, MovingForceWarning
 from movingforce.identification import identify
 from movingforce.model.measure import measure
 from movingforce.simulate import simulate
@@ -278,3 +281,32 @@ def test_the_level_search_climbs_to_the_maximum_of_a_concave_likelihood():
     found = climb(lambda x: -((x[0] + 0.2) ** 2) * 50, flat_second, 0.05, 0.05, low, high,
                   limit=2.0)
     assert found[0] == pytest.approx(-0.5) and found[1] == -4.0
+
+
+@pytest.mark.parametrize("noise_percent", [0.0, 1.0])
+def test_the_default_identification_is_continuous_in_the_record(noise_percent):
+    """Oracle: continuity - a record perturbed by 1e-9 of each sample (the rounding of a file
+    format's digits) gives forces within 1e-6 of the axle load and the same fitted noise
+    levels, by the default method (the smoother, resampled to the model's band). On a clean
+    record the filter loses its digits without a model error; a level search started there
+    began from a point that rounding decided and ended 1e-4 of the load away."""
+    from movingforce.scenario_files import example_scenario
+
+    scenario = example_scenario("table1")
+    scenario = scenario.with_changes(
+        record=replace(scenario.record, noise_percent=noise_percent, seed=2))
+    record = simulate(scenario).record
+    rng = np.random.default_rng(7)
+    perturbed = replace(record, values=record.values
+                        * (1 + 1e-9 * rng.standard_normal(record.values.shape)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MovingForceWarning)
+        results = [identify(scenario, r, check_kinematics=False) for r in (record, perturbed)]
+    assert "resampled" in results[0].details  # the default path
+    forces = [r.forces for r in results]
+    np.testing.assert_array_equal(np.isnan(forces[0]), np.isnan(forces[1]))
+    scale = np.nanmax(np.abs(forces[0]))
+    assert np.nanmax(np.abs(forces[1] - forces[0])) < 1e-6 * scale
+    levels = [r.details["noise_levels"] for r in results]
+    assert levels[1]["force_noise_relative"] == pytest.approx(
+        levels[0]["force_noise_relative"], rel=1e-4)

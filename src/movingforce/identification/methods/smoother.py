@@ -411,8 +411,13 @@ def _noise_levels(record: _RecordLikelihood, held: dict, force_noise, model_erro
     else:
         start = np.full(count, MODEL_ERROR_START)
         if free_noise:
-            start = np.concatenate([[best_noise(record.observations(np.full(count, -300.0)),
-                                                START_TOLERANCE)], start])
+            # the force random walk searched under the start's model error, not under none:
+            # without it the filter weighs the model's misfit at the white noise alone, which
+            # on a clean record is ~1e-7 of the signal, and its pass loses most digits there
+            # (a 1e-10 change of the noise variances moves the log-likelihood by hundreds), so
+            # the search would start from a point rounding decides
+            start = np.concatenate([[best_noise(record.observations(start), START_TOLERANCE)],
+                                    start])
         point, levels = fitted_levels(joint, start, low, high), "fitted"
     return (float(point[0]) if free_noise else fixed_noise), point[-count:], levels
 
