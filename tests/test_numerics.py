@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from movingforce.model import numerics
 from movingforce.model.bridge import Beam
 from movingforce.model.numerics import kalman_pass, moving_least_squares, newmark_sweep
 
@@ -310,6 +311,34 @@ def test_kalman_pass_equals_a_dense_numpy_filter(steps, modes, axles, channels, 
     values[missing & (rng.uniform(size=values.shape) < 0.5)] = np.nan
     variances[missing & np.isfinite(values)] = rng.choice([0.0, -1.0, np.nan])
     assert_matches_dense(arguments)
+
+
+@pytest.mark.parametrize(("modes", "axles"), [(1, 8), (2, 5), (3, 4), (3, 12), (4, 7)])
+def test_kalman_pass_equals_a_dense_numpy_filter_at_many_axle_counts(modes, axles):
+    """Oracle: the dense filter and smoother as above, at the larger axle counts a traffic
+    window's state holds (several vehicles on the span, trains up to 30 axles)."""
+    rng = np.random.default_rng(modes * 100 + axles)
+    assert_matches_dense(random_moving_force_system(rng, 30, modes, axles, 3))
+
+
+def test_kalman_pass_compiles_once_for_every_size_and_layout():
+    """One compiled filter and one smoother serve every number of modes and axles and any
+    array layout: a new size never compiles again (about 9 s each when the sizes were
+    compile-time constants), and the result of a strided or Fortran-ordered input is that of
+    its C-ordered copy."""
+    rng = np.random.default_rng(11)
+    for n, k in ((1, 1), (2, 3), (3, 2), (3, 9), (5, 4)):
+        arguments = random_moving_force_system(rng, 12, n, k, 2)
+        reference = kalman_pass(*arguments, True)
+        strided = list(arguments)
+        strided[3] = np.concatenate([arguments[3]] * 2, axis=2)[:, :, ::2]  # a strided view
+        strided[3][:, :, :] = arguments[3]
+        strided[11] = np.asfortranarray(arguments[11])
+        result = kalman_pass(*strided, True)
+        assert result[0] == reference[0]
+        np.testing.assert_array_equal(result[1], reference[1])
+    assert len(numerics._filter.signatures) == 1
+    assert len(numerics._smooth.signatures) == 1
 
 
 def test_kalman_pass_with_no_channel_on_is_the_prior_propagated():

@@ -329,8 +329,8 @@ def moving_least_squares(influence, rhs, on_span, reference, hard_limit):
 SEMIDEFINITE_PIVOT = 1e-11
 
 
-# inlined at numba's IR level: in the smoother's sweep the sizes are then the caller's
-# compile-time constants
+# inlined at numba's IR level into the smoother's sweep: no call per step, whose arguments'
+# reference counts are taken and dropped on each
 @numba.njit(cache=True, inline="always")
 def semidefinite_solve(matrix, rhs):
     """Solve ``A X = B`` for symmetric positive semi-definite A (m, m), B (m, r), in place.
@@ -402,21 +402,20 @@ def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
         L[2 * n + a, a] = 1.0
 
 
-# The filter's sizes are compile-time constants: kalman_pass passes the numbers of modes and
-# axles as the lengths of two tuples, which numba types by their length, so every (n, k)
-# compiles (once; cached) a pass whose loops have fixed trip counts that LLVM unrolls and
-# vectorises whole. At state size 8 a loop's own overhead (its trip-count tests, remainder
-# and aliasing checks) cost as much as its arithmetic.
+# The sizes are run-time values (the arrays' shapes), so one compilation serves every number
+# of modes and axles. Compiled per (n, k) instead (the sizes as tuple lengths, loops of fixed
+# trip counts that LLVM unrolls) a pass at 3 modes and 2 axles took about 0.67x the time
+# (0.8-0.9x at 5 modes 3 axles or 3 modes 6 axles), but every new pair compiled for about 9 s
+# and a traffic record's windows meet every total axle count from 2 to 30.
 # One compiled loop over the time steps, longer than the ~80 lines a function keeps to: the
 # block prediction and the channel updates share their work arrays, and a call per step
 # passing them (reference counts taken and dropped on each) cost about twice the step.
 @numba.njit(cache=True, fastmath=REASSOCIATE)
 def _filter(transition, hold, ramp, influence, observation, force_rows, values, variances,
-            force_noise, force_correlation, x0, p0, smooth, mode_sizes, axle_sizes):
+            force_noise, force_correlation, x0, p0, smooth):
     """The forward pass of :func:`kalman_pass`: its log-likelihood, and with ``smooth`` the
     filtered means (T, m), covariances (T, m, m) and predicted covariances (T, m, m) for the
-    backward sweep (else arrays of one step). ``mode_sizes``, ``axle_sizes``: tuples of
-    length n and k (their lengths are the sizes, known to the compiler).
+    backward sweep (else arrays of one step).
 
     The prediction runs by blocks, never forming F: with the state (modal m, forces f),
     F = [[A, G], [0, I]] (A the modes' 2 x 2 blocks a00..a11 per mode, G the forces' drive
@@ -429,12 +428,10 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
     the updates skip an observation row's zero entries: only exact zeros are left out, so
     the sums are those of the full products.
     """
-    n = len(mode_sizes)
-    k = len(axle_sizes)
+    steps, n, k = influence.shape
     s = 2 * n
     f = s
     m = s + k
-    steps = influence.shape[0]
     channels = values.shape[1]
     store = steps if smooth else 1
     x_filtered = np.empty((store, m))
@@ -632,18 +629,14 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
     return loglik, x_filtered, p_filtered, p_predicted
 
 
-# sized like _filter (the loops' trip counts compile-time constants), and every work array
-# allocated once: numpy's products here allocated per step and went through BLAS for 8 x 8
-# matrices, which made the sweep some thirty times the forward pass
+# every work array allocated once: numpy's products here allocated per step and went through
+# BLAS for 8 x 8 matrices, which made the sweep some thirty times the forward pass
 @numba.njit(cache=True, fastmath=REASSOCIATE)
-def _smooth(transition, hold, ramp, influence, x_filtered, p_filtered, p_predicted,
-            mode_sizes, axle_sizes):
+def _smooth(transition, hold, ramp, influence, x_filtered, p_filtered, p_predicted):
     """The Rauch-Tung-Striebel sweep of :func:`kalman_pass` over its filter's stored moments:
     the smoothed means (T, m) and the diagonals of the smoothed covariances (T, m)."""
-    n = len(mode_sizes)
-    k = len(axle_sizes)
+    steps, n, k = influence.shape
     m = 2 * n + k
-    steps = influence.shape[0]
     F = np.empty((m, m))
     L = np.empty((m, k))
     gain_t = np.empty((m, m))  # F P_f, then the transposed gain
@@ -727,14 +720,21 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
 
     Returns the log-likelihood of the innovations and, when ``smooth``, the smoothed means
     (T, m) and the diagonals of the smoothed covariances (T, m); otherwise those are empty.
-    The first pass for each number of modes and axles compiles the filter for those sizes.
+    The first pass on a machine compiles the filter (and the first smoothing pass the
+    smoother) for every size at once; cached after.
     """
+    # C-contiguous float64 arrays (no copy of those already so): one signature of each
+    # kernel, so the one compilation cached serves every later call
+    (transition, hold, ramp, influence, observation, force_rows, values, variances,
+     force_correlation, x0, p0) = (np.ascontiguousarray(a, dtype=np.float64) for a in (
+        transition, hold, ramp, influence, observation, force_rows, values, variances,
+        force_correlation, x0, p0))
     steps, n, k = influence.shape
     m = 2 * n + k
     loglik, x_filtered, p_filtered, p_predicted = _filter(
         transition, hold, ramp, influence, observation, force_rows, values, variances,
-        float(force_noise), force_correlation, x0, p0, bool(smooth), (0,) * n, (0,) * k)
+        float(force_noise), force_correlation, x0, p0, bool(smooth))
     if not smooth:
         return loglik, np.empty((0, m)), np.empty((0, m))
     return (loglik, *_smooth(transition, hold, ramp, influence, x_filtered, p_filtered,
-                             p_predicted, (0,) * n, (0,) * k))
+                             p_predicted))
