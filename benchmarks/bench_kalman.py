@@ -7,12 +7,12 @@ Flops are counted two ways (below): those this kernel's loops perform on these i
 those the textbook dense filter needs (F P F^T with F dense, scalar channel updates), the
 basis comparable across kernels (the baseline is reported on it only); the dgemm rate is
 numpy's matmul of 512 x 512 matrices, single-threaded BLAS, its fastest the fastest of all
-the runs. ``--vs SRC`` times another
-checkout's kernel on the same inputs in the same run (a process each, in turn). Medians
+the runs. ``--vs SRC`` (repeatable) times
+other checkouts' kernels on the same inputs in the same run (a process each, in turn). Medians
 and, under other load, the fastest pass against the fastest dgemm (both best of their
 repeats) are printed.
 
-    .venv/bin/python benchmarks/bench_kalman.py [--vs /path/to/other/checkout/src]
+    .venv/bin/python benchmarks/bench_kalman.py [--vs /path/to/other/checkout/src ...]
 """
 
 from __future__ import annotations
@@ -156,7 +156,8 @@ def run(source: Path, path: Path, repeats: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--vs", type=Path, help="the baseline checkout's src directory")
+    parser.add_argument("--vs", type=Path, action="append", default=[],
+                        help="a baseline checkout's src directory (repeatable)")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--data", type=Path, default=Path("/tmp/movingforce-bench-kalman.npz"))
@@ -169,7 +170,9 @@ def main() -> None:
     if not args.data.exists():
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         make_inputs(args.data)
-    trees = {"this": here} | ({"baseline": args.vs} if args.vs else {})
+    trees = {"this": here} | {f"vs{i + 1}": source for i, source in enumerate(args.vs)}
+    for name, source in trees.items():
+        print(f"{name}: {source}")
     runs = {name: [] for name in trees}
     for _ in range(args.rounds):
         for name, source in trees.items():
@@ -195,10 +198,10 @@ def main() -> None:
             print(f"{'':9s} {basis:9s} flops: {flops / seconds / 1e9:.2f} GFlop/s = "
                   f"{100 * fraction:.1f}% of dgemm (medians); fastest pass "
                   f"{100 * flops / best / peak:.1f}% of the fastest dgemm")
-    if args.vs:
+    for name in list(trees)[1:]:
         ratio = statistics.median(a["seconds"] / b["seconds"]
-                                  for a, b in zip(runs["this"], runs["baseline"], strict=True))
-        print(f"ratio this/baseline: {ratio:.2f}x")
+                                  for a, b in zip(runs["this"], runs[name], strict=True))
+        print(f"ratio this/{name}: {ratio:.2f}x (median of the rounds' ratios)")
 
 
 if __name__ == "__main__":

@@ -120,6 +120,27 @@ def test_the_first_run_says_it_is_compiling(tmp_path):
     assert "compiling (first run only" in fresh.stderr
 
 
+def test_the_notice_checks_every_kernel_the_package_calls():
+    """Oracle: the source - every compiled kernel a module imports from numerics (and the
+    filter and smoother kalman_pass calls) is one the notice checks, so a cached run is never
+    surprised by a compilation; kernels called only from compiled code (and the inlined LDL^T
+    solve) have no cache of their own and are left out, or the notice would never go."""
+    import re
+
+    import movingforce
+    from movingforce.model import numerics
+
+    checked = {kernel for kernels in numerics.ENTRY_KERNELS.values() for kernel in kernels}
+    called = set()
+    for path in Path(movingforce.__file__).parent.rglob("*.py"):
+        for names in re.findall(r"from \.+(?:model\.)?numerics import ([\w, ]+)",
+                                path.read_text()):
+            called |= {getattr(numerics, name.strip()) for name in names.split(",")}
+    assert numerics.kalman_pass in called
+    called = {f for f in called if hasattr(f, "py_func")} | {numerics._filter, numerics._smooth}
+    assert called == checked
+
+
 def test_a_study_on_a_scheduler_gives_the_rows_of_a_serial_run(cluster, tmp_path, capsys):
     """Oracle: determinism - the study of tests/test_studies.py run on an existing Dask
     scheduler (the CLI's `study --scheduler`) writes the rows of the serial run; --workers with

@@ -1139,27 +1139,31 @@ def _label_paths(command: argparse.ArgumentParser) -> None:
                  for dest, pattern in defaults["folders"]])
 
 
-#: Subcommands that run numba kernels (movingforce.model.numerics).
+#: Subcommands that run numba kernels (movingforce.model.numerics), and the work whose
+#: kernels they call (numerics.ENTRY_KERNELS; both by default).
 COMPILED_COMMANDS = {"simulate", "identify", "process", "study", "demo", "reproduce", "plan",
                      "calibrate"}
+COMMAND_KERNELS = {"simulate": ("simulation",), "identify": ("identification",),
+                   "process": ("identification",)}
 
 
 def compiling_notice(command: str, always: bool = False) -> bool:
-    """Say "compiling (first run only)" on stderr when numba has no valid cache of a kernel.
+    """Say "compiling (first run only)" on stderr when numba has no valid cache of a kernel
+    the command calls.
 
     Numba compiles the kernels on their first call (about 20 s on one core) and caches them
-    beside the sources; without a word the first run looks hung. Like the progress bars, the
-    notice is for a person at a terminal: off one (a pipe, a log, CI) stderr keeps to the
-    one-line errors, unless ``always``. Returns whether it said so.
+    beside the sources; without a word the first run looks hung. Every kernel is compiled
+    once for all sizes, so a cached version means no compilation later either. Like the
+    progress bars, the notice is for a person at a terminal: off one (a pipe, a log, CI)
+    stderr keeps to the one-line errors, unless ``always``. Returns whether it said so.
     """
     if command not in COMPILED_COMMANDS or not (always or sys.stderr.isatty()):
         return False
     try:
         from .model import numerics
 
-        caches = [f._cache._cache_file for f in vars(numerics).values()
-                  if hasattr(f, "py_func") and getattr(f, "_cache", None) is not None]
-        stale = any(not cache._load_index() for cache in caches)
+        works = COMMAND_KERNELS.get(command, tuple(numerics.ENTRY_KERNELS))
+        stale = not all(numerics.compiled(work) for work in works)
     except Exception:  # noqa: BLE001 - numba internals: never let the notice break a run
         return False
     if stale:

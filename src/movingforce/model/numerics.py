@@ -404,9 +404,10 @@ def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
 
 # The sizes are run-time values (the arrays' shapes), so one compilation serves every number
 # of modes and axles. Compiled per (n, k) instead (the sizes as tuple lengths, loops of fixed
-# trip counts that LLVM unrolls) a pass at 3 modes and 2 axles took about 0.67x the time
-# (0.8-0.9x at 5 modes 3 axles or 3 modes 6 axles), but every new pair compiled for about 9 s
-# and a traffic record's windows meet every total axle count from 2 to 30.
+# trip counts that LLVM unrolls) a likelihood pass at 3 modes and 2 axles took 0.7x the time
+# (0.84-0.88x at 3 modes 6 axles or 5 modes 3 axles, 1.3x at 10 modes 5 axles), but every new
+# pair compiled again (about 6 s, its memory in the caller's peak), and a traffic record's
+# windows meet every total axle count from 2 to 30.
 # One compiled loop over the time steps, longer than the ~80 lines a function keeps to: the
 # block prediction and the channel updates share their work arrays, and a call per step
 # passing them (reference counts taken and dropped on each) cost about twice the step.
@@ -738,3 +739,17 @@ def kalman_pass(transition, hold, ramp, influence, observation, force_rows, valu
         return loglik, np.empty((0, m)), np.empty((0, m))
     return (loglik, *_smooth(transition, hold, ramp, influence, x_filtered, p_filtered,
                              p_predicted))
+
+
+#: The kernels Python calls, by the work that calls them: the others are compiled into these
+#: (or inlined) and have no cache of their own. Each is compiled for one signature (the
+#: simulator's and the identification's arrays are C-contiguous float64; kalman_pass makes
+#: its so), so a cached version is the one a call loads.
+ENTRY_KERNELS = {"simulation": (coupled_newmark_sweep,),
+                 "identification": (modal_state_filter, moving_least_squares, _filter, _smooth)}
+
+
+def compiled(work: str) -> bool:
+    """Whether every kernel of ``work`` (a key of :data:`ENTRY_KERNELS`) has a version cached
+    on disk for this source, so that its first call loads it instead of compiling."""
+    return all(kernel._cache._cache_file._load_index() for kernel in ENTRY_KERNELS[work])
