@@ -115,8 +115,8 @@ def nothing_on_the_road(args):
     if args.records in ("traffic", "all"):
         cases.append(("120 s traffic (12 trucks)", list(TRUCKS), 120.0))
     print("| record | model | method | found in lane | speed errors (%) | gross errors (%) "
-          "| max | s |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| max | verdicts | s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for label, trucks, duration in cases:
         time, values, truth = bearing_record(trucks, duration)
         for true, v in zip(truth, sorted(trucks, key=lambda v: v["entry_time"]), strict=True):
@@ -148,8 +148,9 @@ def nothing_on_the_road(args):
                 print(f"| {label} | {model_name} | {method} | {right}/{len(truth)} (of "
                       f"{len(rows)} rows) | {', '.join(f'{e:+.2f}' for e in speed)} | "
                       f"{', '.join(f'{e:+.1f}' for e in gross)} | "
-                      f"{np.nanmax(np.abs(gross)):.2f} | {clock.perf_counter() - begun:.0f} |",
-                      flush=True)
+                      f"{np.nanmax(np.abs(gross)):.2f} | "
+                      f"{', '.join(r['verdict'] if r else '-' for r in found)} | "
+                      f"{clock.perf_counter() - begun:.0f} |", flush=True)
 
 
 def main():

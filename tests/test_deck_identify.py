@@ -385,3 +385,21 @@ def test_identify_writes_wheel_forces_on_a_deck_and_refuses_them_on_a_beam(tmp_p
                 str(tmp_path / "g.csv"), "--wheels", str(tmp_path / "v.csv")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--wheels needs a deck" in err
+
+
+def test_a_sections_girders_are_graded_together_weighed_by_what_they_read():
+    """Oracle: energies add - the misfit of the mid-span section is the residual energy
+    beyond the noise over the energy its five girders read, sum_c E_c (r_c^2 - n_c^2) /
+    sum_c E_c, one value for the section (the girders' readings add up to its statics), and
+    so never above the worst girder's own misfit; the verdict grades it."""
+    from movingforce.identification.quality import graded, misfit_beyond_noise
+
+    result, _ = weigh(False, "static")
+    time, strains, _ = grillage_record(False)
+    (name, value), = result.misfits.items()
+    assert name == "+".join(result.sensor_names)
+    energy = np.sum(strains**2, axis=0)
+    excess = np.maximum(result.residuals**2 - result.noise_fractions**2, 0.0)
+    assert value == pytest.approx(np.sqrt(energy @ excess / energy.sum()), rel=1e-6)
+    assert value <= misfit_beyond_noise(result).max() + 1e-12
+    assert graded(result).tolist() == [value]

@@ -21,6 +21,7 @@ from ..model.vehicles import DetectedVehicle
 from ..scenario import Scenario
 from .base import Problem, fill_gaps
 from .conditioning import step_condition_numbers
+from .deck_axles import SECTION_TOLERANCE, on_deck
 from .filtering import check_cutoff, lowpass_filter, resolve_lowpass
 from .quality import quality_label, quality_verdict
 from .registry import DEFAULT_METHOD, get_method
@@ -61,6 +62,9 @@ class Identification:
     noise_fractions : (l,) the record's noise RMS per sensor relative to its RMS (the fourth
         differences' estimate, observations.noise_variances), or None: the part of a residual
         no model of the forces can explain, which the verdict grades without.
+    misfits : {gauges: residual beyond the noise} the verdict grades (quality.py): each
+        gauge's, and on a deck each cross-section's (or support line's) gauges of one quantity
+        together, their residuals weighed by the energy they read; or None.
     lowpass_hz : cut-off of the zero-phase low-pass filter, Hz, or None.
     lowpass_target : "responses", "forces" or None.
     on_span : (N, k) True where the axle is on the span.
@@ -93,6 +97,7 @@ class Identification:
     force_std: np.ndarray | None = None
     groups: tuple[tuple[int, ...], ...] = ()
     noise_fractions: np.ndarray | None = None
+    misfits: dict | None = None
 
     @property
     def gross_weight(self) -> float:
@@ -145,6 +150,7 @@ class Identification:
             "max_residual": float(np.max(self.residuals)),
             "noise_fractions": (None if self.noise_fractions is None else dict(zip(
                 self.sensor_names, map(float, self.noise_fractions), strict=True))),
+            "misfits": self.misfits,
             "ill_conditioned_steps": int(self.ill_conditioned.sum()),
             "max_condition_number": float(np.nanmax(self.condition_numbers))
             if np.isfinite(self.condition_numbers).any() else None,
@@ -168,6 +174,43 @@ def relative_residuals(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
     difference = measured - rebuilt
     error = np.sqrt(np.einsum("tl,tl->l", difference, difference))
     return error / np.where(energy > 0, energy, np.nan)
+
+
+def graded_misfits(scenario, measured, residuals, noise) -> dict:
+    """{gauge names joined by "+": residual beyond the noise}: what the verdict grades.
+
+    Per gauge, sqrt(residual^2 - noise^2) (white noise adds its variance to a residual's and
+    no force history fits it). On a deck the gauges of one quantity at one cross-section (or
+    support line) are graded together, the residual energy over the energy they read: the
+    girders' readings add up to the section's statics, and a girder far from the load, which
+    reads a few percent of it, would otherwise grade a model error of a few percent of the
+    section as tens of percent of its own small signal.
+    """
+    measured = np.asarray(measured, dtype=float)
+    energy = np.einsum("tl,tl->l", measured, measured)
+    excess = np.maximum(np.asarray(residuals, dtype=float) ** 2
+                        - np.nan_to_num(np.asarray(noise, dtype=float), nan=0.0) ** 2, 0.0)
+    sensors = scenario.sensors
+    names = tuple(sensors.names)
+    groups = [[c] for c in range(len(names))]
+    if on_deck(scenario.bridge):
+        positions = np.asarray(sensors.positions, dtype=float)
+        quantities = sensors.quantities
+        groups, done = [], np.zeros(len(names), bool)
+        for c in range(len(names)):
+            if not done[c]:
+                members = [j for j in range(c, len(names)) if not done[j]
+                           and quantities[j] == quantities[c]
+                           and abs(positions[j] - positions[c]) <= SECTION_TOLERANCE]
+                done[members] = True
+                groups.append(members)
+    graded = {}
+    for members in groups:
+        total = energy[members].sum()
+        value = (np.sqrt(np.dot(energy[members], excess[members]) / total) if total > 0
+                 else np.nan)
+        graded["+".join(names[j] for j in members)] = float(value)
+    return graded
 
 
 def relative_noise(measured: np.ndarray) -> np.ndarray:
@@ -407,6 +450,7 @@ def identify_record(
     positions = np.asarray(scenario.sensors.positions)
     # predicted: the record as the method predicts it - the bridge model's response to the
     # forces, or the method's own forward model where it weighs without the bridge model
+    residuals, noise = relative_residuals(measured, predicted), relative_noise(measured)
     result = Identification(
         method=spec.name,
         time=np.asarray(record.time, dtype=float),
@@ -417,8 +461,8 @@ def identify_record(
         condition_numbers=condition,
         ill_conditioned=ill,
         rebuilt=predicted,
-        residuals=relative_residuals(measured, predicted),
-        noise_fractions=relative_noise(measured),
+        residuals=residuals, noise_fractions=noise,
+        misfits=graded_misfits(scenario, measured, residuals, noise),
         lowpass_hz=cutoff,
         lowpass_target=filter_target if cutoff is not None else None,
         on_span=operator.on_span,
@@ -583,11 +627,13 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
     on_span = np.concatenate([scenario.bridge.on_span(x.axle_positions(time)) for x in layouts],
                              axis=1)
     positions = np.asarray(scenario.sensors.positions)
+    residuals, noise = relative_residuals(values, rebuilt), relative_noise(values)
     return Identification(
         method=result.method, time=time, forces=np.where(on_span, forces, np.nan),
         axle_weights=weights, weights_from=result.weights_from, options=dict(settings),
         condition_numbers=condition, ill_conditioned=ill, rebuilt=rebuilt,
-        residuals=relative_residuals(values, rebuilt), noise_fractions=relative_noise(values),
+        residuals=residuals, noise_fractions=noise,
+        misfits=graded_misfits(scenario, values, residuals, noise),
         lowpass_hz=result.lowpass_hz,
         lowpass_target=result.lowpass_target, on_span=on_span,
         sensor_names=tuple(scenario.sensors.names),

@@ -79,8 +79,17 @@ def misfit_beyond_noise(result) -> np.ndarray:
     return np.sqrt(np.maximum(residuals**2 - noise**2, 0.0))
 
 
+def graded(result) -> np.ndarray:
+    """The misfits the verdict grades: the result's ``misfits`` (frame.graded_misfits: per
+    gauge, on a deck per cross-section) where it has them, else :func:`misfit_beyond_noise`."""
+    misfits = getattr(result, "misfits", None)
+    if misfits:
+        return np.array(list(misfits.values()), dtype=float)
+    return misfit_beyond_noise(result)
+
+
 def _residual_grade(result) -> tuple[str, str]:
-    worst = float(np.max(misfit_beyond_noise(result)))
+    worst = float(np.nanmax(graded(result)))
     raw = float(np.max(result.residuals))
     said = f"largest residual {100 * raw:.1f}%"
     if abs(raw - worst) >= 0.0005:  # say what the grade is of where the noise changed it
