@@ -112,15 +112,7 @@ def batch_gaussian(transition, hold, ramp, influence, observation, force_rows, v
     m = 2 * n + k
     transitions, loadings = [np.eye(m)], [np.zeros((m, k))]
     for t in range(1, steps):
-        F, L = np.zeros((m, m)), np.zeros((m, k))
-        for j in range(n):
-            F[[j, j, n + j, n + j], [j, n + j, j, n + j]] = transition[j].ravel()
-            for row, d in ((j, 0), (n + j, 1)):
-                F[row, 2 * n:] = ((hold[j, d] - ramp[j, d]) * influence[t - 1, j]
-                                  + ramp[j, d] * influence[t, j])
-                L[row] = ramp[j, d] * influence[t, j]
-        F[2 * n:, 2 * n:] = np.eye(k)
-        L[2 * n:] = np.eye(k)
+        F, L = dense_transition(transition, hold, ramp, influence, t)
         transitions.append(F)
         loadings.append(L)
     mean = np.zeros((steps, m))
