@@ -388,18 +388,30 @@ def test_identify_writes_wheel_forces_on_a_deck_and_refuses_them_on_a_beam(tmp_p
 
 
 def test_a_sections_girders_are_graded_together_weighed_by_what_they_read():
-    """Oracle: energies add - the misfit of the mid-span section is the residual energy
-    beyond the noise over the energy its five girders read, sum_c E_c (r_c^2 - n_c^2) /
-    sum_c E_c, one value for the section (the girders' readings add up to its statics), and
-    so never above the worst girder's own misfit; the verdict grades it."""
+    """Oracle: energies add - the misfit of the mid-span section is its residual energy
+    beyond the noise over the energy its five girders read, one value for the section (the
+    girders' readings add up to its statics), and so at most its worst girder's own misfit;
+    with 1% noise of the largest girder's RMS on every girder, the far girders' residuals are
+    mostly noise, and the section grades the fit as the well-read girders do."""
     from movingforce.identification.quality import graded, misfit_beyond_noise
 
-    result, _ = weigh(False, "static")
     time, strains, _ = grillage_record(False)
+    scenario = mf.scenario_from_dict(deck_scenario((TRUCK,), rate=RATE, duration=DURATION))
+    rms = np.sqrt(np.mean(strains**2, axis=0))
+    rng = np.random.default_rng(1)
+    noisy = strains + 0.01 * rms.max() * rng.standard_normal(strains.shape)
+    record = mf.measure(time, noisy, scenario.sensors)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        result = mf.identify(scenario, record, method="static")
     (name, value), = result.misfits.items()
     assert name == "+".join(result.sensor_names)
-    energy = np.sum(strains**2, axis=0)
+    energy = np.sum(record.values**2, axis=0)
     excess = np.maximum(result.residuals**2 - result.noise_fractions**2, 0.0)
     assert value == pytest.approx(np.sqrt(energy @ excess / energy.sum()), rel=1e-6)
     assert value <= misfit_beyond_noise(result).max() + 1e-12
-    assert graded(result).tolist() == [value]
+    # the noise floor read back: 1% of the largest girder's RMS on each girder; 190 samples
+    # give a median of ~93 exponential ordinates, its spread ~6.5% in the RMS: 3 of them
+    np.testing.assert_allclose(result.noise_fractions,
+                               0.01 * rms.max() / np.sqrt(np.mean(noisy**2, axis=0)), rtol=0.2)
+    assert graded(result).max() < 0.03 and result.verdict.startswith("good")

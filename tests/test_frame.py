@@ -81,19 +81,22 @@ def test_relative_residual_is_the_rms_misfit_per_channel(seed, misfit):
 
 
 @settings(max_examples=20, deadline=None)
-@given(seed=st.integers(0, 2**31), level=st.sampled_from([1e-3, 1e-2, 0.1]))
-def test_relative_noise_reads_white_noise_off_a_slow_signal(seed, level):
-    """Oracle: the fourth difference of white noise of variance s^2 has variance 70 s^2 and
-    that of a signal far below Nyquist next to none, so on slow sines plus noise of RMS
-    ``level`` times theirs the estimate is that ratio (20 000 samples: within 3%, the
-    estimator's own sampling spread being about 1.5%)."""
+@given(seed=st.integers(0, 2**31), level=st.sampled_from([1e-3, 1e-2, 0.1]),
+       line=st.sampled_from([0.0, 0.1, 0.3]), where=st.sampled_from([0.05, 0.3, 0.45]))
+def test_relative_noise_is_the_white_floor_of_the_residual(seed, level, line, where):
+    """Oracle: Hann-windowed white noise's periodogram ordinates are exponential about
+    sigma^2 sum(w^2), their median ln 2 times that - so on slow sines plus noise of RMS
+    ``level`` times theirs the estimate is that ratio (20 000 samples: within 4%), and a
+    misfit the fit left in the residual, a line of ``line`` times the sines' RMS anywhere up
+    to near the Nyquist frequency (``where`` of the rate), does not count as noise."""
     rng = np.random.default_rng(seed)
     t = np.arange(20_000) / 1000.0
     signal = np.column_stack([np.sin(2 * np.pi * f * t + rng.uniform(0, 6)) for f in (1, 3, 7)])
     rms = np.sqrt(np.mean(signal**2, axis=0))
     measured = signal + level * rms * rng.standard_normal(signal.shape)
+    rebuilt = signal - line * rms * np.sqrt(2) * np.sin(2 * np.pi * where * 1000.0 * t)[:, None]
     truth = level * rms / np.sqrt(np.mean(measured**2, axis=0))
-    assert np.allclose(relative_noise(measured), truth, rtol=0.03)
+    assert np.allclose(relative_noise(measured, rebuilt), truth, rtol=0.04)
 
 
 def test_misfit_beyond_noise_takes_the_noise_variance_out():

@@ -59,9 +59,9 @@ class Identification:
         (modal response, static correction and any initial free vibration,
         see MovingForceOperator.stacked_modal).
     residuals : (l,) relative RMS difference between measured and rebuilt responses per sensor.
-    noise_fractions : (l,) the record's noise RMS per sensor relative to its RMS (the fourth
-        differences' estimate, observations.noise_variances), or None: the part of a residual
-        no model of the forces can explain, which the verdict grades without.
+    noise_fractions : (l,) the record's noise RMS per sensor relative to its RMS (the white
+        floor of the residual's spectrum, :func:`relative_noise`), or None: the part of a
+        residual no model of the forces can explain, which the verdict grades without.
     misfits : {gauges: residual beyond the noise} the verdict grades (quality.py): each
         gauge's, and on a deck each cross-section's (or support line's) gauges of one quantity
         together, their residuals weighed by the energy they read; or None.
@@ -150,7 +150,7 @@ class Identification:
             "max_residual": float(np.max(self.residuals)),
             "noise_fractions": (None if self.noise_fractions is None else dict(zip(
                 self.sensor_names, map(float, self.noise_fractions), strict=True))),
-            "misfits": self.misfits,
+            "misfits": None if self.misfits is None else dict(self.misfits),
             "ill_conditioned_steps": int(self.ill_conditioned.sum()),
             "max_condition_number": float(np.nanmax(self.condition_numbers))
             if np.isfinite(self.condition_numbers).any() else None,
@@ -206,26 +206,40 @@ def graded_misfits(scenario, measured, residuals, noise) -> dict:
                 groups.append(members)
     graded = {}
     for members in groups:
-        total = energy[members].sum()
-        value = (np.sqrt(np.dot(energy[members], excess[members]) / total) if total > 0
-                 else np.nan)
+        reading = [j for j in members if energy[j] > 0 and np.isfinite(excess[j])]
+        total = energy[reading].sum()
+        # a gauge that reads nothing has no residual to grade: NaN, graded poor (quality.py)
+        value = (np.sqrt(np.dot(energy[reading], excess[reading]) / total)
+                 if len(reading) == len(members) and total > 0 else np.nan)
         graded["+".join(names[j] for j in members)] = float(value)
     return graded
 
 
-def relative_noise(measured: np.ndarray) -> np.ndarray:
-    """Noise RMS per channel relative to the channel's RMS, from the squared fourth
-    differences (the variance of white noise's is 70 times the noise's, a signal sampled well
-    above its band has next to none; observations.noise_variances, averaged over the record):
-    on a gauge that reads little of the load (a far girder, a bearing at the other end) the
-    noise is most of the residual of any fit."""
+#: Samples per segment of the residual's periodogram (:func:`relative_noise`).
+NOISE_SEGMENT = 4096
+
+
+def relative_noise(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
+    """Noise RMS per channel relative to the channel's RMS: the white floor of the residual
+    ``measured - rebuilt``, from the median of its Hann-windowed periodogram over segments of
+    ``NOISE_SEGMENT`` samples. White noise's ordinates are exponential about sigma^2 sum(w^2),
+    so their median is ln 2 times that; a misfit the model leaves - a response line, a
+    vehicle's slow misfit, content near the Nyquist frequency - fills a few bins and leaves
+    the median where the floor is (a difference or variance estimate would count it as
+    noise). On a gauge that reads little of the load (a far girder, a bearing at the other
+    end) the noise is most of the residual of any fit. 0 for records under 16 samples."""
     measured = np.asarray(measured, dtype=float)
+    difference = np.nan_to_num(measured - np.asarray(rebuilt, dtype=float))
     energy = np.sqrt(np.mean(measured**2, axis=0))
-    if measured.shape[0] < 5:
-        return np.zeros(measured.shape[1])
-    fourth = (measured[:-4] - 4 * measured[1:-3] + 6 * measured[2:-2] - 4 * measured[3:-1]
-              + measured[4:])
-    noise = np.sqrt(np.mean(fourth**2, axis=0) / 70.0)
+    length = min(difference.shape[0], NOISE_SEGMENT)
+    noise = np.zeros(difference.shape[1])
+    if length >= 16:
+        segments = difference.shape[0] // length
+        window = np.hanning(length)
+        for c in range(difference.shape[1]):  # one channel at a time: memory of one column
+            block = difference[:segments * length, c].reshape(segments, length)
+            power = np.abs(np.fft.rfft(block * window, axis=1)[:, 1:-1]) ** 2
+            noise[c] = np.sqrt(np.median(power) / (np.log(2.0) * np.sum(window**2)))
     return noise / np.where(energy > 0, energy, np.nan)
 
 
@@ -450,7 +464,7 @@ def identify_record(
     positions = np.asarray(scenario.sensors.positions)
     # predicted: the record as the method predicts it - the bridge model's response to the
     # forces, or the method's own forward model where it weighs without the bridge model
-    residuals, noise = relative_residuals(measured, predicted), relative_noise(measured)
+    residuals, noise = relative_residuals(measured, predicted), relative_noise(measured, predicted)
     result = Identification(
         method=spec.name,
         time=np.asarray(record.time, dtype=float),
@@ -627,7 +641,7 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
     on_span = np.concatenate([scenario.bridge.on_span(x.axle_positions(time)) for x in layouts],
                              axis=1)
     positions = np.asarray(scenario.sensors.positions)
-    residuals, noise = relative_residuals(values, rebuilt), relative_noise(values)
+    residuals, noise = relative_residuals(values, rebuilt), relative_noise(values, rebuilt)
     return Identification(
         method=result.method, time=time, forces=np.where(on_span, forces, np.nan),
         axle_weights=weights, weights_from=result.weights_from, options=dict(settings),

@@ -89,7 +89,7 @@ def graded(result) -> np.ndarray:
 
 
 def _residual_grade(result) -> tuple[str, str]:
-    worst = float(np.nanmax(graded(result)))
+    worst = float(np.max(graded(result)))  # a NaN (a gauge reading nothing) grades poor
     raw = float(np.max(result.residuals))
     said = f"largest residual {100 * raw:.1f}%"
     if abs(raw - worst) >= 0.0005:  # say what the grade is of where the noise changed it
