@@ -998,6 +998,72 @@ def _detected_groups(detector, allowed, max_vehicles: int, crossing) -> list[tup
     return groups
 
 
+def _fit_or_default_counts(model, time, values, weights, direction, speed, candidates,
+                           strengths, speeds, counts, penalty, memo, rules):
+    """(fit or None, the axle counts whose fit answered): :func:`fit_vehicle` with these
+    ``counts``; where they give no vehicle, with its default counts (when those differ), and
+    the counts that answered are then the default ones (None)."""
+    fit = fit_vehicle(model, time, values, weights, direction, speed, candidates, strengths,
+                      speeds, counts, penalty, memo)
+    if fit is not None or counts is None:
+        return fit, counts
+    most = min(len(candidates), rules.max_axles)
+    defaults = set(range(max(1, most - rules.dropped), most + 1))
+    if set(counts) & set(range(1, len(candidates) + 1)) != defaults:
+        fit = fit_vehicle(model, time, values, weights, direction, speed, candidates,
+                          strengths, speeds, search_penalty=penalty, memo=memo)
+    return fit, None
+
+
+def _vehicles_besides(fits, i) -> tuple:
+    """(group, axle count) of the vehicles fitted to the groups other than ``i``."""
+    return tuple((j, f.entries.size) for j, f in enumerate(fits) if j != i and f is not None)
+
+
+class _FitMemory:
+    """Each detected group's last fit in :func:`_find_vehicles`: its inputs, the others'
+    vehicles (their axle counts) and the answer.
+
+    A fit is deterministic: asked again with the same start and values that differ from the
+    last ones by less than one noise variance in all, it is not redone; nor is a group no
+    vehicle explained while the others' vehicles are the same ones (a refinement of their
+    speeds and loads moves their responses by far less than the spikes the group left
+    unexplained: it is tried again when another vehicle is found or lost, or changes its
+    axle count). ``key``: (direction, speed, candidate entries, their strengths).
+    """
+
+    def __init__(self, groups: int, weights: np.ndarray):
+        self.weights = weights
+        self.attempts = [(None, None, None, None)] * groups
+        self.memos = [None] * groups
+
+    def memo_of(self, i, key, values) -> dict:
+        """Group i's fits kept from its last call if that one fitted the same values from the
+        same start (a fresh memo otherwise, kept as the group's)."""
+        last_key, last, _, _ = self.attempts[i]
+        if not (self.memos[i] is not None and last_key[:4] == key
+                and np.array_equal(values, last)):
+            self.memos[i] = {}
+        return self.memos[i]
+
+    def repeated(self, i, key, counts, values, besides):
+        """The answer of group i's last fit if this one is the same, else False."""
+        last_key, last, last_besides, answer = self.attempts[i]
+        if last_key is None or last_key != (*key, None if counts is None else tuple(counts)):
+            return False
+        if answer is None and last_besides == besides:
+            return None
+        if values.shape != last.shape or float(np.sum(((values - last) * self.weights) ** 2)) \
+                >= 1.0:
+            return False
+        return answer
+
+    def keep(self, i, key, counts, values, besides, fit) -> None:
+        """Group i's fit of ``values`` with these axle ``counts`` (None: the default ones)."""
+        self.attempts[i] = ((*key, None if counts is None else tuple(counts)), values,
+                            besides, fit)
+
+
 def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_distance,
                    directions, speeds, static_correction, max_vehicles, min_axle_load,
                    traffic):
@@ -1042,47 +1108,7 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
     penalty = 2.0 * np.log(detector.time.size * grid.size * len(allowed))
     fits: list[VehicleFit | None] = [None] * len(groups)
     pools = [(g[3], g[4]) for g in groups]
-    # each group's last fit: its inputs, the others' vehicles (their axle counts) and the
-    # answer. A fit is deterministic: asked again with the same start and values that differ
-    # from the last ones by less than one noise variance in all, it is not redone; nor is a
-    # group no vehicle explained while the others' vehicles are the same ones (a refinement of
-    # their speeds and loads moves their responses by far less than the spikes the group
-    # left unexplained: it is tried again when another vehicle is found or lost, or changes
-    # its axle count)
-    attempts = [(None, None, None, None)] * len(groups)
-
-    def default_counts(candidates: int) -> range:  # fit_vehicle's axle counts by default
-        most = min(candidates, rules.max_axles)
-        return range(max(1, most - rules.dropped), most + 1)
-
-    def vehicles_besides(i) -> tuple:
-        return tuple((j, f.entries.size) for j, f in enumerate(fits)
-                     if j != i and f is not None)
-
-    memos = [None] * len(groups)
-
-    def memo_of(i, direction, speed, candidates, strengths, values) -> dict:
-        """Group i's fits kept from its last call, if that one fitted the same values from the
-        same start, else an empty memo."""
-        key, last, _, _ = attempts[i]
-        if (memos[i] is not None and key[:4] == (direction, speed, tuple(candidates),
-                                                 tuple(strengths))
-                and np.array_equal(values, last)):
-            return memos[i]
-        return {}
-
-    def repeated(i, direction, speed, candidates, strengths, counts, values):
-        """The answer of group i's last fit if this one is the same, else False."""
-        key, last, besides, answer = attempts[i]
-        if key is None or key != (direction, speed, tuple(candidates), tuple(strengths),
-                                  None if counts is None else tuple(counts)):
-            return False
-        if answer is None and besides == vehicles_besides(i):
-            return None
-        if values.shape != last.shape or float(np.sum(((values - last) * weights) ** 2)) \
-                >= 1.0:
-            return False
-        return answer
+    memory = _FitMemory(len(groups), weights)
     # all candidates of each while the others are unknown, then the axle count of each with
     # all the others subtracted, then once more from there
     for sweep in range(3 if len(groups) > 1 else 1):
@@ -1102,25 +1128,15 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
                 counts = range(previous.entries.size - 1, previous.entries.size + 2)
             else:  # the axle count chosen with the others subtracted
                 counts = None
-            fit = repeated(i, direction, speed, candidates, strengths, counts, target[inside])
+            key = (direction, speed, tuple(candidates), tuple(strengths))
+            besides = _vehicles_besides(fits, i)
+            fit = memory.repeated(i, key, counts, target[inside], besides)
             if fit is False:
-                memo = memos[i] = memo_of(i, direction, speed, candidates, strengths,
-                                          target[inside])
-                fit = fit_vehicle(model, time[inside], target[inside], weights, direction,
-                                  speed, candidates, strengths, (low, high), counts, penalty,
-                                  memo)
-                answered = counts  # the counts whose fit answered: without a vehicle from
-                # its own, the default ones (the same when they are the same counts)
-                if fit is None and counts is not None:
-                    answered = None
-                    if (set(counts) & set(range(1, len(candidates) + 1))
-                            != set(default_counts(len(candidates)))):
-                        fit = fit_vehicle(model, time[inside], target[inside], weights,
-                                          direction, speed, candidates, strengths,
-                                          (low, high), search_penalty=penalty, memo=memo)
-                attempts[i] = ((direction, speed, tuple(candidates), tuple(strengths),
-                                None if answered is None else tuple(answered)),
-                               target[inside], vehicles_besides(i), fit)
+                fit, answered = _fit_or_default_counts(
+                    model, time[inside], target[inside], weights, direction, speed,
+                    candidates, strengths, (low, high), counts, penalty,
+                    memory.memo_of(i, key, target[inside]), rules)
+                memory.keep(i, key, answered, target[inside], besides, fit)
             if fit is not None:
                 fits[i] = fit
                 if sweep == 1:  # the last sweep starts from the fitted axles
