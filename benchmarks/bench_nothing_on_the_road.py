@@ -185,6 +185,7 @@ def part_three() -> None:
     """Moment gauges only (kinks): a 2-axle truck on a short span at several rates, and on a
     longer one."""
     from movingforce.model.bridge import Beam
+    from test_axle_finding import short_span_moments
 
     print("\nmoment gauges only at 0.25 L and 0.75 L (kinks), 2 axles (50 + 90 kN), 20 m/s; "
           "10 modes vs 4, EI 3% high")
@@ -195,22 +196,16 @@ def part_three() -> None:
     cases += [(15.0, 1000.0, noise) for noise in (0.03, 0.1, 0.3, 1.0)]
     for span, rate, noise in cases:
         positions, quantities = [0.25 * span, 0.75 * span], ["bending_moment"] * 2
-        data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
-                           "damping_ratio": 0.02, "modes": 10},
-                "sensors": {"quantities": quantities, "positions": positions},
-                "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
-                            "model": "forces", "axle_weights": [50e3, 90e3]},
-                "record": {"sampling_rate": rate, "duration": 1.3 + (span + 4.2) / 20.0}}
+        record_time, clean = short_span_moments(span, rate, modes=10)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", mf.MovingForceWarning)
-            sim = mf.simulate(mf.scenario_from_dict(data))
-            values = sim.record.values.copy()
+            values = clean.copy()
             rng = np.random.default_rng(1)
             values += (rng.normal(size=values.shape) * noise / 100
                        * np.abs(values).max(axis=0))
             beam = Beam(span, 1.03 * EI, MU, modes=4, damping_ratio=0.015)
             start = time.perf_counter()
-            fits = find_vehicles(beam, sim.record.time, values, quantities, positions)
+            fits = find_vehicles(beam, record_time, values, quantities, positions)
             seconds = time.perf_counter() - start
         found = "; ".join(f"{f.direction:+d} {f.entries.size} "
                           f"{100 * (f.speed / 20.0 - 1):+.2f} "

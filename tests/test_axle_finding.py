@@ -398,12 +398,12 @@ def test_kink_only_detection_warns():
 
 
 @functools.cache
-def short_span_moments(span=6.0, rate=1000.0):
+def short_span_moments(span=6.0, rate=1000.0, modes=6):
     """(time, values) of moment gauges at 0.25 L and 0.75 L of a 6 m span (or ``span``) at
-    1 kHz (or ``rate``) under a 2-axle truck at 20 m/s, simulated with 6 modes and 2%
-    damping, noise-free."""
+    1 kHz (or ``rate``) under a 2-axle truck (50 + 90 kN, 4.2 m) at 20 m/s, simulated with 6
+    modes (or ``modes``) and 2% damping, noise-free."""
     data = {"bridge": {"span": span, "flexural_rigidity": EI, "mass_per_length": MU,
-                       "damping_ratio": 0.02, "modes": 6},
+                       "damping_ratio": 0.02, "modes": modes},
             "sensors": {"quantities": ["bending_moment"] * 2,
                         "positions": [0.25 * span, 0.75 * span]},
             "vehicle": {"speed": 20.0, "axle_offsets": [0.0, 4.2], "entry_time": 0.3,
