@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import movingforce as mf
@@ -293,6 +293,9 @@ def test_kinematics_are_refined_right_to_left():
 
 
 @settings(max_examples=30, deadline=None)
+# axles farther apart than the detectors, right to left: the hits interleave, and the first-to-
+# second lags alone read one transit between different axles (96 m/s for 15 m/s)
+@example([("right_to_left", 15.0, [4.625])], (30.0, 34.0))
 @given(st.lists(st.tuples(st.sampled_from(["left_to_right", "right_to_left"]),
                           st.floats(15.0, 22.0), st.lists(st.floats(1.2, 7.0), max_size=3)),
                 min_size=1, max_size=5),

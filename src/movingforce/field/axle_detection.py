@@ -151,8 +151,14 @@ def _lags(starts, ends, shortest: float, longest: float) -> list[float]:
 
 
 def _typical_transit(first: Hits, second: Hits, shortest: float, longest: float) -> float:
-    """Median lag from a first-detector hit to the next second-detector hit (s)."""
-    lags = _lags(first.times, second.times, shortest, longest)
+    """Median lag (s) from a hit at either detector to the next hit at the other.
+
+    Both ways: a vehicle's axles each give the true transit from the detector they reach
+    first, and the other way round at most one lag fewer, between different axles (where
+    the axles are farther apart than the detectors, the hits interleave); one way only, a
+    right-to-left vehicle would read one such lag alone (a 96 m/s transit for 15 m/s)."""
+    lags = (_lags(first.times, second.times, shortest, longest)
+            + _lags(second.times, first.times, shortest, longest))
     return float(np.median(lags)) if lags else longest
 
 
