@@ -465,11 +465,15 @@ def _identify_cut(scenario: Scenario, window: Window, time, values, settings: di
         # the first window holds the site's (calibrate's [identification]) unless it rejects them
         held.update(scenario.noise_levels.held(float(time[1] - time[0])))
 
+    # vehicles found from their whole response have load groups for axles, which the
+    # kinematics check's spacing probes would only call wrong: their speed is measured
+    check = not all(vehicle.findings for vehicle in window.vehicles)
+
     def run(refine_kinematics):
         return identify(local, record, method=settings["method"], lowpass=settings["lowpass"],
                         group_spacing=settings["group_spacing"], options=options,
-                        refine_kinematics=refine_kinematics, condition=False,
-                        held_levels=held or None)
+                        refine_kinematics=refine_kinematics and check, condition=False,
+                        held_levels=held or None, check_kinematics=check)
 
     # without detectors the kinematics are nominal: refine them; with detectors, only where
     # the bridge response disagrees with them (a kinematics finding)
@@ -1296,7 +1300,7 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
         "max_dynamic_factor": np.nan,
         "offsets": [], "drifts": [],
     }
-    quality = list(vehicle.problems)
+    quality = [*vehicle.problems, *vehicle.findings]
     if result is not None:
         # a kinematics check is in the checks already: not again as the problem it makes
         said = {f"suspect kinematics: {check}" for check in result.get("checks", ())}
@@ -1315,7 +1319,8 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
     elif not quality:
         quality.append("not identified")
     verdict = result.get("verdict") if result is not None else "failed"
-    if verdict == "good" and vehicle.problems:  # never "good" beside a problem found
+    if verdict == "good" and (vehicle.problems or vehicle.findings):  # never "good" beside
+        # a problem or finding of the kinematics
         verdict = "fair"
     row["verdict"] = verdict
     # a finding a vehicle's windows (or a check and its warning) said more than once: once

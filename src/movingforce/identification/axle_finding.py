@@ -570,6 +570,8 @@ class VehicleFit:
     at_limit: bool = False
     #: why the detection cannot have resolved these axles ("" when it can)
     unresolved: str = ""
+    #: what qualifies a vehicle found from its whole response, weighed all the same ("")
+    note: str = ""
 
     @property
     def axle_offsets(self) -> np.ndarray:
@@ -603,7 +605,8 @@ class VehicleFit:
             index, float(self.speed), speed_std, tuple(float(d) for d in self.axle_offsets),
             tuple(float(s) for s in self.offsets_std()), float(self.entries[0]), entry_std,
             float(self.entries[0]), problems,
-            DIRECTIONS[0] if self.direction > 0 else DIRECTIONS[1])
+            DIRECTIONS[0] if self.direction > 0 else DIRECTIONS[1],
+            findings=[self.note] if self.note else [])
 
 
 #: The axle counts tried fall from the richest until two consecutive ones are this far (on
@@ -929,9 +932,66 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
     # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
     with _blas_controller().limit(limits=1):
-        return _find_vehicles(bridge, time, values, quantities, positions,
+        fits = _find_vehicles(bridge, time, values, quantities, positions,
                               neutral_axis_distance, directions, speeds, static_correction,
                               max_vehicles, min_axle_load, traffic)
+        if detection_signatures(axle_signatures(bridge, quantities, positions,
+                                                neutral_axis_distance))[0].order == 1:
+            return fits
+        # kinks only: the record's events that no resolved axle explains (a train on a long
+        # span) are found from their whole response, which then replaces any fit there whose
+        # axles the kinks could not have resolved
+        resolved = [f for f in fits if not f.unresolved]
+        found = _found_by_response(bridge, time, values, quantities, positions,
+                                   neutral_axis_distance, directions, speeds,
+                                   static_correction, min_axle_load, traffic, resolved)
+        replaced = [f for f in fits if f.unresolved
+                    and any(_overlap(_crossing(f, bridge), _crossing(g, bridge))
+                            for g in found)]
+        return sorted([f for f in fits if all(f is not r for r in replaced)] + found,
+                      key=lambda f: f.entries[0])
+
+
+def _crossing(fit: VehicleFit, bridge) -> tuple[float, float]:
+    """(start, end) s of a fit's crossing, a period before its entry to its tail's end."""
+    period = 1.0 / float(bridge.frequencies[0])
+    return (float(fit.entries[0]) - period,
+            float(fit.entries[-1]) + bridge.span / fit.speed + TAIL_PERIODS * period)
+
+
+def _overlap(a, b) -> bool:
+    return a[0] <= b[1] and b[0] <= a[1]
+
+
+def _found_by_response(bridge, time, values, quantities, positions, neutral_axis_distance,
+                       directions, speeds, static_correction, min_axle_load, traffic,
+                       fits) -> list[VehicleFit]:
+    """The vehicles :func:`.response_finding.find_by_response` finds outside the crossings
+    of ``fits``, as fits with their speed's spread only and the finding that their axles
+    (the load groups) are not resolved, and the direction when the record cannot tell."""
+    from .response_finding import find_by_response
+
+    rules = AXLE_RULES[traffic]
+    busy = [_crossing(f, bridge) for f in fits]
+    found = find_by_response(bridge, time, values, quantities, positions,
+                             neutral_axis_distance, directions=directions, speeds=speeds,
+                             static_correction=static_correction,
+                             min_spacing=rules.min_spacing, max_length=rules.max_length,
+                             min_load=min_axle_load, busy=busy)
+    out = []
+    for f in found:
+        covariance = np.full((f.entries.size + 1,) * 2, np.nan)
+        covariance[0, 0] = f.speed_std ** 2
+        note = (f"axles not resolved: found from its whole response ({f.loads.size} load "
+                f"groups of {f.loads.sum() / 1e3:.0f} kN in all), its axles' kinks below the "
+                "noise; speed and gross are measured, the axles and spacings are not")
+        if not f.direction_determined:
+            note += ("; direction not determined: both directions fit the record (likelihood "
+                     f"ratio {f.direction_ratio:.1f}; gauges symmetric about mid-span cannot "
+                     "tell them apart)")
+        out.append(VehicleFit(f.direction, f.speed, f.entries, f.loads, covariance,
+                              float("nan"), 0, 0.0, float("nan"), {}, f.at_limit, note=note))
+    return out
 
 
 @functools.cache
@@ -1245,14 +1305,18 @@ class LayoutReport:
 
     def findings(self) -> list[dict]:
         """"suspect": a speed found at the limit of the speeds searched, or axles the
-        detection cannot have resolved (:attr:`VehicleFit.unresolved`)."""
+        detection cannot have resolved (:attr:`VehicleFit.unresolved`); "warning": a vehicle
+        found from its whole response (:attr:`VehicleFit.note`)."""
         limits = [{"check": "kinematics", "severity": "suspect",
                    "message": f"vehicle {i + 1} speed at the search limit: the record fits "
                               f"best at {fit.speed:.2f} m/s, an end of the speeds searched"}
                   for i, fit in self.fits.items() if fit.at_limit]
         return limits + [{"check": "kinematics", "severity": "suspect",
                           "message": f"vehicle {i + 1} {fit.unresolved}"}
-                         for i, fit in self.fits.items() if fit.unresolved]
+                         for i, fit in self.fits.items() if fit.unresolved] + [
+            {"check": "kinematics", "severity": "warning",
+             "message": f"vehicle {i + 1} {fit.note}"}
+            for i, fit in self.fits.items() if fit.note]
 
 
 def estimate_layouts(scenario, record):

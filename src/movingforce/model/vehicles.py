@@ -776,6 +776,9 @@ class DetectedVehicle:
     wheel_lines: tuple[float, float] | None = None
     transverse_offset: float = float("nan")
     transverse_offset_std: float = float("nan")
+    # what the finding says of it that does not stop its weighing (problems do): its axles
+    # not resolved, the load groups of its whole response standing for them
+    findings: list[str] = field(default_factory=list)
 
     @property
     def axles(self) -> int:

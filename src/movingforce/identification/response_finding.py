@@ -1,0 +1,352 @@
+"""Vehicles whose axles the record cannot resolve, found from their whole response.
+
+The axle finder (:mod:`.axle_finding`) sees axles by their sharp signatures, the steps of
+shear and reaction gauges and the kinks of moment, strain and deflection gauges. A kink's
+spike is P v / rate in the second difference, against a noise that grows with the response's
+peak: a 600 t train on a 47 m span read at 100-250 Hz by strain gauges puts each axle's kink
+at a few hundredths of the noise, and the finder sees nothing. The train's smooth response is
+far above the noise, and it measures the speed, the direction and the gross on its own.
+
+At a direction s and speed v a vehicle is a load q(tau) >= 0 entering the span at times tau,
+and gauge c reads the convolution y_c(t) = sum_tau q(tau) u_c(t - tau), u_c the gauge's
+response to 1 N entering at 0 (the forward operator's: dynamics and static correction
+included). The record is first low-passed, zero phase, to half the fundamental frequency
+(the static part and the first mode's quasi-static response: dynamic loads and the modes'
+ringing are left out) and decimated; the templates are filtered alike. Per stretch of record
+that no detected vehicle explains (an event: a channel's low-passed reading moving faster
+than its noise does, which offsets and a logger's drift do not):
+
+1. the loads on a grid of entry times are the non-negative least squares fit (each channel
+   weighed by its noise, on the drift-free readings), and its misfit is the
+   profile likelihood of (s, v). A speed other than the vehicle's cannot fit every gauge:
+   each sees an axle for L / v, and gauges at other positions see it at other times;
+2. the speed of least misfit, each direction, on a geometric grid, then refined (bounded
+   scalar search on log v); its spread from the profile's curvature, the misfit's variance
+   taken from its own size and its samples' correlation (AR(1) effective samples);
+3. the direction: the one of least misfit, determined only when the other one's misfit is a
+   likelihood ratio of ``DIRECTION_CHI2`` or more above it (gauges placed symmetrically about
+   mid-span cannot tell the directions apart: the finding says so);
+4. a vehicle only if its fit beats the offsets alone by the penalty of every speed,
+   direction and load searched; its loads lumped into groups (runs of positive loads, merged
+   closer than the traffic's closest axles): the group loads sum to the gross, their
+   positions are the loads' centroids, and the axles within are not resolved.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.operator import MovingForceOperator
+from ..model.vehicles import DIRECTIONS, AxleLayout
+
+#: The record is low-passed to this share of the fundamental frequency.
+CUTOFF_FRACTION = 0.5
+#: ... and decimated to at least this many times the cutoff (the zero-phase filter's response
+#: there is below 1e-3: no aliasing into the band).
+DECIMATED_RATE_FACTOR = 5.0
+#: Butterworth order of the low-pass (run forwards and backwards: twice the attenuation).
+FILTER_ORDER = 4
+#: A sample belongs to an event when a channel's low-passed reading moves this many times
+#: faster than its noise does.
+EVENT_Z = 6.0
+#: Fundamental periods of record either side of an event that its fit reads (besides the
+#: leads of its loads): the quiet samples pin every channel's offset and drift.
+QUIET_PERIODS = 5.0
+#: Entry-time unknowns of one event's fit, at most (the grid is coarsened to fit).
+MAX_LOADS = 300
+#: The loads of an event enter from this share of a crossing before its first sample beyond
+#: the noise to this share of a crossing before its last (a response rises from the entry).
+ENTRY_LEAD, EXIT_LEAD = 0.3, 0.7
+#: Speeds of the coarse grid: consecutive ones in this ratio.
+COARSE_RATIO = 1.04
+#: The directions are told apart when the other one's misfit is at least this likelihood
+#: ratio (chi-square, 1 degree of freedom, 0.1%) above the best one's.
+DIRECTION_CHI2 = 10.8
+#: A speed within this ratio of an end of the range searched is at the search limit.
+LIMIT_RATIO = 1.002
+
+
+@dataclass(frozen=True)
+class ResponseFit:
+    """One vehicle found from its whole response: direction (+1/-1), speed (m/s) and its
+    standard deviation, the load groups' entry times (s) and loads (N, summing to the
+    gross), whether the direction is determined (and the likelihood ratio that says so), and
+    whether the speed is at a limit of the range searched."""
+
+    direction: int
+    speed: float
+    speed_std: float
+    entries: np.ndarray
+    loads: np.ndarray
+    direction_ratio: float
+    at_limit: bool
+
+    @property
+    def direction_determined(self) -> bool:
+        return self.direction_ratio >= DIRECTION_CHI2
+
+
+def _lowpass(rate: float, cutoff: float):
+    from scipy import signal
+
+    return signal.butter(FILTER_ORDER, cutoff / (0.5 * rate), output="sos")
+
+
+def _filtered(sos, values: np.ndarray) -> np.ndarray:
+    from scipy import signal
+
+    pad = min(values.shape[0] - 1, 3 * (2 * sos.shape[0] + 1) * 8)
+    return signal.sosfiltfilt(sos, values, axis=0, padlen=max(pad, 0))
+
+
+def _noise_gains(sos, factor: int, interval: float, size: int = 4096) -> tuple:
+    """(value, slope /s) RMS gains of the low-pass (forwards and backwards) on white noise of
+    unit variance: of a filtered sample, and of the central difference of the decimated
+    samples (a sample ``factor`` fine intervals of ``interval`` s either side)."""
+    impulse = np.zeros(size)
+    impulse[size // 2] = 1.0
+    h = _filtered(sos, impulse)
+    slope = (np.roll(h, -factor) - np.roll(h, factor)) / (2 * factor * interval)
+    return float(np.sqrt(np.sum(h ** 2))), float(np.sqrt(np.sum(slope ** 2)))
+
+
+def _events(time, excess, gap: float, busy) -> list[tuple[int, int]]:
+    """(first, last) sample indices of the stretches where ``excess`` (N,) is set, merged
+    across gaps shorter than ``gap`` s, none overlapping a ``busy`` (start, end) interval."""
+    index = np.flatnonzero(excess)
+    if not index.size:
+        return []
+    interval = float(time[1] - time[0])
+    splits = np.flatnonzero(np.diff(index) * interval > gap)
+    starts = np.concatenate(([index[0]], index[splits + 1]))
+    ends = np.concatenate((index[splits], [index[-1]]))
+    return [(int(a), int(b)) for a, b in zip(starts, ends, strict=True)
+            if not any(time[a] <= hi and time[b] >= lo for lo, hi in busy)]
+
+
+class _EventFit:
+    """The non-negative loads of one event at any direction and speed (steps 1-2)."""
+
+    def __init__(self, bridge, quantities, positions, neutral_axis_distance,
+                 static_correction, fine_time, sos, factor, window, weights):
+        self.bridge, self.quantities, self.positions = bridge, quantities, positions
+        self.neutral_axis_distance, self.static_correction = (neutral_axis_distance,
+                                                              static_correction)
+        self.fine_interval = float(fine_time[1] - fine_time[0])
+        self.sos, self.factor = sos, factor
+        self.time, self.values, self.weights = window
+        self.channel_weights = weights
+        self.interval = self.factor * self.fine_interval
+        # an offset and a drift per channel over the window, eliminated (rows channel-major)
+        x = (self.time - self.time[0]) / max(float(np.ptp(self.time)), 1e-9)
+        nuisance = np.kron(np.eye(weights.size), np.column_stack((np.ones_like(x), x)))
+        self.nuisance, _ = np.linalg.qr(nuisance)
+        self.target = self.project((self.values * weights).T.reshape(-1))
+
+    def project(self, rows: np.ndarray) -> np.ndarray:
+        """``rows`` (channel-major, any columns) less their offsets and drifts."""
+        return rows - self.nuisance @ (self.nuisance.T @ rows)
+
+    def template(self, direction: int, speed: float) -> np.ndarray:
+        """(M, l) the low-passed, decimated response to 1 N entering at sample 0."""
+        duration = self.bridge.span / speed + 3.0 / float(self.bridge.frequencies[0])
+        lead = 3 * self.factor * 8
+        steps = int(np.ceil(duration / self.fine_interval)) + 1
+        t = np.arange(steps) * self.fine_interval
+        layout = AxleLayout(speed, (0.0,), 0.0, DIRECTIONS[0 if direction > 0 else 1],
+                            self.bridge.span)
+        operator = MovingForceOperator(self.bridge, (layout,), t, self.quantities,
+                                       self.positions, self.static_correction,
+                                       self.neutral_axis_distance)
+        unit = operator.responses_of(operator.on_span[:, :, None].astype(float))[:, :, 0]
+        padded = np.vstack((np.zeros((lead, unit.shape[1])), unit,
+                            np.zeros((lead, unit.shape[1]))))
+        smooth = _filtered(self.sos, padded)
+        # sample k of the decimated template is the response k decimated samples after the
+        # entry; what the zero-phase filter moves before the entry is kept
+        before = lead // self.factor
+        return smooth[lead - before * self.factor::self.factor], before
+
+    def entries(self, speed: float, first: float, last: float) -> np.ndarray:
+        """Entry times (s) on the decimated grid, coarsened to MAX_LOADS: from ENTRY_LEAD of
+        a crossing before the event's ``first`` sample (s) to ``EXIT_LEAD`` of one before its
+        ``last`` (a load entering earlier or later would have shown outside the event)."""
+        crossing = self.bridge.span / speed
+        # on the window's own grid: a whole number of decimated samples from its first
+        start = self.time[0] + np.floor((first - ENTRY_LEAD * crossing - self.time[0])
+                                        / self.interval) * self.interval
+        count = int(np.floor((last - EXIT_LEAD * crossing - start) / self.interval)) + 1
+        count = max(count, 1)
+        stride = max(1, int(np.ceil(count / MAX_LOADS)))
+        return start + np.arange(0, count, stride) * self.interval
+
+    def design(self, direction, speed, entries) -> np.ndarray:
+        """(rows, k) weighted, projected columns of 1 N entering at each of ``entries``."""
+        template, before = self.template(direction, speed)
+        n, channels = self.time.size, template.shape[1]
+        columns = np.zeros((channels, n, entries.size))
+        offsets = np.rint((self.time[0] - entries) / self.interval).astype(int)
+        for j, shift in enumerate(offsets):
+            # the window's sample i is template sample i + shift (+ what precedes the entry)
+            low = max(0, -(shift + before))
+            high = min(n, template.shape[0] - shift - before)
+            if high > low:
+                columns[:, low:high, j] = template[low + shift + before:high + shift
+                                                   + before].T
+        columns *= self.channel_weights[:, None, None]
+        return self.project(columns.reshape(channels * n, -1))
+
+    def misfit(self, direction, speed, entries):
+        """(weighted residual sum of squares, loads N) of the non-negative fit."""
+        from scipy.optimize import nnls
+
+        columns = self.design(direction, speed, entries)
+        scale = np.sqrt(np.sum(columns ** 2, axis=0))
+        usable = scale > 0
+        loads = np.zeros(entries.size)
+        if usable.any():
+            solved, norm = nnls(columns[:, usable] / scale[usable], self.target,
+                                maxiter=50 * entries.size)
+            loads[usable] = solved / scale[usable]
+            return float(norm ** 2), loads
+        return float(np.sum(self.target ** 2)), loads
+
+
+def _effective_fraction(residual: np.ndarray) -> float:
+    r = residual - residual.mean()
+    denominator = float(np.sum(r * r))
+    if denominator <= 0:
+        return 1.0
+    rho = min(max(float(np.sum(r[1:] * r[:-1]) / denominator), 0.0), 0.999)
+    return (1.0 - rho) / (1.0 + rho)
+
+
+def _best_speed(fit: _EventFit, direction, low, high, first, last):
+    """(misfit, speed, loads, entries, curvature of the misfit in log speed) of the least
+    misfit at ``direction`` within [low, high] m/s."""
+    from scipy.optimize import minimize_scalar
+
+    grid = np.exp(np.arange(np.log(low), np.log(high) + 1e-12, np.log(COARSE_RATIO)))
+    grid = np.unique(np.append(grid, high))
+    coarse = [fit.misfit(direction, v, fit.entries(v, first, last))[0] for v in grid]
+    best = int(np.argmin(coarse))
+    entries = fit.entries(grid[max(best - 1, 0)], first, last)  # the grid of the slowest
+    lo, hi = np.log(grid[max(best - 1, 0)]), np.log(grid[min(best + 1, grid.size - 1)])
+    if hi > lo:
+        result = minimize_scalar(lambda u: fit.misfit(direction, np.exp(u), entries)[0],
+                                 bounds=(lo, hi), method="bounded",
+                                 options={"xatol": 1e-4})
+        u = float(result.x)
+    else:
+        u = lo
+    rss, loads = fit.misfit(direction, np.exp(u), entries)
+    h = 0.003
+    around = [fit.misfit(direction, np.exp(u + d), entries)[0] for d in (-h, h)]
+    curvature = (around[0] - 2 * rss + around[1]) / h**2
+    return rss, float(np.exp(u)), loads, entries, curvature
+
+
+def _groups(entries, loads, speed, min_spacing, min_load):
+    """(entry times, loads) of the runs of positive loads, merged closer than
+    ``min_spacing`` m. A group lighter than ``min_load`` N or a quarter of the median group
+    (the fit's small loads at the ends of the event, where the model's error sits) is not a
+    group: its load is shared by the others in proportion, so that they keep the gross."""
+    positive = np.flatnonzero(loads > 1e-9 * max(float(loads.max()), 1e-300))
+    if not positive.size:
+        return np.array([]), np.array([])
+    gap = min_spacing / speed
+    runs = np.split(positive, np.flatnonzero(np.diff(entries[positive]) > gap) + 1)
+    times = np.array([float(np.average(entries[r], weights=loads[r])) for r in runs])
+    weights = np.array([float(loads[r].sum()) for r in runs])
+    kept = weights >= max(min_load, 0.25 * float(np.median(weights)))
+    if not kept.any():
+        kept = weights == weights.max()
+    return times[kept], weights[kept] * (weights.sum() / weights[kept].sum())
+
+
+def find_by_response(bridge, time, values, quantities, positions, neutral_axis_distance=None,
+                     *, directions=DIRECTIONS, speeds=(3.0, 50.0), static_correction=True,
+                     min_spacing: float = 0.8, max_length: float = 108.0,
+                     min_load: float = 9.81e3, busy=()) -> list[ResponseFit]:
+    """The vehicles of the record's events that no ``busy`` (start, end) interval (s: the
+    crossings of vehicles found by their axles) explains (see the module docstring).
+
+    Parameters
+    ----------
+    bridge : Beam or FiniteElementBeam
+    time : (N,) s, uniform; values : (N, l) the detecting channels' readings (SI units)
+    quantities, positions : one per channel (m); neutral_axis_distance : m, strain gauges
+    directions : the directions the site carries; speeds : (low, high) m/s searched
+    min_spacing : m, a group of loads closer to the next one joins it
+    max_length : m, the longest vehicle: an event's loads reach this far
+    min_load : N, a vehicle lighter than this is none, a group lighter joins a neighbour
+
+    Returns
+    -------
+    list of ResponseFit, in entry order.
+    """
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float).reshape(time.size, -1)
+    rate = (time.size - 1) / (time[-1] - time[0])
+    f1 = float(bridge.frequencies[0])
+    cutoff = min(CUTOFF_FRACTION * f1, 0.2 * rate)
+    factor = max(1, int(rate // (DECIMATED_RATE_FACTOR * cutoff)))
+    if time.size < 16 * factor:
+        return []
+    sos = _lowpass(rate, cutoff)
+    noise = np.median(np.abs(np.diff(values, axis=0)), axis=0) * 1.4826 / np.sqrt(2.0)
+    noise = np.where(noise > 0, noise, np.inf)
+    value_gain, slope_gain = _noise_gains(sos, factor, 1.0 / rate)
+    smooth = _filtered(sos, values - np.median(values, axis=0))[::factor]
+    coarse_time = time[::factor]
+    # a vehicle's response moves; offsets and a logger's drift do not (at this scale)
+    slope = np.gradient(smooth, coarse_time, axis=0)
+    excess = np.any(np.abs(slope) > EVENT_Z * slope_gain * noise, axis=1)
+    noise = noise * value_gain
+    low, high = map(float, speeds)
+    period = 1.0 / f1
+    events = _events(coarse_time, excess, bridge.span / low, busy)
+    allowed = [1 if d == DIRECTIONS[0] else -1 for d in directions]
+    found = []
+    for first, last in events:
+        t0, t1 = coarse_time[first], coarse_time[last]
+        if (t1 - t0) * low > bridge.span + max_length:
+            continue  # longer than the longest vehicle at the slowest speed: not one vehicle
+        # quiet record either side pins each channel's offset and drift
+        inside = ((coarse_time >= t0 - ENTRY_LEAD * bridge.span / low - QUIET_PERIODS * period)
+                  & (coarse_time <= t1 + QUIET_PERIODS * period))
+        fit = _EventFit(bridge, quantities, positions, neutral_axis_distance,
+                        static_correction, time, sos, factor,
+                        (coarse_time[inside], smooth[inside], 1.0 / noise), 1.0 / noise)
+        vehicle = _event_vehicle(fit, allowed, low, high, t0, t1, min_spacing, min_load)
+        if vehicle is not None:
+            found.append(vehicle)
+    return sorted(found, key=lambda f: f.entries[0])
+
+
+def _event_vehicle(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, min_load):
+    """One event's vehicle (steps 2-4 of the module docstring), or None."""
+    null = float(np.sum(fit.target ** 2))
+    best = {s: _best_speed(fit, s, low, high, t0, t1) for s in allowed}
+    direction = min(best, key=lambda s: best[s][0])
+    rss, speed, loads, entries, curvature = best[direction]
+    residual = fit.target - fit.design(direction, speed, entries) @ loads
+    rows = residual.size
+    effective = rows * _effective_fraction(residual)
+    positive = int(np.count_nonzero(loads))
+    variance = rss / max(rows - positive - fit.nuisance.shape[1], 1)
+    # per effective sample: a correlated misfit carries less evidence than its rows
+    scale = variance * rows / max(effective, 1.0)
+    penalty = positive * np.log(max(effective, 2.0)) + 2.0 * np.log(
+        fit.time.size * len(allowed) * np.log(high / low) / np.log(COARSE_RATIO))
+    if (null - rss) / scale < penalty or loads.sum() < min_load:
+        return None
+    other = [best[s][0] for s in allowed if s != direction]
+    ratio = float((min(other) - rss) / scale) if other else np.inf
+    speed_std = (float(speed * np.sqrt(2.0 * scale / curvature)) if curvature > 0
+                 else float("nan"))
+    times, groups = _groups(entries, loads, speed, min_spacing, min_load)
+    at_limit = speed <= low * LIMIT_RATIO or speed >= high / LIMIT_RATIO
+    return ResponseFit(direction, speed, speed_std, times, groups, ratio, bool(at_limit))
