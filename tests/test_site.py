@@ -186,3 +186,13 @@ def test_site_with_axle_sensors_alone_is_a_site_scenario(tmp_path):
                     + "[axle_sensors]\npositions = [-6.0, -2.0]\n")
     assert load_scenario(scenario, site).axle_sensors.positions == (-6.0, -2.0)
     assert read_scenario_data(scenario, site)["axle_sensors"]["positions"] == [-6.0, -2.0]
+
+
+def test_an_empty_axle_detection_table_detects_with_every_gauge(tmp_path):
+    """Oracle: the schema's default - [axle_detection] without sensors names every gauge of
+    [sensors] (nothing on the road with the weighing gauges), at the default speeds."""
+    site = tmp_path / "site.toml"
+    site.write_text(bridge() + sensors("bending_moment") + "[axle_detection]\n")
+    scenario = load_scenario(site)
+    assert scenario.axle_detection.sensors == scenario.sensors.names
+    assert (scenario.axle_detection.min_speed, scenario.axle_detection.max_speed) == (3.0, 50.0)

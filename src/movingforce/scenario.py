@@ -335,7 +335,8 @@ class AxleDetection:
     """Axles found in the bridge's own gauges (nothing on the road; identify.axle_finding).
 
     sensors : names of the record channels (among ``[sensors]``) whose sharp axle signatures
-        (steps of shear and reaction gauges, kinks of moments and strains) find the axles.
+        (steps of shear and reaction gauges, kinks of moments and strains) find the axles;
+        ``[axle_detection]`` without ``sensors``: every gauge.
     min_speed, max_speed : the speeds searched, m/s.
     """
 
@@ -757,8 +758,9 @@ TRAFFIC = Table((
 ))
 
 AXLE_DETECTION = Table((
+    # absent: every gauge of [sensors] detects
     Key("sensors", STRINGS, None, Rule(lambda n: len(n) > 0 and len(set(n)) == len(n),
-                                       "must name distinct record channels"), True),
+                                       "must name distinct record channels")),
     Key("min_speed", NUMBER, 3.0, POSITIVE),  # m/s
     Key("max_speed", NUMBER, 50.0, POSITIVE),  # m/s
 ))
@@ -1142,7 +1144,8 @@ def _detector_pairs(values, sensor_names, lanes) -> tuple[AxleSensors, ...]:
 def _axle_detection(values: dict | None, sensor_names) -> AxleDetection | None:
     if values is None:
         return None
-    names = tuple(column_name(n) for n in values["sensors"])
+    names = (tuple(sensor_names) if values["sensors"] is None
+             else tuple(column_name(n) for n in values["sensors"]))
     for i, name in enumerate(names):
         if name not in sensor_names:
             raise ScenarioError(
@@ -1410,7 +1413,8 @@ def scenario_from_dict(data: dict) -> Scenario:
         paths, tables = [], []  # a weigh-in-motion site: the traffic is measured
     else:
         raise ScenarioError("scenario: give exactly one of [vehicle] or [[vehicles]] (a site "
-                            "with [axle_sensors] or [axle_detection] may give neither)")
+                            "with [axle_sensors] or [axle_detection] may give neither; an "
+                            "empty [axle_detection] finds the vehicles with every gauge)")
     raws = ([data["vehicle"]] if values["vehicle"] is not None
             else list(data.get("vehicles") or ()))
     vehicles = []
