@@ -589,3 +589,69 @@ def test_finding_in_blocks_holds_memory_bounded():
         assert found == []
         del values
     assert peaks[1] < 1.3 * peaks[0]
+
+
+def test_a_channel_s_weak_signatures_are_left_out():
+    """Oracle: the static influence line of a moment at x on a simple span, P a (L - x) / L
+    then P x (L - a) / L: its slope jumps by (L - x) / L at the left support, -1 under the
+    gauge and x / L at the right one. Kinks under SIGNATURE_FLOOR of the channel's strongest
+    are left out (the far support of a gauge at 0.05 L), the others kept with these sizes."""
+    from movingforce.identification.axle_finding import SIGNATURE_FLOOR, axle_signatures
+
+    beam = Beam(SPAN, EI, MU, modes=4)
+    for share in (0.25, 0.05):
+        x = share * SPAN
+        kept = {round(s.position, 6): s.weight
+                for s in axle_signatures(beam, ("bending_moment",), (x,))}
+        expected = {0.0: 1.0 - share, round(x, 6): -1.0, SPAN: share}
+        expected = {p: w for p, w in expected.items() if abs(w) >= SIGNATURE_FLOOR}
+        assert kept.keys() == expected.keys()
+        for position, weight in expected.items():
+            assert kept[position] == pytest.approx(weight, rel=1e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", ["left_to_right", "right_to_left"])
+def test_strain_gauges_in_one_panel_of_a_continuous_stringer_find_the_train(tmp_path,
+                                                                            direction):
+    """Oracle: the simulated train - a rail stringer continuous over six 4.17 m panels,
+    three strain gauges 1 m apart in the third (their kinks only under themselves: a
+    continuous beam's moment line has no kink at its piers), 1024 Hz, 1% noise, offsets:
+    process with an empty [axle_detection] finds the 8-axle train in its direction, every
+    axle, speed within 0.5%, gross within 2% (12 modes simulated, 6 and another damping
+    identify)."""
+    from movingforce.field.process import process
+
+    spans, offsets = [4.17] * 6, [0.0, 2.5, 15.0, 17.5, 22.0, 24.5, 37.0, 39.5]
+    positions = [2 * 4.17 + 1.085, 2 * 4.17 + 2.085, 2 * 4.17 + 3.085]
+    data = {"bridge": {"spans": spans, "flexural_rigidity": 5e8, "mass_per_length": 800.0,
+                       "damping_ratio": 0.02, "modes": 12},
+            "sensors": {"quantity": "strain", "positions": positions,
+                        "neutral_axis_distance": 0.2},
+            "vehicle": {"speed": 20.0, "axle_offsets": offsets, "entry_time": 1.0,
+                        "model": "forces", "axle_weights": [8e4] * 8, "direction": direction},
+            "record": {"sampling_rate": 1024.0, "duration": 2.0 + (25.02 + 39.5) / 20.0},
+            "traffic": {"kind": "rail"}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        sim = mf.simulate(mf.scenario_from_dict(data))
+    values = sim.record.values.copy()
+    peak = np.abs(values).max(axis=0)
+    values += (np.random.default_rng(2).normal(size=values.shape) * 0.01 + 0.05) * peak
+    names = ("S1", "S2", "S3")
+    mf.write_record(tmp_path / "r.csv", mf.Record(sim.record.time, values, names, "strain"))
+    site = tmp_path / "site.toml"
+    site.write_text(
+        f"[bridge]\nspans = {spans}\nflexural_rigidity = 5e8\nmass_per_length = 800.0\n"
+        f"modes = 6\ndamping_ratio = 0.04\n\n[sensors]\nquantity = 'strain'\n"
+        f"positions = {positions}\nneutral_axis_distance = 0.2\nnames = {list(names)}\n\n"
+        "[axle_detection]\n\n[traffic]\nkind = 'rail'\n\n[record]\nsampling_rate = 1024.0\n"
+        .replace("'", '"'))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        rows = process(mf.load_scenario(site), tmp_path / "r.csv")
+    assert len(rows) == 1
+    row = rows[0]
+    assert row["direction"] == direction and row["axles"] == 8
+    assert row["speed"] == pytest.approx(20.0, rel=0.005)
+    assert row["gross_weight"] == pytest.approx(6.4e5, rel=0.02)

@@ -161,6 +161,13 @@ MAX_VEHICLES = 200
 LIMIT_RATIO = 1.002
 
 
+#: A channel's signature weaker than this share of its strongest of the same kind is left
+#: out: the detection wants every place to see an axle, and such a place sees it only when
+#: the strongest one does at ten times the presence level (a moment gauge's kink at a far
+#: support of a continuous beam, 1-5% of the one under it).
+SIGNATURE_FLOOR = 0.1
+
+
 @dataclass(frozen=True)
 class Signature:
     """Where one channel's reading is sharp: ``position`` (m) of a step (``order`` 1, jump
@@ -193,14 +200,17 @@ def axle_signatures(bridge, quantities, positions, neutral_axis_distance=None
         scale = float(np.abs(grid).max())
         if scale == 0.0:
             continue
+        mine = []
         for x in sorted({float(position), *map(float, bridge.supports_positions)}):
             S = line(x + offsets)
             step = S[3] - S[2]
             kink = (S[5] - S[4]) / h - (S[1] - S[0]) / h
             if abs(step) > 1e-3 * scale:
-                out.append(Signature(c, x, 1, float(step)))
+                mine.append(Signature(c, x, 1, float(step)))
             elif abs(kink) * L > 1e-2 * scale:
-                out.append(Signature(c, x, 2, float(kink)))
+                mine.append(Signature(c, x, 2, float(kink)))
+        out += [s for s in mine if abs(s.weight) >= SIGNATURE_FLOOR * max(
+            abs(t.weight) for t in mine if t.order == s.order)]
     return out
 
 
