@@ -986,7 +986,8 @@ def _found_by_response(bridge, time, values, quantities, positions, neutral_axis
     found = find_by_response(bridge, time, values, quantities, positions,
                              neutral_axis_distance, directions=directions, speeds=speeds,
                              static_correction=static_correction,
-                             min_spacing=rules.min_spacing, max_length=rules.max_length,
+                             min_spacing=rules.min_spacing, max_spacing=rules.max_spacing,
+                             max_length=rules.max_length,
                              min_load=min_axle_load, busy=busy)
     out = []
     for f in found:

@@ -29,7 +29,8 @@ than its noise does, which offsets and a logger's drift do not):
 4. a vehicle only if its fit beats the offsets alone by the penalty of every speed,
    direction and load searched; its loads lumped into groups (runs of positive loads, merged
    closer than the traffic's closest axles): the group loads sum to the gross, their
-   positions are the loads' centroids, and the axles within are not resolved.
+   positions are the loads' centroids, and the axles within are not resolved. Groups farther
+   apart than the traffic's farthest consecutive axles are vehicles following each other.
 """
 
 from __future__ import annotations
@@ -268,8 +269,9 @@ def _groups(entries, loads, speed, min_spacing, min_load):
 
 def find_by_response(bridge, time, values, quantities, positions, neutral_axis_distance=None,
                      *, directions=DIRECTIONS, speeds=(3.0, 50.0), static_correction=True,
-                     min_spacing: float = 0.8, max_length: float = 108.0,
-                     min_load: float = 9.81e3, busy=()) -> list[ResponseFit]:
+                     min_spacing: float = 0.8, max_spacing: float = 12.0,
+                     max_length: float = 108.0, min_load: float = 9.81e3, busy=()
+                     ) -> list[ResponseFit]:
     """The vehicles of the record's events that no ``busy`` (start, end) interval (s: the
     crossings of vehicles found by their axles) explains (see the module docstring).
 
@@ -280,6 +282,7 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     quantities, positions : one per channel (m); neutral_axis_distance : m, strain gauges
     directions : the directions the site carries; speeds : (low, high) m/s searched
     min_spacing : m, a group of loads closer to the next one joins it
+    max_spacing : m, groups farther apart are two vehicles (following at one speed)
     max_length : m, the longest vehicle: an event's loads reach this far
     min_load : N, a vehicle lighter than this is none, a group lighter joins a neighbour
 
@@ -307,7 +310,9 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     noise = noise * value_gain
     low, high = map(float, speeds)
     period = 1.0 / f1
-    events = _events(coarse_time, excess, bridge.span / low, busy)
+    # a vehicle's reading moves until it has left; a pause of two crossings at the highest
+    # speed is between vehicles (those closer are told apart by their axles' gaps)
+    events = _events(coarse_time, excess, 2.0 * bridge.span / high, busy)
     allowed = [1 if d == DIRECTIONS[0] else -1 for d in directions]
     found = []
     for first, last in events:
@@ -320,14 +325,15 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
         fit = _EventFit(bridge, quantities, positions, neutral_axis_distance,
                         static_correction, time, sos, factor,
                         (coarse_time[inside], smooth[inside], 1.0 / noise), 1.0 / noise)
-        vehicle = _event_vehicle(fit, allowed, low, high, t0, t1, min_spacing, min_load)
-        if vehicle is not None:
-            found.append(vehicle)
+        found += _event_vehicles(fit, allowed, low, high, t0, t1, min_spacing, max_spacing,
+                                 min_load)
     return sorted(found, key=lambda f: f.entries[0])
 
 
-def _event_vehicle(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, min_load):
-    """One event's vehicle (steps 2-4 of the module docstring), or None."""
+def _event_vehicles(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, max_spacing,
+                    min_load) -> list[ResponseFit]:
+    """One event's vehicles (steps 2-4 of the module docstring): none, one, or several
+    following each other at one speed."""
     null = float(np.sum(fit.target ** 2))
     best = {s: _best_speed(fit, s, low, high, t0, t1) for s in allowed}
     direction = min(best, key=lambda s: best[s][0])
@@ -342,11 +348,16 @@ def _event_vehicle(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, min_
     penalty = positive * np.log(max(effective, 2.0)) + 2.0 * np.log(
         fit.time.size * len(allowed) * np.log(high / low) / np.log(COARSE_RATIO))
     if (null - rss) / scale < penalty or loads.sum() < min_load:
-        return None
+        return []
     other = [best[s][0] for s in allowed if s != direction]
     ratio = float((min(other) - rss) / scale) if other else np.inf
     speed_std = (float(speed * np.sqrt(2.0 * scale / curvature)) if curvature > 0
                  else float("nan"))
     times, groups = _groups(entries, loads, speed, min_spacing, min_load)
-    at_limit = speed <= low * LIMIT_RATIO or speed >= high / LIMIT_RATIO
-    return ResponseFit(direction, speed, speed_std, times, groups, ratio, bool(at_limit))
+    at_limit = bool(speed <= low * LIMIT_RATIO or speed >= high / LIMIT_RATIO)
+    # vehicles following each other in one event: groups farther apart than one vehicle's
+    # axles may be are the next vehicle's
+    parts = np.split(np.arange(times.size),
+                     np.flatnonzero(np.diff(times) * speed > max_spacing) + 1)
+    return [ResponseFit(direction, speed, speed_std, times[p], groups[p], ratio, at_limit)
+            for p in parts if groups[p].sum() >= min_load]
