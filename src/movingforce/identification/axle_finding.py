@@ -75,6 +75,12 @@ each signature's position. Vehicles are found in four steps:
    some speed. It is kept with the finding "axles not resolved" and no spreads: kinks on
    longer spans, where the response's peak, and with it the noise, grows and the kink P v
    does not.
+6. The whole response. With kinks only, what no resolved axle explains (a stretch of record
+   moving faster than its noise does, or a fit marked in step 5) is fitted as a load
+   entering the span, convolved with each gauge's unit-load response, by
+   :mod:`.response_finding`: a train on a long span, whose kinks are far below the noise, is
+   found with its speed, gross and (where the gauges tell) direction, its load groups
+   standing for the axles (:attr:`VehicleFit.note`).
 """
 
 from __future__ import annotations

@@ -15,10 +15,7 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..model.bridge import Beam
-from ..model.deck import DeckView
-
-#: Gauges within this distance (m) along the span read one cross-section (or support line).
-SECTION_TOLERANCE = 1e-3
+from ..model.deck import DeckView, sections
 
 #: Quantities a deck's gauges find axles with, and what their sum over the girders of a
 #: section reads on the equivalent beam.
@@ -75,15 +72,9 @@ def deck_sections(scenario, channels):
     lines = np.abs(across[:, None] - girders[None, :]).argmin(axis=1)
     positions = np.asarray([sensors.positions[c] for c in channels], dtype=float)
     rows, kinds, where = [], [], []
-    done = np.zeros(len(channels), bool)
-    for j in range(len(channels)):
-        if done[j]:
-            continue
+    for members in sections([DECK_DETECTING[q] for q in quantities], positions):
+        j = members[0]
         kind = DECK_DETECTING[quantities[j]]
-        members = [i for i in range(len(channels)) if not done[i]
-                   and DECK_DETECTING[quantities[i]] == kind
-                   and abs(positions[i] - positions[j]) <= SECTION_TOLERANCE]
-        done[members] = True
         missing = sorted(set(range(girders.size)) - set(lines[members].tolist()))
         if missing:
             raise ScenarioError(

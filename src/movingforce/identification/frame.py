@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import IdentificationError, MovingForceError, MovingForceWarning
 from ..formats.frames import forces_frame
+from ..model.deck import sections
 from ..model.measure import Record, check_record
 from ..model.modal_subset import identification_model
 from ..model.operator import make_operator
@@ -21,7 +22,7 @@ from ..model.vehicles import DetectedVehicle
 from ..scenario import Scenario
 from .base import Problem, fill_gaps
 from .conditioning import step_condition_numbers
-from .deck_axles import SECTION_TOLERANCE, on_deck
+from .deck_axles import on_deck
 from .filtering import check_cutoff, lowpass_filter, resolve_lowpass
 from .quality import quality_label, quality_verdict
 from .registry import DEFAULT_METHOD, get_method
@@ -192,18 +193,8 @@ def graded_misfits(scenario, measured, residuals, noise) -> dict:
                         - np.nan_to_num(np.asarray(noise, dtype=float), nan=0.0) ** 2, 0.0)
     sensors = scenario.sensors
     names = tuple(sensors.names)
-    groups = [[c] for c in range(len(names))]
-    if on_deck(scenario.bridge):
-        positions = np.asarray(sensors.positions, dtype=float)
-        quantities = sensors.quantities
-        groups, done = [], np.zeros(len(names), bool)
-        for c in range(len(names)):
-            if not done[c]:
-                members = [j for j in range(c, len(names)) if not done[j]
-                           and quantities[j] == quantities[c]
-                           and abs(positions[j] - positions[c]) <= SECTION_TOLERANCE]
-                done[members] = True
-                groups.append(members)
+    groups = (sections(sensors.quantities, sensors.positions) if on_deck(scenario.bridge)
+              else [[c] for c in range(len(names))])
     graded = {}
     for members in groups:
         reading = [j for j in members if energy[j] > 0 and np.isfinite(excess[j])]

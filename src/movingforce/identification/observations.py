@@ -11,12 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.bridge import DERIVATIVE_ORDER
+from ..model.deck import sections
 
 #: Running window (samples) of the noise-variance estimate.
 NOISE_WINDOW = 101
-
-#: Gauges within this distance (m) along the span read one cross-section of a deck.
-SECTION_TOLERANCE = 1e-3
 
 #: Quantities whose gauges on a deck's girders add up to the section's total bending moment.
 SECTION_QUANTITIES = ("strain", "bending_moment")
@@ -93,16 +91,10 @@ def section_totals(beam, quantities, positions, neutral_axis_distance=None):
                                       positions.shape))
     line = np.abs(np.asarray(across, dtype=float)[:, None] - girders[None, :]).argmin(axis=1)
     on_line = np.isclose(np.asarray(across, dtype=float), girders[line], atol=1e-6, rtol=0)
-    rows, kinds, done = [], [], np.zeros(positions.size, bool)
-    for c in range(positions.size):
-        if done[c]:
-            continue
-        members = [c]
-        if quantities[c] in SECTION_QUANTITIES and on_line[c]:
-            members = [j for j in range(c, positions.size)
-                       if not done[j] and quantities[j] == quantities[c] and on_line[j]
-                       and abs(positions[j] - positions[c]) <= SECTION_TOLERANCE]
-        done[members] = True
+    rows, kinds = [], []
+    joins = [q in SECTION_QUANTITIES and on for q, on in zip(quantities, on_line, strict=True)]
+    for members in sections(quantities, positions, joins):
+        c = members[0]
         row = np.zeros(positions.size)
         gauged = np.unique(line[members])
         if gauged.size < 2:

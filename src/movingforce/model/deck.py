@@ -836,6 +836,31 @@ def refuse_deck(bridge_or_data, what: str) -> None:
                             "and identify do)")
 
 
+#: Gauges within this distance (m) along the span read one cross-section (or support line).
+SECTION_TOLERANCE = 1e-3
+
+
+def sections(kinds, positions, joins=None) -> list[list[int]]:
+    """Channel indices grouped by cross-section: channels of one kind (``kinds``, e.g. their
+    quantities) within SECTION_TOLERANCE of each other along the span (``positions``, m),
+    in the order of their first channel; a channel whose ``joins`` entry is false stays alone
+    (all join by default)."""
+    positions = np.asarray(positions, dtype=float)
+    joins = np.ones(positions.size, bool) if joins is None else np.asarray(joins, bool)
+    groups, done = [], np.zeros(positions.size, bool)
+    for c in range(positions.size):
+        if done[c]:
+            continue
+        members = [c]
+        if joins[c]:
+            members = [j for j in range(c, positions.size)
+                       if not done[j] and joins[j] and kinds[j] == kinds[c]
+                       and abs(positions[j] - positions[c]) <= SECTION_TOLERANCE]
+        done[members] = True
+        groups.append(members)
+    return groups
+
+
 def carrying(bridge, vehicles):
     """The bridge of a scenario with ``vehicles`` (VehicleSpecs): on a deck the lanes' view
     (:class:`DeckLanes`) or, for one vehicle, its own wheel lines; a beam as it is."""
