@@ -24,7 +24,7 @@ from .base import Problem, fill_gaps
 from .conditioning import step_condition_numbers
 from .deck_axles import on_deck
 from .filtering import check_cutoff, lowpass_filter, resolve_lowpass
-from .quality import quality_label, quality_verdict
+from .quality import beyond_noise, quality_label, quality_verdict
 from .registry import DEFAULT_METHOD, get_method
 from .resampling import (
     band_edge,
@@ -189,8 +189,7 @@ def graded_misfits(scenario, measured, residuals, noise) -> dict:
     """
     measured = np.asarray(measured, dtype=float)
     energy = np.einsum("tl,tl->l", measured, measured)
-    excess = np.maximum(np.asarray(residuals, dtype=float) ** 2
-                        - np.nan_to_num(np.asarray(noise, dtype=float), nan=0.0) ** 2, 0.0)
+    excess = beyond_noise(residuals, noise) ** 2
     sensors = scenario.sensors
     names = tuple(sensors.names)
     groups = (sections(sensors.quantities, sensors.positions) if on_deck(scenario.bridge)

@@ -71,10 +71,16 @@ def misfit_beyond_noise(result) -> np.ndarray:
     model of the forces fits it, so a gauge that reads little of the load (most of its
     residual the noise) grades the fit no worse than one that reads it well. The residuals
     themselves when the noise is not known."""
-    residuals = np.asarray(result.residuals, dtype=float)
     noise = getattr(result, "noise_fractions", None)
     if noise is None:
-        return residuals
+        return np.asarray(result.residuals, dtype=float)
+    return beyond_noise(result.residuals, noise)
+
+
+def beyond_noise(residuals, noise) -> np.ndarray:
+    """sqrt(max(residual^2 - noise^2, 0)) of relative residuals and noise RMS (an unknown,
+    NaN, noise taken as none)."""
+    residuals = np.asarray(residuals, dtype=float)
     noise = np.nan_to_num(np.asarray(noise, dtype=float), nan=0.0)
     return np.sqrt(np.maximum(residuals**2 - noise**2, 0.0))
 
