@@ -55,8 +55,10 @@ EVENT_Z = 6.0
 #: Fundamental periods of record either side of an event that its fit reads (besides the
 #: leads of its loads): the quiet samples pin every channel's offset and drift.
 QUIET_PERIODS = 5.0
-#: Entry-time unknowns of one event's fit, at most (the grid is coarsened to fit).
+#: Entry-time unknowns of one event's fit, at most (the grid is coarsened to fit) ...
 MAX_LOADS = 300
+#: ... and elements of its design matrix (rows x unknowns: 32 MB of float64), at most.
+MAX_DESIGN = 4_000_000
 #: The loads of an event enter from this share of a crossing before its first sample beyond
 #: the noise to this share of a crossing before its last (a response rises from the entry).
 ENTRY_LEAD, EXIT_LEAD = 0.3, 0.7
@@ -180,7 +182,8 @@ class _EventFit:
                                         / self.interval) * self.interval
         count = int(np.floor((last - EXIT_LEAD * crossing - start) / self.interval)) + 1
         count = max(count, 1)
-        stride = max(1, int(np.ceil(count / MAX_LOADS)))
+        most = min(MAX_LOADS, MAX_DESIGN // max(self.target.size, 1))
+        stride = max(1, int(np.ceil(count / max(most, 1))))
         return start + np.arange(0, count, stride) * self.interval
 
     def design(self, direction, speed, entries) -> np.ndarray:
