@@ -175,3 +175,36 @@ def test_process_weighs_the_train_from_strain_gauges_alone(tmp_path, direction):
     assert float(row["speed"]) == pytest.approx(SPEED, rel=0.01)
     assert float(row["gross_weight"]) == pytest.approx(GROSS, rel=0.02)
     assert "axles not resolved" in row["quality"] and row["verdict"] != "good"
+
+
+def test_the_fit_is_linear_in_the_record_and_blind_to_offsets():
+    """Oracle: linearity - the loads are a linear fit of the readings with each channel's
+    offset and drift eliminated, so twice the record (plus another offset and drift) weighs
+    twice as much, at the same speed and in the same direction."""
+    time, values = train("left_to_right")
+    args = (GAUGES, (23.5, *SPREAD), (2.5,) * 4)
+    kwargs = dict(min_spacing=1.2, max_length=750.0)
+    once = find_by_response(identifying_beam(), time, values, *args, **kwargs)[0]
+    peak = np.abs(values).max(axis=0)
+    doubled = 2.0 * values - 0.3 * peak + 0.01 * peak * time[:, None] / time[-1]
+    twice = find_by_response(identifying_beam(), time, doubled, *args, **kwargs)[0]
+    assert twice.direction == once.direction
+    assert twice.speed == pytest.approx(once.speed, rel=1e-3)
+    assert twice.loads.sum() == pytest.approx(2.0 * once.loads.sum(), rel=2e-3)
+
+
+def test_mirrored_gauges_see_the_mirrored_crossing():
+    """Oracle: the mirror symmetry of a simple span - a crossing left to right read at x is
+    one right to left read at L - x: the same record found at the same speed and gross, in the
+    other direction."""
+    time, values = train("left_to_right")
+    positions = (23.5, *SPREAD)
+    mirrored = tuple(SPAN - x for x in positions)
+    kwargs = dict(min_spacing=1.2, max_length=750.0)
+    ahead = find_by_response(identifying_beam(), time, values, GAUGES, positions,
+                             (2.5,) * 4, **kwargs)[0]
+    back = find_by_response(identifying_beam(), time, values, GAUGES, mirrored, (2.5,) * 4,
+                            **kwargs)[0]
+    assert (ahead.direction, back.direction) == (1, -1)
+    assert back.speed == pytest.approx(ahead.speed, rel=1e-6)
+    assert back.loads.sum() == pytest.approx(ahead.loads.sum(), rel=1e-6)
