@@ -157,3 +157,22 @@ def test_one_operator_serves_every_request_for_a_record():
     np.testing.assert_allclose(first.free_response(state[:n], state[n:]),
                                free.reshape(-1, free.shape[2]).dot(state).reshape(free.shape[:2]),
                                rtol=0, atol=1e-12 * np.max(np.abs(free)))
+
+
+def test_a_slow_unit_load_reads_the_static_influence_line_each_way():
+    """Oracle: statics - a 1 N load crawling over a simple span (0.2 m/s: the first mode at
+    18 Hz sees no dynamics) gives the moment at x as a (L - x) / L for a < x and
+    x (L - a) / L beyond, a = v t from the entry support; right to left the same line read
+    from the other end (the moment at x is the one at L - x, mirrored)."""
+    from movingforce.model.bridge import Beam
+    from movingforce.model.operator import unit_load_response
+
+    span, x, speed = 10.0, 3.0, 0.2
+    beam = Beam(span, 1e9, 1000.0, modes=4, damping_ratio=0.05)
+    times = np.arange(0.0, span / speed, 0.01)
+    a = speed * times
+    expected = np.where(a < x, a * (span - x) / span, x * (span - a) / span)
+    ahead = unit_load_response(beam, 1, speed, times, ("bending_moment",), (x,))[:, 0]
+    back = unit_load_response(beam, -1, speed, times, ("bending_moment",), (span - x,))[:, 0]
+    assert np.max(np.abs(ahead - expected)) < 2e-3 * expected.max()
+    np.testing.assert_allclose(back, ahead, atol=1e-9 * expected.max())

@@ -39,8 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.operator import MovingForceOperator
-from ..model.vehicles import DIRECTIONS, AxleLayout
+from ..model.operator import unit_load_response
+from ..model.vehicles import DIRECTIONS
 
 #: The record is low-passed to this share of the fundamental frequency.
 CUTOFF_FRACTION = 0.5
@@ -157,13 +157,10 @@ class _EventFit:
         duration = self.bridge.span / speed + 3.0 / float(self.bridge.frequencies[0])
         lead = 3 * self.factor * 8
         steps = int(np.ceil(duration / self.fine_interval)) + 1
-        t = np.arange(steps) * self.fine_interval
-        layout = AxleLayout(speed, (0.0,), 0.0, DIRECTIONS[0 if direction > 0 else 1],
-                            self.bridge.span)
-        operator = MovingForceOperator(self.bridge, (layout,), t, self.quantities,
-                                       self.positions, self.static_correction,
-                                       self.neutral_axis_distance)
-        unit = operator.responses_of(operator.on_span[:, :, None].astype(float))[:, :, 0]
+        unit = unit_load_response(self.bridge, direction, speed,
+                                  np.arange(steps) * self.fine_interval, self.quantities,
+                                  self.positions, self.static_correction,
+                                  self.neutral_axis_distance)
         padded = np.vstack((np.zeros((lead, unit.shape[1])), unit,
                             np.zeros((lead, unit.shape[1]))))
         smooth = _filtered(self.sos, padded)

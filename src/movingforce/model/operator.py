@@ -26,7 +26,7 @@ import numpy as np
 
 from .bridge import Beam
 from .deck import vehicle_path
-from .vehicles import AxleLayout
+from .vehicles import DIRECTIONS, AxleLayout
 
 #: Most discretisations kept by :func:`modal_discretisation` (each a few hundred bytes).
 DISCRETISATIONS_KEPT = 64
@@ -452,6 +452,21 @@ class MovingForceOperator:
         except TypeError:
             return None, None
         return key, gauges
+
+
+def unit_load_response(bridge, direction: int, speed: float, times, quantities, positions,
+                       static_correction: bool = True, neutral_axis_distance=None
+                       ) -> np.ndarray:
+    """(N, l) every gauge's response to a constant 1 N load entering the span at time 0 at
+    ``speed`` (m/s), left to right (``direction`` +1) or right to left (-1), at ``times``
+    (s, uniform from 0): dynamics and static correction included; gauges at ``positions``
+    (m) reading ``quantities``."""
+    layout = AxleLayout(speed, (0.0,), 0.0, DIRECTIONS[0 if direction > 0 else 1],
+                        bridge.span)
+    operator = MovingForceOperator(bridge, (layout,), np.asarray(times, dtype=float),
+                                   tuple(quantities), tuple(positions), static_correction,
+                                   neutral_axis_distance)
+    return operator.responses_of(operator.on_span[:, :, None].astype(float))[:, :, 0]
 
 
 def _axle_sum(per_axle: np.ndarray, forces: np.ndarray) -> np.ndarray:
