@@ -405,9 +405,10 @@ def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
 # The sizes are run-time values (the arrays' shapes), so one compilation serves every number
 # of modes and axles. Compiled per (n, k) instead (the sizes as tuple lengths, loops of fixed
 # trip counts that LLVM unrolls) a likelihood pass at 3 modes and 2 axles took 0.7x the time
-# (0.84-0.88x at 3 modes 6 axles or 5 modes 3 axles, 1.3x at 10 modes 5 axles), but every new
-# pair compiled again (about 6 s, its memory in the caller's peak), and a traffic record's
-# windows meet every total axle count from 2 to 30.
+# of the generic kernel before this one, but every new pair compiled again (about 6 s, its
+# memory in the caller's peak), and a traffic record's windows meet every total axle count
+# from 2 to 30. So the fixed sizes are written out where they are fixed by the model - a
+# mode's 2 x 2 block - and the loops left are over modes, axles and channels.
 # One compiled loop over the time steps, longer than the ~80 lines a function keeps to: the
 # block prediction and the channel updates share their work arrays, and a call per step
 # passing them (reference counts taken and dropped on each) cost about twice the step.
@@ -421,13 +422,17 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
     The prediction runs by blocks, never forming F: with the state (modal m, forces f),
     F = [[A, G], [0, I]] (A the modes' 2 x 2 blocks a00..a11 per mode, G the forces' drive
     from hold - ramp (h0, h1) and ramp (r0, r1) per mode) and L = [[Lm], [I]]:
-    V = A P_mf, U = V + G P_ff (the new P_mf before the noise), P_mm = (A P_mm) A^T + U G^T
-    + G V^T + Lm qC Lm^T on the upper triangle, mirrored (P stays exactly symmetric),
-    P_mf = U + Lm qC, P_ff = P_ff + qC. G, L and Lm qC are held transposed (k x 2n) so
-    that the loops run along contiguous rows. A step with no axle on the span at either end
-    (B zero at t - 1 and t) has G = 0 and Lm = 0 and runs the prediction without them, and
-    the updates skip an observation row's zero entries: only exact zeros are left out, so
-    the sums are those of the full products.
+    V = A P_mf, U = V + G P_ff (the new P_mf before the noise), P_mm = A P_mm A^T + U G^T
+    + G V^T + Lm qC Lm^T, P_mf = U + Lm qC, P_ff = P_ff + qC. P_mm is updated in place by
+    the 2 x 2 blocks of a pair of modes (i <= j), written out and mirrored, so P stays
+    exactly symmetric. G, Lm, Lm qC, V and U are held transposed (k x 2n), rows along the
+    state. A step with no axle on the span at either end (B zero at t - 1 and t) has G = 0
+    and Lm = 0 and runs a prediction of its own without them.
+
+    The channels are updated one at a time (no inverse): w = P h skips the row's zero
+    entries (gauges see no velocity, forces off the span have no direct term; only exact
+    zeros are left out), and P -= g g^T with g = w / sqrt(S) is done in the same sweep over
+    P's rows as the next channel's P h.
     """
     steps, n, k = influence.shape
     s = 2 * n
@@ -444,14 +449,16 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
         x[i] = x0[i]
         for j in range(m):
             P[i, j] = p0[i, j]
-    h = np.empty(m)
-    w = np.empty(m)
+    w = np.empty(m)  # P h of the channel being updated, then its scaled gain
+    u = np.empty(m)  # P h of the next one
+    H = np.empty((channels, m))  # the step's observed rows, their values and variances
+    E = np.empty(channels)
+    R = np.empty(channels)
     Gt = np.empty((k, s))
     Lt = np.empty((k, s))
     LC = np.empty((k, s))
-    V = np.empty((s, k))
-    U = np.empty((s, k))
-    Y = np.empty((s, s))
+    Vt = np.empty((k, s))
+    Ut = np.empty((k, s))
     qC = np.empty((k, k))
     for a in range(k):
         for b in range(k):
@@ -481,148 +488,184 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
     # per channel and step
     product = 1.0
     for t in range(steps):
-        if t > 0 and not driven[t - 1] and not driven[t]:
-            # no axle on the span at either end of the step: G = 0 and Lm = 0, so the
-            # forces neither drive the modes nor load their noise (the terms skipped below
-            # are exact zeros)
-            for j in range(n):
-                x_d, x_v = x[j], x[n + j]
-                x[j] = a00[j] * x_d + a01[j] * x_v
-                x[n + j] = a10[j] * x_d + a11[j] * x_v
-            for j in range(n):  # P_mf = A P_mf, Y = A P_mm
-                d, v = j, n + j
-                for b in range(k):
-                    p_d, p_v = P[d, f + b], P[v, f + b]
-                    P[d, f + b] = a00[j] * p_d + a01[j] * p_v
-                    P[v, f + b] = a10[j] * p_d + a11[j] * p_v
-                for c in range(s):
-                    p_d, p_v = P[d, c], P[v, c]
-                    Y[d, c] = a00[j] * p_d + a01[j] * p_v
-                    Y[v, c] = a10[j] * p_d + a11[j] * p_v
-            for r in range(s):  # P_mm = Y A^T, upper triangle, mirrored
-                for j in range(n):
-                    for half in range(2):
-                        c = j + half * n
-                        if c < r:
-                            continue
-                        if half == 0:
-                            total = a00[j] * Y[r, j] + a01[j] * Y[r, n + j]
-                        else:
-                            total = a10[j] * Y[r, j] + a11[j] * Y[r, n + j]
-                        P[r, c] = total
-                        P[c, r] = total
-            for i in range(s):
-                for b in range(k):
-                    P[f + b, i] = P[i, f + b]
-            for a in range(k):
-                for b in range(k):
-                    P[f + a, f + b] += qC[a, b]
+        if t > 0:  # predict from t-1
+            # no axle on the span at either end of the step: G = 0 and Lm = 0, so the forces
+            # neither drive the modes nor load their noise (the terms skipped are exact zeros)
+            drive = driven[t - 1] or driven[t]
+            if not drive:
+                for i in range(n):
+                    di, vi = i, n + i
+                    b00, b01, b10, b11 = a00[i], a01[i], a10[i], a11[i]
+                    x_d, x_v = x[di], x[vi]
+                    x[di] = b00 * x_d + b01 * x_v
+                    x[vi] = b10 * x_d + b11 * x_v
+                    for b in range(k):  # P_mf = A P_mf
+                        p_d, p_v = P[di, f + b], P[vi, f + b]
+                        new_d = b00 * p_d + b01 * p_v
+                        new_v = b10 * p_d + b11 * p_v
+                        P[di, f + b] = new_d
+                        P[f + b, di] = new_d
+                        P[vi, f + b] = new_v
+                        P[f + b, vi] = new_v
+                    for j in range(i, n):  # P_mm = A P_mm A^T by blocks
+                        dj, vj = j, n + j
+                        c00, c01, c10, c11 = a00[j], a01[j], a10[j], a11[j]
+                        x00, x01, x10, x11 = P[di, dj], P[di, vj], P[vi, dj], P[vi, vj]
+                        y00 = b00 * x00 + b01 * x10
+                        y01 = b00 * x01 + b01 * x11
+                        y10 = b10 * x00 + b11 * x10
+                        y11 = b10 * x01 + b11 * x11
+                        z00 = y00 * c00 + y01 * c01
+                        z01 = y00 * c10 + y01 * c11
+                        z10 = y10 * c00 + y11 * c01
+                        z11 = y10 * c10 + y11 * c11
+                        P[di, dj] = z00
+                        P[dj, di] = z00
+                        P[vi, vj] = z11
+                        P[vj, vi] = z11
+                        P[vi, dj] = z10
+                        P[dj, vi] = z10
+                        P[di, vj] = z01
+                        P[vj, di] = z01
+                for a in range(k):
+                    for b in range(k):
+                        P[f + a, f + b] += qC[a, b]
+            else:
+                for a in range(k):  # Gt, Lt: F's force columns and L's modal rows
+                    for j in range(n):
+                        b_now, b_next = influence[t - 1, j, a], influence[t, j, a]
+                        Gt[a, j] = h0[j] * b_now + r0[j] * b_next
+                        Gt[a, n + j] = h1[j] * b_now + r1[j] * b_next
+                        Lt[a, j] = r0[j] * b_next
+                        Lt[a, n + j] = r1[j] * b_next
+                for b in range(k):  # LC = qC Lt, the transposed Lm qC
+                    for i in range(s):
+                        total = 0.0
+                        for a in range(k):
+                            total += qC[b, a] * Lt[a, i]
+                        LC[b, i] = total
+                for j in range(n):  # the mean, and Vt = (A P_mf)^T
+                    d, v = j, n + j
+                    x_d, x_v = x[d], x[v]
+                    new_d = a00[j] * x_d + a01[j] * x_v
+                    new_v = a10[j] * x_d + a11[j] * x_v
+                    for b in range(k):
+                        new_d += Gt[b, d] * x[f + b]
+                        new_v += Gt[b, v] * x[f + b]
+                    x[d], x[v] = new_d, new_v
+                    for b in range(k):
+                        p_d, p_v = P[d, f + b], P[v, f + b]
+                        Vt[b, d] = a00[j] * p_d + a01[j] * p_v
+                        Vt[b, v] = a10[j] * p_d + a11[j] * p_v
+                for b in range(k):  # Ut = Vt + P_ff Gt
+                    for i in range(s):
+                        total = Vt[b, i]
+                        for a in range(k):
+                            total += P[f + b, f + a] * Gt[a, i]
+                        Ut[b, i] = total
+                for i in range(n):  # P_mm by the 2 x 2 blocks of modes (i, j), j >= i
+                    di, vi = i, n + i
+                    b00, b01, b10, b11 = a00[i], a01[i], a10[i], a11[i]
+                    for j in range(i, n):
+                        dj, vj = j, n + j
+                        c00, c01, c10, c11 = a00[j], a01[j], a10[j], a11[j]
+                        x00, x01, x10, x11 = P[di, dj], P[di, vj], P[vi, dj], P[vi, vj]
+                        y00 = b00 * x00 + b01 * x10  # Y = A_i X
+                        y01 = b00 * x01 + b01 * x11
+                        y10 = b10 * x00 + b11 * x10
+                        y11 = b10 * x01 + b11 * x11
+                        z00 = y00 * c00 + y01 * c01  # Z = Y A_j^T
+                        z01 = y00 * c10 + y01 * c11
+                        z10 = y10 * c00 + y11 * c01
+                        z11 = y10 * c10 + y11 * c11
+                        for b in range(k):  # + U G^T + G V^T + Lm qC Lm^T on the block
+                            u_d, u_v = Ut[b, di], Ut[b, vi]
+                            g_d, g_v = Gt[b, di], Gt[b, vi]
+                            l_d, l_v = LC[b, di], LC[b, vi]
+                            G_d, G_v = Gt[b, dj], Gt[b, vj]
+                            V_d, V_v = Vt[b, dj], Vt[b, vj]
+                            L_d, L_v = Lt[b, dj], Lt[b, vj]
+                            z00 += u_d * G_d + g_d * V_d + l_d * L_d
+                            z01 += u_d * G_v + g_d * V_v + l_d * L_v
+                            z10 += u_v * G_d + g_v * V_d + l_v * L_d
+                            z11 += u_v * G_v + g_v * V_v + l_v * L_v
+                        P[di, dj] = z00
+                        P[dj, di] = z00
+                        P[vi, vj] = z11
+                        P[vj, vi] = z11
+                        P[vi, dj] = z10
+                        P[dj, vi] = z10
+                        P[di, vj] = z01  # last: a diagonal block (i == j) keeps its upper entry
+                        P[vj, di] = z01
+                for b in range(k):  # P_mf = U + Lm qC
+                    for i in range(s):
+                        value = Ut[b, i] + LC[b, i]
+                        P[i, f + b] = value
+                        P[f + b, i] = value
+                for a in range(k):
+                    for b in range(k):
+                        P[f + a, f + b] += qC[a, b]
             if smooth:
                 p_predicted[t] = P
-        elif t > 0:  # predict from t-1
-            B_now = influence[t - 1]
-            B_next = influence[t]
-            for a in range(k):  # Gt, Lt: F's force columns and L's modal rows, transposed
-                for j in range(n):
-                    b_next = B_next[j, a]
-                    Gt[a, j] = h0[j] * B_now[j, a] + r0[j] * b_next
-                    Gt[a, n + j] = h1[j] * B_now[j, a] + r1[j] * b_next
-                    Lt[a, j] = r0[j] * b_next
-                    Lt[a, n + j] = r1[j] * b_next
-            for b in range(k):  # LC = qC Lt, the transposed Lm qC
-                for i in range(s):
-                    total = 0.0
-                    for a in range(k):
-                        total += qC[b, a] * Lt[a, i]
-                    LC[b, i] = total
-            for j in range(n):  # the mean
-                x_d, x_v = x[j], x[n + j]
-                x[j] = a00[j] * x_d + a01[j] * x_v
-                x[n + j] = a10[j] * x_d + a11[j] * x_v
-            for i in range(s):
-                total = x[i]
-                for b in range(k):
-                    total += Gt[b, i] * x[f + b]
-                x[i] = total
-            for j in range(n):  # V = A P_mf, Y = A P_mm
-                d, v = j, n + j
-                for b in range(k):
-                    p_d, p_v = P[d, f + b], P[v, f + b]
-                    V[d, b] = a00[j] * p_d + a01[j] * p_v
-                    V[v, b] = a10[j] * p_d + a11[j] * p_v
-                for c in range(s):
-                    p_d, p_v = P[d, c], P[v, c]
-                    Y[d, c] = a00[j] * p_d + a01[j] * p_v
-                    Y[v, c] = a10[j] * p_d + a11[j] * p_v
-            for i in range(s):  # U = V + G P_ff
-                for b in range(k):
-                    total = V[i, b]
-                    for a in range(k):
-                        total += Gt[a, i] * P[f + a, f + b]
-                    U[i, b] = total
-            for r in range(s):  # P_mm, upper triangle (c >= r), mirrored
-                for j in range(n):
-                    for half in range(2):
-                        c = j + half * n
-                        if c < r:
-                            continue
-                        if half == 0:
-                            total = a00[j] * Y[r, j] + a01[j] * Y[r, n + j]
-                        else:
-                            total = a10[j] * Y[r, j] + a11[j] * Y[r, n + j]
-                        for b in range(k):
-                            total += U[r, b] * Gt[b, c] + Gt[b, r] * V[c, b] \
-                                + LC[b, r] * Lt[b, c]
-                        P[r, c] = total
-                        P[c, r] = total
-            for i in range(s):
-                for b in range(k):
-                    value = U[i, b] + LC[b, i]
-                    P[i, f + b] = value
-                    P[f + b, i] = value
-            for a in range(k):
-                for b in range(k):
-                    P[f + a, f + b] += qC[a, b]
-            if smooth:
-                p_predicted[t] = P
-        for c in range(channels):  # sequential scalar updates
+        q = 0  # the channels observed at this step, their rows gathered
+        for c in range(channels):
             r = variances[t, c]
-            if not np.isfinite(values[t, c]) or not r > 0:
+            value = values[t, c]
+            if not np.isfinite(value) or not r > 0:
                 continue
             for i in range(s):
-                h[i] = observation[t, c, i]
+                H[q, i] = observation[t, c, i]
             for a in range(k):
-                h[s + a] = force_rows[t, c, a]
-            innovation = values[t, c]
-            for i in range(m):
-                innovation -= h[i] * x[i]
-            for i in range(m):  # w = P h, by rows of P (P symmetric)
+                H[q, s + a] = force_rows[t, c, a]
+            E[q] = value
+            R[q] = r
+            q += 1
+        if q > 0:
+            for i in range(m):  # w = P h of the first, by rows of P (P symmetric)
                 w[i] = 0.0
             for j in range(m):
-                h_j = h[j]
+                h_j = H[0, j]
                 if h_j == 0.0:  # sparse rows: gauges see no velocity, forces off the span
                     continue  # have no direct term
                 for i in range(m):
                     w[i] += P[j, i] * h_j
-            S = r
+        for a in range(q):  # sequential scalar updates
+            innovation = E[a]
+            S = R[a]
             for i in range(m):
-                S += h[i] * w[i]
+                innovation -= H[a, i] * x[i]
+                S += H[a, i] * w[i]
             loglik -= 0.5 * innovation * innovation / S
             product *= 2 * np.pi * S
             if not 1e-150 < product < 1e150:
                 loglik -= 0.5 * np.log(product)
                 product = 1.0
-            # P -= (P h)(P h)^T / S as w w^T with w = P h / sqrt(S): w_i w_j and w_j w_i are
-            # the same number, so P stays exactly symmetric
+            # P -= w w^T / S as g g^T with g = w / sqrt(S): g_i g_j and g_j g_i are the same
+            # number, so P stays exactly symmetric
             root = 1.0 / np.sqrt(S)
             scaled = innovation * root
             for i in range(m):
                 w[i] *= root
                 x[i] += w[i] * scaled
+            if a + 1 == q:
+                for i in range(m):
+                    w_i = w[i]
+                    for j in range(m):
+                        P[i, j] -= w_i * w[j]
+                continue
+            # the next channel's P h in the same sweep over P's rows
+            for i in range(m):
+                u[i] = 0.0
             for i in range(m):
                 w_i = w[i]
+                h_i = H[a + 1, i]
                 for j in range(m):
                     P[i, j] -= w_i * w[j]
+                if h_i != 0.0:
+                    for j in range(m):
+                        u[j] += P[i, j] * h_i
+            for i in range(m):
+                w[i] = u[i]
         if smooth:
             x_filtered[t] = x
             p_filtered[t] = P
