@@ -620,15 +620,22 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
             E[q] = value
             R[q] = r
             q += 1
-        if q > 0:
-            for i in range(m):  # w = P h of the first, by rows of P (P symmetric)
-                w[i] = 0.0
+        if q > 0:  # w = P h of the first, by rows of P (P symmetric)
+            started = False
             for j in range(m):
                 h_j = H[0, j]
                 if h_j == 0.0:  # sparse rows: gauges see no velocity, forces off the span
                     continue  # have no direct term
+                if started:
+                    for i in range(m):
+                        w[i] += P[j, i] * h_j
+                else:
+                    for i in range(m):
+                        w[i] = P[j, i] * h_j
+                    started = True
+            if not started:
                 for i in range(m):
-                    w[i] += P[j, i] * h_j
+                    w[i] = 0.0
         for a in range(q):  # sequential scalar updates
             innovation = E[a]
             S = R[a]
@@ -647,6 +654,7 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
             for i in range(m):
                 w[i] *= root
                 x[i] += w[i] * scaled
+                u[i] = 0.0  # the next channel's P h, zeroed here (not by a call to memset)
             if a + 1 == q:
                 for i in range(m):
                     w_i = w[i]
@@ -654,8 +662,6 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
                         P[i, j] -= w_i * w[j]
                 continue
             # the next channel's P h in the same sweep over P's rows
-            for i in range(m):
-                u[i] = 0.0
             for i in range(m):
                 w_i = w[i]
                 h_i = H[a + 1, i]
