@@ -402,6 +402,19 @@ def _transition(n, k, transition, hold, ramp, B_now, B_next, F, L):
         L[2 * n + a, a] = 1.0
 
 
+# inlined at numba's IR level into the filter: the block's numbers stay in registers
+@numba.njit(cache=True, inline="always")
+def _congruence(b00, b01, b10, b11, c00, c01, c10, c11, x00, x01, x10, x11):
+    """The 2 x 2 block B X C^T of A P A^T for the modes' blocks B = A_i and C = A_j and P's
+    block X between them, written out (returned as z00, z01, z10, z11)."""
+    y00 = b00 * x00 + b01 * x10
+    y01 = b00 * x01 + b01 * x11
+    y10 = b10 * x00 + b11 * x10
+    y11 = b10 * x01 + b11 * x11
+    return (y00 * c00 + y01 * c01, y00 * c10 + y01 * c11,
+            y10 * c00 + y11 * c01, y10 * c10 + y11 * c11)
+
+
 # The sizes are run-time values (the arrays' shapes), so one compilation serves every number
 # of modes and axles. Compiled per (n, k) instead (the sizes as tuple lengths, loops of fixed
 # trip counts that LLVM unrolls) a likelihood pass at 3 modes and 2 axles took 0.7x the time
@@ -510,15 +523,9 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
                     for j in range(i, n):  # P_mm = A P_mm A^T by blocks
                         dj, vj = j, n + j
                         c00, c01, c10, c11 = a00[j], a01[j], a10[j], a11[j]
-                        x00, x01, x10, x11 = P[di, dj], P[di, vj], P[vi, dj], P[vi, vj]
-                        y00 = b00 * x00 + b01 * x10
-                        y01 = b00 * x01 + b01 * x11
-                        y10 = b10 * x00 + b11 * x10
-                        y11 = b10 * x01 + b11 * x11
-                        z00 = y00 * c00 + y01 * c01
-                        z01 = y00 * c10 + y01 * c11
-                        z10 = y10 * c00 + y11 * c01
-                        z11 = y10 * c10 + y11 * c11
+                        z00, z01, z10, z11 = _congruence(
+                            b00, b01, b10, b11, c00, c01, c10, c11,
+                            P[di, dj], P[di, vj], P[vi, dj], P[vi, vj])
                         P[di, dj] = z00
                         P[dj, di] = z00
                         P[vi, vj] = z11
@@ -569,15 +576,9 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
                     for j in range(i, n):
                         dj, vj = j, n + j
                         c00, c01, c10, c11 = a00[j], a01[j], a10[j], a11[j]
-                        x00, x01, x10, x11 = P[di, dj], P[di, vj], P[vi, dj], P[vi, vj]
-                        y00 = b00 * x00 + b01 * x10  # Y = A_i X
-                        y01 = b00 * x01 + b01 * x11
-                        y10 = b10 * x00 + b11 * x10
-                        y11 = b10 * x01 + b11 * x11
-                        z00 = y00 * c00 + y01 * c01  # Z = Y A_j^T
-                        z01 = y00 * c10 + y01 * c11
-                        z10 = y10 * c00 + y11 * c01
-                        z11 = y10 * c10 + y11 * c11
+                        z00, z01, z10, z11 = _congruence(
+                            b00, b01, b10, b11, c00, c01, c10, c11,
+                            P[di, dj], P[di, vj], P[vi, dj], P[vi, vj])
                         for b in range(k):  # + U G^T + G V^T + Lm qC Lm^T on the block
                             u_d, u_v = Ut[b, di], Ut[b, vi]
                             g_d, g_v = Gt[b, di], Gt[b, vi]
