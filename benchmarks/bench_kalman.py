@@ -3,9 +3,10 @@ single-core dgemm, in one run: the fraction of the dgemm rate the kernel reaches
 
 The inputs are the smoother's own on one vehicle's crossing of a site record (saved to
 ``--data`` the first time, so both checkouts time the same numbers).
-Flops are counted two ways (below): those this kernel's loops perform on these inputs, and
-those the textbook dense filter needs (F P F^T with F dense, scalar channel updates), the
-basis comparable across kernels (the baseline is reported on it only); the dgemm rate is
+Flops are counted three ways (below): those this kernel's loops perform on these inputs,
+those the textbook dense filter needs (F P F^T with F dense, scalar channel updates), and
+those commit 7cff363's kernel performed (the basis of issue 22's "4.7% of dgemm"); the last
+two are comparable across kernels (the baselines are reported on them only); the dgemm rate is
 numpy's matmul of 512 x 512 matrices, single-threaded BLAS, its fastest the fastest of all
 the runs. ``--vs SRC`` (repeatable) times
 other checkouts' kernels on the same inputs in the same run (a process each, in turn). Medians
@@ -87,18 +88,22 @@ def kernel_flops(args) -> int:
     m = s + k
     driven = np.any(influence != 0.0, axis=(1, 2))
     full = driven[1:] | driven[:-1]
-    free = (n * 6 + n * k * 6 + n * s * 6  # the mean, A P_mf, Y = A P_mm
-            + s * (s + 1) // 2 * 3 + k * k)  # P_mm = Y A^T's upper triangle, P_ff
-    drive = n * k * 8 + 2 * k * k * s  # G and L's modal rows, L q C
-    blocks = (n * 6 + 2 * s * k  # the mean
-              + n * k * 6 + n * s * 6 + 2 * s * k * k  # V = A P_mf, Y = A P_mm, U
-              + s * (s + 1) // 2 * (3 + 6 * k)  # P_mm's upper triangle
-              + s * k + k * k)  # P_mf, P_ff
+    pairs = n * (n + 1) // 2  # the 2 x 2 blocks of P_mm on and above the diagonal
+    free = n * 6 + n * k * 6 + pairs * 24 + k * k  # the mean, A P_mf, A P_mm A^T, P_ff
+    driving = (n * k * 8 + 2 * k * k * s  # G and L's modal rows, L q C
+               + n * (6 + 4 * k) + n * k * 6 + 2 * k * k * s  # the mean, V = A P_mf, U
+               + pairs * (24 + 24 * k)  # P_mm's blocks with U G^T + G V^T + Lm qC Lm^T
+               + s * k + k * k)  # P_mf, P_ff
     active = np.isfinite(values) & (variances > 0)
     rows = np.concatenate([observation, force_rows], axis=2)
-    nonzero = np.count_nonzero(rows, axis=2)[active].sum()
-    update = active.sum() * (2 * m * m + 7 * m + 9) + 2 * m * nonzero
-    return int(full.sum() * (drive + blocks) + (~full).sum() * free + update)
+    nonzero = np.count_nonzero(rows, axis=2)
+    # per channel: 2m^2 for P -= g g^T, 7m + 9 for the innovation, S, the likelihood and the
+    # gain; 2m per nonzero entry of the row for P h, whose first row multiplies (m) only
+    first = np.zeros_like(active)
+    first[np.arange(steps), np.argmax(active, axis=1)] = active.any(axis=1)
+    update = (active.sum() * (2 * m * m + 7 * m + 9) + 2 * m * nonzero[active].sum()
+              - m * np.count_nonzero(first & (nonzero > 0)))
+    return int(full.sum() * driving + (~full).sum() * free + update)
 
 
 def textbook_flops(n: int, k: int, c: int) -> int:
@@ -110,6 +115,20 @@ def textbook_flops(n: int, k: int, c: int) -> int:
     m = 2 * n + k
     predict = 2 * m * m + 4 * m**3 + 2 * m * k * k + 2 * m * m * k + m * m
     update = c * (4 * m * m + 7 * m + 5)
+    return predict + update
+
+
+def issue_flops(n: int, k: int, c: int) -> int:
+    """Flops per step of commit 7cff363's kernel (the one issue 22 measured at "about 2
+    kflop per step"): F and L formed (10 per mode and axle), x = F x and P = F P F^T by F's
+    rows (the 2 x 2 block and k force entries of each modal row), the noise L (q C) L^T,
+    P symmetrised, then per channel P h dense (2m^2), its variance, the likelihood with a log,
+    x and P's upper triangle updated. The same on every step: that kernel skipped nothing."""
+    m = 2 * n + k
+    s = 2 * n
+    predict = (10 * n * k + n * (8 + 4 * k) + 2 * m * n * (6 + 4 * k)
+               + m * k * (2 * k + 1) + m * s * 2 * k + m * k + m * (m - 1))
+    update = c * (2 * m * m + 7 * m + 7 + m * (m + 1) // 2 * 3)
     return predict + update
 
 
@@ -180,15 +199,18 @@ def main() -> None:
     steps, n, k, c = runs["this"][0]["shape"]
     performed = kernel_flops(inputs(args.data))
     textbook = textbook_flops(n, k, c) * steps
+    issue = issue_flops(n, k, c) * steps
     print(f"{steps} steps, {n} modes, {k} axles, {c} whitened channels: "
           f"{performed / steps:.0f} flops per step performed by this kernel's loops (mean), "
-          f"{textbook_flops(n, k, c)} in the textbook dense filter")
+          f"{textbook_flops(n, k, c)} in the textbook dense filter, "
+          f"{issue_flops(n, k, c)} in 7cff363's kernel (issue 22's basis)")
     for name, results in runs.items():
         seconds = statistics.median(r["seconds"] for r in results)
         dgemm = statistics.median(r["dgemm"] for r in results)
         best = min(r["best"] for r in results)
         peak = max(r["best_dgemm"] for group in runs.values() for r in group)
-        bases = [("textbook", textbook)] + ([("performed", performed)] if name == "this" else [])
+        bases = [("textbook", textbook), ("7cff363", issue)] + (
+            [("performed", performed)] if name == "this" else [])
         print(f"{name:9s} {1e9 * seconds / steps:6.0f} ns per step (median), fastest pass "
               f"{1e9 * best / steps:.0f} ns; single-core dgemm {dgemm / 1e9:.1f} GFlop/s "
               f"(median), {peak / 1e9:.1f} (fastest); log-likelihood "

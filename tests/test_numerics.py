@@ -366,3 +366,21 @@ def test_kalman_pass_skips_a_channel_with_no_noise_and_no_row():
     assert result[0] == reference[0]
     np.testing.assert_array_equal(result[1], reference[1])
     assert_matches_dense(arguments)
+
+
+@pytest.mark.parametrize(("modes", "axles", "channels"), [(1, 1, 1), (3, 2, 3), (4, 5, 2)])
+def test_kalman_filter_keeps_its_covariances_exactly_symmetric(modes, axles, channels):
+    """The filtered and predicted covariances the smoother reads are symmetric to the last
+    bit on steps with and without an axle on the span: the prediction's blocks are mirrored
+    and the updates subtract g g^T, whose (i, j) and (j, i) products are the same numbers
+    (a gain applied as w (w / S)^T would round them differently)."""
+    rng = np.random.default_rng(modes * 10 + axles)
+    arguments = random_moving_force_system(rng, 40, modes, axles, channels)
+    arguments[3][5:15] = 0.0  # ten steps with no axle on the span
+    arguments[5][5:15] = 0.0
+    inputs = [np.ascontiguousarray(a, dtype=float) if isinstance(a, np.ndarray) else a
+              for a in arguments]
+    _, _, filtered, predicted = numerics._filter(*inputs, True)
+    assert np.array_equal(filtered, filtered.transpose(0, 2, 1))
+    assert np.array_equal(predicted[1:], predicted[1:].transpose(0, 2, 1))
+    assert not np.allclose(filtered[:, 0, 1], 0.0)  # the modes' cross terms are filled
