@@ -666,11 +666,14 @@ def _filter(transition, hold, ramp, influence, observation, force_rows, values, 
             for i in range(m):
                 w_i = w[i]
                 h_i = H[a + 1, i]
-                for j in range(m):
-                    P[i, j] -= w_i * w[j]
-                if h_i != 0.0:
+                if h_i == 0.0:
                     for j in range(m):
-                        u[j] += P[i, j] * h_i
+                        P[i, j] -= w_i * w[j]
+                else:
+                    for j in range(m):
+                        p_ij = P[i, j] - w_i * w[j]
+                        P[i, j] = p_ij
+                        u[j] += p_ij * h_i
             for i in range(m):
                 w[i] = u[i]
         if smooth:
