@@ -417,11 +417,12 @@ def _congruence(b00, b01, b10, b11, c00, c01, c10, c11, x00, x01, x10, x11):
 
 # The sizes are run-time values (the arrays' shapes), so one compilation serves every number
 # of modes and axles. Compiled per (n, k) instead (the sizes as tuple lengths, loops of fixed
-# trip counts that LLVM unrolls) a likelihood pass at 3 modes and 2 axles took 0.7x the time
-# of the generic kernel before this one, but every new pair compiled again (about 6 s, its
-# memory in the caller's peak), and a traffic record's windows meet every total axle count
-# from 2 to 30. So the fixed sizes are written out where they are fixed by the model - a
-# mode's 2 x 2 block - and the loops left are over modes, axles and channels.
+# trip counts that LLVM unrolls) a likelihood pass at 3 modes and 2 axles takes 0.9x the
+# time of this one, but every new pair compiled again (about 6 s, its memory in the caller's
+# peak), and a traffic record's windows meet every total axle count from 2 to 30. So the
+# sizes are written out where the model fixes them - a mode's 2 x 2 block - and the loops
+# left are over modes, axles and channels; a step with no axle on the span has a prediction
+# of its own (behind a flag inside one loop nest, the drive's terms cost more than they do).
 # One compiled loop over the time steps, longer than the ~80 lines a function keeps to: the
 # block prediction and the channel updates share their work arrays, and a call per step
 # passing them (reference counts taken and dropped on each) cost about twice the step.
