@@ -422,7 +422,7 @@ def _congruence(b00, b01, b10, b11, c00, c01, c10, c11, x00, x01, x10, x11):
 # peak), and a traffic record's windows meet every total axle count from 2 to 30. So the
 # sizes are written out where the model fixes them - a mode's 2 x 2 block - and the loops
 # left are over modes, axles and channels; a step with no axle on the span has a prediction
-# of its own (behind a flag inside one loop nest, the drive's terms cost more than they do).
+# of its own (one loop nest for both, the drive's terms behind a flag, was 1.3x slower).
 # One compiled loop over the time steps, longer than the ~80 lines a function keeps to: the
 # block prediction and the channel updates share their work arrays, and a call per step
 # passing them (reference counts taken and dropped on each) cost about twice the step.
