@@ -8,6 +8,7 @@ from movingforce.model.least_squares import (
     ColumnBlocks,
     SeparableBlock,
     blocked_least_squares,
+    channel_moments,
     tall_least_squares,
 )
 
@@ -62,3 +63,30 @@ def test_blocked_solution_is_the_least_squares_one(seed):
     assert 100 < condition < 1e4
     np.testing.assert_allclose(solution, np.linalg.lstsq(close, noisy, rcond=None)[0],
                                rtol=1e-9)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("with_free", [True, False])
+def test_channel_moments_are_each_channels_formed_products(seed, with_free):
+    """Every channel's normal matrix, right side and energy equal those of its design formed
+    [units | free | shared], and the residual norm from them that of the residual itself."""
+    rng = np.random.default_rng(seed)
+    samples, channels, axles = 200, 3, 2
+    units = rng.normal(size=(samples, channels, axles))
+    free = (SeparableBlock([rng.normal(size=(samples, 4)) for _ in range(2)],
+                           [rng.normal(size=(channels, 4)) for _ in range(2)])
+            if with_free else None)
+    shared = rng.normal(size=(samples, 2))
+    target = rng.normal(size=(samples, channels))
+    gram, right, energy = channel_moments(units, free, shared, target)
+    per_channel = None if free is None else free.formed().reshape(samples, channels, -1)
+    for c in range(channels):
+        parts = [units[:, c]] + ([] if free is None else [per_channel[:, c]]) + [shared]
+        design = np.concatenate(parts, axis=1)
+        np.testing.assert_allclose(gram[c], design.T @ design, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(right[c], design.T @ target[:, c], rtol=1e-12, atol=1e-10)
+        assert energy[c] == pytest.approx(target[:, c] @ target[:, c], rel=1e-13)
+        x = rng.normal(size=design.shape[1])
+        residual = target[:, c] - design @ x
+        assert energy[c] - 2 * x @ right[c] + x @ gram[c] @ x == pytest.approx(
+            residual @ residual, rel=1e-11)

@@ -448,3 +448,59 @@ def test_the_conditioning_hands_on_the_gauges_it_judged_only_for_the_record_it_r
     offset = replace(dead, values=values + shift)
     _, shifted = condition_record(scenario, offset)
     assert shifted.removed.any() and shifted.faults is None
+
+
+@pytest.mark.parametrize(("rows", "size"), [(5, 36), (3, 35), (2, 1), (4, 2)])
+def test_row_medians_are_numpys_medians(rows, size):
+    """One selection per row and the largest value below it: np.median's value exactly,
+    even and odd counts, repeated values included."""
+    from movingforce.identification.signal_conditioning import row_medians
+
+    rng = np.random.default_rng(size)
+    values = rng.exponential(size=(rows, size))
+    values[0, : size // 2] = values[0, 0]  # ties
+    np.testing.assert_array_equal(row_medians(values), np.median(values, axis=1))
+
+
+@pytest.mark.parametrize("at_rest", [True, False])
+def test_the_constant_load_baseline_is_the_formed_least_squares_fit(at_rest):
+    """The baseline and misfits from the channels' moments are those of numpy's lstsq on the
+    formed design [unit responses | free vibration | a line per channel], on a record with
+    offsets and drifts and mixed quantities (moments and deflections, weighted by range)."""
+    from movingforce.identification.signal_conditioning import (
+        fit_baseline_with_loads,
+        polynomial_columns,
+    )
+    from movingforce.model.least_squares import SeparableBlock
+    from movingforce.model.operator import make_operator
+
+    ident, record, _ = _case(0.0, 0.5)
+    offset, slope, shifted = _offsets(record, factor=3.0)
+    operator = make_operator(ident, shifted)
+    values = shifted.values
+    for quantities in (None, ("bending_moment",) * (values.shape[1] - 1) + ("deflection",)):
+        baseline, misfit = fit_baseline_with_loads(operator, values, 1, at_rest, quantities)
+        samples, channels = values.shape
+        centre = values.mean(axis=0)
+        weight = (np.ones(channels) if quantities is None
+                  else 1.0 / np.ptp(values - centre, axis=0))
+        units = operator.unit_responses() * weight[None, :, None]
+        columns = [units.reshape(samples * channels, -1)]
+        if not at_rest:
+            # the free vibration as the fits take it (its time histories and gains)
+            free = SeparableBlock(*operator.free_vibration_terms()).weighted(weight)
+            columns.append(free.formed())
+        poly = polynomial_columns(record.time, 1, record.time[0], record.time[-1])
+        lines = np.zeros((samples, channels, 2 * channels))
+        for c in range(channels):
+            lines[:, c, 2 * c:2 * c + 2] = poly * weight[c]
+        design = np.concatenate(columns + [lines.reshape(samples * channels, -1)], axis=1)
+        target = ((values - centre) * weight).reshape(-1)
+        norms = np.linalg.norm(design, axis=0)  # lstsq's cut-off is relative: scale first
+        solution = np.linalg.lstsq(design / norms, target, rcond=None)[0] / norms
+        coefficients = solution[-2 * channels:].reshape(channels, 2)
+        expected = poly @ coefficients.T + centre
+        residual = (target - design @ solution).reshape(samples, channels) / weight
+        span = np.ptp(values, axis=0)
+        assert np.max(np.abs(baseline - expected) / span) < 1e-11
+        np.testing.assert_allclose(misfit, np.sqrt(np.mean(residual**2, axis=0)), rtol=1e-8)

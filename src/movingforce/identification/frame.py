@@ -34,6 +34,7 @@ from .resampling import (
     to_record_axis,
 )
 from .sensor_checks import check_identification, keep_gauges, screen_gauges
+from .signal_conditioning import row_medians
 from .weights import DEFAULT_GROUP_SPACING, axle_groups
 from .windows import SETTLE_TIME, axles_inside, windows, with_detected
 
@@ -170,10 +171,7 @@ def numbered(groups) -> tuple[tuple[int, ...], ...]:
 
 def relative_residuals(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
     """Relative RMS difference per channel, ||measured - rebuilt|| / ||measured||."""
-    energy = np.sqrt(np.einsum("tl,tl->l", measured, measured))
-    difference = measured - rebuilt
-    error = np.sqrt(np.einsum("tl,tl->l", difference, difference))
-    return error / np.where(energy > 0, energy, np.nan)
+    return residual_fractions(measured, rebuilt)[0]
 
 
 def graded_misfits(scenario, measured, residuals, noise) -> dict:
@@ -228,19 +226,43 @@ def relative_noise(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
     the median where the floor is (a difference or variance estimate would count it as
     noise). On a gauge that reads little of the load (a far girder, a bearing at the other
     end) the noise is most of the residual of any fit. 0 for records under 16 samples."""
+    return residual_fractions(measured, rebuilt)[1]
+
+
+#: Samples of residual transformed at once by :func:`residual_fractions` (channels grouped
+#: up to it): the spectra of a long record's every channel at once would double its memory.
+NOISE_CHUNK = 2**22
+
+
+def residual_fractions(measured: np.ndarray, rebuilt: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """(:func:`relative_residuals`, :func:`relative_noise`) per channel, (l,) each, from one
+    difference of ``measured`` and ``rebuilt`` (N, l), each channel's a contiguous row: its
+    norm, and its segments' periodograms of several channels in one transform."""
     measured = np.asarray(measured, dtype=float)
-    difference = np.nan_to_num(measured - np.asarray(rebuilt, dtype=float))
-    energy = np.sqrt(np.mean(measured**2, axis=0))
-    length = min(difference.shape[0], NOISE_SEGMENT)
-    noise = np.zeros(difference.shape[1])
+    # the difference, then its transpose (two passes: faster than one strided subtraction)
+    rows = np.ascontiguousarray((measured - np.asarray(rebuilt, dtype=float)).T)  # (l, N)
+    energy = np.sqrt(np.einsum("tl,tl->l", measured, measured))
+    error = np.sqrt(np.einsum("lt,lt->l", rows, rows))
+    scale = np.where(energy > 0, energy, np.nan)
+    if not np.all(np.isfinite(error)):  # the noise of the finite part (NaN, inf: 0, large)
+        rows = np.nan_to_num(rows)
+    channels, samples = rows.shape
+    length = min(samples, NOISE_SEGMENT)
+    noise = np.zeros(channels)
     if length >= 16:
-        segments = difference.shape[0] // length
+        segments = samples // length
         window = np.hanning(length)
-        for c in range(difference.shape[1]):  # one channel at a time: memory of one column
-            block = difference[:segments * length, c].reshape(segments, length)
-            power = np.abs(np.fft.rfft(block * window, axis=1)[:, 1:-1]) ** 2
-            noise[c] = np.sqrt(np.median(power) / (np.log(2.0) * np.sum(window**2)))
-    return noise / np.where(energy > 0, energy, np.nan)
+        group = max(1, NOISE_CHUNK // max(segments * length, 1))
+        for first in range(0, channels, group):
+            block = rows[first:first + group, :segments * length].reshape(-1, segments, length)
+            spectra = np.fft.rfft(block * window, axis=2)[:, :, 1:-1]
+            power = spectra.real**2 + spectra.imag**2
+            noise[first:first + group] = np.sqrt(
+                row_medians(power.reshape(power.shape[0], -1))
+                / (np.log(2.0) * np.sum(window**2)))
+    # the noise's RMS relative to the channel's: its norm over the root of the samples
+    return error / scale, noise * np.sqrt(samples) / scale
 
 
 def run_checks(problem: Problem, solve, weights: np.ndarray, rebuilt: np.ndarray,
@@ -464,7 +486,7 @@ def identify_record(
     positions = np.asarray(scenario.sensors.positions)
     # predicted: the record as the method predicts it - the bridge model's response to the
     # forces, or the method's own forward model where it weighs without the bridge model
-    residuals, noise = relative_residuals(measured, predicted), relative_noise(measured, predicted)
+    residuals, noise = residual_fractions(measured, predicted)
     result = Identification(
         method=spec.name,
         time=np.asarray(record.time, dtype=float),
@@ -641,7 +663,7 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
     on_span = np.concatenate([scenario.bridge.on_span(x.axle_positions(time)) for x in layouts],
                              axis=1)
     positions = np.asarray(scenario.sensors.positions)
-    residuals, noise = relative_residuals(values, rebuilt), relative_noise(values, rebuilt)
+    residuals, noise = residual_fractions(values, rebuilt)
     return Identification(
         method=result.method, time=time, forces=np.where(on_span, forces, np.nan),
         axle_weights=weights, weights_from=result.weights_from, options=dict(settings),

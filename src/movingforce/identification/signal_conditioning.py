@@ -403,23 +403,42 @@ def notch_filter(values, sampling_rate: float, frequencies,
     return out + mean, tuple(done)
 
 
+def row_medians(rows: np.ndarray) -> np.ndarray:
+    """(m,) the median of every row of ``rows`` (m, n), finite values, as ``np.median(rows,
+    axis=1)`` gives it: one selection per row (the upper middle), the lower middle of an even
+    count the largest value before it - a partition about two positions at once costs about
+    five times one."""
+    rows = np.asarray(rows, dtype=float)
+    size = rows.shape[1]
+    middle = size // 2
+    parted = np.partition(rows, middle, axis=1)
+    upper = parted[:, middle]
+    if size % 2:
+        return upper
+    return 0.5 * (parted[:, :middle].max(axis=1) + upper)
+
+
 def _neighbourhood_medians(column: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     """The median of each peak's neighbourhood in ``column``: bins i-20..i+20 but its own
-    i-2..i+2, cut at the ends; NaN where fewer than 8 bins remain. All peaks with a whole
-    neighbourhood at once (sliding windows), those near the ends at once too (their bins
-    off the column NaN, left out of the median)."""
-    size = column.size
+    i-2..i+2, cut at the ends; NaN where fewer than 8 bins remain. ``column`` (f,) or every
+    gauge's spectrum (l, f) with ``peaks`` (P,) flat indices into it (gauge * f + bin): all
+    peaks with a whole neighbourhood at once (gathered, one selection per row), those near
+    the ends at once too (their bins off the column NaN, left out of the median)."""
+    column = np.asarray(column)
+    size = column.shape[-1]
+    flat = column.reshape(-1)
+    bins = peaks % size
     floors = np.full(peaks.size, np.nan)
-    whole = (peaks >= 20) & (peaks + 21 <= size)
+    offsets = np.delete(np.arange(-20, 21), np.arange(18, 23))
+    whole = (bins >= 20) & (bins + 21 <= size)
     if whole.any():
-        windows = np.lib.stride_tricks.sliding_window_view(column, 41)[peaks[whole] - 20]
-        floors[whole] = np.median(np.delete(windows, np.arange(18, 23), axis=1), axis=1)
+        floors[whole] = row_medians(flat[peaks[whole, None] + offsets])
     cut = np.flatnonzero(~whole)
     if cut.size:  # the neighbourhoods cut by an end, NaN where they run off it
-        offsets = np.delete(np.arange(-20, 21), np.arange(18, 23))
-        where = peaks[cut, None] + offsets
+        where = bins[cut, None] + offsets
         inside = (where >= 0) & (where < size)
-        neighbours = np.where(inside, column[np.clip(where, 0, size - 1)], np.nan)
+        neighbours = np.where(inside, flat[np.clip(where, 0, size - 1)
+                                           + (peaks[cut] - bins[cut])[:, None]], np.nan)
         counts = inside.sum(axis=1)
         enough = counts >= 8
         if enough.any():
@@ -470,9 +489,17 @@ def welch_density(columns: np.ndarray, sampling_rate: float, segment: int
     step = segment - segment // 2
     count = (samples - segment) // step + 1
     window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(segment) / segment)
+    ramp = np.arange(segment) - 0.5 * (segment - 1)
+    energy = float(ramp @ ramp)
     pieces = np.lib.stride_tricks.sliding_window_view(columns, segment, axis=1)[:, ::step]
-    detrended = linear_detrend(pieces[:, :count])
-    detrended *= window  # in place: one copy of the segments less
+    detrended = np.empty((columns.shape[0], count, segment))
+    for row, segments in zip(detrended, pieces[:, :count], strict=True):
+        # one gauge's segments at a time (a few hundred kilobytes, kept in cache): each less
+        # its least-squares line (mean and centred ramp: orthogonal, two projections), windowed
+        np.subtract(segments, segments.mean(axis=1)[:, None], out=row)
+        if energy > 0:
+            row -= (row @ (ramp / energy))[:, None] * ramp
+        row *= window
     spectra = np.fft.rfft(detrended, axis=2)
     # the segments' mean of |X|^2, as two contractions over them (no |X|^2 array)
     power = (np.einsum("lcf,lcf->lf", spectra.real, spectra.real)
@@ -507,8 +534,7 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     if samples < 64:
         return []
     columns = np.ascontiguousarray(values.T)  # one gauge a row: every pass below along it
-    freq, power = welch_density(columns, sampling_rate, segment)
-    power = power.T
+    freq, rows = welch_density(columns, sampling_rate, segment)  # (l, f): a gauge a row
     resolution = freq[1] - freq[0]
     detrended = linear_detrend(columns)
     spread = detrended.max(axis=1) - detrended.min(axis=1)
@@ -520,34 +546,37 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
         clear &= np.min(np.abs(freq[inner, None] - modes) / modes, axis=1) > MODE_CLEARANCE
     for n in notched:
         clear &= np.abs(freq[inner] - n) > max(2 * resolution, 0.02 * n)
-    for c in range(values.shape[1]):
-        column = power[:, c]
-        if not spread[c] > 0 or not np.all(column > 0):  # a flat gauge: no spectrum to judge
+    # a flat gauge has no spectrum to judge
+    judged = (spread > 0) & np.all(rows > 0, axis=1)
+    maxima = (clear & (rows[:, inner] >= rows[:, inner - 1])
+              & (rows[:, inner] >= rows[:, inner + 1]) & judged[:, None])
+    gauges, at = np.nonzero(maxima)  # gauge by gauge, bins rising: the order of the loop below
+    peaks = inner[at]
+    floors = _neighbourhood_medians(rows, gauges * rows.shape[1] + peaks)
+    heights = rows[gauges, peaks]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(floors > 0, heights / floors, np.inf)
+    # a floor from fewer than 8 neighbours (NaN) judges nothing; the few peaks left are
+    # looked at one by one
+    strong = np.isfinite(floors) & (ratios >= LINE_RATIO)
+    for c, i, floor, ratio in zip(gauges[strong], peaks[strong], floors[strong], ratios[strong],
+                                  strict=True):
+        column = rows[c]
+        f = freq[i]
+        band = column[i - 2:i + 3]
+        amplitude = math.sqrt(2.0 * max(float(np.sum(band - floor)), 0.0) * resolution)
+        if amplitude < LINE_AMPLITUDE * spread[c]:
             continue
-        peaks = inner[clear & (column[inner] >= column[inner - 1])
-                      & (column[inner] >= column[inner + 1])]
-        floors = _neighbourhood_medians(column, peaks)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratios = np.where(floors > 0, column[peaks] / floors, np.inf)
-        # a floor from fewer than 8 neighbours (NaN) judges nothing; the few peaks left
-        # are looked at one by one
-        strong = np.isfinite(floors) & (ratios >= LINE_RATIO)
-        for i, floor, ratio in zip(peaks[strong], floors[strong], ratios[strong], strict=True):
-            f = freq[i]
-            band = column[i - 2:i + 3]
-            amplitude = math.sqrt(2.0 * max(float(np.sum(band - floor)), 0.0) * resolution)
-            if amplitude < LINE_AMPLITUDE * spread[c]:
-                continue
-            # the peak between bins: a parabola through the log power of three
-            left, mid, right = np.log(column[i - 1:i + 2])
-            curvature = left - 2 * mid + right
-            shift = 0.5 * (left - right) / curvature if curvature < 0 else 0.0
-            entry = found.setdefault(i, {"frequency": float(f + shift * resolution),
-                                         "ratio": 0.0,
-                                         "amplitude": 0.0, "gauges": []})
-            entry["ratio"] = float(max(entry["ratio"], ratio))
-            entry["amplitude"] = float(max(entry["amplitude"], amplitude))
-            entry["gauges"].append(names[c])
+        # the peak between bins: a parabola through the log power of three
+        left, mid, right = np.log(column[i - 1:i + 2])
+        curvature = left - 2 * mid + right
+        shift = 0.5 * (left - right) / curvature if curvature < 0 else 0.0
+        entry = found.setdefault(i, {"frequency": float(f + shift * resolution),
+                                     "ratio": 0.0,
+                                     "amplitude": 0.0, "gauges": []})
+        entry["ratio"] = float(max(entry["ratio"], ratio))
+        entry["amplitude"] = float(max(entry["amplitude"], amplitude))
+        entry["gauges"].append(names[c])
     lines: list[dict] = []
     for i in sorted(found):
         entry = found[i]
@@ -680,7 +709,12 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     Returns the fitted polynomials at every sample, and the RMS misfit of the fit per channel
     (SI): what the constant-load model does not explain.
     """
-    from ..model.least_squares import ColumnBlocks, SeparableBlock, normal_least_squares
+    from ..model.least_squares import (
+        ColumnBlocks,
+        SeparableBlock,
+        channel_moments,
+        normal_least_squares,
+    )
 
     values = np.asarray(values, dtype=float)
     samples, channels = values.shape
@@ -700,58 +734,73 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
         spread = np.ptp(target, axis=0)
         weight = 1.0 / np.where(spread > 0, spread, 1.0)
     terms = order + 1
-    weighted = bool(np.any(weight != 1.0))
-    if weighted:
-        units = units * weight[None, :, None]
-        free = None if free is None else free.weighted(weight)
-    right_side = target * weight if weighted else target  # (N, l)
-    # the design [unit and free responses | one polynomial block per channel] is never
-    # formed: its normal matrix and products come block by block (the polynomial columns of
-    # channel c meet only that channel's rows; the free responses come as their time
-    # histories and gains)
-    flat = ColumnBlocks([units.reshape(-1, axles)] + ([] if free is None else [free]))
-    physical = flat.columns
-    poly_gram = poly.T @ poly
-    # every channel's cross products with the polynomials at once: (terms, l, physical)
-    cross = (poly.T @ units.reshape(samples, -1)).reshape(terms, channels, axles)
-    if free is not None:
-        cross = np.concatenate([cross, free.time_products(poly)], axis=2)
+    # every channel's moments of its columns [unit and free responses | polynomial] (one
+    # pass over the record each): the fit's normal matrix, its right side and each channel's
+    # misfit are sums and quadratic forms of them - the design is never formed nor applied,
+    # but for the refinement of an ill-conditioned fit
+    grams, rights, energies = channel_moments(units, free, poly, target)
+    physical = grams.shape[1] - terms
     unknowns = physical + channels * terms
+    squared = weight**2  # a channel weighted by w: its rows, so its moments, by w^2
     gram = np.zeros((unknowns, unknowns))
-    gram[:physical, :physical] = flat.gram()
+    right = np.empty(unknowns)
+    gram[:physical, :physical] = np.einsum("c,cpq->pq", squared, grams[:, :physical, :physical])
+    right[:physical] = squared @ rights[:, :physical]
     for c in range(channels):
         block = slice(physical + c * terms, physical + (c + 1) * terms)
-        gram[:physical, block] = weight[c] * cross[:, c, :].T
-        gram[block, :physical] = weight[c] * cross[:, c, :]
-        gram[block, block] = weight[c] ** 2 * poly_gram
+        gram[:physical, block] = squared[c] * grams[c, :physical, physical:]
+        gram[block, :physical] = squared[c] * grams[c, physical:, :physical]
+        gram[block, block] = squared[c] * grams[c, physical:, physical:]
+        right[block] = squared[c] * rights[c, physical:]
     scale = np.sqrt(np.diag(gram))
     scale = np.where(scale > 0, scale, 1.0)
+    weighted = bool(np.any(weight != 1.0))
+    right_side = target * weight if weighted else target  # (N, l)
 
-    def apply(x):  # design @ x, (N, l)
+    def design_blocks():
+        # the weighted design [unit and free responses | one polynomial block per channel],
+        # block by block (the polynomial columns of channel c meet only that channel's rows)
+        scaled = units * weight[None, :, None] if weighted else units
+        flat = ColumnBlocks([scaled.reshape(-1, axles)]
+                            + ([] if free is None else [free.weighted(weight)]))
+        return flat
+
+    def apply(x, flat):  # design @ x, (N, l)
         x = x / scale
         coefficients = x[physical:].reshape(channels, terms).T * weight
         return flat.apply(x[:physical]).reshape(samples, channels) + poly @ coefficients
 
-    def apply_transpose(r):  # design.T @ r for r (N, l)
+    def apply_transpose(r, flat):  # design.T @ r for r (N, l)
         on_units = flat.apply_transpose(r.reshape(-1))
         on_poly = ((poly.T @ r) * weight).T.reshape(-1)
         return np.concatenate([on_units, on_poly]) / scale
 
+    def refinement(x):
+        flat = design_blocks()
+        return apply_transpose(right_side - apply(x, flat), flat)
+
     def formed():
+        flat = design_blocks()
         design = np.zeros((samples, channels, unknowns))
         design[:, :, :physical] = flat.formed().reshape(samples, channels, physical)
         for c in range(channels):
             design[:, c, physical + c * terms:physical + (c + 1) * terms] = poly * weight[c]
         return design.reshape(samples * channels, -1) / scale, right_side.reshape(-1)
 
-    solution, _ = normal_least_squares(gram / np.outer(scale, scale),
-                                       apply_transpose(right_side),
-                                       lambda x: apply_transpose(right_side - apply(x)),
-                                       formed)
-    residual = apply(solution) - right_side
-    misfit = np.sqrt(np.einsum("tl,tl->l", residual, residual) / samples) / weight
-    coefficients = (solution / scale)[physical:].reshape(channels, terms).T
-    return poly @ coefficients + centre, misfit
+    solution, _ = normal_least_squares(gram / np.outer(scale, scale), right / scale,
+                                       refinement, formed)
+    solution = solution / scale
+    coefficients = solution[physical:].reshape(channels, terms)  # (l, terms)
+    # each channel's residual norm from its moments: ||t - D z||^2 = t.t - 2 z.D't + z.D'D z,
+    # z its unknowns (the shared ones and its polynomial's). The misfit is only weighed
+    # against NEGLIGIBLE_BASELINE of the range, so the cancellation of a near-exact fit (an
+    # absolute error of a few eps of the energy: a misfit near 1e-8 of the RMS) is moot
+    own = np.concatenate([np.broadcast_to(solution[:physical], (channels, physical)),
+                          coefficients], axis=1)
+    squares = (energies - 2 * np.einsum("cp,cp->c", own, rights)
+               + np.einsum("cp,cpq,cq->c", own, grams, own))
+    misfit = np.sqrt(np.maximum(squares, 0.0) / samples)
+    return poly @ coefficients.T + centre, misfit
 
 
 def quiet_samples(scenario, time) -> np.ndarray:

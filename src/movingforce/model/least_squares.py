@@ -196,3 +196,73 @@ def blocked_least_squares(design: ColumnBlocks, target: np.ndarray
         lambda x: design.apply_transpose(target - design.apply(x / scale)) / scale,
         lambda: (design.formed() / scale, target))
     return solution / scale, condition, norms
+
+
+def channel_products(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """(l, p, q) every channel's ``first[:, c].T @ second[:, c]`` for ``first`` (N, l, p) and
+    ``second`` (N, l, q): one contraction over the samples per pair of columns (a few), no
+    products between channels."""
+    out = np.empty((first.shape[1], first.shape[2], second.shape[2]))
+    same = first is second
+    for p in range(first.shape[2]):
+        for q in range(p if same else 0, second.shape[2]):
+            out[:, p, q] = np.einsum("tc,tc->c", first[:, :, p], second[:, :, q])
+            if same:
+                out[:, q, p] = out[:, p, q]
+    return out
+
+
+def channel_moments(units: np.ndarray, free: SeparableBlock | None, shared: np.ndarray,
+                    target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every channel's own least-squares moments of a design whose channel c has the columns
+    ``[units[:, c] (k) | free's rows of channel c (m) | shared (q)]`` and the target
+    ``target[:, c]``: (gram (l, p, p), right (l, p), energy (l,)), p = k + m + q.
+
+    ``units`` (N, l, k) per-channel columns (an operator's unit responses), ``free`` a
+    :class:`SeparableBlock` of the same N samples and l channels (or None: m = 0),
+    ``shared`` (N, q) columns common to every channel (a polynomial in time), ``target``
+    (N, l). The products over the samples are one pass each over ``units``, ``target`` and
+    the small time histories (free and shared together); the free block's per-channel
+    moments come from its histories' and gains' (never formed). Any fit whose columns are
+    these channels' (with per-channel weights or unknowns) has its normal matrix and right
+    side as sums of them, and a solution's residual norm per channel as
+    ``energy - 2 x.right + x.gram.x``.
+    """
+    samples, channels, k = units.shape
+    states = [] if free is None else free.states
+    gains = [] if free is None else free.gains
+    m = 0 if free is None else free.shape[1]
+    q = shared.shape[1]
+    histories = np.concatenate([shared, *states], axis=1)  # (N, q + orders m)
+    hh = histories.T @ histories
+    hu = (histories.T @ units.reshape(samples, -1)).reshape(-1, channels, k)
+    ht = histories.T @ target
+    p = k + m + q
+    gram = np.empty((channels, p, p))
+    right = np.empty((channels, p))
+    gram[:, :k, :k] = channel_products(units, units)
+    for axle in range(k):  # axle by axle: a contraction over the samples each (faster)
+        right[:, axle] = np.einsum("tc,tc->c", units[:, :, axle], target)
+    energy = np.einsum("tc,tc->c", target, target)
+    poly = slice(k + m, p)
+    gram[:, poly, poly] = hh[:q, :q]
+    gram[:, poly, :k] = np.swapaxes(hu[:q], 0, 1)
+    gram[:, :k, poly] = np.swapaxes(gram[:, poly, :k], 1, 2)
+    right[:, poly] = ht[:q].T
+    if m:
+        cols = slice(k, k + m)
+        on = [slice(q + o * m, q + (o + 1) * m) for o in range(len(states))]
+        # channel c's free column j is sum_o states[o][:, j] gains[o][c, j]
+        free_units = sum(np.swapaxes(hu[on[o]], 0, 1) * gains[o][:, :, None]
+                         for o in range(len(states)))  # (l, m, k)
+        gram[:, cols, :k] = free_units
+        gram[:, :k, cols] = np.swapaxes(free_units, 1, 2)
+        gram[:, cols, cols] = sum(hh[on[o], on[r]][None] * gains[o][:, :, None]
+                                  * gains[r][:, None, :]
+                                  for o in range(len(states)) for r in range(len(states)))
+        free_poly = sum(hh[:q, on[o]][None] * gains[o][:, None, :]
+                        for o in range(len(states)))  # (l, q, m)
+        gram[:, poly, cols] = free_poly
+        gram[:, cols, poly] = np.swapaxes(free_poly, 1, 2)
+        right[:, cols] = sum(ht[on[o]].T * gains[o] for o in range(len(states)))
+    return gram, right, energy
