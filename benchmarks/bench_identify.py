@@ -4,7 +4,9 @@ A 60 s record at 1 kHz from 7 moment gauges (the Table 1 bridge, a slow two-axle
 1% noise). The loop does what the paper describes step by step: modal displacements by lstsq
 at every sample, central differences, then eq. 4 by lstsq at every sample. `identify` does the
 same work batched, plus filtering, condition numbers and the rebuilt responses. Both run on
-one core (single-threaded BLAS).
+one core (single-threaded BLAS). Then the shares of an interpretive and a static call in process
+time: the method's solve, the model's unit responses, the rest of the conditioning, and the
+checks with the frame around them.
 
     .venv/bin/python benchmarks/bench_identify.py
 """
@@ -24,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from movingforce.identification.filtering import lowpass_filter
 from movingforce.identification.methods.interpretive import modal_derivatives
 from movingforce.model.operator import forget_kept_responses
-from timing import median_time  # noqa: E402
+from timing import median_times  # noqa: E402
 
 DURATION = 60.0
 RATE = 1000.0
@@ -87,49 +89,86 @@ def run() -> None:
         return identify(paper, record, method="interpretive", raw=True)
 
     interpretive()  # warm up (compile)
-    batched, result = median_time(interpretive, 9)
-    loop_time, looped = median_time(lambda: loop_identify(scenario, record, operator), 3)
+    batched, batched_cpu, result = median_times(interpretive, 9)
+    loop_time, loop_cpu, looped = median_times(
+        lambda: loop_identify(scenario, record, operator), 3)
     posed = (result.condition_numbers < 1e3)[:, None]  # near a support both are noise
     finite = np.isfinite(looped) & np.isfinite(result.forces) & posed
     agreement = np.abs(looped[finite] - result.forces[finite]).max() / 42e3
-    print(f"identify (batched, with filter and rebuild): {batched * 1e3:8.1f} ms (median of 9)")
-    print(f"per-step lstsq loop:                         {loop_time * 1e3:8.1f} ms (median of 3)")
+    print(f"identify (batched, with filter and rebuild): {batched * 1e3:8.1f} ms "
+          f"({batched_cpu * 1e3:.1f} ms process; medians of 9)")
+    print(f"per-step lstsq loop:                         {loop_time * 1e3:8.1f} ms "
+          f"({loop_cpu * 1e3:.1f} ms process; medians of 3)")
     print(f"largest difference between the two: {agreement:.1e} of the axle load")
-    print(f"speed-up of identify: {loop_time / batched:.0f}x")
+    print(f"speed-up of identify: {loop_time / batched:.0f}x "
+          f"({loop_cpu / batched_cpu:.0f}x in process time)")
     for method in ("interpretive", "static"):
-        share = checks_share(scenario, record, method)
-        print(f"{method}: the method's solve {100 * (1 - share):.0f}% of identify, the rest "
-              f"(conditioning, gauge screening, checks, rebuild) {100 * share:.0f}%")
+        parts = call_shares(scenario if method == "static" else paper, record, method)
+        print(f"{method}: {share_words(parts)}")
 
 
-def checks_share(scenario, record, method: str, repeats: int = 5) -> float:
-    """Median share of an identify() call (defaults: conditioning and checks on) spent
-    outside the method's own solve."""
-    from movingforce.identification import get_method
+#: The parts of an identify() call timed apart (:func:`call_shares`).
+PARTS = ("solve", "model", "conditioning", "checks")
+
+
+def share_words(parts: dict) -> str:
+    """One line of the shares and the call's median time."""
+    words = {"solve": "the method's solve", "model": "the model's unit responses",
+             "conditioning": "the conditioning (lines, gauge screening, baseline fit)",
+             "checks": "the checks and the frame (rebuilt responses, gains, weights, "
+                       "residuals and noise, per-step condition)"}
+    return (", ".join(f"{words[name]} {100 * parts[name]:.0f}%" for name in PARTS)
+            + f" of {1e3 * parts['total']:.1f} ms (process time, median)")
+
+
+def call_shares(scenario, record, method: str, repeats: int = 7) -> dict:
+    """Median shares of an identify() call (defaults: conditioning and checks on), in process
+    time: the method's own solve, the model's unit responses (computed once per record by
+    whichever part asks first - the conditioning's screening, the baseline fit or the
+    method), the rest of the conditioning, and the rest of the call (the checks after the
+    solve and the frame around it); ``total`` the call's median, s."""
+    from movingforce.identification import api, get_method
+    from movingforce.model.operator import MovingForceOperator
 
     spec = type(get_method(method))
-    solve = spec.solve
-    inside = []
+    originals = {"solve": spec.solve, "model": MovingForceOperator.unit_responses,
+                 "conditioning": api.condition_record}
+    spent = {}
+    stack = []
 
-    def timed(self, problem, **options):
-        start = time.perf_counter()
-        try:
-            return solve(self, problem, **options)
-        finally:
-            inside[-1] += time.perf_counter() - start
+    def timed(name, function):
+        def run(*args, **kwargs):
+            start = time.process_time()
+            stack.append(0.0)
+            try:
+                return function(*args, **kwargs)
+            finally:
+                inner = stack.pop()
+                took = time.process_time() - start
+                spent[name] += took - inner  # its own time, without the parts inside it
+                if stack:
+                    stack[-1] += took
+        return run
 
-    shares = []
-    spec.solve = timed
+    rows = []
+    spec.solve = timed("solve", originals["solve"])
+    MovingForceOperator.unit_responses = timed("model", originals["model"])
+    api.condition_record = timed("conditioning", originals["conditioning"])
     try:
         for _ in range(repeats):
-            inside.append(0.0)
+            spent.update(dict.fromkeys(PARTS, 0.0))
             forget_kept_responses()
-            start = time.perf_counter()
+            start = time.process_time()
             identify(scenario, record, method=method)
-            shares.append(1 - inside[-1] / (time.perf_counter() - start))
+            total = time.process_time() - start
+            rows.append({**{name: spent[name] / total for name in PARTS[:3]},
+                         "checks": 1 - sum(spent[name] for name in PARTS[:3]) / total,
+                         "total": total})
     finally:
-        spec.solve = solve
-    return float(np.median(shares))
+        spec.solve = originals["solve"]
+        MovingForceOperator.unit_responses = originals["model"]
+        api.condition_record = originals["conditioning"]
+    return {name: float(np.median([row[name] for row in rows])) for name in (*PARTS, "total")}
 
 
 if __name__ == "__main__":

@@ -349,3 +349,26 @@ def test_process_rows_have_a_verdict(fleet, tmp_path):
     assert all("axle 1 weighs" in row["quality"] for row in rows)
     table = list(csv.DictReader((tmp_path / "v.csv").open()))
     assert [r["verdict"] for r in table] == ["implausible"] * len(rows)
+
+
+@pytest.mark.parametrize("static_correction", [True, False])
+def test_crossing_responses_are_the_whole_windows_on_its_crossing(static_correction):
+    """The bridge is at rest until the first axle enters: the unit responses of an operator
+    started one sample before are the whole window's there (a causal filter from the same
+    zero state), free vibration after the exit included, on a window with quiet time on
+    both sides."""
+    from movingforce.identification.sensor_checks import crossing_responses
+    from movingforce.model.operator import MovingForceOperator
+
+    scenario = mf.example_scenario("table1")
+    layout = scenario.vehicle.layout
+    time = np.arange(0.0, 6.0, 1e-3) - 1.5  # 1.5 s before the entry at 0
+    operator = MovingForceOperator(scenario.bridge, (layout,), time, "bending_moment",
+                                   scenario.sensors.positions,
+                                   static_correction=static_correction)
+    responses, span = crossing_responses(operator)
+    rows = np.flatnonzero(operator.occupied)
+    assert span.start == rows[0] - 1 and span.stop == rows[-1] + 1 < time.size
+    whole = operator.every_axle_responses()[span]
+    assert np.all(whole[0] == 0) and np.max(np.abs(whole)) > 0
+    np.testing.assert_allclose(responses, whole, rtol=0, atol=1e-12 * np.max(np.abs(whole)))

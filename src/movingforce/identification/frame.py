@@ -511,10 +511,32 @@ def identify_record(
     return result
 
 
+def constant_loads(forces: np.ndarray, on_span: np.ndarray) -> np.ndarray | None:
+    """(k,) each axle's one force (N) where ``forces`` (N, k) holds one finite value per axle
+    over all its steps on the span (``on_span`` (N, k)), else None."""
+    forces = np.asarray(forces, dtype=float)
+    if forces.shape[1] == 0 or not forces.shape[0]:
+        return None
+    loads = np.empty(forces.shape[1])
+    for axle in range(forces.shape[1]):  # one axle's steps at a time: no (N, k) copies
+        seen = forces[on_span[:, axle], axle]
+        if not seen.size or not np.isfinite(seen[0]) or np.any(seen != seen[0]):
+            return None
+        loads[axle] = seen[0]
+    return loads
+
+
 def _rebuilt(operator, forces, solution, details: dict) -> np.ndarray:
     """The responses the forces give through the bridge model, with the free vibration of a
-    beam already vibrating at the first sample (its modal state then goes into ``details``)."""
-    rebuilt = operator(fill_gaps(forces, operator.on_span))
+    beam already vibrating at the first sample (its modal state then goes into ``details``).
+    Constant loads (the static method's) are their unit responses weighted: the same filters'
+    output to rounding, without running them again."""
+    loads = constant_loads(forces, operator.on_span)
+    if loads is not None:
+        units = operator.unit_responses()  # (N, l, k): one product with its rows of k
+        rebuilt = (units.reshape(-1, loads.size) @ loads).reshape(units.shape[:2])
+    else:
+        rebuilt = operator(fill_gaps(forces, operator.on_span))
     if solution.initial_state is not None:
         displacement, velocity = solution.initial_state
         rebuilt = rebuilt + operator.free_response(displacement, velocity)

@@ -126,9 +126,15 @@ def keep_gauges(scenario, record: Record, keep) -> tuple[object, Record]:
 def _longest_runs(columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(l,) length of the longest run of identical consecutive values per row of ``columns``
     (l, N) - one gauge's samples a contiguous row - and its first sample."""
-    lengths = np.zeros(columns.shape[0], dtype=int)
+    lengths = np.ones(columns.shape[0], dtype=int)
     starts = np.zeros(columns.shape[0], dtype=int)
-    for j, column in enumerate(columns):
+    if columns.shape[1] == 0:
+        return lengths * 0, starts
+    # a live gauge changes at every sample: its longest run is its first sample alone, and
+    # only a gauge with two equal neighbours needs its runs counted
+    repeats = np.flatnonzero((columns[:, 1:] == columns[:, :-1]).any(axis=1))
+    for j in repeats:
+        column = columns[j]
         change = np.flatnonzero(column[1:] != column[:-1]) + 1
         edges = np.concatenate([[0], change, [column.size]])
         runs = np.diff(edges)
@@ -150,6 +156,22 @@ def _apparent_loads(unit: np.ndarray, measured: np.ndarray, rows: np.ndarray) ->
         cross = chosen @ (measured * unit)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(energy > 0, cross / energy, np.nan)
+
+
+def crossing_responses(operator) -> tuple[np.ndarray, slice]:
+    """(responses (M, l) to 1 N on every axle at once, the samples (a slice of N) they are
+    at): over the crossing only - from the sample before the first axle enters to the last
+    with an axle on the span. Before an axle enters the bridge is at rest and the unit
+    responses are zero, so an operator started there gives the same responses (a causal
+    filter from the same zero state) for a window's crossing instead of the whole window."""
+    occupied = operator.occupied
+    index = np.flatnonzero(occupied)
+    start = max(int(index[0]) - 1, 0) if index.size else 0
+    stop = int(index[-1]) + 1 if index.size else occupied.size
+    if start == 0 and stop == occupied.size:
+        return operator.every_axle_responses(), slice(None)
+    crossing = replace(operator, time=operator.time[start:stop])
+    return crossing.every_axle_responses(), slice(start, stop)
 
 
 def find_faulty_gauges(scenario, record: Record, operator) -> dict:
@@ -187,7 +209,8 @@ def find_faulty_gauges(scenario, record: Record, operator) -> dict:
     live = [j for j in range(values.shape[1])
             if j not in faults and quantities[j] in QUASI_STATIC]
     if len(live) >= 2:
-        loads = _apparent_loads(operator.every_axle_responses(), values, rows)[live]
+        unit, span = crossing_responses(operator)
+        loads = _apparent_loads(unit, values[span], rows[span])[live]
         for position, j in enumerate(live):
             others = np.delete(loads, position)
             reference = np.nanmedian(others) if np.isfinite(others).any() else np.nan
@@ -237,7 +260,8 @@ def screen_gauges(scenario, record: Record, faults: dict | None = None) -> Scree
 
 def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
                 weights: np.ndarray, rows: np.ndarray, iterations: int = 30,
-                grams: np.ndarray | None = None) -> np.ndarray:
+                grams: np.ndarray | None = None,
+                residual: np.ndarray | None = None) -> np.ndarray:
     """(l,) gain of every gauge against the others (median 1): see the module docstring.
 
     Parameters
@@ -249,22 +273,33 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
     grams : (l, k, k), optional
         Every gauge's normal matrix of ``units`` over ``rows`` (:func:`unit_grams`), when
         computed already (it depends on neither the measured nor the rebuilt responses).
+    residual : (N, l), optional
+        ``measured - rebuilt``, when computed already.
     """
     from ..model.least_squares import normal_least_squares
 
     every = bool(rows.all())  # all samples: views, no copies
     static = units if every else units[rows]
-    target = measured - rebuilt  # a new array: added to in place below
-    target = target if every else target[rows]
-    for axle, weight in enumerate(weights):  # a few axles: one pass over the samples each
-        target += weight * static[:, :, axle]
+    # the target less the axle weights' response
+    residual = measured - rebuilt if residual is None else residual
+    residual = residual if every else residual[rows]
     if grams is None:
         grams = unit_grams(units, rows)
     # every pass's design is the same gauges' blocks with other factors (gain / scale): its
     # normal matrix and right side are sums of per-gauge ones computed once, and so are each
-    # gauge's response energy and its product with the target (quadratic forms of them)
-    rights = np.stack([np.einsum("tj,tj->j", static[:, :, axle], target)
-                       for axle in range(static.shape[2])], axis=1)
+    # gauge's response energy and its product with the target (quadratic forms of them). The
+    # target m - d = (m - rebuilt) + sum_i w_i u_i: its products with the unit responses
+    # those of m - rebuilt plus the grams times the weights (no target formed)
+    rights = np.stack([np.einsum("tj,tj->j", static[:, :, axle], residual)
+                       for axle in range(static.shape[2])], axis=1) + grams @ weights
+
+    def formed_target():
+        target = residual.copy()
+        for axle, weight in enumerate(weights):  # a few axles: one pass over the samples each
+            target += weight * static[:, :, axle]
+        return target
+
+    target = None
     scale = np.sqrt(np.maximum(grams.sum(axis=(1, 2)), 0.0))  # || unit responses summed ||
     scale = np.where(scale > 0, scale, 1.0)
     axles = static.shape[2]
@@ -274,10 +309,14 @@ def gauge_gains(measured: np.ndarray, rebuilt: np.ndarray, units: np.ndarray,
         factor = gains / scale
 
         def refinement(x, factor=factor):
+            nonlocal target  # formed once, for an ill-conditioned pass only
+            target = formed_target() if target is None else target
             residual = target / scale - factor * (rows_of @ x).reshape(target.shape)
             return (residual * factor).reshape(-1) @ rows_of
 
         def formed(factor=factor):
+            nonlocal target
+            target = formed_target() if target is None else target
             design = factor[None, :, None] * static
             return design.reshape(-1, static.shape[2]), (target / scale).reshape(-1)
 
@@ -350,10 +389,11 @@ def check_gains(problem, weights, rebuilt, refit, constant: bool = False) -> lis
     index = np.flatnonzero(usable)
     grams = unit_grams(units, rows)  # shared by every pass below
 
-    def gains_of(rebuilt_):
-        return gauge_gains(measured, gauges_of(rebuilt_), units, weights, rows, grams=grams)
+    def gains_of(rebuilt_, residual=None):
+        return gauge_gains(measured, gauges_of(rebuilt_), units, weights, rows, grams=grams,
+                           residual=residual)
 
-    gains = gains_of(rebuilt)
+    gains = gains_of(rebuilt, difference)
     deviation = np.abs(gains - 1)
     if usable.sum() < LEAVE_ONE_OUT_GAUGES:
         static = gauge_gains(measured, np.einsum("tjp,p->tj", units, weights), units, weights,

@@ -655,6 +655,8 @@ def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=
     time = np.asarray(time, dtype=float)
     values = np.asarray(values, dtype=float).reshape(time.size, -1)
     quiet = np.asarray(quiet, dtype=bool)
+    from ..model.least_squares import tall_least_squares
+
     poly = polynomial_columns(time, order, time[0], time[-1])
     centre = values[quiet].mean(axis=0)  # about the mean: a large offset costs no precision
     edges = np.flatnonzero(np.diff(np.concatenate([[0], quiet.astype(int), [0]])))
@@ -666,14 +668,18 @@ def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=
         if len(angular_frequencies):
             ring = decay_columns(time[begin:stop], time[begin], angular_frequencies,
                                  damping_ratios)
-            block = block - ring @ np.linalg.lstsq(ring, block, rcond=None)[0]
+            # through the small normal matrix of the scaled columns (the SVD only when it
+            # shows them nearly dependent): the ring of a run of two periods or more is
+            # well conditioned
+            norms = np.linalg.norm(ring, axis=0)
+            norms = np.where(norms > 0, norms, 1.0)
+            block = block - ring @ (tall_least_squares(ring / norms, block)[0]
+                                    / norms[:, None])
         designs.append(block[:, :order + 1])
         targets.append(block[:, order + 1:])
     design, target = np.concatenate(designs), np.concatenate(targets)
     scale = np.linalg.norm(design, axis=0)
     scale = np.where(scale > 0, scale, 1.0)
-    from ..model.least_squares import tall_least_squares
-
     solution = tall_least_squares(design / scale, target)[0] / scale[:, None]
     # the projection is linear: the fit's residual is what the baseline and the free
     # vibration leave of the quiet samples
