@@ -504,3 +504,34 @@ def test_the_constant_load_baseline_is_the_formed_least_squares_fit(at_rest):
         span = np.ptp(values, axis=0)
         assert np.max(np.abs(baseline - expected) / span) < 1e-11
         np.testing.assert_allclose(misfit, np.sqrt(np.mean(residual**2, axis=0)), rtol=1e-8)
+
+
+def test_welch_density_of_at_most_so_many_segments_is_their_mean():
+    """Capped, the spectrum is the mean of the single periodograms (scipy's, linear detrend)
+    of segments spread evenly from the first to the last; uncapped as before; and a steady
+    50 Hz line in a 60 s record is found where it is with the cap the line search uses."""
+    from scipy import signal
+
+    from movingforce.identification.signal_conditioning import (
+        LINE_SEGMENTS,
+        linear_detrend,
+        welch_density,
+    )
+
+    rate, segment = 1000.0, 256
+    rng = np.random.default_rng(7)
+    values = rng.normal(size=(60_000, 2))
+    values[:, 1] += np.sin(2 * np.pi * 50.0 * np.arange(values.shape[0]) / rate)
+    columns = np.ascontiguousarray(values.T)
+    count = (values.shape[0] - segment) // (segment // 2) + 1
+    starts = np.unique(np.round(np.linspace(0, count - 1, 5)).astype(int)) * (segment // 2)
+    assert starts[0] == 0 and starts[-1] + segment == (count - 1) * (segment // 2) + segment
+    each = [signal.welch(values[s:s + segment], fs=rate, nperseg=segment,
+                         detrend=linear_detrend, axis=0)[1] for s in starts]
+    _, capped = welch_density(columns, rate, segment, most=5)
+    np.testing.assert_allclose(capped.T, np.mean(each, axis=0), rtol=1e-12)
+    _, every = welch_density(columns, rate, segment)
+    np.testing.assert_array_equal(welch_density(columns, rate, segment, most=count)[1], every)
+    lines = find_lines(values, rate)
+    assert LINE_SEGMENTS < values.shape[0] / (2 * rate)  # the cap is in use
+    assert [(round(line["frequency"]), line["gauges"]) for line in lines] == [(50, ["S2"])]

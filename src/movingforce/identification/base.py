@@ -199,8 +199,14 @@ def fill_gaps(forces: np.ndarray, on_span: np.ndarray) -> np.ndarray:
     index = np.arange(filled.shape[0])
     for axle in range(filled.shape[1]):
         known = np.isfinite(filled[:, axle]) & on_span[:, axle]
+        if known.all():
+            continue
         if known.any():
-            filled[:, axle] = np.interp(index, index[known], filled[known, axle])
+            # interpolated at the other steps only: at a known step the line through it is
+            # its own value, so the column is np.interp's over every step
+            missing = ~known
+            filled[missing, axle] = np.interp(index[missing], index[known],
+                                              filled[known, axle])
         else:
             filled[:, axle] = 0.0
     return np.where(on_span, filled, 0.0)

@@ -66,6 +66,11 @@ LINE_RATIO = 100.0
 LINE_AMPLITUDE = 2e-3
 #: ... and it lies farther than this relative distance from every bridge mode.
 MODE_CLEARANCE = 0.1
+#: The line search's spectrum averages at most this many Welch segments (2 s each at any
+#: rate), spread evenly over the record: a noise bin of a mean of 16 periodograms is within a
+#: factor 3 of its neighbourhood's median all but never (the test asks LINE_RATIO = 100),
+#: and a steady line stands as high above it as in the mean of every segment.
+LINE_SEGMENTS = 16
 #: Lines are looked for above this frequency, Hz (below it lies the quasi-static band and the
 #: vehicles' own bounce and pitch).
 LINE_SEARCH_FROM = 5.0
@@ -478,22 +483,27 @@ def linear_detrend(values: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.moveaxis(centred, -1, axis)
 
 
-def welch_density(columns: np.ndarray, sampling_rate: float, segment: int
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def welch_density(columns: np.ndarray, sampling_rate: float, segment: int,
+                  most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(frequencies (f,) Hz, one-sided power spectral density (l, f), unit^2/Hz) of every
     row of ``columns`` (l, N) by Welch's method as ``scipy.signal.welch`` computes it with
     ``nperseg=segment`` and a linear detrend per segment: periodic Hann window, half
     overlap, the segments' mean - every segment of every row detrended, windowed and
-    transformed at once."""
+    transformed at once. ``most``: the mean of at most this many of the segments, spread
+    evenly over the record (all of them when there are fewer)."""
     samples = columns.shape[1]
     step = segment - segment // 2
     count = (samples - segment) // step + 1
+    chosen = slice(0, count)
+    if most is not None and count > most:
+        chosen = np.unique(np.round(np.linspace(0, count - 1, most)).astype(int))
+        count = chosen.size
     window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(segment) / segment)
     ramp = np.arange(segment) - 0.5 * (segment - 1)
     energy = float(ramp @ ramp)
     pieces = np.lib.stride_tricks.sliding_window_view(columns, segment, axis=1)[:, ::step]
     detrended = np.empty((columns.shape[0], count, segment))
-    for row, segments in zip(detrended, pieces[:, :count], strict=True):
+    for row, segments in zip(detrended, pieces[:, chosen], strict=True):
         # one gauge's segments at a time (a few hundred kilobytes, kept in cache): each less
         # its least-squares line (mean and centred ramp: orthogonal, two projections), windowed
         np.subtract(segments, segments.mean(axis=1)[:, None], out=row)
@@ -534,7 +544,8 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     if samples < 64:
         return []
     columns = np.ascontiguousarray(values.T)  # one gauge a row: every pass below along it
-    freq, rows = welch_density(columns, sampling_rate, segment)  # (l, f): a gauge a row
+    freq, rows = welch_density(columns, sampling_rate, segment,  # (l, f): a gauge a row
+                               LINE_SEGMENTS)
     resolution = freq[1] - freq[0]
     detrended = linear_detrend(columns)
     spread = detrended.max(axis=1) - detrended.min(axis=1)
