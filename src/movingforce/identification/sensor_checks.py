@@ -193,7 +193,11 @@ def find_faulty_gauges(scenario, record: Record, operator) -> dict:
     high, low = columns.max(axis=1), columns.min(axis=1)
     for j in np.flatnonzero(high == low):
         faults[int(j)] = f"dead: reads {values[0, j]:.4g} throughout"
-    used = columns if rows.all() else columns[:, rows]
+    index = np.flatnonzero(rows)
+    if index.size and index[-1] - index[0] + 1 == index.size:  # one run: a view of it
+        used = columns[:, index[0]:index[-1] + 1]
+    else:
+        used = columns[:, rows]
     lengths, starts = _longest_runs(used)
     limit = max(STUCK_MIN_SAMPLES, STUCK_FRACTION * used.shape[1])
     interval = float(record.time[1] - record.time[0])

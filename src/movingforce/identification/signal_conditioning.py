@@ -959,9 +959,12 @@ def _live_baseline(scenario, record: Record, order: int, at_rest, with_loads: bo
         operator = whole if len(live) == count else make_operator(local, part)
         estimate, how, resolution = estimate_baseline(local, part, order, at_rest, with_loads,
                                                       operator)
-        baseline[:] = 0.0
-        baseline[:, live if len(live) < count else slice(None)] = \
-            estimate * _share(estimate, resolution)
+        share = _share(estimate, resolution)
+        if len(live) < count:
+            baseline[:] = 0.0
+            baseline[:, live] = estimate * share
+        else:  # every gauge: the product written in place, no copy of the record's size
+            np.multiply(estimate, share, out=baseline)
         if len(live) < 2:
             break
         if attempt == 0 and not baseline.any():
