@@ -1,6 +1,6 @@
 """The whitened modal observations shared by the smoother and Tikhonov (identify/observations.py).
 
-Oracles: linear algebra (a triangular inverse times its matrix is the identity), the variance of
+Oracles: linear algebra (an inverse Cholesky factor whitens its covariance), the variance of
 the fourth difference of white noise (70 s^2), and whitening (noise-only responses become unit,
 uncorrelated noise whatever the channels' variances).
 """
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from movingforce.identification.observations import (
-    lower_triangular_inverse,
+    inverse_cholesky,
     modal_observations,
     noise_variances,
 )
@@ -19,17 +19,33 @@ from scenarios import table1
 
 @settings(max_examples=50, deadline=None)
 @given(size=st.integers(1, 8), count=st.integers(1, 20), seed=st.integers(0, 2**32 - 1))
-def test_the_triangular_inverse_times_its_matrix_is_the_identity(size, count, seed):
-    """Oracle: the definition of the inverse - L X = X L = I for a stack of lower-triangular
-    matrices with diagonals in [0.5, 2] (well conditioned), and X lower-triangular."""
+def test_the_inverse_cholesky_factor_whitens_its_covariance(size, count, seed):
+    """Oracle: the definition - for a stack of well-conditioned covariances S (samples
+    last), W S W^T = I with W lower-triangular, W^-1 is LAPACK's Cholesky factor and the
+    log-diagonal sums are half the log-determinants."""
     rng = np.random.default_rng(seed)
-    factor = np.tril(rng.uniform(-1.0, 1.0, (count, size, size)), -1)
-    factor[:, np.arange(size), np.arange(size)] = rng.uniform(0.5, 2.0, (count, size))
-    inverse = lower_triangular_inverse(factor)
-    identity = np.broadcast_to(np.eye(size), factor.shape)
-    np.testing.assert_allclose(factor @ inverse, identity, atol=1e-10)
-    np.testing.assert_allclose(inverse @ factor, identity, atol=1e-10)
+    root = rng.normal(size=(count, size, size)) + 3.0 * np.eye(size)
+    covariance = root @ np.swapaxes(root, 1, 2)
+    inverse, log_diagonal = inverse_cholesky(np.ascontiguousarray(covariance.transpose(1, 2, 0)))
+    inverse = inverse.transpose(2, 0, 1)
+    identity = np.broadcast_to(np.eye(size), covariance.shape)
+    np.testing.assert_allclose(inverse @ covariance @ np.swapaxes(inverse, 1, 2), identity,
+                               atol=1e-9)
     assert np.all(np.triu(inverse, 1) == 0)
+    np.testing.assert_allclose(np.linalg.inv(inverse), np.linalg.cholesky(covariance),
+                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(2 * log_diagonal, np.linalg.slogdet(covariance)[1], rtol=1e-10,
+                               atol=1e-10)
+
+
+def test_the_inverse_cholesky_factor_refuses_a_covariance_not_positive_definite():
+    """A covariance with a negative eigenvalue has no Cholesky factor: LinAlgError, as
+    LAPACK's, not NaN whitening."""
+    import pytest
+
+    covariance = np.array([[1.0, 2.0], [2.0, 1.0]])[:, :, None]
+    with pytest.raises(np.linalg.LinAlgError):
+        inverse_cholesky(covariance)
 
 
 def test_the_noise_variance_of_white_noise_is_its_variance():

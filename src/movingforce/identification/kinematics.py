@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import threading
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -83,6 +83,8 @@ class LikelihoodProfile:
     #: the rows an axle puts into the filter, tabulated over the span (None on a deck,
     #: whose vehicles' wheel lines each need their own operator)
     table: RowTable | None = None
+    #: the rows of the last few layouts (_vehicle_rows) and the priors of the axle groups
+    _kept: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @cached_property
     def on_rows(self) -> np.ndarray:
@@ -104,21 +106,52 @@ class LikelihoodProfile:
         beam = scenario.bridge
         scale = self.scale
         if self.table is not None:
-            time = np.asarray(self.record.time, dtype=float)
-            rows = self.table.rows(np.concatenate([a.axle_positions(time) for a in layouts],
-                                                  axis=1)) * scale  # (T, k, n + l)
-            influence = np.ascontiguousarray(np.swapaxes(rows[:, :, :beam.modes], 1, 2))
-            force_rows = self.on_rows @ np.swapaxes(rows, 1, 2)  # (T, c, k), one product
+            steps, modes = self.values.shape[0], beam.modes
+            influence = np.zeros((steps, modes, sum(a.axles for a in layouts)))
+            force_rows = np.zeros((steps, self.values.shape[1], influence.shape[2]))
+            first = 0
+            for layout in layouts:
+                on, modal, rows = self._vehicle_rows(layout)
+                influence[on, :, first:first + layout.axles] = modal
+                force_rows[on, :, first:first + layout.axles] = rows
+                first += layout.axles
         else:
             operator = make_operator(with_layouts(scenario, layouts), self.record)
             influence = np.ascontiguousarray(operator.influence) * scale
             force_rows = np.ascontiguousarray(self.on_direct @ (operator.direct * scale)
                                               + self.on_input @ influence)
         groups = axle_groups(list(layouts), self.group_spacing)
-        x0, p0, correlation = prior(beam, self.weights, groups, scale, self.at_rest, self.share)
+        if groups not in self._kept:
+            self._kept[groups] = prior(beam, self.weights, groups, scale, self.at_rest,
+                                       self.share)
+        x0, p0, correlation = self._kept[groups]
         observed = (self.values, self.observation, force_rows, self.jacobian)
         return filter_pass(self.discretisation, influence, observed,
                            self.force_noise / scale**2, correlation, x0, p0)[0]
+
+    def _vehicle_rows(self, layout):
+        """(steps, modal input (s, n, k_v), force rows (s, c, k_v)) of one vehicle's axles
+        over the steps (a slice) on which one of them is on the span - zero elsewhere -,
+        from the row table; kept per layout: a probe moves one vehicle, the others keep
+        their rows, and the given layout comes back at every probe of another vehicle."""
+        if layout in self._kept:
+            return self._kept[layout]
+        time = np.asarray(self.record.time, dtype=float)
+        positions = layout.axle_positions(time)  # (T, k_v)
+        inside = np.flatnonzero(((positions >= 0.0) & (positions <= self.table.span)).any(axis=1))
+        on = slice(int(inside[0]), int(inside[-1]) + 1) if inside.size else slice(0, 0)
+        rows = self.table.rows(positions[on]) * self.scale  # (s, k_v, n + l)
+        modal = np.swapaxes(rows[:, :, :self.scenario.bridge.modes], 1, 2)
+        entry = on, modal, self.on_rows[on] @ np.swapaxes(rows, 1, 2)  # (s, c, k_v)
+        while len(self._kept) >= KEPT_LAYOUTS:
+            self._kept.pop(next(iter(self._kept)))
+        self._kept[layout] = entry
+        return entry
+
+
+#: Vehicle layouts whose rows a :class:`LikelihoodProfile` keeps (with its groups' priors):
+#: a check's probes and a search's simplex come back to a few layouts of each vehicle.
+KEPT_LAYOUTS = 16
 
 
 #: Points of the span at which :class:`RowTable` tabulates an axle's rows: a 30 m span at

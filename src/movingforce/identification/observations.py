@@ -160,19 +160,41 @@ def _girder_shares(girders: np.ndarray, gauged: np.ndarray) -> dict:
     return shares
 
 
-def lower_triangular_inverse(factor: np.ndarray) -> np.ndarray:
-    """The inverses of a stack of lower-triangular matrices (..., n, n), by forward
-    substitution row by row over the whole stack: n small batched products instead of a
-    general LU inverse per matrix (the whitening of every sample's projected noise)."""
-    n = factor.shape[-1]
-    inverse = np.zeros_like(factor)
+def inverse_cholesky(covariance: np.ndarray):
+    """(W, log_diagonal): for covariances laid out (n, n, T) - entry (i, j) of every sample
+    along the last axis - the inverses W (n, n, T) of their lower Cholesky factors C
+    (covariance = C C^T, so W applied to a vector of that covariance whitens it) and the sum
+    over i of log C_ii per sample (T,).
+
+    Both by the Cholesky recurrences and forward substitution on whole rows of samples: a
+    few products of length T per entry instead of a LAPACK call per sample (n is the modes,
+    a handful). np.linalg.LinAlgError where a covariance is not positive definite."""
+    n = covariance.shape[0]
+    factor: dict = {}
+    for j in range(n):
+        pivot = covariance[j, j] - sum(factor[j, m] ** 2 for m in range(j))
+        if not np.all(pivot > 0):
+            raise np.linalg.LinAlgError("a projected noise covariance is not positive definite")
+        factor[j, j] = np.sqrt(pivot)
+        for i in range(j + 1, n):
+            factor[i, j] = (covariance[i, j] - sum(factor[i, m] * factor[j, m]
+                                                   for m in range(j))) / factor[j, j]
+    inverse = np.zeros_like(covariance)
     for i in range(n):
-        inverse[..., i, i] = 1.0
-        if i:
-            inverse[..., i, :i] -= np.einsum("...k,...kj->...j", factor[..., i, :i],
-                                             inverse[..., :i, :i])
-        inverse[..., i, :i + 1] /= factor[..., i, i, None]
-    return inverse
+        inverse[i, i] = 1.0 / factor[i, i]
+        for j in range(i):
+            inverse[i, j] = -sum(factor[i, m] * inverse[m, j] for m in range(j, i)) / factor[i, i]
+    return inverse, sum(np.log(factor[i, i]) for i in range(n))
+
+
+def _lower_times(inverse: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(n, ...) = W x per sample, for W (n, n, T) lower-triangular (inverse_cholesky's) and
+    x (n, T, ...): the triangle's products only."""
+    extra = (None,) * (x.ndim - 2)
+    out = np.empty(x.shape)
+    for i in range(x.shape[0]):
+        out[i] = sum(inverse[(i, j, slice(None)) + extra] * x[j] for j in range(i + 1))
+    return out
 
 
 def modal_observations(beam, quantities, positions, responses, variances, influence,
@@ -200,63 +222,97 @@ def modal_observations(beam, quantities, positions, responses, variances, influe
     Returns values (T, c), rows on (V, V') (T, c, 2n), rows on the axle forces P (T, c, k),
     and the log-Jacobian of the whitening (the log-likelihood of the projected responses is
     that of the returned values plus it, so likelihoods under different variances compare).
+    :class:`ObservationBasis` gives the same under many variances of one record.
     """
-    n = beam.modes
-    steps = responses.shape[0]
-    quantities = tuple(quantities)
-    rows, accel = observation_rows(beam, quantities, positions, neutral_axis_distance)
-    matrices = beam.sensor_matrices(quantities, positions, neutral_axis_distance)
-    combined = None if shares is None else section_totals(beam, quantities, positions,
-                                                          neutral_axis_distance)
-    if combined is not None:  # a deck: each section through its total and its shares
-        across = section_shares(beam, quantities, positions, neutral_axis_distance)
-        combination = np.vstack([combined[0], across])
-        quantities = combined[1] + tuple(quantities[int(np.flatnonzero(row)[0])]
-                                         for row in across)
-        extra = np.concatenate([np.zeros(len(combined[1])), np.asarray(shares, dtype=float)])
-        responses = responses @ combination.T
-        variances = variances @ (combination**2).T + extra  # the gauges' errors independent
-        direct = np.einsum("cl,tlk->tck", combination, direct)
-        rows, accel = combination @ rows, combination @ accel
-        matrices = np.einsum("cl,oln->ocn", combination, matrices)
-    values, state_rows, force_rows = [], [], []
-    log_jacobian = 0.0
-    orders = [DERIVATIVE_ORDER[q] for q in quantities]
-    omega, zeta = beam.angular_frequencies, beam.damping_ratios
-    for order in sorted(set(orders)):
-        members = np.flatnonzero(np.asarray(orders) == order)
-        M = matrices[order][members]  # (l_o, n)
-        if members.size >= n and np.linalg.matrix_rank(M / np.linalg.norm(M, axis=0)) == n:
-            # plain least squares, as eq. 6/8: with well-spread gauges the modes the model
-            # leaves out are (nearly) orthogonal to its n modes and drop out; weighting the
-            # channels by their noise would mix them back in
-            projection = np.linalg.pinv(M)  # (n, l_o)
-            covariance = (projection * variances[:, None, members]) @ projection.T  # (T, n, n)
-            factor = np.linalg.cholesky(covariance)  # cov = C C^T; z = C^-1 (modal) is white
-            transform = lower_triangular_inverse(factor)  # z = C^-1 coordinate + noise
-            modal = responses[:, members] @ projection.T
-            z = (transform @ modal[..., None])[..., 0]
-            log_jacobian -= float(np.sum(np.log(np.abs(np.diagonal(factor, axis1=1, axis2=2)))))
-            state = np.zeros((steps, n, 2 * n))
-            on_forces = projection @ direct[:, members, :]  # (T, n, k)
-            if order == 0:
-                state[:, :, :n] = transform
-            elif order == 1:
-                state[:, :, n:] = transform
+    return ObservationBasis(beam, quantities, positions, responses, influence, direct,
+                            neutral_axis_distance, shares).whitened(variances)
+
+
+class ObservationBasis:
+    """:func:`modal_observations` of one record under many noise variances (its arguments
+    but ``variances``): what does not depend on the variances - each group's projection on
+    the modal coordinates, the projected responses and force terms, a deck's sections - is
+    built once, and :meth:`whitened` whitens under a set of variances (the smoother's
+    noise-level search tries many model-error levels on one record)."""
+
+    def __init__(self, beam, quantities, positions, responses, influence, direct,
+                 neutral_axis_distance=None, shares=None):
+        n = self.modes = beam.modes
+        self.steps = responses.shape[0]
+        quantities = tuple(quantities)
+        rows, accel = observation_rows(beam, quantities, positions, neutral_axis_distance)
+        matrices = beam.sensor_matrices(quantities, positions, neutral_axis_distance)
+        combined = None if shares is None else section_totals(beam, quantities, positions,
+                                                              neutral_axis_distance)
+        self.squares = self.extra = None
+        if combined is not None:  # a deck: each section through its total and its shares
+            across = section_shares(beam, quantities, positions, neutral_axis_distance)
+            combination = np.vstack([combined[0], across])
+            quantities = combined[1] + tuple(quantities[int(np.flatnonzero(row)[0])]
+                                             for row in across)
+            self.extra = np.concatenate([np.zeros(len(combined[1])),
+                                         np.asarray(shares, dtype=float)])
+            self.squares = (combination**2).T  # the gauges' errors independent
+            responses = responses @ combination.T
+            direct = np.einsum("cl,tlk->tck", combination, direct)
+            rows, accel = combination @ rows, combination @ accel
+            matrices = np.einsum("cl,oln->ocn", combination, matrices)
+        omega, zeta = beam.angular_frequencies, beam.damping_ratios
+        orders = np.array([DERIVATIVE_ORDER[q] for q in quantities])
+        self.groups = []
+        for order in sorted(set(orders.tolist())):
+            members = np.flatnonzero(orders == order)
+            M = matrices[order][members]  # (l_o, n)
+            if members.size >= n and np.linalg.matrix_rank(M / np.linalg.norm(M, axis=0)) == n:
+                # plain least squares, as eq. 6/8: with well-spread gauges the modes the
+                # model leaves out are (nearly) orthogonal to its n modes and drop out;
+                # weighting the channels by their noise would mix them back in
+                projection = np.linalg.pinv(M)  # (n, l_o)
+                # the projected noise covariance of every sample is one product with the
+                # channels' variances: (T, l_o) @ (l_o, n n)
+                products = (projection[:, None, :] * projection[None, :, :]).reshape(n * n, -1)
+                on_forces = projection @ direct[:, members, :]  # (T, n, k)
+                if order == 2:
+                    on_forces = on_forces + influence
+                # what the modal coordinate reads of the state (V, V'): (n, 2n, 1)
+                reads = np.hstack((np.eye(n), np.zeros((n, n))) if order == 0 else
+                                  (np.zeros((n, n)), np.eye(n)) if order == 1 else
+                                  (np.diag(-(omega**2)), np.diag(-2 * zeta * omega)))
+                # samples last (the whitening works on whole rows of samples)
+                self.groups.append((members, products,
+                                    np.ascontiguousarray((responses[:, members]
+                                                          @ projection.T).T),
+                                    np.ascontiguousarray(np.moveaxis(on_forces, 1, 0)),
+                                    reads[:, :, None]))
             else:
-                state[:, :, :n] = transform * -(omega**2)
-                state[:, :, n:] = transform * (-2 * zeta * omega)
-                on_forces = on_forces + influence
-            values.append(z)
-            state_rows.append(state)
-            force_rows.append(transform @ on_forces)
-        else:
-            sigma = np.sqrt(variances[:, members])
-            log_jacobian -= float(np.sum(np.log(sigma)))
-            values.append(responses[:, members] / sigma)
-            state_rows.append(rows[members][None, :, :] / sigma[:, :, None])
-            on_forces = accel[members] @ influence + direct[:, members, :]
-            force_rows.append(on_forces / sigma[:, :, None])
-    return (np.ascontiguousarray(np.concatenate(values, axis=1)),
-            np.ascontiguousarray(np.concatenate(state_rows, axis=1)),
-            np.ascontiguousarray(np.concatenate(force_rows, axis=1)), log_jacobian)
+                on_forces = accel[members] @ influence + direct[:, members, :]
+                self.groups.append((members, None, responses[:, members], on_forces,
+                                    rows[members]))
+
+    def whitened(self, variances):
+        """(values, state rows, force rows, log-Jacobian) as :func:`modal_observations`
+        returns them, under ``variances`` (T, l) per channel and sample."""
+        if self.squares is not None:
+            variances = variances @ self.squares + self.extra
+        n, steps = self.modes, self.steps
+        values, state_rows, force_rows = [], [], []
+        log_jacobian = 0.0
+        for members, products, measured, on_forces, reads in self.groups:
+            if products is not None:
+                # every sample's projected noise covariance in one product: (n n, T)
+                covariance = (products @ variances[:, members].T).reshape(n, n, steps)
+                transform, log_diagonal = inverse_cholesky(covariance)  # C^-1 (modal) white
+                log_jacobian -= float(np.sum(log_diagonal))
+                values.append(_lower_times(transform, measured).T)
+                state_rows.append(_lower_times(transform, np.broadcast_to(
+                    reads, reads.shape[:2] + (steps,)).swapaxes(1, 2)).transpose(1, 0, 2))
+                force_rows.append(_lower_times(transform, on_forces).transpose(1, 0, 2))
+            else:
+                sigma = np.sqrt(variances[:, members])
+                log_jacobian -= float(np.sum(np.log(sigma)))
+                values.append(measured / sigma)
+                state_rows.append(reads[None, :, :] / sigma[:, :, None])
+                force_rows.append(on_forces / sigma[:, :, None])
+        return (np.ascontiguousarray(np.concatenate(values, axis=1)),
+                np.ascontiguousarray(np.concatenate(state_rows, axis=1)),
+                np.ascontiguousarray(np.concatenate(force_rows, axis=1)), log_jacobian)

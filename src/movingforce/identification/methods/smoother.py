@@ -24,7 +24,7 @@ from ...schema import Range
 from ..base import Method, Option, Problem, Solution
 from ..constant_loads import AT_REST, fit_constant_loads
 from ..likelihood_ratio import climb, quadratic_model, rejection_level
-from ..observations import modal_observations, section_shares
+from ..observations import ObservationBasis, section_shares
 from ..state_space import (
     WITHIN_GROUP_SHARES,
     filter_pass,
@@ -308,6 +308,11 @@ class _RecordLikelihood:
                                                    at_rest, WITHIN_GROUP_SHARES[0])
         self.shares, self.share_time = share_errors(problem, weights)
         self.problem_groups = problem.groups
+        # what the whitening under every model-error level shares, built once
+        self.basis = ObservationBasis(self.beam, self.sensors.quantities,
+                                      self.sensors.positions, self.responses, self.influence,
+                                      self.direct, self.sensors.neutral_axis_distances,
+                                      self.shares)
         self._built: dict = {}
         self._values: dict = {}
 
@@ -324,10 +329,7 @@ class _RecordLikelihood:
                 self._built.pop(next(iter(self._built)))
             variances = (self.white + 10.0 ** (2 * np.asarray(log_error))[self.groups]
                          * self.rms_squared)
-            self._built[key] = modal_observations(
-                self.beam, self.sensors.quantities, self.sensors.positions, self.responses,
-                variances, self.influence, self.direct, self.sensors.neutral_axis_distances,
-                self.shares)
+            self._built[key] = self.basis.whitened(variances)
         return self._built[key]
 
     def at(self, log_noise, log_error, share=None) -> float:
