@@ -217,16 +217,31 @@ class RowTable:
             direct = np.zeros((x.size, sensors.count))
         return cls(float(beam.span), np.concatenate([modal, direct], axis=1))
 
+    @cached_property
+    def _segments(self) -> np.ndarray:
+        """(G + 1, 2 (n + l)): each point's row and the step to the next one side by side
+        (the last point's step zero), then a row of zeros that positions off the span take:
+        one gather and one product per position (:meth:`rows`)."""
+        m = self.values.shape[1]
+        segments = np.zeros((self.values.shape[0] + 1, 2 * m))
+        segments[:-1, :m] = self.values
+        segments[:-2, m:] = np.diff(self.values, axis=0)
+        segments.setflags(write=False)
+        return segments
+
     def rows(self, positions) -> np.ndarray:
         """(..., k, n + l) rows of axles at ``positions`` (..., k) m; zero off the span."""
         positions = np.asarray(positions, dtype=float)
         last = self.values.shape[0] - 1
-        where = np.clip(positions * (last / self.span), 0.0, last)
+        where = positions * (last / self.span)
         index = np.minimum(where.astype(np.intp), last - 1)
-        weight = (where - index)[..., None]
-        out = self.values[index] * (1.0 - weight) + self.values[index + 1] * weight
-        inside = (positions >= 0.0) & (positions <= self.span)
-        return np.where(inside[..., None], out, 0.0)
+        fraction = where - index
+        outside = ~((positions >= 0.0) & (positions <= self.span))
+        index[outside] = last + 1  # the row of zeros
+        fraction[outside] = 0.0
+        picked = np.take(self._segments, index, axis=0)
+        m = self.values.shape[1]
+        return picked[..., :m] + picked[..., m:] * fraction[..., None]
 
 
 def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
@@ -287,7 +302,7 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
         raise IdentificationError(
             "the record carries no load: the constant-load fit is zero (an all-zero record?)")
     beam, sensors = scenario.bridge, scenario.sensors
-    steps, channels, n = responses.shape[0], sensors.count, beam.modes
+    channels, n = sensors.count, beam.modes
 
     # a deck's sections read as the fit read them (the smoother's share_errors)
     shares = fit.details.get("share_variances")
@@ -300,9 +315,8 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
     # unit bases of the direct terms and of the modal input, side by side, give the linear
     # maps of both in one whitening (the force rows are linear in the two together)
     basis = np.eye(channels + n)
-    values, observation, maps, jacobian = whitened(
-        np.broadcast_to(basis[channels:], (steps, n, channels + n)),
-        np.broadcast_to(basis[:channels], (steps, channels, channels + n)))
+    values, observation, maps, jacobian = whitened(basis[None, channels:],
+                                                   basis[None, :channels])
     on_direct, on_input = maps[:, :, :channels], maps[:, :, channels:]
     return LikelihoodProfile(scenario, record, values, observation, on_direct, on_input,
                              float(jacobian), float(fit.details["force_noise"]),

@@ -188,10 +188,10 @@ def inverse_cholesky(covariance: np.ndarray):
 
 
 def _lower_times(inverse: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """(n, ...) = W x per sample, for W (n, n, T) lower-triangular (inverse_cholesky's) and
-    x (n, T, ...): the triangle's products only."""
+    """(n, T, ...) = W x per sample, for W (n, n, T) lower-triangular (inverse_cholesky's)
+    and x (n, T or 1, ...): the triangle's products only."""
     extra = (None,) * (x.ndim - 2)
-    out = np.empty(x.shape)
+    out = np.empty((x.shape[0], inverse.shape[2]) + x.shape[2:])
     for i in range(x.shape[0]):
         out[i] = sum(inverse[(i, j, slice(None)) + extra] * x[j] for j in range(i + 1))
     return out
@@ -233,7 +233,9 @@ class ObservationBasis:
     but ``variances``): what does not depend on the variances - each group's projection on
     the modal coordinates, the projected responses and force terms, a deck's sections - is
     built once, and :meth:`whitened` whitens under a set of variances (the smoother's
-    noise-level search tries many model-error levels on one record)."""
+    noise-level search tries many model-error levels on one record). ``influence`` and
+    ``direct`` may be the same at every sample, (1, n, k) and (1, l, k): linear maps whitened
+    sample by sample (the kinematics check's)."""
 
     def __init__(self, beam, quantities, positions, responses, influence, direct,
                  neutral_axis_distance=None, shares=None):
@@ -274,7 +276,7 @@ class ObservationBasis:
                 on_forces = projection @ direct[:, members, :]  # (T, n, k)
                 if order == 2:
                     on_forces = on_forces + influence
-                # what the modal coordinate reads of the state (V, V'): (n, 2n, 1)
+                # what the modal coordinate reads of the state (V, V'): (n, 1, 2n)
                 reads = np.hstack((np.eye(n), np.zeros((n, n))) if order == 0 else
                                   (np.zeros((n, n)), np.eye(n)) if order == 1 else
                                   (np.diag(-(omega**2)), np.diag(-2 * zeta * omega)))
@@ -283,7 +285,7 @@ class ObservationBasis:
                                     np.ascontiguousarray((responses[:, members]
                                                           @ projection.T).T),
                                     np.ascontiguousarray(np.moveaxis(on_forces, 1, 0)),
-                                    reads[:, :, None]))
+                                    reads[:, None, :]))
             else:
                 on_forces = accel[members] @ influence + direct[:, members, :]
                 self.groups.append((members, None, responses[:, members], on_forces,
@@ -304,8 +306,7 @@ class ObservationBasis:
                 transform, log_diagonal = inverse_cholesky(covariance)  # C^-1 (modal) white
                 log_jacobian -= float(np.sum(log_diagonal))
                 values.append(_lower_times(transform, measured).T)
-                state_rows.append(_lower_times(transform, np.broadcast_to(
-                    reads, reads.shape[:2] + (steps,)).swapaxes(1, 2)).transpose(1, 0, 2))
+                state_rows.append(_lower_times(transform, reads).transpose(1, 0, 2))
                 force_rows.append(_lower_times(transform, on_forces).transpose(1, 0, 2))
             else:
                 sigma = np.sqrt(variances[:, members])
