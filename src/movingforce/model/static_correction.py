@@ -57,8 +57,9 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
             / bridge.angular_frequencies**2  # (..., k, n): quasi-static modal coordinates per 1 N
         modal = np.einsum("...kn,ln->...lk", modal_static, matrices[0])
         return np.where(on_span[..., None, :] & static[:, None], exact - modal, 0.0)
-    # every load position at once (those off the span zeroed after), each sensor a row
-    flat = x.reshape(-1)
+    # every load position on the span at once (the others stay zero), each sensor a row
+    on = np.flatnonzero(on_span.reshape(-1))
+    flat = x.reshape(-1)[on]
     modal_static = bridge.modal_force_factor * bridge.mode_shapes(flat) \
         / bridge.angular_frequencies**2  # (m, n): quasi-static modal coordinates per 1 N
     values = -(matrices[0] @ modal_static.T)  # (l, m): each sensor's row, less the modes'
@@ -70,8 +71,10 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
             values[c] = 0.0
         else:
             values[c] += exact
-    values = np.where(on_span.reshape(-1), values, 0.0).reshape((positions.size,) + x.shape)
-    return np.ascontiguousarray(np.moveaxis(values, 0, -2))
+    axles = x.shape[-1]
+    out = np.zeros(x.shape[:-1] + (positions.size, axles))  # (..., l, k)
+    out.reshape(-1, positions.size, axles)[on // axles, :, on % axles] = values.T
+    return out
 
 
 def _exact(bridge, quantity: str, position: float, x, row):
