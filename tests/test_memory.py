@@ -27,6 +27,9 @@ from movingforce.identification.windows import (
     WINDOW_AFTER,
     WINDOW_BEFORE,
     WINDOW_CROSSINGS,
+    CrossingTimes,
+    axle_times,
+    axles_inside,
     windows,
 )
 from movingforce.model.vehicles import DetectedVehicle
@@ -173,6 +176,37 @@ def test_a_long_chain_is_cut_into_bounded_windows():
     assert max(w.end - w.start for w in cuts) <= 3 * (1.57 + 0.4) + 1e-6
     assert all(b.start < a.end for a, b in zip(cuts, cuts[1:], strict=False))
     assert not any(w.at_rest for w in cuts[1:])  # the bridge is loaded at every cut
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), start=st.floats(-5.0, 60.0),
+       length=st.floats(0.0, 10.0))
+def test_the_vehicles_near_a_window_are_those_a_pass_over_all_finds(seed, start, length):
+    """Oracle: the definition - CrossingTimes.near(start, end) holds exactly the vehicles,
+    in their order, with an axle on the span at some time in [start, end] (a pass of
+    windows.axle_times over every vehicle), so every vehicle windows.axles_inside keeps
+    there; after a vehicle's kinematics change and it is updated, the same holds at its new
+    times. Vehicles without an entry time are never near."""
+    rng = np.random.default_rng(seed)
+    vehicles = [_vehicle(i, float(rng.uniform(2.0, 30.0)), float(rng.uniform(0.0, 50.0)))
+                for i in range(30)]
+    vehicles[3] = replace(vehicles[3], entry_time=float("nan"))
+    crossings = CrossingTimes(vehicles, SPAN)
+    end = start + length
+    for _ in range(2):
+        near = crossings.near(start, end)
+        ids = [id(v) for v in near]
+        assert ids == sorted(ids, key=[id(v) for v in vehicles].index)  # their order
+        on = [v for v in vehicles if np.isfinite(v.entry_time)
+              and axle_times(v, SPAN)[0].min() <= end and axle_times(v, SPAN)[1].max() >= start]
+        assert ids == [id(v) for v in on]
+        inside = [v for v in vehicles if np.isfinite(v.entry_time)
+                  and axles_inside(v, SPAN, start, end) is not None]
+        assert {id(v) for v in inside} <= set(ids)
+        moved = vehicles[int(rng.integers(len(vehicles)))]
+        moved.speed *= 0.5  # a refined vehicle: on the span longer
+        moved.entry_time = float(moved.entry_time) + 3.0
+        crossings.update([moved])
 
 
 def test_chained_vehicles_are_weighed_as_well_as_isolated_ones(tmp_path):

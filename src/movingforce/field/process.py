@@ -68,6 +68,7 @@ from ..identification.windows import (
     SETTLE_TIME,
     WINDOW_AFTER,
     WINDOW_BEFORE,
+    CrossingTimes,
     Window,
     axle_times,
     axles_inside,
@@ -772,9 +773,12 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
                disable=_disable(progress), leave=False)
     context = CONDITIONING_CONTEXT
 
+    crossings = CrossingTimes(vehicles, scenario.bridge.span)
+
     def report(window):
-        _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values,
+        _condition_and_report(scenario, crossings, window, buffer_time, buffer_values,
                               settings, results, forces, clock, lines)
+        crossings.update(window.vehicles)  # their kinematics may be refined in it
         bar.update(1)
 
     for time, values, _ in stream.chunks():
@@ -808,16 +812,19 @@ class LinesFound(dict):
     next_search = -np.inf
 
 
-def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values, settings,
-                          results, forces, clock, lines: LinesFound) -> None:
+def _condition_and_report(scenario, crossings: CrossingTimes, window, buffer_time,
+                          buffer_values, settings, results, forces, clock,
+                          lines: LinesFound) -> None:
     """Condition the record around a window (signal_conditioning.condition_record, with every
     vehicle found on the span in it), then identify and report the window.
 
     The record around it reaches CONDITIONING_CONTEXT beyond the window, but never into the
     crossing of another window's vehicle: a vehicle whose kinematics are wrong (swapped
-    detectors) would otherwise bend the baseline of its neighbours' windows."""
+    detectors) would otherwise bend the baseline of its neighbours' windows. Only the
+    vehicles on the span within that reach (``crossings``) can bound it or be in it."""
     span = scenario.bridge.span
     low, high = window.start - CONDITIONING_CONTEXT, window.end + CONDITIONING_CONTEXT
+    vehicles = crossings.near(low, high)
     own = {id(v) for v in window.vehicles}
     for other in vehicles:
         if id(other) in own or not np.isfinite(other.entry_time):

@@ -63,6 +63,42 @@ def axle_times(vehicle: DetectedVehicle, span: float) -> tuple[np.ndarray, np.nd
     return entries, entries + span / vehicle.speed
 
 
+class CrossingTimes:
+    """When each vehicle of a record is on the span - from its first axle's entry to its
+    last axle's exit (:func:`axle_times`) - held as arrays, so that the vehicles near a
+    window are found by one comparison over all of them instead of a pass of Python calls
+    (a day's record holds thousands of vehicles and every window asks: that pass was
+    quadratic in the traffic). A vehicle whose kinematics change (refined in its window)
+    is brought up to date with :meth:`update`; one without axles or entry time is never
+    near."""
+
+    def __init__(self, vehicles: list[DetectedVehicle], span: float):
+        self.vehicles = list(vehicles)
+        self.span = float(span)
+        self._position = {id(v): i for i, v in enumerate(self.vehicles)}
+        self.starts = np.full(len(self.vehicles), np.nan)  # s
+        self.ends = np.full(len(self.vehicles), np.nan)
+        self.update(self.vehicles)
+
+    def update(self, vehicles) -> None:
+        """Take the current kinematics of these vehicles (others are ignored)."""
+        for vehicle in vehicles:
+            i = self._position.get(id(vehicle))
+            if i is None:
+                continue
+            if vehicle.axles and np.isfinite(vehicle.entry_time):
+                entries, exits = axle_times(vehicle, self.span)
+                self.starts[i], self.ends[i] = entries.min(), exits.max()
+            else:
+                self.starts[i] = self.ends[i] = np.nan
+
+    def near(self, start: float, end: float) -> list[DetectedVehicle]:
+        """The vehicles (in their order) with an axle on the span at some time in
+        [start, end] s."""
+        index = np.flatnonzero((self.ends >= start) & (self.starts <= end))
+        return [self.vehicles[i] for i in index]
+
+
 def axles_inside(vehicle: DetectedVehicle, span: float, start: float,
             end: float) -> DetectedVehicle | None:
     """The vehicle with only its axles on the span for MIN_COVER or more in [start, end]
