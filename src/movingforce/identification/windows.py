@@ -159,13 +159,16 @@ def windows(vehicles: list[DetectedVehicle], span: float, record_start: float,
         if not whole:
             vehicle.problems.append("crossing not complete in the record")
     out: list[Window] = []
-    todo = [i for i in range(len(usable)) if complete[i]]
-    while todo:
-        first = todo[0]
+    # the vehicles not reported yet, as an array: a day's record holds thousands, and a pass
+    # of Python over them per window would be quadratic in the traffic
+    todo = np.flatnonzero(complete)
+    while todo.size:
+        first = int(todo[0])
         start = entries[first] - WINDOW_BEFORE
         horizon = start + WINDOW_CROSSINGS * (exits[first] - entries[first]
                                               + WINDOW_BEFORE + WINDOW_AFTER)
-        report = [i for i in todo if exits[i] + WINDOW_AFTER <= horizon] or [first]
+        report = todo[exits[todo] + WINDOW_AFTER <= horizon].tolist() or [first]
+        reported = set(report)
         end = float(exits[report].max()) + WINDOW_AFTER
         while True:  # an axle leaving just after the start: start before it
             leaving = axle_out[(axle_out > start) & (axle_out < start + MIN_COVER)]
@@ -180,13 +183,13 @@ def windows(vehicles: list[DetectedVehicle], span: float, record_start: float,
         start, end = max(start, record_start), min(end, record_end)
         members = []
         for i in np.flatnonzero((entries < end) & (exits > start)):
-            member = usable[i] if i in report else axles_inside(usable[i], span, start, end)
+            member = usable[i] if i in reported else axles_inside(usable[i], span, start, end)
             if member is not None:
                 members.append(member)
         before = exits[entries < entries[first]]
         at_rest = not before.size or entries[first] - before.max() > SETTLE_TIME
         out.append(Window(members, start, end, bool(at_rest), [usable[i] for i in report]))
-        todo = [i for i in todo if i not in report]
+        todo = todo[~np.isin(todo, report)]
     return out
 
 
