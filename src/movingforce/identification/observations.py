@@ -276,16 +276,16 @@ class ObservationBasis:
                 on_forces = projection @ direct[:, members, :]  # (T, n, k)
                 if order == 2:
                     on_forces = on_forces + influence
-                # what the modal coordinate reads of the state (V, V'): (n, 1, 2n)
-                reads = np.hstack((np.eye(n), np.zeros((n, n))) if order == 0 else
-                                  (np.zeros((n, n)), np.eye(n)) if order == 1 else
-                                  (np.diag(-(omega**2)), np.diag(-2 * zeta * omega)))
+                # what each modal coordinate reads of its mode's V and V' (diagonal)
+                ones, zeros = np.ones(n), np.zeros(n)
+                reads = ((ones, zeros) if order == 0 else (zeros, ones) if order == 1
+                         else (-(omega**2), -2 * zeta * omega))
                 # samples last (the whitening works on whole rows of samples)
                 self.groups.append((members, products,
                                     np.ascontiguousarray((responses[:, members]
                                                           @ projection.T).T),
                                     np.ascontiguousarray(np.moveaxis(on_forces, 1, 0)),
-                                    reads[:, None, :]))
+                                    reads))
             else:
                 on_forces = accel[members] @ influence + direct[:, members, :]
                 self.groups.append((members, None, responses[:, members], on_forces,
@@ -306,7 +306,11 @@ class ObservationBasis:
                 transform, log_diagonal = inverse_cholesky(covariance)  # C^-1 (modal) white
                 log_jacobian -= float(np.sum(log_diagonal))
                 values.append(_lower_times(transform, measured).T)
-                state_rows.append(_lower_times(transform, reads).transpose(1, 0, 2))
+                per_sample = transform.transpose(2, 0, 1)  # (T, n, n), whitened rows
+                state = np.empty((steps, n, 2 * n))
+                state[:, :, :n] = per_sample * reads[0]
+                state[:, :, n:] = per_sample * reads[1]
+                state_rows.append(state)
                 force_rows.append(_lower_times(transform, on_forces).transpose(1, 0, 2))
             else:
                 sigma = np.sqrt(variances[:, members])
