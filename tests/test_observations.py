@@ -24,8 +24,8 @@ def test_the_inverse_cholesky_factor_whitens_its_covariance(size, count, seed):
     last), W S W^T = I with W lower-triangular, W^-1 is LAPACK's Cholesky factor and the
     log-diagonal sums are half the log-determinants."""
     rng = np.random.default_rng(seed)
-    root = rng.normal(size=(count, size, size)) + 3.0 * np.eye(size)
-    covariance = root @ np.swapaxes(root, 1, 2)
+    root = rng.normal(size=(count, size, size))
+    covariance = root @ np.swapaxes(root, 1, 2) + size * np.eye(size)  # eigenvalues >= size
     inverse, log_diagonal = inverse_cholesky(np.ascontiguousarray(covariance.transpose(1, 2, 0)))
     inverse = inverse.transpose(2, 0, 1)
     identity = np.broadcast_to(np.eye(size), covariance.shape)
