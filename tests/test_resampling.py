@@ -18,6 +18,7 @@ from movingforce.identification.resampling import (
     PASSBAND_RIPPLE,
     anti_alias_filter,
     band_edge,
+    on_band,
     resample_factor,
     resample_record,
     resampled_noise_variances,
@@ -25,6 +26,27 @@ from movingforce.identification.resampling import (
 from movingforce.model.measure import Record
 
 RATE, FACTOR, EDGE = 1000.0, 4, 60.0
+
+
+def test_a_record_brought_to_the_band_again_is_the_same_and_a_changed_one_is_not_stale():
+    """Oracle: the definition - on_band is resample_record and resampled_noise_variances of
+    the record, bit for bit, whether computed or kept; the kept arrays are read-only; the
+    same record object with one sample changed is brought down afresh (kept by a digest of
+    its time and values, not by identity)."""
+    rng = np.random.default_rng(3)
+    time = np.arange(2001) / RATE
+    values = np.sin(2 * np.pi * 3.0 * time)[:, None] + 0.01 * rng.normal(size=(time.size, 2))
+    record = Record(time, values, ("a", "b"), "bending_moment")
+    for _ in range(2):  # computed, then kept
+        band, noise = on_band(record, FACTOR, EDGE)
+        expected = resample_record(record, FACTOR, EDGE)
+        np.testing.assert_array_equal(band.time, expected.time)
+        np.testing.assert_array_equal(band.values, expected.values)
+        np.testing.assert_array_equal(noise, resampled_noise_variances(values, FACTOR))
+        assert band.names == record.names and not band.values.flags.writeable
+    values[1000, 0] += 1.0
+    band, _ = on_band(record, FACTOR, EDGE)
+    np.testing.assert_array_equal(band.values, resample_record(record, FACTOR, EDGE).values)
 
 
 def test_the_filter_is_flat_over_the_band_and_stops_above_the_new_nyquist():

@@ -28,9 +28,8 @@ from .registry import DEFAULT_METHOD, get_method
 from .resampling import (
     band_edge,
     nearest_on_record_axis,
+    on_band,
     resample_factor,
-    resample_record,
-    resampled_noise_variances,
     to_record_axis,
 )
 from .sensor_checks import check_identification, keep_gauges, screen_gauges
@@ -311,8 +310,7 @@ def _model_and_band(scenario, record, interval: float, spec):
     noise = edge = None
     if factor > 1:
         edge = band_edge(model)
-        noise = resampled_noise_variances(record.values, factor)
-        record = resample_record(record, factor, edge)
+        record, noise = on_band(record, factor, edge)
         interval *= factor
         model, dropped = identification_model(scenario, interval,
                                               spec.stiff_modes_quasi_static)

@@ -46,7 +46,7 @@ from .constant_loads import fit_constant_loads
 from .frame import identify_record
 from .likelihood_ratio import FALSE_ALARM, rejection_level
 from .observations import modal_observations, noise_variances
-from .resampling import resample_record, resampled_noise_variances
+from .resampling import on_band
 from .state_space import WITHIN_GROUP_SHARES, filter_pass, prior
 from .weights import DEFAULT_GROUP_SPACING, axle_groups
 
@@ -279,8 +279,7 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
     interval = check_time(np.asarray(record.time, dtype=float), "record")
     resampled = fit.details.get("resampled")
     if resampled:  # the fit ran on the band the model resolves: the profile runs there too
-        noise = resampled_noise_variances(record.values, resampled["factor"])
-        record = resample_record(record, resampled["factor"], resampled["band_edge"])
+        record, noise = on_band(record, resampled["factor"], resampled["band_edge"])
         interval *= resampled["factor"]
     else:
         noise = noise_variances(np.asarray(record.values, dtype=float))

@@ -173,6 +173,46 @@ def resampled_noise_variances(values: np.ndarray, factor: int) -> np.ndarray:
     return noise_variances(np.asarray(values, dtype=float))[::factor] / factor
 
 
+#: Records brought to the band kept (:func:`on_band`), by a digest of their time and values;
+#: a record larger than BAND_BYTES (bytes of values) is not kept.
+BANDS_KEPT = 2
+BAND_BYTES = 64e6
+_bands: dict = {}
+_bands_lock = threading.Lock()
+
+
+def on_band(record: Record, factor: int, edge: float):
+    """(:func:`resample_record`, :func:`resampled_noise_variances` of its values): the record
+    on the band kept and its white-noise variances there, kept (read-only) for the last few
+    records by a digest of their time and values - the frame and the kinematics check of a
+    window, and every round of a refinement, bring the same record down."""
+    import hashlib
+
+    time = np.ascontiguousarray(record.time, dtype=float)
+    values = np.ascontiguousarray(record.values, dtype=float)
+    if factor == 1 or values.nbytes > BAND_BYTES:
+        return (resample_record(record, factor, edge),
+                resampled_noise_variances(values, factor))
+    digest = hashlib.blake2b(time.tobytes(), digest_size=16)
+    digest.update(values.tobytes())
+    key = (digest.hexdigest(), values.shape, int(factor), float(edge))
+    with _bands_lock:
+        entry = _bands.get(key)
+    if entry is None:
+        band = resample_record(record, factor, edge)
+        entry = (np.asarray(band.time), np.asarray(band.values),
+                 resampled_noise_variances(values, factor))
+        for array in entry:
+            array.setflags(write=False)
+        with _bands_lock:
+            while len(_bands) >= BANDS_KEPT:
+                _bands.pop(next(iter(_bands)))
+            _bands[key] = entry
+    from dataclasses import replace
+
+    return replace(record, time=entry[0], values=entry[1]), entry[2]
+
+
 def to_record_axis(time: np.ndarray, coarse_time: np.ndarray, values):
     """``values`` (M, ...) given at ``coarse_time`` linearly interpolated onto ``time`` (N,)
     (the same first sample, a whole multiple of its interval); None stays None.
