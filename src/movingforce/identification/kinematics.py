@@ -92,7 +92,7 @@ class LikelihoodProfile:
         lays out an axle's rows."""
         return np.concatenate([self.on_input, self.on_direct], axis=2)
 
-    @property
+    @cached_property
     def scale(self) -> float:
         """Mean absolute prior axle load, N: the unit of the filter's forces."""
         return float(np.mean(np.abs(self.weights)))
