@@ -174,9 +174,10 @@ def resampled_noise_variances(values: np.ndarray, factor: int) -> np.ndarray:
 
 
 #: Records brought to the band kept (:func:`on_band`), by a digest of their time and values;
-#: a record larger than BAND_BYTES (bytes of values) is not kept.
+#: a record larger than BAND_BYTES (bytes of values: a minute at 1 kHz on 30 channels; a
+#: window is a few hundred kB) is not kept, so what stays after a call is bounded.
 BANDS_KEPT = 2
-BAND_BYTES = 64e6
+BAND_BYTES = 16e6
 _bands: dict = {}
 _bands_lock = threading.Lock()
 
