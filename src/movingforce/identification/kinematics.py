@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import threading
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -46,7 +46,7 @@ from .constant_loads import fit_constant_loads
 from .frame import identify_record
 from .likelihood_ratio import FALSE_ALARM, rejection_level
 from .observations import modal_observations, noise_variances
-from .resampling import resample_record, resampled_noise_variances
+from .resampling import on_band
 from .state_space import WITHIN_GROUP_SHARES, filter_pass, prior
 from .weights import DEFAULT_GROUP_SPACING, axle_groups
 
@@ -83,6 +83,8 @@ class LikelihoodProfile:
     #: the rows an axle puts into the filter, tabulated over the span (None on a deck,
     #: whose vehicles' wheel lines each need their own operator)
     table: RowTable | None = None
+    #: the rows of the last few layouts (_vehicle_rows) and the priors of the axle groups
+    _kept: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @cached_property
     def on_rows(self) -> np.ndarray:
@@ -90,7 +92,7 @@ class LikelihoodProfile:
         lays out an axle's rows."""
         return np.concatenate([self.on_input, self.on_direct], axis=2)
 
-    @property
+    @cached_property
     def scale(self) -> float:
         """Mean absolute prior axle load, N: the unit of the filter's forces."""
         return float(np.mean(np.abs(self.weights)))
@@ -104,21 +106,52 @@ class LikelihoodProfile:
         beam = scenario.bridge
         scale = self.scale
         if self.table is not None:
-            time = np.asarray(self.record.time, dtype=float)
-            rows = self.table.rows(np.concatenate([a.axle_positions(time) for a in layouts],
-                                                  axis=1)) * scale  # (T, k, n + l)
-            influence = np.ascontiguousarray(np.swapaxes(rows[:, :, :beam.modes], 1, 2))
-            force_rows = self.on_rows @ np.swapaxes(rows, 1, 2)  # (T, c, k), one product
+            steps, modes = self.values.shape[0], beam.modes
+            influence = np.zeros((steps, modes, sum(a.axles for a in layouts)))
+            force_rows = np.zeros((steps, self.values.shape[1], influence.shape[2]))
+            first = 0
+            for layout in layouts:
+                on, modal, rows = self._vehicle_rows(layout)
+                influence[on, :, first:first + layout.axles] = modal
+                force_rows[on, :, first:first + layout.axles] = rows
+                first += layout.axles
         else:
             operator = make_operator(with_layouts(scenario, layouts), self.record)
             influence = np.ascontiguousarray(operator.influence) * scale
             force_rows = np.ascontiguousarray(self.on_direct @ (operator.direct * scale)
                                               + self.on_input @ influence)
         groups = axle_groups(list(layouts), self.group_spacing)
-        x0, p0, correlation = prior(beam, self.weights, groups, scale, self.at_rest, self.share)
+        if groups not in self._kept:
+            self._kept[groups] = prior(beam, self.weights, groups, scale, self.at_rest,
+                                       self.share)
+        x0, p0, correlation = self._kept[groups]
         observed = (self.values, self.observation, force_rows, self.jacobian)
         return filter_pass(self.discretisation, influence, observed,
                            self.force_noise / scale**2, correlation, x0, p0)[0]
+
+    def _vehicle_rows(self, layout):
+        """(steps, modal input (s, n, k_v), force rows (s, c, k_v)) of one vehicle's axles
+        over the steps (a slice) on which one of them is on the span - zero elsewhere -,
+        from the row table; kept per layout: a probe moves one vehicle, the others keep
+        their rows, and the given layout comes back at every probe of another vehicle."""
+        if layout in self._kept:
+            return self._kept[layout]
+        time = np.asarray(self.record.time, dtype=float)
+        positions = layout.axle_positions(time)  # (T, k_v)
+        inside = np.flatnonzero(((positions >= 0.0) & (positions <= self.table.span)).any(axis=1))
+        on = slice(int(inside[0]), int(inside[-1]) + 1) if inside.size else slice(0, 0)
+        rows = self.table.rows(positions[on]) * self.scale  # (s, k_v, n + l)
+        modal = np.swapaxes(rows[:, :, :self.scenario.bridge.modes], 1, 2)
+        entry = on, modal, self.on_rows[on] @ np.swapaxes(rows, 1, 2)  # (s, c, k_v)
+        while len(self._kept) >= KEPT_LAYOUTS:
+            self._kept.pop(next(iter(self._kept)))
+        self._kept[layout] = entry
+        return entry
+
+
+#: Vehicle layouts whose rows a :class:`LikelihoodProfile` keeps (with its groups' priors):
+#: a check's probes and a search's simplex come back to a few layouts of each vehicle.
+KEPT_LAYOUTS = 16
 
 
 #: Points of the span at which :class:`RowTable` tabulates an axle's rows: a 30 m span at
@@ -184,16 +217,31 @@ class RowTable:
             direct = np.zeros((x.size, sensors.count))
         return cls(float(beam.span), np.concatenate([modal, direct], axis=1))
 
+    @cached_property
+    def _segments(self) -> np.ndarray:
+        """(G + 1, 2 (n + l)): each point's row and the step to the next one side by side
+        (the last point's step zero), then a row of zeros that positions off the span take:
+        one gather and one product per position (:meth:`rows`)."""
+        m = self.values.shape[1]
+        segments = np.zeros((self.values.shape[0] + 1, 2 * m))
+        segments[:-1, :m] = self.values
+        segments[:-2, m:] = np.diff(self.values, axis=0)
+        segments.setflags(write=False)
+        return segments
+
     def rows(self, positions) -> np.ndarray:
         """(..., k, n + l) rows of axles at ``positions`` (..., k) m; zero off the span."""
         positions = np.asarray(positions, dtype=float)
         last = self.values.shape[0] - 1
-        where = np.clip(positions * (last / self.span), 0.0, last)
+        where = positions * (last / self.span)
         index = np.minimum(where.astype(np.intp), last - 1)
-        weight = (where - index)[..., None]
-        out = self.values[index] * (1.0 - weight) + self.values[index + 1] * weight
-        inside = (positions >= 0.0) & (positions <= self.span)
-        return np.where(inside[..., None], out, 0.0)
+        fraction = where - index
+        outside = ~((positions >= 0.0) & (positions <= self.span))
+        index[outside] = last + 1  # the row of zeros
+        fraction[outside] = 0.0
+        picked = np.take(self._segments, index, axis=0)
+        m = self.values.shape[1]
+        return picked[..., :m] + picked[..., m:] * fraction[..., None]
 
 
 def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
@@ -231,8 +279,7 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
     interval = check_time(np.asarray(record.time, dtype=float), "record")
     resampled = fit.details.get("resampled")
     if resampled:  # the fit ran on the band the model resolves: the profile runs there too
-        noise = resampled_noise_variances(record.values, resampled["factor"])
-        record = resample_record(record, resampled["factor"], resampled["band_edge"])
+        record, noise = on_band(record, resampled["factor"], resampled["band_edge"])
         interval *= resampled["factor"]
     else:
         noise = noise_variances(np.asarray(record.values, dtype=float))
@@ -254,7 +301,7 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
         raise IdentificationError(
             "the record carries no load: the constant-load fit is zero (an all-zero record?)")
     beam, sensors = scenario.bridge, scenario.sensors
-    steps, channels, n = responses.shape[0], sensors.count, beam.modes
+    channels, n = sensors.count, beam.modes
 
     # a deck's sections read as the fit read them (the smoother's share_errors)
     shares = fit.details.get("share_variances")
@@ -267,9 +314,8 @@ def likelihood_profile(scenario: Scenario, record, fit=None, *, at_rest=None,
     # unit bases of the direct terms and of the modal input, side by side, give the linear
     # maps of both in one whitening (the force rows are linear in the two together)
     basis = np.eye(channels + n)
-    values, observation, maps, jacobian = whitened(
-        np.broadcast_to(basis[channels:], (steps, n, channels + n)),
-        np.broadcast_to(basis[:channels], (steps, channels, channels + n)))
+    values, observation, maps, jacobian = whitened(basis[None, channels:],
+                                                   basis[None, :channels])
     on_direct, on_input = maps[:, :, :channels], maps[:, :, channels:]
     return LikelihoodProfile(scenario, record, values, observation, on_direct, on_input,
                              float(jacobian), float(fit.details["force_noise"]),
