@@ -571,3 +571,27 @@ def test_the_sites_noise_levels_are_held_from_the_first_window(fleet, fleet_rows
     assert seen[0][1] == "refitted"
     for row, reference in zip(rows, fleet_rows, strict=True):
         assert row["gross_weight"] == pytest.approx(reference["gross_weight"], rel=2e-3)
+
+
+def test_a_record_held_after_its_first_pass_is_the_record_read_again(fleet, fleet_rows,
+                                                                    monkeypatch):
+    """Oracle: the record file - the second pass over chunks held from the first gives the
+    chunks a fresh read gives, bit for bit, and the same rows as a record too big to hold
+    (read again from its file)."""
+    import movingforce.field.process as processing
+
+    scenario, _, path = fleet
+    held = processing.HeldStream(processing.RecordStream(path, scenario, 700))
+    first = list(held.chunks())
+    again = list(held.again(lambda: pytest.fail("a held record was read again")))
+    fresh = list(processing.RecordStream(path, scenario, 700).chunks())
+    assert len(first) == len(again) == len(fresh)
+    for a, b in zip(again, fresh, strict=True):
+        for x, y in zip(a, b, strict=True):
+            assert (x is None and y is None) or np.array_equal(x, y)
+    monkeypatch.setattr(processing, "HOLD_BYTES", 1000)
+    over = processing.HeldStream(processing.RecordStream(path, scenario, 700))
+    list(over.chunks())
+    assert over.held is None and not over.whole
+    rows = process(scenario, path, progress=False)
+    assert [r["axle_weights"] for r in rows] == [r["axle_weights"] for r in fleet_rows]

@@ -228,6 +228,43 @@ class RecordStream:
                                              file.source)
 
 
+#: A record (or piece) whose chunks take at most this many bytes is held after the first
+#: pass (finding the vehicles) for the second (identifying them) instead of read again: a
+#: logger's file of minutes to an hour at 1 kHz, whose second read was a seventh of each
+#: vehicle's cost.
+HOLD_BYTES = 128 * 2**20
+
+
+class HeldStream:
+    """A :class:`RecordStream` whose chunks are kept as its first pass reads them (up to
+    HOLD_BYTES in all) for a second pass (:meth:`again`); a longer record, or a first pass
+    that stopped early, is read again. Every other attribute is the stream's."""
+
+    def __init__(self, stream: RecordStream):
+        self.stream = stream
+        self.held: list | None = []
+        self.size = 0
+        self.whole = False
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+    def chunks(self):
+        for chunk in self.stream.chunks():
+            if self.held is not None:
+                self.size += sum(part.nbytes for part in chunk if part is not None)
+                if self.size <= HOLD_BYTES:
+                    self.held.append(chunk)
+                else:
+                    self.held = None
+            yield chunk
+        self.whole = self.held is not None
+
+    def again(self, reopen):
+        """The chunks once more: those held, or those of ``reopen()``'s stream."""
+        return iter(self.held) if self.whole else reopen().chunks()
+
+
 def _take(held: list, count: int):
     """The first ``count`` samples of the held (time, table) blocks, removed from them."""
     times, tables, taken = [], [], 0
@@ -750,7 +787,8 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
     """The rows of the vehicles entering in [low, high) of the job's record within ``span``
     (s, between gaps; None: all of it), numbered from ``first``."""
     from tqdm.auto import tqdm
-    stream = RecordStream(job.pieces, scenario, chunk_samples, clock=clock, span=span)
+    stream = HeldStream(RecordStream(job.pieces, scenario, chunk_samples, clock=clock,
+                                     span=span))
     if scenario.axle_sensors is not None:
         hits, start, end = _stream_hits(stream, progress)
         vehicles = vehicles_of_pairs(scenario, hits)  # on a deck: a lane's pair, its lane
@@ -772,7 +810,8 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
     results: dict[int, dict] = {}
     pending = list(groups)
     buffer_time, buffer_values = np.zeros(0), np.zeros((0, scenario.sensors.count))
-    stream = RecordStream(job.pieces, scenario, chunk_samples, clock=clock, span=span)
+    chunks = stream.again(lambda: RecordStream(job.pieces, scenario, chunk_samples,
+                                               clock=clock, span=span))
     bar = tqdm(total=len(groups), desc="identifying", unit="window",
                disable=_disable(progress), leave=False)
     context = CONDITIONING_CONTEXT
@@ -785,7 +824,7 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
         crossings.update(window.vehicles)  # their kinematics may be refined in it
         bar.update(1)
 
-    for time, values, _ in stream.chunks():
+    for time, values, _ in chunks:
         if not pending:
             break
         buffer_time = np.concatenate([buffer_time, time])
