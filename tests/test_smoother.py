@@ -310,3 +310,27 @@ def test_the_default_identification_is_continuous_in_the_record(noise_percent):
     levels = [r.details["noise_levels"] for r in results]
     assert levels[1]["force_noise_relative"] == pytest.approx(
         levels[0]["force_noise_relative"], rel=1e-4)
+
+
+def test_correlation_times_are_each_columns_own():
+    """Oracle: the definition - white noise has tau near 1, an AR(1) series with phi = 0.8
+    (1 + phi) / (1 - phi) = 9; the columns' times from one transform are those of each
+    column alone, to rounding."""
+    from movingforce.identification.methods.smoother import correlation_time, correlation_times
+
+    rng = np.random.default_rng(4)
+    n = 20000
+    white = rng.normal(size=n)
+    ar = np.empty(n)
+    ar[0] = 0.0
+    shocks = rng.normal(size=n)
+    for i in range(1, n):
+        ar[i] = 0.8 * ar[i - 1] + shocks[i]
+    columns = np.column_stack((white, ar))
+    rows = np.ones(n, dtype=bool)
+    taus = correlation_times(columns, rows)
+    assert taus[0] == pytest.approx(1.0, abs=0.1)
+    assert taus[1] == pytest.approx(9.0, rel=0.15)
+    alone = [correlation_time(columns[:, [c]], rows) for c in range(2)]
+    np.testing.assert_allclose(taus, alone, rtol=1e-12)
+    assert np.array_equal(correlation_times(columns[:5], rows[:5]), [1.0, 1.0])

@@ -696,11 +696,9 @@ def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=
     # vibration leave of the quiet samples
     residual = target - design @ solution
     misfit = np.sqrt(np.mean(residual**2, axis=0))
-    from .methods.smoother import correlation_time
+    from .methods.smoother import correlation_times
 
-    every = np.ones(residual.shape[0], dtype=bool)
-    taus = np.array([correlation_time(residual[:, [c]], every)
-                     for c in range(residual.shape[1])])
+    taus = correlation_times(residual, np.ones(residual.shape[0], dtype=bool))
     # a Legendre fit's value at an end of its interval has (order + 1)^2 times the variance
     # of a mean over the samples: the size the threshold is judged on is the largest value
     spread = misfit * np.minimum((order + 1) * np.sqrt(taus / residual.shape[0]), 1.0)

@@ -82,14 +82,33 @@ def correlation_time(residuals: np.ndarray, rows: np.ndarray) -> float:
     1 + 2 sum_k rho_k over the initial positive sequence of the mean autocorrelation of the
     channels (Geyer), over the ``rows`` where a vehicle is on the span; white residuals give 1.
     """
+    acf = _autocovariances(residuals, rows)
+    return 1.0 if acf is None else _geyer_time(acf.mean(axis=1))
+
+
+def correlation_times(residuals: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(c,) each column's :func:`correlation_time` on its own (samples, >= 1), from one
+    transform of all the columns."""
+    acf = _autocovariances(residuals, rows)
+    if acf is None:
+        return np.ones(residuals.shape[1])
+    return np.array([_geyer_time(acf[:, c]) for c in range(acf.shape[1])])
+
+
+def _autocovariances(residuals: np.ndarray, rows: np.ndarray) -> np.ndarray | None:
+    """(T, c) each column's autocovariance (unnormalised) over ``rows``, by the FFT of the
+    zero-padded, centred columns; None with fewer than 8 rows."""
     r = residuals[rows]
     if r.shape[0] < 8:
-        return 1.0
+        return None
     r = r - r.mean(axis=0)
     size = 1 << int(np.ceil(np.log2(2 * r.shape[0])))
     spectrum = np.fft.rfft(r, n=size, axis=0)
-    acf = np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=0)[: r.shape[0]]
-    acf = acf.mean(axis=1)
+    return np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=0)[: r.shape[0]]
+
+
+def _geyer_time(acf: np.ndarray) -> float:
+    """1 + 2 sum of the autocorrelation over Geyer's initial positive sequence, >= 1."""
     if not acf[0] > 0:
         return 1.0
     rho = acf / acf[0]
