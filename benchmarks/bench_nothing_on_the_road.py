@@ -82,7 +82,7 @@ def part_one(quick: bool) -> None:
     print("FE trucks (find_vehicles; gross = the fit's constant loads)")
     print(" span axles direction noise | found axles | speed err %  spacing err % (max: all, "
           "between groups)  gross err % | finding s, one identification s (best of "
-          f"{REPEATS})")
+          f"{REPEATS}), ratio")
     cases = FE_CASES[::3] if quick else FE_CASES
     ratios = []
     warm = True
@@ -115,10 +115,10 @@ def part_one(quick: bool) -> None:
             errors = 100 * np.abs(np.diff(fit.axle_offsets) / np.diff(offsets) - 1)
             spacing, groups = errors.max(), errors[np.diff(offsets) > 2.0].max()
         print(f" {span:4.0f} {len(offsets):5d} {direction} {noise:4.0f}% | {len(fits):5d} "
-              f"{fit.entries.size:5d} | {100 * (fit.speed / speed - 1):+10.2f}  "
+              f"{fit.entries.size:5d} | {100 * (fit.speed / speed - 1):+10.3f}  "
               f"{spacing:19.2f} {groups:6.2f}  "
               f"{100 * (fit.loads.sum() / loads.sum() - 1):+11.2f} | "
-              f"{seconds:.1f}, {identifying:.1f}")
+              f"{seconds:.3f}, {identifying:.3f}, {seconds / identifying:.2f}")
     if ratios:
         print(f" finding the kinematics costs {np.median(ratios):.2f} (median), "
               f"{max(ratios):.2f} (most) of one identification of the vehicle")

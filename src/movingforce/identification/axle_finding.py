@@ -337,14 +337,18 @@ class _Detector:
         return cls(t, np.array(scores), places, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
+    #: the statistic of the coarse pass of :func:`_strongest` per direction, (speeds[::COARSE]
+    #: x N), on the scores since the last :meth:`mask`: :meth:`vehicle_speed` reads it
+    coarse: dict = field(default_factory=dict)
 
-    def tolerance(self, speed: float, ratio: float) -> int:
+    def tolerances(self, speeds, ratio: float) -> np.ndarray:
         """Samples by which the lag between the farthest signatures moves over half a speed
-        step of ``ratio`` at ``speed``: the alignment a grid of that step must tolerate."""
+        step of ``ratio`` at each of ``speeds``: the alignment a grid of that step must
+        tolerate."""
         positions = [s.position for s in self.signatures]
-        lag = (max(positions) - min(positions)) / speed
+        lag = (max(positions) - min(positions)) / np.asarray(speeds, dtype=float)
         interval = float(self.time[1] - self.time[0])
-        return int(np.ceil(0.5 * lag * (ratio - 1.0) / interval))
+        return np.ceil(0.5 * lag * (ratio - 1.0) / interval).astype(int)
 
     def _signed(self, direction: int, widen: int) -> tuple[np.ndarray, np.ndarray]:
         """(E, N + P) scores signed for the direction (an axle's spikes positive), each the
@@ -373,7 +377,7 @@ class _Detector:
         (default all: the entry times ``time[samples]``) at each of ``speeds`` (m/s): the
         signatures' signed z-scores read where the axle passes them, combined as the
         intersection-union test of the module docstring. Each score is widened by ``widen``
-        samples, or with ``ratio`` by the :meth:`tolerance` of a grid of that step at each
+        samples, or with ``ratio`` by the :meth:`tolerances` of a grid of that step at each
         speed. The entries are samples, so each signature's reading at one speed is the
         score shifted by its lag d / v: a whole number of samples and one fraction, a slice
         and a linear interpolation (zero outside the record), a block of speeds at a time."""
@@ -381,7 +385,7 @@ class _Detector:
         samples = slice(0, self.time.size) if samples is None else samples
         start, stop, _ = samples.indices(self.time.size)
         n = max(stop - start, 0)
-        widens = (np.array([self.tolerance(v, ratio) for v in speeds]) if ratio is not None
+        widens = (self.tolerances(speeds, ratio) if ratio is not None
                   else np.full(speeds.size, int(widen)))
         out = np.empty((speeds.size, n))
         interval = float(self.time[1] - self.time[0])
@@ -418,6 +422,14 @@ class _Detector:
                                       weakest)
         return out
 
+    def coarse_statistics(self, direction: int) -> np.ndarray:
+        """(S / COARSE, N) the statistic on every COARSE-th speed, widened for that step: the
+        coarse pass, kept until the scores are next masked."""
+        if direction not in self.coarse:
+            self.coarse[direction] = self.statistics(direction, self.speeds[::COARSE],
+                                                     ratio=SPEED_RATIO ** COARSE)
+        return self.coarse[direction]
+
     def statistic(self, direction: int, speed: float, samples=None, widen: int = 0):
         """(n,) the statistic (:meth:`statistics`) at one speed."""
         return self.statistics(direction, [speed], samples, widen=widen)[0]
@@ -436,15 +448,15 @@ class _Detector:
         samples = slice(int(inside[0]), int(inside[-1]) + 1)
         times = self.time[samples]
 
-        def energies(which, ratio):
-            z = self.statistics(direction, speeds[which], samples, ratio=ratio)
+        def energies(z, which):
             # each speed's own reach: the vehicle's longest crossing of one section
             z = np.where(np.abs(times[None, :] - when) <= reach[which, None], z, -np.inf)
             return np.sum(np.clip(z, 0.0, None) ** 2, axis=1), z
 
-        fine = _refined(speeds.size, energies(np.arange(0, speeds.size, COARSE),
-                                              SPEED_RATIO ** COARSE)[0])
-        energy, z = energies(fine, SPEED_RATIO)
+        fine = _refined(speeds.size, energies(self.coarse_statistics(direction)[:, samples],
+                                              np.arange(0, speeds.size, COARSE))[0])
+        energy, z = energies(self.statistics(direction, speeds[fine], samples,
+                                             ratio=SPEED_RATIO), fine)
         best = int(np.argmax(energy))
         return float(speeds[fine[best]]), float(times[int(np.argmax(z[best]))])
 
@@ -465,12 +477,34 @@ class _Detector:
         """Clear every signature's scores where axles entering at ``entries`` pass it: their
         spikes are explained, and no other vehicle may claim them."""
         interval = float(self.time[1] - self.time[0])
-        self.widened.clear()
+        self.coarse.clear()
+        spans = []
         for s, score in zip(self.signatures, self.scores, strict=True):
             distance = s.position if direction > 0 else self.span - s.position
+            cleared = np.zeros(self.time.size, dtype=bool)
             for entry in entries:
-                near = np.abs(self.time - (entry + distance / speed)) <= 3.5 * interval
-                score[near] = 0.0
+                cleared |= np.abs(self.time - (entry + distance / speed)) <= 3.5 * interval
+            score[cleared] = 0.0
+            where = np.flatnonzero(cleared)
+            spans.append((int(where[0]), int(where[-1]) + 1) if where.size else None)
+        for (widen, signed), (padded, differences) in self.widened.items():
+            # a widened score moves only within ``widen`` samples of a cleared one: those
+            # samples are recomputed from the ones within ``widen`` of them (or the record's
+            # ends, as the filter over the whole record treats them)
+            for e, span in enumerate(spans):
+                if span is None:
+                    continue
+                size = self.time.size
+                low, high = max(span[0] - widen, 0), min(span[1] + widen, size)
+                source = slice(max(low - widen, 0), min(high + widen, size))
+                values = self.scores[e, source] * float(signed ** self.signatures[e].order)
+                if widen > 0:
+                    from scipy.ndimage import maximum_filter1d
+
+                    values = maximum_filter1d(values, 2 * widen + 1)
+                padded[e, low:high] = values[low - source.start:high - source.start]
+                first = max(low - 1, 0)
+                differences[e, first:high] = padded[e, first + 1:high + 1] - padded[e, first:high]
 
     def candidates(self, direction: int, speed: float, centre: float) -> tuple:
         """Candidate axle entry times (s) and z-scores of one vehicle at its speed: peaks above
@@ -1186,8 +1220,7 @@ def _strongest(detector: _Detector, allowed):
     speeds = detector.speeds
     for direction in allowed:
         # the widened statistic ranks speeds roughly: the best few local maxima are searched
-        fine = _refined(speeds.size, detector.statistics(
-            direction, speeds[::COARSE], ratio=SPEED_RATIO ** COARSE).max(axis=1))
+        fine = _refined(speeds.size, detector.coarse_statistics(direction).max(axis=1))
         z = detector.statistics(direction, speeds[fine], ratio=SPEED_RATIO)
         row, i = np.unravel_index(int(np.argmax(z)), z.shape)
         if z[row, i] > best[0]:
