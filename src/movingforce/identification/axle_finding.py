@@ -340,6 +340,8 @@ class _Detector:
     #: the statistic of the coarse pass of :func:`_strongest` per direction, (speeds[::COARSE]
     #: x N), on the scores since the last :meth:`mask`: :meth:`vehicle_speed` reads it
     coarse: dict = field(default_factory=dict)
+    #: (first, last + 1) sample of the scores each :meth:`mask` cleared
+    cleared: list = field(default_factory=list)
 
     def tolerances(self, speeds, ratio: float) -> np.ndarray:
         """Samples by which the lag between the farthest signatures moves over half a speed
@@ -354,22 +356,39 @@ class _Detector:
         """(E, N + P) scores signed for the direction (an axle's spikes positive), each the
         largest within ``widen`` samples (a coarse speed step then misses no alignment),
         followed by P zeros (the longest lag of any signature at any speed searched, beyond
-        the record), and their differences along time."""
+        the record), and their differences along time. Kept, and brought up to date where
+        :meth:`mask` has cleared scores since."""
+        from scipy.ndimage import maximum_filter1d
+
         key = (widen, direction)
+        signs = np.array([direction ** s.order for s in self.signatures], dtype=float)
         if key not in self.widened:
-            signs = np.array([direction ** s.order for s in self.signatures], dtype=float)
             scores = self.scores * signs[:, None]
             if widen > 0:
-                from scipy.ndimage import maximum_filter1d
-
                 scores = maximum_filter1d(scores, 2 * widen + 1, axis=1)
             interval = float(self.time[1] - self.time[0])
             longest = max(max(s.position, self.span - s.position) for s in self.signatures)
             padded = np.zeros((scores.shape[0], scores.shape[1]
                                + int(np.ceil(longest / (self.speeds.min() * interval))) + 3))
             padded[:, :scores.shape[1]] = scores
-            self.widened[key] = (padded, np.diff(padded, axis=1))
-        return self.widened[key]
+            self.widened[key] = [padded, np.diff(padded, axis=1), len(self.cleared)]
+        padded, differences, applied = self.widened[key]
+        if applied < len(self.cleared):
+            # a widened score moves only within ``widen`` samples of a cleared one: those are
+            # recomputed from the scores within ``widen`` of them (or the record's ends, as
+            # the filter over the whole record treats them)
+            size = self.time.size
+            low = max(min(c[0] for c in self.cleared[applied:]) - widen, 0)
+            high = min(max(c[1] for c in self.cleared[applied:]) + widen, size)
+            source = slice(max(low - widen, 0), min(high + widen, size))
+            values = self.scores[:, source] * signs[:, None]
+            if widen > 0:
+                values = maximum_filter1d(values, 2 * widen + 1, axis=1)
+            padded[:, low:high] = values[:, low - source.start:high - source.start]
+            first = max(low - 1, 0)
+            differences[:, first:high] = padded[:, first + 1:high + 1] - padded[:, first:high]
+            self.widened[key][2] = len(self.cleared)
+        return padded, differences
 
     def statistics(self, direction: int, speeds, samples=None, ratio: float | None = None,
                    widen: int = 0) -> np.ndarray:
@@ -486,25 +505,10 @@ class _Detector:
                 cleared |= np.abs(self.time - (entry + distance / speed)) <= 3.5 * interval
             score[cleared] = 0.0
             where = np.flatnonzero(cleared)
-            spans.append((int(where[0]), int(where[-1]) + 1) if where.size else None)
-        for (widen, signed), (padded, differences) in self.widened.items():
-            # a widened score moves only within ``widen`` samples of a cleared one: those
-            # samples are recomputed from the ones within ``widen`` of them (or the record's
-            # ends, as the filter over the whole record treats them)
-            for e, span in enumerate(spans):
-                if span is None:
-                    continue
-                size = self.time.size
-                low, high = max(span[0] - widen, 0), min(span[1] + widen, size)
-                source = slice(max(low - widen, 0), min(high + widen, size))
-                values = self.scores[e, source] * float(signed ** self.signatures[e].order)
-                if widen > 0:
-                    from scipy.ndimage import maximum_filter1d
-
-                    values = maximum_filter1d(values, 2 * widen + 1)
-                padded[e, low:high] = values[low - source.start:high - source.start]
-                first = max(low - 1, 0)
-                differences[e, first:high] = padded[e, first + 1:high + 1] - padded[e, first:high]
+            if where.size:
+                spans.append((int(where[0]), int(where[-1]) + 1))
+        if spans:  # the samples cleared, for the widened scores kept (:meth:`_signed`)
+            self.cleared.append((min(s[0] for s in spans), max(s[1] for s in spans)))
 
     def candidates(self, direction: int, speed: float, centre: float) -> tuple:
         """Candidate axle entry times (s) and z-scores of one vehicle at its speed: peaks above
