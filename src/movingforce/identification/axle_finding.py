@@ -651,13 +651,13 @@ class VehicleFit:
 BIC_STOP = 10.0
 #: Order of the autoregressive model of the misfit whose innovations the likelihood weighs.
 AR_ORDER = 2
-#: Where the fits stop: a step below 1e-5 of the entries' norm (in samples: a vehicle's
-#: entries span up to ~10^2 of them, so 10^-3 sample, a hundredth of the sampling floor's
-#: spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-6 (its BIC
-#: then moves by ~10^-3). Tighter only repeats the trust region's steps on the templates'
-#: piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the 60 s
-#: traffic bench at 6.7% (a sample's travel) instead of 3.1%.
-TOLERANCES = {"xtol": 1e-5, "ftol": 1e-6}
+#: Where the fits stop: a step below STEP_TOLERANCE samples (a hundredth of the sampling
+#: floor's spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-6
+#: (its BIC then moves by ~10^-3). Tighter only repeats the trust region's steps on the
+#: templates' piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the
+#: 60 s traffic bench at 6.7% (a sample's travel) instead of 3.1%.
+STEP_TOLERANCE = 1e-3
+TOLERANCES = {"ftol": 1e-6}
 
 
 def _whitener(residual: np.ndarray):
@@ -741,7 +741,10 @@ class _Fitter:
         from scipy import optimize
 
         entries = np.sort(np.asarray(entries, dtype=float))
-        origin = entries[0]
+        # the entries in samples from the window's start: the optimiser's step tolerance is
+        # relative to their norm, which from the first entry would be nought for one axle
+        # (its trust region then shrank to 1e-10 sample, a dozen evaluations more)
+        origin = float(self.time[0])
         interval = self.model.interval
         if free_speed:  # a detection just beyond the speeds allowed starts at their limit
             speed = float(np.clip(speed, *self.limits))
@@ -787,14 +790,15 @@ class _Fitter:
             x0[0] = np.clip(x0[0], lower[0] + 1e-9, upper[0] - 1e-9)
             # the speed moves the later axles' entries with it: their bounds scale
             lower[1:], upper[1:] = x0[1:] - 2 * reach, x0[1:] + 2 * reach
+        tolerances = {**TOLERANCES, "xtol": STEP_TOLERANCE / float(np.linalg.norm(x0))}
         if free_speed:  # templates of the start speed stretched, then of the speed found
             self.anchor = speed
             result = optimize.least_squares(residual, x0, jac=jacobian, bounds=(lower, upper),
-                                            method="trf", x_scale=1.0, max_nfev=60, **TOLERANCES)
+                                            method="trf", x_scale=1.0, max_nfev=60, **tolerances)
             self.anchor = unpack(result.x)[0]
         result = optimize.least_squares(residual, result.x if free_speed else x0, jac=jacobian,
                                         bounds=(lower, upper), method="trf", x_scale=1.0,
-                                        max_nfev=60, **TOLERANCES)
+                                        max_nfev=60, **tolerances)
         v, e = unpack(result.x)
         loads, offsets, r = self.linear(v, e)
         J = jacobian(result.x)
