@@ -564,7 +564,8 @@ class _Model:
                                            self.neutral_axis_distance)
             unit = operator.responses_of(operator.on_span[:, :, None].astype(float))[:, :, 0]
             slope = np.gradient(unit, step, axis=0)
-            self.cache[key] = (t, unit, slope)
+            # each with its increments to the next node: the interpolation reads two arrays
+            self.cache[key] = (t, (unit, np.diff(unit, axis=0)), (slope, np.diff(slope, axis=0)))
         return self.cache[key]
 
     def columns(self, direction, speed, entries, time, derivative=False, anchor=None):
@@ -576,16 +577,18 @@ class _Model:
         reference = speed if anchor is None else anchor
         t, unit, slope = self.template(direction, reference)
         stretch = speed / reference
-        source = slope * stretch if derivative else unit
+        source, increments = slope if derivative else unit
         # the template's times are uniform: one index and weight per (sample, axle) serve
         # every channel (linear interpolation, zero outside the template)
         position = (time[:, None] - np.asarray(entries, dtype=float)[None, :]) * (
             stretch / (t[1] - t[0]))
         inside = (position >= 0.0) & (position <= t.size - 1)
         low = np.clip(np.floor(position).astype(int), 0, t.size - 2)
-        weight = np.where(inside, position - low, 0.0)[:, :, None]
-        out = source[low] * (1.0 - weight) + source[low + 1] * weight  # (N, k, l)
-        out *= inside[:, :, None]
+        weight = np.where(inside, position - low, 0.0)
+        if derivative:  # d/dt of the template stretched in time
+            weight, inside = weight * stretch, inside * stretch
+        out = source[low] * inside[:, :, None]  # (N, k, l)
+        out += increments[low] * weight[:, :, None]
         return out.transpose(0, 2, 1)
 
 
@@ -726,10 +729,11 @@ class _Fitter:
         column_means, y_means = columns.mean(axis=0), y.mean(axis=0)
         columns = columns - column_means
         y = y - y_means
-        gram = np.einsum("nlk,nlj->kj", columns, columns)
+        flat = columns.reshape(-1, columns.shape[2])  # (N l, k): BLAS, not einsum's loops
+        gram = flat.T @ flat
         scale = np.sqrt(np.clip(np.diag(gram), 1e-300, None))
         loads = np.linalg.solve(gram / np.outer(scale, scale) + 1e-12 * np.eye(scale.size),
-                                np.einsum("nlk,nl->k", columns, y) / scale) / scale
+                                flat.T @ y.reshape(-1) / scale) / scale
         residual = y - columns @ loads
         offsets = (y_means - column_means @ loads) / self.weights
         self._last = (key, (loads, offsets, residual.reshape(-1)))
