@@ -337,11 +337,13 @@ class _Detector:
         return cls(t, np.array(scores), places, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
-    #: the statistic of the coarse pass of :func:`_strongest` per direction, (speeds[::COARSE]
-    #: x N), on the scores since the last :meth:`mask`: :meth:`vehicle_speed` reads it
-    coarse: dict = field(default_factory=dict)
-    #: (first, last + 1) sample of the scores each :meth:`mask` cleared
+    #: (first, last + 1) sample of the scores each :meth:`mask` cleared, and per place the
+    #: runs (first, last + 1) it cleared (a (n, 2) array)
     cleared: list = field(default_factory=list)
+    runs: list = field(default_factory=list)
+    #: rows of the statistic on the speed grid (:meth:`grid_statistics`), by (direction,
+    #: ratio): grid index -> [values (N,), masks applied]
+    kept: dict = field(default_factory=dict)
 
     def tolerances(self, speeds, ratio: float) -> np.ndarray:
         """Samples by which the lag between the farthest signatures moves over half a speed
@@ -441,13 +443,86 @@ class _Detector:
                                       weakest)
         return out
 
-    def coarse_statistics(self, direction: int) -> np.ndarray:
-        """(S / COARSE, N) the statistic on every COARSE-th speed, widened for that step: the
-        coarse pass, kept until the scores are next masked."""
-        if direction not in self.coarse:
-            self.coarse[direction] = self.statistics(direction, self.speeds[::COARSE],
-                                                     ratio=SPEED_RATIO ** COARSE)
-        return self.coarse[direction]
+    def grid_statistics(self, direction: int, indices, ratio: float) -> np.ndarray:
+        """(len(indices), N) the statistic (:meth:`statistics`, widened for a grid of
+        ``ratio``) at the grid's speeds ``speeds[indices]``, kept across masks: a mask clears
+        a few samples of some places' scores, and an entry's statistic at one speed reads
+        each place's score only at its lag (widened), so only the entries whose readings
+        fall within the widening of a cleared sample are computed again (the same numbers
+        as the whole pass; on a long record a vehicle's few thousandths of it). Rows beyond
+        STATISTIC_BLOCK elements not asked for are let go."""
+        kept = self.kept.setdefault((direction, ratio), {})
+        done = len(self.runs)
+        indices = [int(i) for i in indices]
+        missing = [i for i in indices if i not in kept]
+        if missing:
+            for i, row in zip(missing, self.statistics(direction, self.speeds[missing],
+                                                       ratio=ratio), strict=True):
+                kept[i] = [row, done]
+        stale = np.array([i for i in indices if kept[i][1] < done], dtype=np.intp)
+        if stale.size:
+            speeds = self.speeds[stale]
+            widens = self.tolerances(speeds, ratio)
+            since = min(kept[int(i)][1] for i in stale)
+            rows, columns = np.nonzero(self._affected(direction, speeds, widens,
+                                                      self.runs[since:]))
+            values = self._statistics_at(direction, speeds, widens, rows, columns)
+            table = np.stack([kept[int(i)][0] for i in stale])
+            table[rows, columns] = values
+            for i, row in zip(stale, table, strict=True):
+                kept[int(i)] = [row, done]
+        out = np.stack([kept[i][0] for i in indices])
+        if len(kept) * self.time.size > max(STATISTIC_BLOCK, out.size):
+            asked = set(indices)
+            for i in [i for i in kept if i not in asked]:
+                del kept[i]
+        return out
+
+    def _lags(self, direction: int, speeds) -> tuple[np.ndarray, np.ndarray]:
+        """(E, S) whole samples and fraction of every place's lag at each of ``speeds``."""
+        interval = float(self.time[1] - self.time[0])
+        distances = np.array([s.position if direction > 0 else self.span - s.position
+                              for s in self.signatures])
+        lags = distances[:, None] / (speeds[None, :] * interval)
+        whole = np.floor(lags).astype(np.intp)
+        return whole, lags - whole
+
+    def _affected(self, direction: int, speeds, widens, masks) -> np.ndarray:
+        """(S, N) whether the statistic at each of ``speeds`` (widened by ``widens``) and
+        entry reads a sample the ``masks`` (:attr:`runs`) cleared: it reads place e's
+        widened score at k + lag and k + lag + 1, each the largest within ``widen``."""
+        size = self.time.size
+        whole, _ = self._lags(direction, speeds)
+        marks = np.zeros((speeds.size, size + 1), dtype=np.int32)
+        rows = np.arange(speeds.size)
+        for runs in masks:
+            for e, place in enumerate(runs):
+                for low, high in place:
+                    marks[rows, np.clip(low - whole[e] - 1 - widens, 0, size)] += 1
+                    marks[rows, np.clip(high - whole[e] + widens, 0, size)] -= 1
+        return np.cumsum(marks, axis=1)[:, :size] > 0
+
+    def _statistics_at(self, direction: int, speeds, widens, rows, columns) -> np.ndarray:
+        """(P,) the statistic at (speeds[rows], entry sample columns), as
+        :meth:`statistics` computes it."""
+        whole, fraction = self._lags(direction, speeds)
+        weakest, total = np.empty(rows.size), np.empty(rows.size)
+        pairs = widens[rows]
+        order = np.argsort(pairs, kind="stable")
+        bounds = np.flatnonzero(np.diff(pairs[order])) + 1
+        for chosen in np.split(order, bounds):  # the pairs of one widening
+            scores, differences = self._signed(direction, int(pairs[chosen[0]]))
+            r, c = rows[chosen], columns[chosen]
+            low = add = None
+            for e in range(len(self.signatures)):
+                at = c + whole[e][r]
+                value = scores[e][at]
+                value += fraction[e][r] * differences[e][at]
+                low = value if low is None else np.minimum(low, value)
+                add = value if add is None else add + value
+            weakest[chosen], total[chosen] = low, add
+        combined = total / np.sqrt(len(self.signatures))
+        return np.where(weakest >= PRESENCE_Z, np.maximum(combined, weakest), weakest)
 
     def statistic(self, direction: int, speed: float, samples=None, widen: int = 0):
         """(n,) the statistic (:meth:`statistics`) at one speed."""
@@ -472,10 +547,11 @@ class _Detector:
             z = np.where(np.abs(times[None, :] - when) <= reach[which, None], z, -np.inf)
             return np.sum(np.clip(z, 0.0, None) ** 2, axis=1), z
 
-        fine = _refined(speeds.size, energies(self.coarse_statistics(direction)[:, samples],
-                                              np.arange(0, speeds.size, COARSE))[0])
-        energy, z = energies(self.statistics(direction, speeds[fine], samples,
-                                             ratio=SPEED_RATIO), fine)
+        coarse = np.arange(0, speeds.size, COARSE)
+        fine = _refined(speeds.size, energies(self.grid_statistics(
+            direction, coarse, SPEED_RATIO ** COARSE)[:, samples], coarse)[0])
+        energy, z = energies(self.grid_statistics(direction, fine, SPEED_RATIO)[:, samples],
+                             fine)
         best = int(np.argmax(energy))
         return float(speeds[fine[best]]), float(times[int(np.argmax(z[best]))])
 
@@ -496,8 +572,7 @@ class _Detector:
         """Clear every signature's scores where axles entering at ``entries`` pass it: their
         spikes are explained, and no other vehicle may claim them."""
         interval = float(self.time[1] - self.time[0])
-        self.coarse.clear()
-        spans = []
+        spans, runs = [], []
         for s, score in zip(self.signatures, self.scores, strict=True):
             distance = s.position if direction > 0 else self.span - s.position
             cleared = np.zeros(self.time.size, dtype=bool)
@@ -507,8 +582,12 @@ class _Detector:
             where = np.flatnonzero(cleared)
             if where.size:
                 spans.append((int(where[0]), int(where[-1]) + 1))
-        if spans:  # the samples cleared, for the widened scores kept (:meth:`_signed`)
+            edges = np.flatnonzero(np.diff(np.concatenate(([0], cleared.astype(np.int8), [0]))))
+            runs.append(edges.reshape(-1, 2))
+        if spans:  # the samples cleared, for the statistic kept (:meth:`_signed`,
+            # :meth:`grid_statistics`)
             self.cleared.append((min(s[0] for s in spans), max(s[1] for s in spans)))
+            self.runs.append(runs)
 
     def candidates(self, direction: int, speed: float, centre: float) -> tuple:
         """Candidate axle entry times (s) and z-scores of one vehicle at its speed: peaks above
@@ -1232,8 +1311,9 @@ def _strongest(detector: _Detector, allowed):
     speeds = detector.speeds
     for direction in allowed:
         # the widened statistic ranks speeds roughly: the best few local maxima are searched
-        fine = _refined(speeds.size, detector.coarse_statistics(direction).max(axis=1))
-        z = detector.statistics(direction, speeds[fine], ratio=SPEED_RATIO)
+        fine = _refined(speeds.size, detector.grid_statistics(
+            direction, np.arange(0, speeds.size, COARSE), SPEED_RATIO ** COARSE).max(axis=1))
+        z = detector.grid_statistics(direction, fine, SPEED_RATIO)
         row, i = np.unravel_index(int(np.argmax(z)), z.shape)
         if z[row, i] > best[0]:
             best = (float(z[row, i]), direction, float(speeds[fine[row]]),
