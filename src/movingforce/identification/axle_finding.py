@@ -923,6 +923,92 @@ def _beats_null(residual, centred, search_penalty: float) -> bool:
     return null > bound + search_penalty
 
 
+def _bic(whiten, residual: np.ndarray, axles: int) -> float:
+    """BIC of a fit of ``axles`` (a load and an entry each) and an offset per channel whose
+    residual (N, l) has these innovations under the AR errors ``whiten``."""
+    innovations = whiten(residual)
+    samples, rss = innovations.size, float(np.sum(innovations ** 2))
+    return samples * np.log(max(rss, 1e-300) / samples) + (2 * axles + residual.shape[1]) * \
+        np.log(samples)
+
+
+def _count_fit(fitter: _Fitter, speed, candidates, order, k: int, memo) -> tuple:
+    """(speed, entries, loads, residual, admissible) of the least-squares fit of ``k``
+    axles at the detection's speed, started at the k strongest candidates (``order``):
+    admissible with positive loads and no two axles closer than the rules allow."""
+    if memo is not None and k in memo:
+        return memo[k]
+    start = np.sort(np.asarray(candidates)[order[:k]])
+    v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
+    admissible = bool(np.all(loads > 0) and (k == 1 or np.min(np.diff(np.sort(e))) * v
+                                             >= fitter.model.rules.min_spacing))
+    if memo is not None:
+        memo[k] = (v, e, loads, r, admissible)
+    return v, e, loads, r, admissible
+
+
+def _counted_fits(fitter: _Fitter, speed, candidates, strengths, counts, search_penalty,
+                  centred, memo):
+    """The axle counts tried, richest first (step 3 of the module docstring): (best count,
+    its BIC, the BIC of every count tried, the fits by count, the AR errors' whitener, the
+    count it was fitted to, the effective samples), or None if no count is admissible or
+    not even the richest beats the no-vehicle model."""
+    order = np.argsort(strengths)[::-1]
+    shape = fitter.values.shape
+    rules = fitter.model.rules
+    most = min(len(candidates), rules.max_axles)
+    fewest = max(1, most - rules.dropped)
+    tried, fits = {}, {}
+    whiten = richest = effective = None
+    best, best_bic, worse = None, np.inf, 0
+    for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
+                    reverse=True):
+        fits[k] = _count_fit(fitter, speed, candidates, order, k, memo)
+        residual, admissible = fits[k][3].reshape(shape), fits[k][4]
+        if len(fits) == 1 and admissible and not _beats_null(residual, centred,
+                                                              search_penalty):
+            return None  # not even the richest model is a vehicle: no fewer axles can be
+        if not admissible:
+            tried[k] = None
+            continue
+        if whiten is None:
+            # the misfit of the model (bridge dynamics, a rough road) is smooth, not white:
+            # the likelihood is that of autoregressive errors, fitted to the richest
+            # admissible model's residual (the first: the counts fall)
+            effective = max(_effective_fraction(residual) * residual.size, 10.0)
+            whiten, richest = _whitener(residual), k
+        bic = _bic(whiten, residual, k)
+        tried[k] = float(bic)
+        if bic < best_bic:
+            best, best_bic, worse = k, bic, 0
+        elif bic > best_bic + BIC_STOP:
+            worse += 1
+            if worse == 2 and counts is None:
+                break  # fewer axles drop stronger candidates: their misfit only grows
+        else:
+            worse = 0
+    if best is None:
+        return None
+    return best, best_bic, tried, fits, whiten, richest, effective
+
+
+def _maximum_likelihood(fitter: _Fitter, whiten, speed, start, key, memo) -> tuple:
+    """(speed, entries, innovations, their Jacobian, loads) of the maximum likelihood under
+    the AR errors ``whiten`` (generalised least squares) from the entries ``start``, the
+    speed free; kept in ``memo`` under ``key`` (its start and its errors' model)."""
+    if memo is not None and key in memo:
+        return memo[key]
+    fitter.whiten = whiten
+    v, e, _, r, J = fitter.fit(speed, start, free_speed=True)
+    # the steps place the axles, the level of the whole response weighs them: the constant
+    # loads at the kinematics found are the ordinary fit's (the innovations leave the level)
+    fitter.whiten = None
+    found = (v, e, r, J, fitter.linear(v, e)[0])
+    if memo is not None:
+        memo[key] = found
+    return found
+
+
 def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: float,
                 candidates, strengths, limits, counts=None,
                 search_penalty: float = 0.0, memo: dict | None = None) -> VehicleFit | None:
@@ -936,95 +1022,34 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     start, for another call on the same window, values and candidates: they depend on
     nothing else."""
     fitter = _Fitter(model, time, values, weights, direction, limits)
-    order = np.argsort(strengths)[::-1]
-    n = values.size
-    tried, fits = {}, {}
-    rules = model.rules
-    most = min(len(candidates), rules.max_axles)
-    fewest = max(1, most - rules.dropped)
     centred = (values - values.mean(axis=0)) * weights
-    whiten = samples = None
-    best, best_bic, worse = None, np.inf, 0
-    for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
-                    reverse=True):
-        if memo is not None and k in memo:
-            v, e, loads, r, admissible = memo[k]
-        else:
-            start = np.sort(np.asarray(candidates)[order[:k]])
-            v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
-            e_sorted = np.sort(e)
-            admissible = (np.all(loads > 0) and (k == 1 or np.min(np.diff(e_sorted)) * v
-                                                  >= rules.min_spacing))
-        fits[k] = (v, e, loads, r, admissible)
-        if memo is not None:
-            memo[k] = fits[k]
-        if len(fits) == 1 and admissible and not _beats_null(
-                r.reshape(time.size, -1), centred, search_penalty):
-            return None  # not even the richest model is a vehicle: no fewer axles can be
-        if not admissible:
-            tried[k] = None
-            continue
-        if whiten is None:
-            # the misfit of the model (bridge dynamics, a rough road) is smooth, not white:
-            # the likelihood is that of autoregressive errors, fitted to the richest
-            # admissible model's residual (the first: the counts fall)
-            residual = r.reshape(time.size, -1)
-            effective = max(_effective_fraction(residual) * n, 10.0)
-            whiten, richest = _whitener(residual), k
-            samples = whiten(np.zeros((time.size, values.shape[1]))).size
-        rss = float(np.sum(whiten(r.reshape(time.size, -1)) ** 2))
-        bic = samples * np.log(max(rss, 1e-300) / samples) + (2 * k + values.shape[1]) * \
-            np.log(samples)
-        tried[k] = float(bic)
-        if bic < best_bic:
-            best, best_bic, worse = k, bic, 0
-        elif bic > best_bic + BIC_STOP:
-            worse += 1
-            if worse == 2 and counts is None:
-                break  # fewer axles drop stronger candidates: their misfit only grows
-        else:
-            worse = 0
-    if best is None:
+    counted = _counted_fits(fitter, speed, candidates, strengths, counts, search_penalty,
+                            centred, memo)
+    if counted is None:
         return None
+    best, best_bic, tried, fits, whiten, richest, effective = counted
     # no vehicle at all (offsets only) is a model too: a group of spikes the response model
     # cannot use better than that is no vehicle
-    rss = float(np.sum(whiten(centred) ** 2))
-    null = samples * np.log(max(rss, 1e-300) / samples) + values.shape[1] * np.log(samples)
-    tried[0] = float(null)
-    if null <= best_bic + search_penalty:  # the vehicle pays for the search that found it
+    tried[0] = float(_bic(whiten, centred, 0))
+    if tried[0] <= best_bic + search_penalty:  # the vehicle pays for the search that found it
         return None
-    _, e, _, _, _ = fits[best]
-    refined = ("maximum likelihood", best, richest)  # its start and its errors' model
-    if memo is not None and refined in memo:
-        v, e, r, J, loads = memo[refined]
-    else:
-        fitter.whiten = whiten  # maximum likelihood under the AR errors: generalised least
-        # squares
-        v, e, _, r, J = fitter.fit(speed, e, free_speed=True)
-        # the steps place the axles, the level of the whole response weighs them: the
-        # constant loads at the kinematics found are the ordinary fit's (the innovations
-        # leave the level)
-        fitter.whiten = None
-        loads = fitter.linear(v, e)[0]
-        if memo is not None:
-            memo[refined] = (v, e, r, J, loads)
+    v, e, r, J, loads = _maximum_likelihood(fitter, whiten, speed, fits[best][1],
+                                            ("maximum likelihood", best, richest), memo)
     rss = float(r @ r)
     # the innovations are (nearly) white: the Gauss-Newton curvature needs no correlation
     # correction (the ordinary fit's would, by its effective samples)
     dof = max(r.size - J.shape[1] - best - values.shape[1], 1)
     try:
-        covariance = np.linalg.inv(J.T @ J) * rss / dof
+        covariance = np.linalg.inv(J.T @ J) * rss / dof + _sampling_floor(model, v, e.size)
     except np.linalg.LinAlgError:
         covariance = None
-    if covariance is not None:
-        covariance = covariance + _sampling_floor(model, v, e.size)
     at_limit = v <= limits[0] * LIMIT_RATIO or v >= limits[1] / LIMIT_RATIO
     order = np.argsort(e)
     if covariance is not None:
         index = np.concatenate(([0], 1 + order))
         covariance = covariance[np.ix_(index, index)]
-    return VehicleFit(direction, float(v), e[order], loads[order], covariance, rss, n,
-                      effective, float(best_bic), tried, bool(at_limit))
+    return VehicleFit(direction, float(v), e[order], loads[order], covariance, rss,
+                      values.size, effective, float(best_bic), tried, bool(at_limit))
 
 
 # --- the record --------------------------------------------------------------------------------
