@@ -443,14 +443,15 @@ class _Detector:
                                       weakest)
         return out
 
-    def grid_statistics(self, direction: int, indices, ratio: float) -> np.ndarray:
-        """(len(indices), N) the statistic (:meth:`statistics`, widened for a grid of
-        ``ratio``) at the grid's speeds ``speeds[indices]``, kept across masks: a mask clears
-        a few samples of some places' scores, and an entry's statistic at one speed reads
-        each place's score only at its lag (widened), so only the entries whose readings
-        fall within the widening of a cleared sample are computed again (the same numbers
-        as the whole pass; on a long record a vehicle's few thousandths of it). Rows beyond
-        STATISTIC_BLOCK elements not asked for are let go."""
+    def grid_rows(self, direction: int, indices, ratio: float) -> list:
+        """The statistic (:meth:`statistics`, widened for a grid of ``ratio``) at the grid's
+        speeds ``speeds[indices]``: per speed [values (N,), masks applied, largest value, its
+        first sample], kept across masks. A mask clears a few samples of some places'
+        scores, and an entry's statistic at one speed reads each place's score only at its
+        lag (widened), so only the entries whose readings fall within the widening of a
+        cleared sample are computed again (the same numbers as the whole pass; on a long
+        record a vehicle's few thousandths of it). Rows beyond STATISTIC_BLOCK elements not
+        asked for are let go."""
         kept = self.kept.setdefault((direction, ratio), {})
         done = len(self.runs)
         indices = [int(i) for i in indices]
@@ -458,25 +459,37 @@ class _Detector:
         if missing:
             for i, row in zip(missing, self.statistics(direction, self.speeds[missing],
                                                        ratio=ratio), strict=True):
-                kept[i] = [row, done]
+                kept[i] = [row, done, None, None]
         stale = np.array([i for i in indices if kept[i][1] < done], dtype=np.intp)
         if stale.size:
             speeds = self.speeds[stale]
             widens = self.tolerances(speeds, ratio)
             since = min(kept[int(i)][1] for i in stale)
-            rows, columns = np.nonzero(self._affected(direction, speeds, widens,
-                                                      self.runs[since:]))
+            rows, columns = self._affected(direction, speeds, widens, self.runs[since:])
             values = self._statistics_at(direction, speeds, widens, rows, columns)
-            table = np.stack([kept[int(i)][0] for i in stale])
-            table[rows, columns] = values
-            for i, row in zip(stale, table, strict=True):
-                kept[int(i)] = [row, done]
-        out = np.stack([kept[i][0] for i in indices])
-        if len(kept) * self.time.size > max(STATISTIC_BLOCK, out.size):
+            bounds = np.searchsorted(rows, np.arange(stale.size + 1))  # rows ascend
+            for j, i in enumerate(stale):
+                row = kept[int(i)]
+                chosen = slice(bounds[j], bounds[j + 1])
+                row[0][columns[chosen]] = values[chosen]
+                row[1], row[2] = done, None
+        out = [kept[i] for i in indices]
+        for row in out:
+            if row[2] is None:
+                at = int(np.argmax(row[0]))
+                row[2], row[3] = float(row[0][at]), at
+        if len(kept) * self.time.size > max(STATISTIC_BLOCK, len(out) * self.time.size):
             asked = set(indices)
             for i in [i for i in kept if i not in asked]:
                 del kept[i]
         return out
+
+    def grid_statistics(self, direction: int, indices, ratio: float, samples=None):
+        """(len(indices), n) the statistic at the grid's speeds ``speeds[indices]`` and the
+        entries ``time[samples]`` (default all), kept across masks (:meth:`grid_rows`)."""
+        samples = slice(None) if samples is None else samples
+        return np.stack([row[0][samples] for row in self.grid_rows(direction, indices,
+                                                                   ratio)])
 
     def _lags(self, direction: int, speeds) -> tuple[np.ndarray, np.ndarray]:
         """(E, S) whole samples and fraction of every place's lag at each of ``speeds``."""
@@ -487,20 +500,28 @@ class _Detector:
         whole = np.floor(lags).astype(np.intp)
         return whole, lags - whole
 
-    def _affected(self, direction: int, speeds, widens, masks) -> np.ndarray:
-        """(S, N) whether the statistic at each of ``speeds`` (widened by ``widens``) and
-        entry reads a sample the ``masks`` (:attr:`runs`) cleared: it reads place e's
-        widened score at k + lag and k + lag + 1, each the largest within ``widen``."""
+    def _affected(self, direction: int, speeds, widens, masks) -> tuple:
+        """(rows, columns): the speeds (of ``speeds``, widened by ``widens``) and entries
+        whose statistic reads a sample the ``masks`` (:attr:`runs`) cleared: it reads place
+        e's widened score at k + lag and k + lag + 1, each the largest within ``widen``.
+        Overlapping runs may name an entry twice."""
         size = self.time.size
         whole, _ = self._lags(direction, speeds)
-        marks = np.zeros((speeds.size, size + 1), dtype=np.int32)
-        rows = np.arange(speeds.size)
+        first, last = [], []
         for runs in masks:
             for e, place in enumerate(runs):
                 for low, high in place:
-                    marks[rows, np.clip(low - whole[e] - 1 - widens, 0, size)] += 1
-                    marks[rows, np.clip(high - whole[e] + widens, 0, size)] -= 1
-        return np.cumsum(marks, axis=1)[:, :size] > 0
+                    first.append(np.clip(low - whole[e] - 1 - widens, 0, size))
+                    last.append(np.clip(high - whole[e] + widens, 0, size))
+        if not first:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        first, last = np.array(first).T.ravel(), np.array(last).T.ravel()  # by speed
+        lengths = np.maximum(last - first, 0)
+        rows = np.repeat(np.repeat(np.arange(speeds.size), len(first) // speeds.size),
+                         lengths)
+        starts = np.cumsum(lengths) - lengths
+        columns = np.arange(int(lengths.sum())) - np.repeat(starts - first, lengths)
+        return rows, columns
 
     def _statistics_at(self, direction: int, speeds, widens, rows, columns) -> np.ndarray:
         """(P,) the statistic at (speeds[rows], entry sample columns), as
@@ -549,8 +570,8 @@ class _Detector:
 
         coarse = np.arange(0, speeds.size, COARSE)
         fine = _refined(speeds.size, energies(self.grid_statistics(
-            direction, coarse, SPEED_RATIO ** COARSE)[:, samples], coarse)[0])
-        energy, z = energies(self.grid_statistics(direction, fine, SPEED_RATIO)[:, samples],
+            direction, coarse, SPEED_RATIO ** COARSE, samples), coarse)[0])
+        energy, z = energies(self.grid_statistics(direction, fine, SPEED_RATIO, samples),
                              fine)
         best = int(np.argmax(energy))
         return float(speeds[fine[best]]), float(times[int(np.argmax(z[best]))])
@@ -1336,13 +1357,15 @@ def _strongest(detector: _Detector, allowed):
     speeds = detector.speeds
     for direction in allowed:
         # the widened statistic ranks speeds roughly: the best few local maxima are searched
-        fine = _refined(speeds.size, detector.grid_statistics(
-            direction, np.arange(0, speeds.size, COARSE), SPEED_RATIO ** COARSE).max(axis=1))
-        z = detector.grid_statistics(direction, fine, SPEED_RATIO)
-        row, i = np.unravel_index(int(np.argmax(z)), z.shape)
-        if z[row, i] > best[0]:
-            best = (float(z[row, i]), direction, float(speeds[fine[row]]),
-                    float(detector.time[i]))
+        coarse = detector.grid_rows(direction, np.arange(0, speeds.size, COARSE),
+                                    SPEED_RATIO ** COARSE)
+        fine = _refined(speeds.size, np.array([row[2] for row in coarse]))
+        rows = detector.grid_rows(direction, fine, SPEED_RATIO)
+        # the first of the largest, as the argmax over the rows stacked
+        row = int(np.argmax([r[2] for r in rows]))
+        if rows[row][2] > best[0]:
+            best = (rows[row][2], direction, float(speeds[fine[row]]),
+                    float(detector.time[rows[row][3]]))
     return best
 
 
