@@ -1186,6 +1186,21 @@ def _fit_or_default_counts(model, time, values, weights, direction, speed, candi
     return fit, None
 
 
+class _Responses:
+    """Each fit's response over the record (N, l), computed once: every other vehicle's is
+    subtracted from each group at each sweep."""
+
+    def __init__(self, model: _Model, time: np.ndarray):
+        self.model, self.time, self.kept = model, time, {}
+
+    def __call__(self, fit: VehicleFit) -> np.ndarray:
+        kept = self.kept.get(id(fit))  # the fit is kept with it: its id is not reused
+        if kept is None:
+            kept = self.kept[id(fit)] = (fit, np.einsum("nlk,k->nl", self.model.columns(
+                fit.direction, fit.speed, fit.entries, self.time), fit.loads))
+        return kept[1]
+
+
 def _vehicles_besides(fits, i) -> tuple:
     """(group, axle count) of the vehicles fitted to the groups other than ``i``."""
     return tuple((j, f.entries.size) for j, f in enumerate(fits) if j != i and f is not None)
@@ -1268,10 +1283,7 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
         return (np.min(entries) - period <= when
                 <= np.max(entries) + bridge.span / speed + TAIL_PERIODS * period)
 
-    def response(fit):
-        return np.einsum("nlk,k->nl", model.columns(fit.direction, fit.speed, fit.entries,
-                                                    time), fit.loads)
-
+    response = _Responses(model, time)
     detector = _Detector.of(time, residual, signatures, bridge.span, grid, rules)
     groups = _detected_groups(detector, allowed, max_vehicles, crossing)
     # the detection tried every sample, speed and direction: the best of them under noise
