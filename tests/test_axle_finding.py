@@ -589,3 +589,42 @@ def test_finding_in_blocks_holds_memory_bounded():
         assert found == []
         del values
     assert peaks[1] < 1.3 * peaks[0]
+
+
+def test_kept_detection_statistic_is_the_whole_pass_after_masks():
+    """Oracle: the detection's statistic computed afresh from the masked scores. The one kept
+    across masks recomputes only the entries whose (widened) readings a mask cleared: at
+    every grid speed, both directions, the coarse and the fine widening, it must be the same
+    numbers, however the masks fall (at the record's ends, overlapping, at several places)."""
+    from movingforce.identification.axle_finding import (
+        AXLE_RULES,
+        COARSE,
+        SPEED_RATIO,
+        Signature,
+        _Detector,
+    )
+
+    rng = np.random.default_rng(3)
+    span, size, interval = 12.0, 400, 0.004
+    time = np.arange(size) * interval
+    places = [Signature(c, x, 1, 1.0) for c, x in enumerate((0.0, 1.5, span))]
+    scores = rng.normal(size=(len(places), size))
+    scores[:, rng.integers(0, size, 12)] += 8.0  # spikes: the statistic passes PRESENCE_Z
+    speeds = np.exp(np.arange(np.log(3.0), np.log(50.0), np.log(SPEED_RATIO)))
+    kept = _Detector(time, scores.copy(), places, span, speeds, AXLE_RULES["road"])
+    grids = [(np.arange(0, speeds.size, COARSE), SPEED_RATIO ** COARSE),
+             (np.arange(0, speeds.size, 7), SPEED_RATIO)]
+    for direction in (1, -1):
+        for indices, ratio in grids:
+            kept.grid_rows(direction, indices, ratio)  # kept before any mask
+    for direction, speed, entries in [(1, 17.0, [0.2, 0.5]), (-1, 31.0, [0.0]),
+                                      (1, 5.0, [1.55, 1.56]), (-1, 9.0, [-0.5, 0.9])]:
+        kept.mask(direction, speed, entries)
+        fresh = _Detector(time, kept.scores.copy(), places, span, speeds, AXLE_RULES["road"])
+        for d in (1, -1):
+            for indices, ratio in grids:
+                rows = kept.grid_rows(d, indices, ratio)
+                whole = fresh.statistics(d, speeds[indices], ratio=ratio)
+                assert np.array_equal(np.stack([r[0] for r in rows]), whole)
+                assert [r[2] for r in rows] == list(whole.max(axis=1))
+                assert [r[3] for r in rows] == list(whole.argmax(axis=1))
