@@ -31,7 +31,8 @@ each signature's position. Vehicles are found in four steps:
    vehicle's or a train's) are the candidate axles of one vehicle; their spikes (and the
    detection's own, unless the speed went to a stronger vehicle close behind it, which then
    no longer outweighs it) are masked and the next vehicle sought, until none reaches
-   ``DETECTION_Z``. A detection below ``LEFTOVER_RATIO`` of a stronger vehicle's, within its
+   ``DETECTION_Z`` (the statistic kept: only the entries whose readings a mask cleared
+   are computed again). A detection below ``LEFTOVER_RATIO`` of a stronger vehicle's, within its
    crossing, is what that vehicle's steps leave beyond the mask, and is not fitted.
 3. Model selection and maximum likelihood. The detecting channels in the vehicle's window
    are fitted by the response model (the forward operator's response to a unit constant
