@@ -688,8 +688,11 @@ class _Model:
         weight = np.where(inside, position - low, 0.0)
         if derivative:  # d/dt of the template stretched in time
             weight, inside = weight * stretch, inside * stretch
-        out = source[low] * inside[:, :, None]  # (N, k, l)
-        out += increments[low] * weight[:, :, None]
+        out = source[low]  # (N, k, l), in place from here
+        out *= inside[:, :, None]
+        step = increments[low]
+        step *= weight[:, :, None]
+        out += step
         return out.transpose(0, 2, 1)
 
 
@@ -812,7 +815,8 @@ class _Fitter:
     def _design(self, speed, entries):
         columns = self.model.columns(self.direction, speed, entries, self.time,
                                      anchor=self.anchor)
-        return columns * self.weights[None, :, None]
+        columns *= self.weights[None, :, None]  # a fresh array: weighed in place
+        return columns
 
     def linear(self, speed, entries):
         """Loads (N), offsets and the weighted residual (flat) at fixed kinematics: each
@@ -828,7 +832,7 @@ class _Fitter:
         if self.whiten is not None:
             columns, y = self.whiten(columns), self.whiten(y)
         column_means, y_means = columns.mean(axis=0), y.mean(axis=0)
-        columns = columns - column_means
+        columns -= column_means  # the design or its innovations: this call's own
         y = y - y_means
         flat = columns.reshape(-1, columns.shape[2])  # (N l, k): BLAS, not einsum's loops
         gram = flat.T @ flat
