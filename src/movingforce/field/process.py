@@ -68,6 +68,7 @@ from ..identification.windows import (
     SETTLE_TIME,
     WINDOW_AFTER,
     WINDOW_BEFORE,
+    CrossingTimes,
     Window,
     axle_times,
     axles_inside,
@@ -465,11 +466,15 @@ def _identify_cut(scenario: Scenario, window: Window, time, values, settings: di
         # the first window holds the site's (calibrate's [identification]) unless it rejects them
         held.update(scenario.noise_levels.held(float(time[1] - time[0])))
 
+    # vehicles found from their whole response have load groups for axles, which the
+    # kinematics check's spacing probes would only call wrong: their speed is measured
+    check = not all(vehicle.findings for vehicle in window.vehicles)
+
     def run(refine_kinematics):
         return identify(local, record, method=settings["method"], lowpass=settings["lowpass"],
                         group_spacing=settings["group_spacing"], options=options,
-                        refine_kinematics=refine_kinematics, condition=False,
-                        held_levels=held or None)
+                        refine_kinematics=refine_kinematics and check, condition=False,
+                        held_levels=held or None, check_kinematics=check)
 
     # without detectors the kinematics are nominal: refine them; with detectors, only where
     # the bridge response disagrees with them (a kinematics finding)
@@ -772,9 +777,12 @@ def _process_pieces(scenario, job, span, low, high, settings, forces_dir, chunk_
                disable=_disable(progress), leave=False)
     context = CONDITIONING_CONTEXT
 
+    crossings = CrossingTimes(vehicles, scenario.bridge.span)
+
     def report(window):
-        _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values,
+        _condition_and_report(scenario, crossings, window, buffer_time, buffer_values,
                               settings, results, forces, clock, lines)
+        crossings.update(window.vehicles)  # their kinematics may be refined in it
         bar.update(1)
 
     for time, values, _ in stream.chunks():
@@ -808,16 +816,19 @@ class LinesFound(dict):
     next_search = -np.inf
 
 
-def _condition_and_report(scenario, vehicles, window, buffer_time, buffer_values, settings,
-                          results, forces, clock, lines: LinesFound) -> None:
+def _condition_and_report(scenario, crossings: CrossingTimes, window, buffer_time,
+                          buffer_values, settings, results, forces, clock,
+                          lines: LinesFound) -> None:
     """Condition the record around a window (signal_conditioning.condition_record, with every
     vehicle found on the span in it), then identify and report the window.
 
     The record around it reaches CONDITIONING_CONTEXT beyond the window, but never into the
     crossing of another window's vehicle: a vehicle whose kinematics are wrong (swapped
-    detectors) would otherwise bend the baseline of its neighbours' windows."""
+    detectors) would otherwise bend the baseline of its neighbours' windows. Only the
+    vehicles on the span within that reach (``crossings``) can bound it or be in it."""
     span = scenario.bridge.span
     low, high = window.start - CONDITIONING_CONTEXT, window.end + CONDITIONING_CONTEXT
+    vehicles = crossings.near(low, high)
     own = {id(v) for v in window.vehicles}
     for other in vehicles:
         if id(other) in own or not np.isfinite(other.entry_time):
@@ -1296,7 +1307,7 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
         "max_dynamic_factor": np.nan,
         "offsets": [], "drifts": [],
     }
-    quality = list(vehicle.problems)
+    quality = [*vehicle.problems, *vehicle.findings]
     if result is not None:
         # a kinematics check is in the checks already: not again as the problem it makes
         said = {f"suspect kinematics: {check}" for check in result.get("checks", ())}
@@ -1315,7 +1326,8 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
     elif not quality:
         quality.append("not identified")
     verdict = result.get("verdict") if result is not None else "failed"
-    if verdict == "good" and vehicle.problems:  # never "good" beside a problem found
+    if verdict == "good" and (vehicle.problems or vehicle.findings):  # never "good" beside
+        # a problem or finding of the kinematics
         verdict = "fair"
     row["verdict"] = verdict
     # a finding a vehicle's windows (or a check and its warning) said more than once: once

@@ -76,6 +76,12 @@ each signature's position. Vehicles are found in four steps:
    some speed. It is kept with the finding "axles not resolved" and no spreads: kinks on
    longer spans, where the response's peak, and with it the noise, grows and the kink P v
    does not.
+6. The whole response. With kinks only, what no resolved axle explains (a stretch of record
+   moving faster than its noise does, or a fit marked in step 5) is fitted as a load
+   entering the span, convolved with each gauge's unit-load response, by
+   :mod:`.response_finding`: a train on a long span, whose kinks are far below the noise, is
+   found with its speed, gross and (where the gauges tell) direction, its load groups
+   standing for the axles (:attr:`VehicleFit.note`).
 """
 
 from __future__ import annotations
@@ -162,6 +168,13 @@ MAX_VEHICLES = 200
 LIMIT_RATIO = 1.002
 
 
+#: A channel's signature weaker than this share of its strongest of the same kind is left
+#: out: the detection wants every place to see an axle, and such a place sees it only when
+#: the strongest one does at ten times the presence level (a moment gauge's kink at a far
+#: support of a continuous beam, 1-5% of the one under it).
+SIGNATURE_FLOOR = 0.1
+
+
 @dataclass(frozen=True)
 class Signature:
     """Where one channel's reading is sharp: ``position`` (m) of a step (``order`` 1, jump
@@ -194,14 +207,17 @@ def axle_signatures(bridge, quantities, positions, neutral_axis_distance=None
         scale = float(np.abs(grid).max())
         if scale == 0.0:
             continue
+        mine = []
         for x in sorted({float(position), *map(float, bridge.supports_positions)}):
             S = line(x + offsets)
             step = S[3] - S[2]
             kink = (S[5] - S[4]) / h - (S[1] - S[0]) / h
             if abs(step) > 1e-3 * scale:
-                out.append(Signature(c, x, 1, float(step)))
+                mine.append(Signature(c, x, 1, float(step)))
             elif abs(kink) * L > 1e-2 * scale:
-                out.append(Signature(c, x, 2, float(kink)))
+                mine.append(Signature(c, x, 2, float(kink)))
+        out += [s for s in mine if abs(s.weight) >= SIGNATURE_FLOOR * max(
+            abs(t.weight) for t in mine if t.order == s.order)]
     return out
 
 
@@ -715,6 +731,8 @@ class VehicleFit:
     at_limit: bool = False
     #: why the detection cannot have resolved these axles ("" when it can)
     unresolved: str = ""
+    #: what qualifies a vehicle found from its whole response, weighed all the same ("")
+    note: str = ""
 
     @property
     def axle_offsets(self) -> np.ndarray:
@@ -748,7 +766,8 @@ class VehicleFit:
             index, float(self.speed), speed_std, tuple(float(d) for d in self.axle_offsets),
             tuple(float(s) for s in self.offsets_std()), float(self.entries[0]), entry_std,
             float(self.entries[0]), problems,
-            DIRECTIONS[0] if self.direction > 0 else DIRECTIONS[1])
+            DIRECTIONS[0] if self.direction > 0 else DIRECTIONS[1],
+            findings=[self.note] if self.note else [])
 
 
 #: The axle counts tried fall from the richest until two consecutive ones are this far (on
@@ -1105,9 +1124,67 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
     # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
     with _blas_controller().limit(limits=1):
-        return _find_vehicles(bridge, time, values, quantities, positions,
+        fits = _find_vehicles(bridge, time, values, quantities, positions,
                               neutral_axis_distance, directions, speeds, static_correction,
                               max_vehicles, min_axle_load, traffic)
+        if detection_signatures(axle_signatures(bridge, quantities, positions,
+                                                neutral_axis_distance))[0].order == 1:
+            return fits
+        # kinks only: the record's events that no resolved axle explains (a train on a long
+        # span) are found from their whole response, which then replaces any fit there whose
+        # axles the kinks could not have resolved
+        resolved = [f for f in fits if not f.unresolved]
+        found = _found_by_response(bridge, time, values, quantities, positions,
+                                   neutral_axis_distance, directions, speeds,
+                                   static_correction, min_axle_load, traffic, resolved)
+        replaced = [f for f in fits if f.unresolved
+                    and any(_overlap(_crossing(f, bridge), _crossing(g, bridge))
+                            for g in found)]
+        return sorted([f for f in fits if all(f is not r for r in replaced)] + found,
+                      key=lambda f: f.entries[0])
+
+
+def _crossing(fit: VehicleFit, bridge) -> tuple[float, float]:
+    """(start, end) s of a fit's crossing, a period before its entry to its tail's end."""
+    period = 1.0 / float(bridge.frequencies[0])
+    return (float(fit.entries[0]) - period,
+            float(fit.entries[-1]) + bridge.span / fit.speed + TAIL_PERIODS * period)
+
+
+def _overlap(a, b) -> bool:
+    return a[0] <= b[1] and b[0] <= a[1]
+
+
+def _found_by_response(bridge, time, values, quantities, positions, neutral_axis_distance,
+                       directions, speeds, static_correction, min_axle_load, traffic,
+                       fits) -> list[VehicleFit]:
+    """The vehicles :func:`.response_finding.find_by_response` finds outside the crossings
+    of ``fits``, as fits with their speed's spread only and the finding that their axles
+    (the load groups) are not resolved, and the direction when the record cannot tell."""
+    from .response_finding import find_by_response
+
+    rules = AXLE_RULES[traffic]
+    busy = [_crossing(f, bridge) for f in fits]
+    found = find_by_response(bridge, time, values, quantities, positions,
+                             neutral_axis_distance, directions=directions, speeds=speeds,
+                             static_correction=static_correction,
+                             min_spacing=rules.min_spacing, max_spacing=rules.max_spacing,
+                             max_length=rules.max_length,
+                             min_load=min_axle_load, busy=busy)
+    out = []
+    for f in found:
+        covariance = np.full((f.entries.size + 1,) * 2, np.nan)
+        covariance[0, 0] = f.speed_std ** 2
+        note = (f"axles not resolved: found from its whole response ({f.loads.size} load "
+                f"groups of {f.loads.sum() / 1e3:.0f} kN in all), its axles' kinks below the "
+                "noise; speed and gross are measured, the axles and spacings are not")
+        if not f.direction_determined:
+            note += ("; direction not determined: both directions fit the record (likelihood "
+                     f"ratio {f.direction_ratio:.1f}; gauges symmetric about mid-span cannot "
+                     "tell them apart)")
+        out.append(VehicleFit(f.direction, f.speed, f.entries, f.loads, covariance,
+                              float("nan"), 0, 0.0, float("nan"), {}, f.at_limit, note=note))
+    return out
 
 
 @functools.cache
@@ -1435,14 +1512,18 @@ class LayoutReport:
 
     def findings(self) -> list[dict]:
         """"suspect": a speed found at the limit of the speeds searched, or axles the
-        detection cannot have resolved (:attr:`VehicleFit.unresolved`)."""
+        detection cannot have resolved (:attr:`VehicleFit.unresolved`); "warning": a vehicle
+        found from its whole response (:attr:`VehicleFit.note`)."""
         limits = [{"check": "kinematics", "severity": "suspect",
                    "message": f"vehicle {i + 1} speed at the search limit: the record fits "
                               f"best at {fit.speed:.2f} m/s, an end of the speeds searched"}
                   for i, fit in self.fits.items() if fit.at_limit]
         return limits + [{"check": "kinematics", "severity": "suspect",
                           "message": f"vehicle {i + 1} {fit.unresolved}"}
-                         for i, fit in self.fits.items() if fit.unresolved]
+                         for i, fit in self.fits.items() if fit.unresolved] + [
+            {"check": "kinematics", "severity": "warning",
+             "message": f"vehicle {i + 1} {fit.note}"}
+            for i, fit in self.fits.items() if fit.note]
 
 
 def estimate_layouts(scenario, record):

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import IdentificationError, MovingForceError, MovingForceWarning
 from ..formats.frames import forces_frame
+from ..model.deck import sections
 from ..model.measure import Record, check_record
 from ..model.modal_subset import identification_model
 from ..model.operator import make_operator
@@ -21,19 +22,19 @@ from ..model.vehicles import DetectedVehicle
 from ..scenario import Scenario
 from .base import Problem, fill_gaps
 from .conditioning import step_condition_numbers
-from .deck_axles import SECTION_TOLERANCE, on_deck
+from .deck_axles import on_deck
 from .filtering import check_cutoff, lowpass_filter, resolve_lowpass
-from .quality import quality_label, quality_verdict
+from .quality import beyond_noise, quality_label, quality_verdict
 from .registry import DEFAULT_METHOD, get_method
 from .resampling import (
     band_edge,
     nearest_on_record_axis,
+    on_band,
     resample_factor,
-    resample_record,
-    resampled_noise_variances,
     to_record_axis,
 )
 from .sensor_checks import check_identification, keep_gauges, screen_gauges
+from .signal_conditioning import row_medians
 from .weights import DEFAULT_GROUP_SPACING, axle_groups
 from .windows import SETTLE_TIME, axles_inside, windows, with_detected
 
@@ -170,10 +171,7 @@ def numbered(groups) -> tuple[tuple[int, ...], ...]:
 
 def relative_residuals(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
     """Relative RMS difference per channel, ||measured - rebuilt|| / ||measured||."""
-    energy = np.sqrt(np.einsum("tl,tl->l", measured, measured))
-    difference = measured - rebuilt
-    error = np.sqrt(np.einsum("tl,tl->l", difference, difference))
-    return error / np.where(energy > 0, energy, np.nan)
+    return residual_fractions(measured, rebuilt)[0]
 
 
 def graded_misfits(scenario, measured, residuals, noise) -> dict:
@@ -188,22 +186,11 @@ def graded_misfits(scenario, measured, residuals, noise) -> dict:
     """
     measured = np.asarray(measured, dtype=float)
     energy = np.einsum("tl,tl->l", measured, measured)
-    excess = np.maximum(np.asarray(residuals, dtype=float) ** 2
-                        - np.nan_to_num(np.asarray(noise, dtype=float), nan=0.0) ** 2, 0.0)
+    excess = beyond_noise(residuals, noise) ** 2
     sensors = scenario.sensors
     names = tuple(sensors.names)
-    groups = [[c] for c in range(len(names))]
-    if on_deck(scenario.bridge):
-        positions = np.asarray(sensors.positions, dtype=float)
-        quantities = sensors.quantities
-        groups, done = [], np.zeros(len(names), bool)
-        for c in range(len(names)):
-            if not done[c]:
-                members = [j for j in range(c, len(names)) if not done[j]
-                           and quantities[j] == quantities[c]
-                           and abs(positions[j] - positions[c]) <= SECTION_TOLERANCE]
-                done[members] = True
-                groups.append(members)
+    groups = (sections(sensors.quantities, sensors.positions) if on_deck(scenario.bridge)
+              else [[c] for c in range(len(names))])
     graded = {}
     for members in groups:
         reading = [j for j in members if energy[j] > 0 and np.isfinite(excess[j])]
@@ -228,19 +215,43 @@ def relative_noise(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
     the median where the floor is (a difference or variance estimate would count it as
     noise). On a gauge that reads little of the load (a far girder, a bearing at the other
     end) the noise is most of the residual of any fit. 0 for records under 16 samples."""
+    return residual_fractions(measured, rebuilt)[1]
+
+
+#: Samples of residual transformed at once by :func:`residual_fractions` (channels grouped
+#: up to it): the spectra of a long record's every channel at once would double its memory.
+NOISE_CHUNK = 2**22
+
+
+def residual_fractions(measured: np.ndarray, rebuilt: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """(:func:`relative_residuals`, :func:`relative_noise`) per channel, (l,) each, from one
+    difference of ``measured`` and ``rebuilt`` (N, l), each channel's a contiguous row: its
+    norm, and its segments' periodograms of several channels in one transform."""
     measured = np.asarray(measured, dtype=float)
-    difference = np.nan_to_num(measured - np.asarray(rebuilt, dtype=float))
-    energy = np.sqrt(np.mean(measured**2, axis=0))
-    length = min(difference.shape[0], NOISE_SEGMENT)
-    noise = np.zeros(difference.shape[1])
+    # the difference, then its transpose (two passes: faster than one strided subtraction)
+    rows = np.ascontiguousarray((measured - np.asarray(rebuilt, dtype=float)).T)  # (l, N)
+    energy = np.sqrt(np.einsum("tl,tl->l", measured, measured))
+    error = np.sqrt(np.einsum("lt,lt->l", rows, rows))
+    scale = np.where(energy > 0, energy, np.nan)
+    if not np.all(np.isfinite(error)):  # the noise of the finite part (NaN, inf: 0, large)
+        rows = np.nan_to_num(rows)
+    channels, samples = rows.shape
+    length = min(samples, NOISE_SEGMENT)
+    noise = np.zeros(channels)
     if length >= 16:
-        segments = difference.shape[0] // length
+        segments = samples // length
         window = np.hanning(length)
-        for c in range(difference.shape[1]):  # one channel at a time: memory of one column
-            block = difference[:segments * length, c].reshape(segments, length)
-            power = np.abs(np.fft.rfft(block * window, axis=1)[:, 1:-1]) ** 2
-            noise[c] = np.sqrt(np.median(power) / (np.log(2.0) * np.sum(window**2)))
-    return noise / np.where(energy > 0, energy, np.nan)
+        group = max(1, NOISE_CHUNK // max(segments * length, 1))
+        for first in range(0, channels, group):
+            block = rows[first:first + group, :segments * length].reshape(-1, segments, length)
+            spectra = np.fft.rfft(block * window, axis=2)[:, :, 1:-1]
+            power = spectra.real**2 + spectra.imag**2
+            noise[first:first + group] = np.sqrt(
+                row_medians(power.reshape(power.shape[0], -1))
+                / (np.log(2.0) * np.sum(window**2)))
+    # the noise's RMS relative to the channel's: its norm over the root of the samples
+    return error / scale, noise * np.sqrt(samples) / scale
 
 
 def run_checks(problem: Problem, solve, weights: np.ndarray, rebuilt: np.ndarray,
@@ -311,8 +322,7 @@ def _model_and_band(scenario, record, interval: float, spec):
     noise = edge = None
     if factor > 1:
         edge = band_edge(model)
-        noise = resampled_noise_variances(record.values, factor)
-        record = resample_record(record, factor, edge)
+        record, noise = on_band(record, factor, edge)
         interval *= factor
         model, dropped = identification_model(scenario, interval,
                                               spec.stiff_modes_quasi_static)
@@ -464,7 +474,7 @@ def identify_record(
     positions = np.asarray(scenario.sensors.positions)
     # predicted: the record as the method predicts it - the bridge model's response to the
     # forces, or the method's own forward model where it weighs without the bridge model
-    residuals, noise = relative_residuals(measured, predicted), relative_noise(measured, predicted)
+    residuals, noise = residual_fractions(measured, predicted)
     result = Identification(
         method=spec.name,
         time=np.asarray(record.time, dtype=float),
@@ -489,10 +499,32 @@ def identify_record(
     return result
 
 
+def constant_loads(forces: np.ndarray, on_span: np.ndarray) -> np.ndarray | None:
+    """(k,) each axle's one force (N) where ``forces`` (N, k) holds one finite value per axle
+    over all its steps on the span (``on_span`` (N, k)), else None."""
+    forces = np.asarray(forces, dtype=float)
+    if forces.shape[1] == 0 or not forces.shape[0]:
+        return None
+    loads = np.empty(forces.shape[1])
+    for axle in range(forces.shape[1]):  # one axle's steps at a time: no (N, k) copies
+        seen = forces[on_span[:, axle], axle]
+        if not seen.size or not np.isfinite(seen[0]) or np.any(seen != seen[0]):
+            return None
+        loads[axle] = seen[0]
+    return loads
+
+
 def _rebuilt(operator, forces, solution, details: dict) -> np.ndarray:
     """The responses the forces give through the bridge model, with the free vibration of a
-    beam already vibrating at the first sample (its modal state then goes into ``details``)."""
-    rebuilt = operator(fill_gaps(forces, operator.on_span))
+    beam already vibrating at the first sample (its modal state then goes into ``details``).
+    Constant loads (the static method's) are their unit responses weighted: the same filters'
+    output to rounding, without running them again."""
+    loads = constant_loads(forces, operator.on_span)
+    if loads is not None:
+        units = operator.unit_responses()  # (N, l, k): one product with its rows of k
+        rebuilt = (units.reshape(-1, loads.size) @ loads).reshape(units.shape[:2])
+    else:
+        rebuilt = operator(fill_gaps(forces, operator.on_span))
     if solution.initial_state is not None:
         displacement, velocity = solution.initial_state
         rebuilt = rebuilt + operator.free_response(displacement, velocity)
@@ -641,7 +673,7 @@ def identify_in_windows(scenario: Scenario, record: Record, method: str, lowpass
     on_span = np.concatenate([scenario.bridge.on_span(x.axle_positions(time)) for x in layouts],
                              axis=1)
     positions = np.asarray(scenario.sensors.positions)
-    residuals, noise = relative_residuals(values, rebuilt), relative_noise(values, rebuilt)
+    residuals, noise = residual_fractions(values, rebuilt)
     return Identification(
         method=result.method, time=time, forces=np.where(on_span, forces, np.nan),
         axle_weights=weights, weights_from=result.weights_from, options=dict(settings),

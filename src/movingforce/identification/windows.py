@@ -63,6 +63,42 @@ def axle_times(vehicle: DetectedVehicle, span: float) -> tuple[np.ndarray, np.nd
     return entries, entries + span / vehicle.speed
 
 
+class CrossingTimes:
+    """When each vehicle of a record is on the span - from its first axle's entry to its
+    last axle's exit (:func:`axle_times`) - held as arrays, so that the vehicles near a
+    window are found by one comparison over all of them instead of a pass of Python calls
+    (a day's record holds thousands of vehicles and every window asks: that pass was
+    quadratic in the traffic). A vehicle whose kinematics change (refined in its window)
+    is brought up to date with :meth:`update`; one without axles or entry time is never
+    near."""
+
+    def __init__(self, vehicles: list[DetectedVehicle], span: float):
+        self.vehicles = list(vehicles)
+        self.span = float(span)
+        self._position = {id(v): i for i, v in enumerate(self.vehicles)}
+        self.starts = np.full(len(self.vehicles), np.nan)  # s
+        self.ends = np.full(len(self.vehicles), np.nan)
+        self.update(self.vehicles)
+
+    def update(self, vehicles) -> None:
+        """Take the current kinematics of these vehicles (others are ignored)."""
+        for vehicle in vehicles:
+            i = self._position.get(id(vehicle))
+            if i is None:
+                continue
+            if vehicle.axles and np.isfinite(vehicle.entry_time):
+                entries, exits = axle_times(vehicle, self.span)
+                self.starts[i], self.ends[i] = entries.min(), exits.max()
+            else:
+                self.starts[i] = self.ends[i] = np.nan
+
+    def near(self, start: float, end: float) -> list[DetectedVehicle]:
+        """The vehicles (in their order) with an axle on the span at some time in
+        [start, end] s."""
+        index = np.flatnonzero((self.ends >= start) & (self.starts <= end))
+        return [self.vehicles[i] for i in index]
+
+
 def axles_inside(vehicle: DetectedVehicle, span: float, start: float,
             end: float) -> DetectedVehicle | None:
     """The vehicle with only its axles on the span for MIN_COVER or more in [start, end]
@@ -123,13 +159,16 @@ def windows(vehicles: list[DetectedVehicle], span: float, record_start: float,
         if not whole:
             vehicle.problems.append("crossing not complete in the record")
     out: list[Window] = []
-    todo = [i for i in range(len(usable)) if complete[i]]
-    while todo:
-        first = todo[0]
+    # the vehicles not reported yet, as an array: a day's record holds thousands, and a pass
+    # of Python over them per window would be quadratic in the traffic
+    todo = np.flatnonzero(complete)
+    while todo.size:
+        first = int(todo[0])
         start = entries[first] - WINDOW_BEFORE
         horizon = start + WINDOW_CROSSINGS * (exits[first] - entries[first]
                                               + WINDOW_BEFORE + WINDOW_AFTER)
-        report = [i for i in todo if exits[i] + WINDOW_AFTER <= horizon] or [first]
+        report = todo[exits[todo] + WINDOW_AFTER <= horizon].tolist() or [first]
+        reported = set(report)
         end = float(exits[report].max()) + WINDOW_AFTER
         while True:  # an axle leaving just after the start: start before it
             leaving = axle_out[(axle_out > start) & (axle_out < start + MIN_COVER)]
@@ -144,13 +183,13 @@ def windows(vehicles: list[DetectedVehicle], span: float, record_start: float,
         start, end = max(start, record_start), min(end, record_end)
         members = []
         for i in np.flatnonzero((entries < end) & (exits > start)):
-            member = usable[i] if i in report else axles_inside(usable[i], span, start, end)
+            member = usable[i] if i in reported else axles_inside(usable[i], span, start, end)
             if member is not None:
                 members.append(member)
         before = exits[entries < entries[first]]
         at_rest = not before.size or entries[first] - before.max() > SETTLE_TIME
         out.append(Window(members, start, end, bool(at_rest), [usable[i] for i in report]))
-        todo = [i for i in todo if i not in report]
+        todo = todo[~np.isin(todo, report)]
     return out
 
 
