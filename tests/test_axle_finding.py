@@ -461,13 +461,15 @@ def test_kinks_at_one_place_are_combined_by_their_size():
     assert np.diff(fits[0].axle_offsets)[0] == pytest.approx(4.2, rel=0.02)
 
 
-@pytest.mark.parametrize("noise", [0.3, 1.0])
+@pytest.mark.parametrize("noise", [0.1, 0.3, 1.0])
 def test_kinks_that_cannot_resolve_the_axles_say_so(noise):
     """Oracle: the closed form of a kink's score - on a 15 m span a 90 kN axle's kink at
     20 m/s and 1 kHz, 0.5 P v / rate, is under twice the noise of the second difference at
     some detecting place (the noise grows with the span's response, the kink does not): no
     vehicle found may be a confident wrong one. Each is the truck (both axles, speed within
-    1%) or says that its axles are not resolved (a problem in its row, no spreads)."""
+    1%) or says that its axles are not resolved (a problem in its row, no spreads). At 0.1%
+    a one-axle fit right to left at 15.7 m/s beat the no-vehicle model when that model's
+    likelihood was taken at the vehicle's AR errors, not its own."""
     for fit in kink_fits(15.0, 1000.0, noise):
         row = fit.detected(0, 15.0)
         if any("not resolved" in p for p in row.problems):

@@ -957,15 +957,13 @@ def _beats_null(residual, centred, search_penalty: float) -> bool:
     """Whether the richest model's residual (N, l) could make any axle count beat the
     no-vehicle model (``centred``, N x l) by ``search_penalty``: fewer axles fit no better
     (nested least squares), so the BIC of any count is at least that of one axle with this
-    residual. The whitener is the richest model's, as :func:`fit_vehicle`'s."""
-    whiten = _whitener(residual)
-    innovations = whiten(residual)
-    samples, channels = innovations.size, residual.shape[1]
-    rss = float(np.sum(innovations ** 2))
-    null_rss = float(np.sum(whiten(centred) ** 2))
-    bound = samples * np.log(max(rss, 1e-300) / samples) + (2 + channels) * np.log(samples)
-    null = samples * np.log(max(null_rss, 1e-300) / samples) + channels * np.log(samples)
-    return null > bound + search_penalty
+    residual. Each model's likelihood is at its own AR errors' maximum (the AR coefficients
+    are parameters of both, the same number: they cancel from the penalty): under the
+    vehicle's the no-vehicle model's misfit, the whole response, is whitened by a filter
+    fitted to another residual, which favours the vehicle (by 1.6 on the -2 log likelihood
+    scale for the phantom one-axle fit of a 15 m span's kinks, enough to pass)."""
+    return _bic(_whitener(centred), centred, 0) > _bic(_whitener(residual), residual, 1) \
+        + search_penalty
 
 
 def _bic(whiten, residual: np.ndarray, axles: int) -> float:
@@ -1074,8 +1072,9 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
         return None
     best, best_bic, tried, fits, whiten, richest, effective = counted
     # no vehicle at all (offsets only) is a model too: a group of spikes the response model
-    # cannot use better than that is no vehicle
-    tried[0] = float(_bic(whiten, centred, 0))
+    # cannot use better than that is no vehicle (its likelihood at its own AR errors, as in
+    # _beats_null)
+    tried[0] = float(_bic(_whitener(centred), centred, 0))
     if tried[0] <= best_bic + search_penalty:  # the vehicle pays for the search that found it
         return None
     v, e, r, J, loads = _maximum_likelihood(fitter, whiten, speed, fits[best][1],
