@@ -38,30 +38,30 @@ each signature's position. Vehicles are found in four steps:
    are fitted by the response model (the forward operator's response to a unit constant
    load, dynamics and static correction included, shifted to each axle's entry time; a
    constant load per axle and an offset per channel are linear): k axles, k from the
-   candidates less the rules' ``dropped`` (all of a road vehicle's) to all, the richest first,
-   started at the k strongest, each within half the closest spacing of its detection, fitted
-   by least squares (channels weighed by their noise), until two consecutive counts are
-   ``BIC_STOP`` above the best. The number of axles is the one of least BIC. Its likelihood
-   is that of autoregressive errors (AR(2) per channel, fitted to the richest model's
-   residual): model error is smooth, its samples are not independent,
-   and the innovations weigh the sharp misfit of a missing axle over the smooth misfit of the
+   candidates less the rules' ``dropped`` (all of a road vehicle's) to all, the richest
+   first, started at the k strongest, each within half the closest spacing of its detection,
+   fitted by least squares (channels weighed by their noise), until two consecutive counts
+   are ``BIC_STOP`` above the best. The number of axles is the one of least BIC. Its
+   likelihood is that of autoregressive errors (AR(2) per channel, fitted to the richest
+   model's residual): model error is smooth, its samples are not independent, and the
+   innovations weigh the sharp misfit of a missing axle over the smooth misfit of the
    dynamics. Fits with a non-positive load or two axles closer than ``MIN_AXLE_SPACING`` are
-   not admissible, and no axle at all (offsets only) is a model too: a group of spikes that
-   no vehicle explains better, by the multiplicity of the search (2 log of the samples,
-   speeds and directions tried), is none. The chosen model is refined with the speed free
-   within ``SPEED_BAND`` of the detection's (the lag of the sharp signatures measures it; the
-   smooth parts of the response, under dynamic axle loads, would trade it away), by
-   maximum likelihood under the same AR errors: generalised least squares of the
-   innovations, continuous in speed and entry times (templates at ``OVERSAMPLING`` times
-   the rate, interpolated). Ordinary least squares would let the smooth misfit of the
-   dynamics (many samples) outweigh the few samples of the steps and place them to a
-   sample only; the AR filter, close to a second difference for a smooth misfit, weighs the
-   steps, and the fit places them between samples through the phases at which the
-   detecting positions see each axle. The spreads of speed, entry time and spacings come
-   from the curvature (inverse Gauss-Newton Hessian, scaled by the innovations' variance)
-   plus the floor of point sampling (a step anywhere within its sample: dt^2 / 12 per
-   detecting position). A speed at the edge of the range searched is the finding "speed at
-   the search limit".
+   not admissible, and no axle at all (offsets only) is a model too (its likelihood at its
+   own AR errors): a group of spikes that no vehicle explains better, by the multiplicity of
+   the search (2 log of the samples, speeds and directions tried), is none. The chosen model
+   is refined with the speed free within ``SPEED_BAND`` of the detection's (the lag of the
+   sharp signatures measures it; the smooth parts of the response, under dynamic axle loads,
+   would trade it away), by maximum likelihood under the same AR errors: generalised least
+   squares of the innovations, continuous in speed and entry times (templates at
+   ``OVERSAMPLING`` times the rate, interpolated). Ordinary least squares would let the
+   smooth misfit of the dynamics (many samples) outweigh the few samples of the steps and
+   place them to a sample only; the AR filter, close to a second difference for a smooth
+   misfit, weighs the steps, and the fit places them between samples through the phases at
+   which the detecting positions see each axle. The spreads of speed, entry time and
+   spacings come from the curvature (inverse Gauss-Newton Hessian, scaled by the
+   innovations' variance) plus the floor of point sampling (a step anywhere within its
+   sample: dt^2 / 12 per detecting position). A speed at the edge of the range searched is
+   the finding "speed at the search limit".
 4. Vehicles together. Every vehicle is fitted first with all its candidates, then its axle
    count chosen again with all the others' fitted responses subtracted, then once more from
    there: vehicles on the span together are told apart. A fit whose every axle is lighter
