@@ -354,12 +354,12 @@ class _Detector:
         return cls(t, np.array(scores), places, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
-    #: (first, last + 1) sample of the scores each :meth:`mask` cleared, and per place the
-    #: runs (first, last + 1) it cleared (a (n, 2) array)
+    #: (first, last + 1) sample of the scores each mask cleared, and per place the runs
+    #: (first, last + 1) it cleared (a (n, 2) array)
     cleared: list = field(default_factory=list)
     runs: list = field(default_factory=list)
-    #: rows of the statistic on the speed grid (:meth:`grid_statistics`), by (direction,
-    #: ratio): grid index -> [values (N,), masks applied]
+    #: rows of the statistic on the speed grid, by (direction, ratio): grid index ->
+    #: [values (N,), masks applied, largest value, its first sample] (see grid_rows)
     kept: dict = field(default_factory=dict)
 
     def tolerances(self, speeds, ratio: float) -> np.ndarray:
@@ -622,8 +622,8 @@ class _Detector:
                 spans.append((int(where[0]), int(where[-1]) + 1))
             edges = np.flatnonzero(np.diff(np.concatenate(([0], cleared.astype(np.int8), [0]))))
             runs.append(edges.reshape(-1, 2))
-        if spans:  # the samples cleared, for the statistic kept (:meth:`_signed`,
-            # :meth:`grid_statistics`)
+        if spans:  # the samples cleared, for the statistic kept (the widened scores and
+            # the grid's rows)
             self.cleared.append((min(s[0] for s in spans), max(s[1] for s in spans)))
             self.runs.append(runs)
 
