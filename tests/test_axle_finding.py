@@ -461,13 +461,15 @@ def test_kinks_at_one_place_are_combined_by_their_size():
     assert np.diff(fits[0].axle_offsets)[0] == pytest.approx(4.2, rel=0.02)
 
 
-@pytest.mark.parametrize("noise", [0.3, 1.0])
+@pytest.mark.parametrize("noise", [0.1, 0.3, 1.0])
 def test_kinks_that_cannot_resolve_the_axles_say_so(noise):
     """Oracle: the closed form of a kink's score - on a 15 m span a 90 kN axle's kink at
     20 m/s and 1 kHz, 0.5 P v / rate, is under twice the noise of the second difference at
     some detecting place (the noise grows with the span's response, the kink does not): no
     vehicle found may be a confident wrong one. Each is the truck (both axles, speed within
-    1%) or says that its axles are not resolved (a problem in its row, no spreads)."""
+    1%) or says that its axles are not resolved (a problem in its row, no spreads). At 0.1%
+    a one-axle fit right to left at 15.7 m/s beat the no-vehicle model when that model's
+    likelihood was taken at the vehicle's AR errors, not its own."""
     for fit in kink_fits(15.0, 1000.0, noise):
         row = fit.detected(0, 15.0)
         if any("not resolved" in p for p in row.problems):
@@ -655,3 +657,42 @@ def test_strain_gauges_in_one_panel_of_a_continuous_stringer_find_the_train(tmp_
     assert row["direction"] == direction and row["axles"] == 8
     assert row["speed"] == pytest.approx(20.0, rel=0.005)
     assert row["gross_weight"] == pytest.approx(6.4e5, rel=0.02)
+
+
+def test_kept_detection_statistic_is_the_whole_pass_after_masks():
+    """Oracle: the detection's statistic computed afresh from the masked scores. The one kept
+    across masks recomputes only the entries whose (widened) readings a mask cleared: at
+    every grid speed, both directions, the coarse and the fine widening, it must be the same
+    numbers, however the masks fall (at the record's ends, overlapping, at several places)."""
+    from movingforce.identification.axle_finding import (
+        AXLE_RULES,
+        COARSE,
+        SPEED_RATIO,
+        Signature,
+        _Detector,
+    )
+
+    rng = np.random.default_rng(3)
+    span, size, interval = 12.0, 400, 0.004
+    time = np.arange(size) * interval
+    places = [Signature(c, x, 1, 1.0) for c, x in enumerate((0.0, 1.5, span))]
+    scores = rng.normal(size=(len(places), size))
+    scores[:, rng.integers(0, size, 12)] += 8.0  # spikes: the statistic passes PRESENCE_Z
+    speeds = np.exp(np.arange(np.log(3.0), np.log(50.0), np.log(SPEED_RATIO)))
+    kept = _Detector(time, scores.copy(), places, span, speeds, AXLE_RULES["road"])
+    grids = [(np.arange(0, speeds.size, COARSE), SPEED_RATIO ** COARSE),
+             (np.arange(0, speeds.size, 7), SPEED_RATIO)]
+    for direction in (1, -1):
+        for indices, ratio in grids:
+            kept.grid_rows(direction, indices, ratio)  # kept before any mask
+    for direction, speed, entries in [(1, 17.0, [0.2, 0.5]), (-1, 31.0, [0.0]),
+                                      (1, 5.0, [1.55, 1.56]), (-1, 9.0, [-0.5, 0.9])]:
+        kept.mask(direction, speed, entries)
+        fresh = _Detector(time, kept.scores.copy(), places, span, speeds, AXLE_RULES["road"])
+        for d in (1, -1):
+            for indices, ratio in grids:
+                rows = kept.grid_rows(d, indices, ratio)
+                whole = fresh.statistics(d, speeds[indices], ratio=ratio)
+                assert np.array_equal(np.stack([r[0] for r in rows]), whole)
+                assert [r[2] for r in rows] == list(whole.max(axis=1))
+                assert [r[3] for r in rows] == list(whole.argmax(axis=1))

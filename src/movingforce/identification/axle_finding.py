@@ -31,36 +31,37 @@ each signature's position. Vehicles are found in four steps:
    vehicle's or a train's) are the candidate axles of one vehicle; their spikes (and the
    detection's own, unless the speed went to a stronger vehicle close behind it, which then
    no longer outweighs it) are masked and the next vehicle sought, until none reaches
-   ``DETECTION_Z``. A detection below ``LEFTOVER_RATIO`` of a stronger vehicle's, within its
+   ``DETECTION_Z`` (the statistic kept: only the entries whose readings a mask cleared
+   are computed again). A detection below ``LEFTOVER_RATIO`` of a stronger vehicle's, within its
    crossing, is what that vehicle's steps leave beyond the mask, and is not fitted.
 3. Model selection and maximum likelihood. The detecting channels in the vehicle's window
    are fitted by the response model (the forward operator's response to a unit constant
    load, dynamics and static correction included, shifted to each axle's entry time; a
    constant load per axle and an offset per channel are linear): k axles, k from the
-   candidates less the rules' ``dropped`` (all of a road vehicle's) to all, the richest first,
-   started at the k strongest, each within half the closest spacing of its detection, fitted
-   by least squares (channels weighed by their noise), until two consecutive counts are
-   ``BIC_STOP`` above the best. The number of axles is the one of least BIC. Its likelihood
-   is that of autoregressive errors (AR(2) per channel, fitted to the richest model's
-   residual): model error is smooth, its samples are not independent,
-   and the innovations weigh the sharp misfit of a missing axle over the smooth misfit of the
+   candidates less the rules' ``dropped`` (all of a road vehicle's) to all, the richest
+   first, started at the k strongest, each within half the closest spacing of its detection,
+   fitted by least squares (channels weighed by their noise), until two consecutive counts
+   are ``BIC_STOP`` above the best. The number of axles is the one of least BIC. Its
+   likelihood is that of autoregressive errors (AR(2) per channel, fitted to the richest
+   model's residual): model error is smooth, its samples are not independent, and the
+   innovations weigh the sharp misfit of a missing axle over the smooth misfit of the
    dynamics. Fits with a non-positive load or two axles closer than ``MIN_AXLE_SPACING`` are
-   not admissible, and no axle at all (offsets only) is a model too: a group of spikes that
-   no vehicle explains better, by the multiplicity of the search (2 log of the samples,
-   speeds and directions tried), is none. The chosen model is refined with the speed free
-   within ``SPEED_BAND`` of the detection's (the lag of the sharp signatures measures it; the
-   smooth parts of the response, under dynamic axle loads, would trade it away), by
-   maximum likelihood under the same AR errors: generalised least squares of the
-   innovations, continuous in speed and entry times (templates at ``OVERSAMPLING`` times
-   the rate, interpolated). Ordinary least squares would let the smooth misfit of the
-   dynamics (many samples) outweigh the few samples of the steps and place them to a
-   sample only; the AR filter, close to a second difference for a smooth misfit, weighs the
-   steps, and the fit places them between samples through the phases at which the
-   detecting positions see each axle. The spreads of speed, entry time and spacings come
-   from the curvature (inverse Gauss-Newton Hessian, scaled by the innovations' variance)
-   plus the floor of point sampling (a step anywhere within its sample: dt^2 / 12 per
-   detecting position). A speed at the edge of the range searched is the finding "speed at
-   the search limit".
+   not admissible, and no axle at all (offsets only) is a model too (its likelihood at its
+   own AR errors): a group of spikes that no vehicle explains better, by the multiplicity of
+   the search (2 log of the samples, speeds and directions tried), is none. The chosen model
+   is refined with the speed free within ``SPEED_BAND`` of the detection's (the lag of the
+   sharp signatures measures it; the smooth parts of the response, under dynamic axle loads,
+   would trade it away), by maximum likelihood under the same AR errors: generalised least
+   squares of the innovations, continuous in speed and entry times (templates at
+   ``OVERSAMPLING`` times the rate, interpolated). Ordinary least squares would let the
+   smooth misfit of the dynamics (many samples) outweigh the few samples of the steps and
+   place them to a sample only; the AR filter, close to a second difference for a smooth
+   misfit, weighs the steps, and the fit places them between samples through the phases at
+   which the detecting positions see each axle. The spreads of speed, entry time and
+   spacings come from the curvature (inverse Gauss-Newton Hessian, scaled by the
+   innovations' variance) plus the floor of point sampling (a step anywhere within its
+   sample: dt^2 / 12 per detecting position). A speed at the edge of the range searched is
+   the finding "speed at the search limit".
 4. Vehicles together. Every vehicle is fitted first with all its candidates, then its axle
    count chosen again with all the others' fitted responses subtracted, then once more from
    there: vehicles on the span together are told apart. A fit whose every axle is lighter
@@ -353,35 +354,60 @@ class _Detector:
         return cls(t, np.array(scores), places, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
+    #: (first, last + 1) sample of the scores each mask cleared, and per place the runs
+    #: (first, last + 1) it cleared (a (n, 2) array)
+    cleared: list = field(default_factory=list)
+    runs: list = field(default_factory=list)
+    #: rows of the statistic on the speed grid, by (direction, ratio): grid index ->
+    #: [values (N,), masks applied, largest value, its first sample] (see grid_rows)
+    kept: dict = field(default_factory=dict)
 
-    def tolerance(self, speed: float, ratio: float) -> int:
+    def tolerances(self, speeds, ratio: float) -> np.ndarray:
         """Samples by which the lag between the farthest signatures moves over half a speed
-        step of ``ratio`` at ``speed``: the alignment a grid of that step must tolerate."""
+        step of ``ratio`` at each of ``speeds``: the alignment a grid of that step must
+        tolerate."""
         positions = [s.position for s in self.signatures]
-        lag = (max(positions) - min(positions)) / speed
+        lag = (max(positions) - min(positions)) / np.asarray(speeds, dtype=float)
         interval = float(self.time[1] - self.time[0])
-        return int(np.ceil(0.5 * lag * (ratio - 1.0) / interval))
+        return np.ceil(0.5 * lag * (ratio - 1.0) / interval).astype(int)
 
     def _signed(self, direction: int, widen: int) -> tuple[np.ndarray, np.ndarray]:
         """(E, N + P) scores signed for the direction (an axle's spikes positive), each the
         largest within ``widen`` samples (a coarse speed step then misses no alignment),
         followed by P zeros (the longest lag of any signature at any speed searched, beyond
-        the record), and their differences along time."""
+        the record), and their differences along time. Kept, and brought up to date where
+        :meth:`mask` has cleared scores since."""
+        from scipy.ndimage import maximum_filter1d
+
         key = (widen, direction)
+        signs = np.array([direction ** s.order for s in self.signatures], dtype=float)
         if key not in self.widened:
-            signs = np.array([direction ** s.order for s in self.signatures], dtype=float)
             scores = self.scores * signs[:, None]
             if widen > 0:
-                from scipy.ndimage import maximum_filter1d
-
                 scores = maximum_filter1d(scores, 2 * widen + 1, axis=1)
             interval = float(self.time[1] - self.time[0])
             longest = max(max(s.position, self.span - s.position) for s in self.signatures)
             padded = np.zeros((scores.shape[0], scores.shape[1]
                                + int(np.ceil(longest / (self.speeds.min() * interval))) + 3))
             padded[:, :scores.shape[1]] = scores
-            self.widened[key] = (padded, np.diff(padded, axis=1))
-        return self.widened[key]
+            self.widened[key] = [padded, np.diff(padded, axis=1), len(self.cleared)]
+        padded, differences, applied = self.widened[key]
+        if applied < len(self.cleared):
+            # a widened score moves only within ``widen`` samples of a cleared one: those are
+            # recomputed from the scores within ``widen`` of them (or the record's ends, as
+            # the filter over the whole record treats them)
+            size = self.time.size
+            low = max(min(c[0] for c in self.cleared[applied:]) - widen, 0)
+            high = min(max(c[1] for c in self.cleared[applied:]) + widen, size)
+            source = slice(max(low - widen, 0), min(high + widen, size))
+            values = self.scores[:, source] * signs[:, None]
+            if widen > 0:
+                values = maximum_filter1d(values, 2 * widen + 1, axis=1)
+            padded[:, low:high] = values[:, low - source.start:high - source.start]
+            first = max(low - 1, 0)
+            differences[:, first:high] = padded[:, first + 1:high + 1] - padded[:, first:high]
+            self.widened[key][2] = len(self.cleared)
+        return padded, differences
 
     def statistics(self, direction: int, speeds, samples=None, ratio: float | None = None,
                    widen: int = 0) -> np.ndarray:
@@ -389,7 +415,7 @@ class _Detector:
         (default all: the entry times ``time[samples]``) at each of ``speeds`` (m/s): the
         signatures' signed z-scores read where the axle passes them, combined as the
         intersection-union test of the module docstring. Each score is widened by ``widen``
-        samples, or with ``ratio`` by the :meth:`tolerance` of a grid of that step at each
+        samples, or with ``ratio`` by the :meth:`tolerances` of a grid of that step at each
         speed. The entries are samples, so each signature's reading at one speed is the
         score shifted by its lag d / v: a whole number of samples and one fraction, a slice
         and a linear interpolation (zero outside the record), a block of speeds at a time."""
@@ -397,7 +423,7 @@ class _Detector:
         samples = slice(0, self.time.size) if samples is None else samples
         start, stop, _ = samples.indices(self.time.size)
         n = max(stop - start, 0)
-        widens = (np.array([self.tolerance(v, ratio) for v in speeds]) if ratio is not None
+        widens = (self.tolerances(speeds, ratio) if ratio is not None
                   else np.full(speeds.size, int(widen)))
         out = np.empty((speeds.size, n))
         interval = float(self.time[1] - self.time[0])
@@ -434,6 +460,108 @@ class _Detector:
                                       weakest)
         return out
 
+    def grid_rows(self, direction: int, indices, ratio: float) -> list:
+        """The statistic (:meth:`statistics`, widened for a grid of ``ratio``) at the grid's
+        speeds ``speeds[indices]``: per speed [values (N,), masks applied, largest value, its
+        first sample], kept across masks. A mask clears a few samples of some places'
+        scores, and an entry's statistic at one speed reads each place's score only at its
+        lag (widened), so only the entries whose readings fall within the widening of a
+        cleared sample are computed again (the same numbers as the whole pass; on a long
+        record a vehicle's few thousandths of it). Rows beyond STATISTIC_BLOCK elements not
+        asked for are let go."""
+        kept = self.kept.setdefault((direction, ratio), {})
+        done = len(self.runs)
+        indices = [int(i) for i in indices]
+        missing = [i for i in indices if i not in kept]
+        if missing:
+            for i, row in zip(missing, self.statistics(direction, self.speeds[missing],
+                                                       ratio=ratio), strict=True):
+                kept[i] = [row, done, None, None]
+        stale = np.array([i for i in indices if kept[i][1] < done], dtype=np.intp)
+        if stale.size:
+            speeds = self.speeds[stale]
+            widens = self.tolerances(speeds, ratio)
+            since = min(kept[int(i)][1] for i in stale)
+            rows, columns = self._affected(direction, speeds, widens, self.runs[since:])
+            values = self._statistics_at(direction, speeds, widens, rows, columns)
+            bounds = np.searchsorted(rows, np.arange(stale.size + 1))  # rows ascend
+            for j, i in enumerate(stale):
+                row = kept[int(i)]
+                chosen = slice(bounds[j], bounds[j + 1])
+                row[0][columns[chosen]] = values[chosen]
+                row[1], row[2] = done, None
+        out = [kept[i] for i in indices]
+        for row in out:
+            if row[2] is None:
+                at = int(np.argmax(row[0]))
+                row[2], row[3] = float(row[0][at]), at
+        if len(kept) * self.time.size > max(STATISTIC_BLOCK, len(out) * self.time.size):
+            asked = set(indices)
+            for i in [i for i in kept if i not in asked]:
+                del kept[i]
+        return out
+
+    def grid_statistics(self, direction: int, indices, ratio: float, samples=None):
+        """(len(indices), n) the statistic at the grid's speeds ``speeds[indices]`` and the
+        entries ``time[samples]`` (default all), kept across masks (:meth:`grid_rows`)."""
+        samples = slice(None) if samples is None else samples
+        return np.stack([row[0][samples] for row in self.grid_rows(direction, indices,
+                                                                   ratio)])
+
+    def _lags(self, direction: int, speeds) -> tuple[np.ndarray, np.ndarray]:
+        """(E, S) whole samples and fraction of every place's lag at each of ``speeds``."""
+        interval = float(self.time[1] - self.time[0])
+        distances = np.array([s.position if direction > 0 else self.span - s.position
+                              for s in self.signatures])
+        lags = distances[:, None] / (speeds[None, :] * interval)
+        whole = np.floor(lags).astype(np.intp)
+        return whole, lags - whole
+
+    def _affected(self, direction: int, speeds, widens, masks) -> tuple:
+        """(rows, columns): the speeds (of ``speeds``, widened by ``widens``) and entries
+        whose statistic reads a sample the ``masks`` (:attr:`runs`) cleared: it reads place
+        e's widened score at k + lag and k + lag + 1, each the largest within ``widen``.
+        Overlapping runs may name an entry twice."""
+        size = self.time.size
+        whole, _ = self._lags(direction, speeds)
+        first, last = [], []
+        for runs in masks:
+            for e, place in enumerate(runs):
+                for low, high in place:
+                    first.append(np.clip(low - whole[e] - 1 - widens, 0, size))
+                    last.append(np.clip(high - whole[e] + widens, 0, size))
+        if not first:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        first, last = np.array(first).T.ravel(), np.array(last).T.ravel()  # by speed
+        lengths = np.maximum(last - first, 0)
+        rows = np.repeat(np.repeat(np.arange(speeds.size), len(first) // speeds.size),
+                         lengths)
+        starts = np.cumsum(lengths) - lengths
+        columns = np.arange(int(lengths.sum())) - np.repeat(starts - first, lengths)
+        return rows, columns
+
+    def _statistics_at(self, direction: int, speeds, widens, rows, columns) -> np.ndarray:
+        """(P,) the statistic at (speeds[rows], entry sample columns), as
+        :meth:`statistics` computes it."""
+        whole, fraction = self._lags(direction, speeds)
+        weakest, total = np.empty(rows.size), np.empty(rows.size)
+        pairs = widens[rows]
+        order = np.argsort(pairs, kind="stable")
+        bounds = np.flatnonzero(np.diff(pairs[order])) + 1
+        for chosen in np.split(order, bounds):  # the pairs of one widening
+            scores, differences = self._signed(direction, int(pairs[chosen[0]]))
+            r, c = rows[chosen], columns[chosen]
+            low = add = None
+            for e in range(len(self.signatures)):
+                at = c + whole[e][r]
+                value = scores[e][at]
+                value += fraction[e][r] * differences[e][at]
+                low = value if low is None else np.minimum(low, value)
+                add = value if add is None else add + value
+            weakest[chosen], total[chosen] = low, add
+        combined = total / np.sqrt(len(self.signatures))
+        return np.where(weakest >= PRESENCE_Z, np.maximum(combined, weakest), weakest)
+
     def statistic(self, direction: int, speed: float, samples=None, widen: int = 0):
         """(n,) the statistic (:meth:`statistics`) at one speed."""
         return self.statistics(direction, [speed], samples, widen=widen)[0]
@@ -452,15 +580,16 @@ class _Detector:
         samples = slice(int(inside[0]), int(inside[-1]) + 1)
         times = self.time[samples]
 
-        def energies(which, ratio):
-            z = self.statistics(direction, speeds[which], samples, ratio=ratio)
+        def energies(z, which):
             # each speed's own reach: the vehicle's longest crossing of one section
             z = np.where(np.abs(times[None, :] - when) <= reach[which, None], z, -np.inf)
             return np.sum(np.clip(z, 0.0, None) ** 2, axis=1), z
 
-        fine = _refined(speeds.size, energies(np.arange(0, speeds.size, COARSE),
-                                              SPEED_RATIO ** COARSE)[0])
-        energy, z = energies(fine, SPEED_RATIO)
+        coarse = np.arange(0, speeds.size, COARSE)
+        fine = _refined(speeds.size, energies(self.grid_statistics(
+            direction, coarse, SPEED_RATIO ** COARSE, samples), coarse)[0])
+        energy, z = energies(self.grid_statistics(direction, fine, SPEED_RATIO, samples),
+                             fine)
         best = int(np.argmax(energy))
         return float(speeds[fine[best]]), float(times[int(np.argmax(z[best]))])
 
@@ -481,12 +610,22 @@ class _Detector:
         """Clear every signature's scores where axles entering at ``entries`` pass it: their
         spikes are explained, and no other vehicle may claim them."""
         interval = float(self.time[1] - self.time[0])
-        self.widened.clear()
+        spans, runs = [], []
         for s, score in zip(self.signatures, self.scores, strict=True):
             distance = s.position if direction > 0 else self.span - s.position
+            cleared = np.zeros(self.time.size, dtype=bool)
             for entry in entries:
-                near = np.abs(self.time - (entry + distance / speed)) <= 3.5 * interval
-                score[near] = 0.0
+                cleared |= np.abs(self.time - (entry + distance / speed)) <= 3.5 * interval
+            score[cleared] = 0.0
+            where = np.flatnonzero(cleared)
+            if where.size:
+                spans.append((int(where[0]), int(where[-1]) + 1))
+            edges = np.flatnonzero(np.diff(np.concatenate(([0], cleared.astype(np.int8), [0]))))
+            runs.append(edges.reshape(-1, 2))
+        if spans:  # the samples cleared, for the statistic kept (the widened scores and
+            # the grid's rows)
+            self.cleared.append((min(s[0] for s in spans), max(s[1] for s in spans)))
+            self.runs.append(runs)
 
     def candidates(self, direction: int, speed: float, centre: float) -> tuple:
         """Candidate axle entry times (s) and z-scores of one vehicle at its speed: peaks above
@@ -542,7 +681,8 @@ class _Model:
                                            self.neutral_axis_distance)
             unit = operator.responses_of(operator.on_span[:, :, None].astype(float))[:, :, 0]
             slope = np.gradient(unit, step, axis=0)
-            self.cache[key] = (t, unit, slope)
+            # each with its increments to the next node: the interpolation reads two arrays
+            self.cache[key] = (t, (unit, np.diff(unit, axis=0)), (slope, np.diff(slope, axis=0)))
         return self.cache[key]
 
     def columns(self, direction, speed, entries, time, derivative=False, anchor=None):
@@ -554,16 +694,21 @@ class _Model:
         reference = speed if anchor is None else anchor
         t, unit, slope = self.template(direction, reference)
         stretch = speed / reference
-        source = slope * stretch if derivative else unit
+        source, increments = slope if derivative else unit
         # the template's times are uniform: one index and weight per (sample, axle) serve
         # every channel (linear interpolation, zero outside the template)
         position = (time[:, None] - np.asarray(entries, dtype=float)[None, :]) * (
             stretch / (t[1] - t[0]))
         inside = (position >= 0.0) & (position <= t.size - 1)
         low = np.clip(np.floor(position).astype(int), 0, t.size - 2)
-        weight = np.where(inside, position - low, 0.0)[:, :, None]
-        out = source[low] * (1.0 - weight) + source[low + 1] * weight  # (N, k, l)
+        weight = np.where(inside, position - low, 0.0)
+        if derivative:  # d/dt of the template stretched in time
+            weight, inside = weight * stretch, inside * stretch
+        out = source[low]  # (N, k, l), in place from here
         out *= inside[:, :, None]
+        step = increments[low]
+        step *= weight[:, :, None]
+        out += step
         return out.transpose(0, 2, 1)
 
 
@@ -632,13 +777,13 @@ class VehicleFit:
 BIC_STOP = 10.0
 #: Order of the autoregressive model of the misfit whose innovations the likelihood weighs.
 AR_ORDER = 2
-#: Where the fits stop: a step below 1e-5 of the entries' norm (in samples: a vehicle's
-#: entries span up to ~10^2 of them, so 10^-3 sample, a hundredth of the sampling floor's
-#: spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-6 (its BIC
-#: then moves by ~10^-3). Tighter only repeats the trust region's steps on the templates'
-#: piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the 60 s
-#: traffic bench at 6.7% (a sample's travel) instead of 3.1%.
-TOLERANCES = {"xtol": 1e-5, "ftol": 1e-6}
+#: Where the fits stop: a step below STEP_TOLERANCE samples (a hundredth of the sampling
+#: floor's spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-6
+#: (its BIC then moves by ~10^-3). Tighter only repeats the trust region's steps on the
+#: templates' piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the
+#: 60 s traffic bench at 6.7% (a sample's travel) instead of 3.1%.
+STEP_TOLERANCE = 1e-3
+TOLERANCES = {"ftol": 1e-6}
 
 
 def _whitener(residual: np.ndarray):
@@ -689,7 +834,8 @@ class _Fitter:
     def _design(self, speed, entries):
         columns = self.model.columns(self.direction, speed, entries, self.time,
                                      anchor=self.anchor)
-        return columns * self.weights[None, :, None]
+        columns *= self.weights[None, :, None]  # a fresh array: weighed in place
+        return columns
 
     def linear(self, speed, entries):
         """Loads (N), offsets and the weighted residual (flat) at fixed kinematics: each
@@ -705,12 +851,13 @@ class _Fitter:
         if self.whiten is not None:
             columns, y = self.whiten(columns), self.whiten(y)
         column_means, y_means = columns.mean(axis=0), y.mean(axis=0)
-        columns = columns - column_means
+        columns -= column_means  # the design or its innovations: this call's own
         y = y - y_means
-        gram = np.einsum("nlk,nlj->kj", columns, columns)
+        flat = columns.reshape(-1, columns.shape[2])  # (N l, k): BLAS, not einsum's loops
+        gram = flat.T @ flat
         scale = np.sqrt(np.clip(np.diag(gram), 1e-300, None))
         loads = np.linalg.solve(gram / np.outer(scale, scale) + 1e-12 * np.eye(scale.size),
-                                np.einsum("nlk,nl->k", columns, y) / scale) / scale
+                                flat.T @ y.reshape(-1) / scale) / scale
         residual = y - columns @ loads
         offsets = (y_means - column_means @ loads) / self.weights
         self._last = (key, (loads, offsets, residual.reshape(-1)))
@@ -722,7 +869,10 @@ class _Fitter:
         from scipy import optimize
 
         entries = np.sort(np.asarray(entries, dtype=float))
-        origin = entries[0]
+        # the entries in samples from the window's start: the optimiser's step tolerance is
+        # relative to their norm, which from the first entry would be nought for one axle
+        # (its trust region then shrank to 1e-10 sample, a dozen evaluations more)
+        origin = float(self.time[0])
         interval = self.model.interval
         if free_speed:  # a detection just beyond the speeds allowed starts at their limit
             speed = float(np.clip(speed, *self.limits))
@@ -768,14 +918,15 @@ class _Fitter:
             x0[0] = np.clip(x0[0], lower[0] + 1e-9, upper[0] - 1e-9)
             # the speed moves the later axles' entries with it: their bounds scale
             lower[1:], upper[1:] = x0[1:] - 2 * reach, x0[1:] + 2 * reach
+        tolerances = {**TOLERANCES, "xtol": STEP_TOLERANCE / float(np.linalg.norm(x0))}
         if free_speed:  # templates of the start speed stretched, then of the speed found
             self.anchor = speed
             result = optimize.least_squares(residual, x0, jac=jacobian, bounds=(lower, upper),
-                                            method="trf", x_scale=1.0, max_nfev=60, **TOLERANCES)
+                                            method="trf", x_scale=1.0, max_nfev=60, **tolerances)
             self.anchor = unpack(result.x)[0]
         result = optimize.least_squares(residual, result.x if free_speed else x0, jac=jacobian,
                                         bounds=(lower, upper), method="trf", x_scale=1.0,
-                                        max_nfev=60, **TOLERANCES)
+                                        max_nfev=60, **tolerances)
         v, e = unpack(result.x)
         loads, offsets, r = self.linear(v, e)
         J = jacobian(result.x)
@@ -806,15 +957,99 @@ def _beats_null(residual, centred, search_penalty: float) -> bool:
     """Whether the richest model's residual (N, l) could make any axle count beat the
     no-vehicle model (``centred``, N x l) by ``search_penalty``: fewer axles fit no better
     (nested least squares), so the BIC of any count is at least that of one axle with this
-    residual. The whitener is the richest model's, as :func:`fit_vehicle`'s."""
-    whiten = _whitener(residual)
+    residual. Each model's likelihood is at its own AR errors' maximum (the AR coefficients
+    are parameters of both, the same number: they cancel from the penalty): under the
+    vehicle's the no-vehicle model's misfit, the whole response, is whitened by a filter
+    fitted to another residual, which favours the vehicle (by 1.6 on the -2 log likelihood
+    scale for the phantom one-axle fit of a 15 m span's kinks, enough to pass)."""
+    return _bic(_whitener(centred), centred, 0) > _bic(_whitener(residual), residual, 1) \
+        + search_penalty
+
+
+def _bic(whiten, residual: np.ndarray, axles: int) -> float:
+    """BIC of a fit of ``axles`` (a load and an entry each) and an offset per channel whose
+    residual (N, l) has these innovations under the AR errors ``whiten``."""
     innovations = whiten(residual)
-    samples, channels = innovations.size, residual.shape[1]
-    rss = float(np.sum(innovations ** 2))
-    null_rss = float(np.sum(whiten(centred) ** 2))
-    bound = samples * np.log(max(rss, 1e-300) / samples) + (2 + channels) * np.log(samples)
-    null = samples * np.log(max(null_rss, 1e-300) / samples) + channels * np.log(samples)
-    return null > bound + search_penalty
+    samples, rss = innovations.size, float(np.sum(innovations ** 2))
+    return samples * np.log(max(rss, 1e-300) / samples) + (2 * axles + residual.shape[1]) * \
+        np.log(samples)
+
+
+def _count_fit(fitter: _Fitter, speed, candidates, order, k: int, memo) -> tuple:
+    """(speed, entries, loads, residual, admissible) of the least-squares fit of ``k``
+    axles at the detection's speed, started at the k strongest candidates (``order``):
+    admissible with positive loads and no two axles closer than the rules allow."""
+    if memo is not None and k in memo:
+        return memo[k]
+    start = np.sort(np.asarray(candidates)[order[:k]])
+    v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
+    admissible = bool(np.all(loads > 0) and (k == 1 or np.min(np.diff(np.sort(e))) * v
+                                             >= fitter.model.rules.min_spacing))
+    if memo is not None:
+        memo[k] = (v, e, loads, r, admissible)
+    return v, e, loads, r, admissible
+
+
+def _counted_fits(fitter: _Fitter, speed, candidates, strengths, counts, search_penalty,
+                  centred, memo):
+    """The axle counts tried, richest first (step 3 of the module docstring): (best count,
+    its BIC, the BIC of every count tried, the fits by count, the AR errors' whitener, the
+    count it was fitted to, the effective samples), or None if no count is admissible or
+    not even the richest beats the no-vehicle model."""
+    order = np.argsort(strengths)[::-1]
+    shape = fitter.values.shape
+    rules = fitter.model.rules
+    most = min(len(candidates), rules.max_axles)
+    fewest = max(1, most - rules.dropped)
+    tried, fits = {}, {}
+    whiten = richest = effective = None
+    best, best_bic, worse = None, np.inf, 0
+    for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
+                    reverse=True):
+        fits[k] = _count_fit(fitter, speed, candidates, order, k, memo)
+        residual, admissible = fits[k][3].reshape(shape), fits[k][4]
+        if len(fits) == 1 and admissible and not _beats_null(residual, centred,
+                                                              search_penalty):
+            return None  # not even the richest model is a vehicle: no fewer axles can be
+        if not admissible:
+            tried[k] = None
+            continue
+        if whiten is None:
+            # the misfit of the model (bridge dynamics, a rough road) is smooth, not white:
+            # the likelihood is that of autoregressive errors, fitted to the richest
+            # admissible model's residual (the first: the counts fall)
+            effective = max(_effective_fraction(residual) * residual.size, 10.0)
+            whiten, richest = _whitener(residual), k
+        bic = _bic(whiten, residual, k)
+        tried[k] = float(bic)
+        if bic < best_bic:
+            best, best_bic, worse = k, bic, 0
+        elif bic > best_bic + BIC_STOP:
+            worse += 1
+            if worse == 2 and counts is None:
+                break  # fewer axles drop stronger candidates: their misfit only grows
+        else:
+            worse = 0
+    if best is None:
+        return None
+    return best, best_bic, tried, fits, whiten, richest, effective
+
+
+def _maximum_likelihood(fitter: _Fitter, whiten, speed, start, key, memo) -> tuple:
+    """(speed, entries, innovations, their Jacobian, loads) of the maximum likelihood under
+    the AR errors ``whiten`` (generalised least squares) from the entries ``start``, the
+    speed free; kept in ``memo`` under ``key`` (its start and its errors' model)."""
+    if memo is not None and key in memo:
+        return memo[key]
+    fitter.whiten = whiten
+    v, e, _, r, J = fitter.fit(speed, start, free_speed=True)
+    # the steps place the axles, the level of the whole response weighs them: the constant
+    # loads at the kinematics found are the ordinary fit's (the innovations leave the level)
+    fitter.whiten = None
+    found = (v, e, r, J, fitter.linear(v, e)[0])
+    if memo is not None:
+        memo[key] = found
+    return found
 
 
 def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: float,
@@ -830,95 +1065,35 @@ def fit_vehicle(model: _Model, time, values, weights, direction: int, speed: flo
     start, for another call on the same window, values and candidates: they depend on
     nothing else."""
     fitter = _Fitter(model, time, values, weights, direction, limits)
-    order = np.argsort(strengths)[::-1]
-    n = values.size
-    tried, fits = {}, {}
-    rules = model.rules
-    most = min(len(candidates), rules.max_axles)
-    fewest = max(1, most - rules.dropped)
     centred = (values - values.mean(axis=0)) * weights
-    whiten = samples = None
-    best, best_bic, worse = None, np.inf, 0
-    for k in sorted({k for k in (counts or range(fewest, most + 1)) if 1 <= k <= most},
-                    reverse=True):
-        if memo is not None and k in memo:
-            v, e, loads, r, admissible = memo[k]
-        else:
-            start = np.sort(np.asarray(candidates)[order[:k]])
-            v, e, loads, r, _ = fitter.fit(speed, start, free_speed=False)
-            e_sorted = np.sort(e)
-            admissible = (np.all(loads > 0) and (k == 1 or np.min(np.diff(e_sorted)) * v
-                                                  >= rules.min_spacing))
-        fits[k] = (v, e, loads, r, admissible)
-        if memo is not None:
-            memo[k] = fits[k]
-        if len(fits) == 1 and admissible and not _beats_null(
-                r.reshape(time.size, -1), centred, search_penalty):
-            return None  # not even the richest model is a vehicle: no fewer axles can be
-        if not admissible:
-            tried[k] = None
-            continue
-        if whiten is None:
-            # the misfit of the model (bridge dynamics, a rough road) is smooth, not white:
-            # the likelihood is that of autoregressive errors, fitted to the richest
-            # admissible model's residual (the first: the counts fall)
-            residual = r.reshape(time.size, -1)
-            effective = max(_effective_fraction(residual) * n, 10.0)
-            whiten, richest = _whitener(residual), k
-            samples = whiten(np.zeros((time.size, values.shape[1]))).size
-        rss = float(np.sum(whiten(r.reshape(time.size, -1)) ** 2))
-        bic = samples * np.log(max(rss, 1e-300) / samples) + (2 * k + values.shape[1]) * \
-            np.log(samples)
-        tried[k] = float(bic)
-        if bic < best_bic:
-            best, best_bic, worse = k, bic, 0
-        elif bic > best_bic + BIC_STOP:
-            worse += 1
-            if worse == 2 and counts is None:
-                break  # fewer axles drop stronger candidates: their misfit only grows
-        else:
-            worse = 0
-    if best is None:
+    counted = _counted_fits(fitter, speed, candidates, strengths, counts, search_penalty,
+                            centred, memo)
+    if counted is None:
         return None
+    best, best_bic, tried, fits, whiten, richest, effective = counted
     # no vehicle at all (offsets only) is a model too: a group of spikes the response model
-    # cannot use better than that is no vehicle
-    rss = float(np.sum(whiten(centred) ** 2))
-    null = samples * np.log(max(rss, 1e-300) / samples) + values.shape[1] * np.log(samples)
-    tried[0] = float(null)
-    if null <= best_bic + search_penalty:  # the vehicle pays for the search that found it
+    # cannot use better than that is no vehicle (its likelihood at its own AR errors, as in
+    # _beats_null)
+    tried[0] = float(_bic(_whitener(centred), centred, 0))
+    if tried[0] <= best_bic + search_penalty:  # the vehicle pays for the search that found it
         return None
-    _, e, _, _, _ = fits[best]
-    refined = ("maximum likelihood", best, richest)  # its start and its errors' model
-    if memo is not None and refined in memo:
-        v, e, r, J, loads = memo[refined]
-    else:
-        fitter.whiten = whiten  # maximum likelihood under the AR errors: generalised least
-        # squares
-        v, e, _, r, J = fitter.fit(speed, e, free_speed=True)
-        # the steps place the axles, the level of the whole response weighs them: the
-        # constant loads at the kinematics found are the ordinary fit's (the innovations
-        # leave the level)
-        fitter.whiten = None
-        loads = fitter.linear(v, e)[0]
-        if memo is not None:
-            memo[refined] = (v, e, r, J, loads)
+    v, e, r, J, loads = _maximum_likelihood(fitter, whiten, speed, fits[best][1],
+                                            ("maximum likelihood", best, richest), memo)
     rss = float(r @ r)
     # the innovations are (nearly) white: the Gauss-Newton curvature needs no correlation
     # correction (the ordinary fit's would, by its effective samples)
     dof = max(r.size - J.shape[1] - best - values.shape[1], 1)
     try:
-        covariance = np.linalg.inv(J.T @ J) * rss / dof
+        covariance = np.linalg.inv(J.T @ J) * rss / dof + _sampling_floor(model, v, e.size)
     except np.linalg.LinAlgError:
         covariance = None
-    if covariance is not None:
-        covariance = covariance + _sampling_floor(model, v, e.size)
     at_limit = v <= limits[0] * LIMIT_RATIO or v >= limits[1] / LIMIT_RATIO
     order = np.argsort(e)
     if covariance is not None:
         index = np.concatenate(([0], 1 + order))
         covariance = covariance[np.ix_(index, index)]
-    return VehicleFit(direction, float(v), e[order], loads[order], covariance, rss, n,
-                      effective, float(best_bic), tried, bool(at_limit))
+    return VehicleFit(direction, float(v), e[order], loads[order], covariance, rss,
+                      values.size, effective, float(best_bic), tried, bool(at_limit))
 
 
 # --- the record --------------------------------------------------------------------------------
@@ -1092,6 +1267,21 @@ def _fit_or_default_counts(model, time, values, weights, direction, speed, candi
     return fit, None
 
 
+class _Responses:
+    """Each fit's response over the record (N, l), computed once: every other vehicle's is
+    subtracted from each group at each sweep."""
+
+    def __init__(self, model: _Model, time: np.ndarray):
+        self.model, self.time, self.kept = model, time, {}
+
+    def __call__(self, fit: VehicleFit) -> np.ndarray:
+        kept = self.kept.get(id(fit))  # the fit is kept with it: its id is not reused
+        if kept is None:
+            kept = self.kept[id(fit)] = (fit, np.einsum("nlk,k->nl", self.model.columns(
+                fit.direction, fit.speed, fit.entries, self.time), fit.loads))
+        return kept[1]
+
+
 def _vehicles_besides(fits, i) -> tuple:
     """(group, axle count) of the vehicles fitted to the groups other than ``i``."""
     return tuple((j, f.entries.size) for j, f in enumerate(fits) if j != i and f is not None)
@@ -1174,10 +1364,7 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
         return (np.min(entries) - period <= when
                 <= np.max(entries) + bridge.span / speed + TAIL_PERIODS * period)
 
-    def response(fit):
-        return np.einsum("nlk,k->nl", model.columns(fit.direction, fit.speed, fit.entries,
-                                                    time), fit.loads)
-
+    response = _Responses(model, time)
     detector = _Detector.of(time, residual, signatures, bridge.span, grid, rules)
     groups = _detected_groups(detector, allowed, max_vehicles, crossing)
     # the detection tried every sample, speed and direction: the best of them under noise
@@ -1263,13 +1450,15 @@ def _strongest(detector: _Detector, allowed):
     speeds = detector.speeds
     for direction in allowed:
         # the widened statistic ranks speeds roughly: the best few local maxima are searched
-        fine = _refined(speeds.size, detector.statistics(
-            direction, speeds[::COARSE], ratio=SPEED_RATIO ** COARSE).max(axis=1))
-        z = detector.statistics(direction, speeds[fine], ratio=SPEED_RATIO)
-        row, i = np.unravel_index(int(np.argmax(z)), z.shape)
-        if z[row, i] > best[0]:
-            best = (float(z[row, i]), direction, float(speeds[fine[row]]),
-                    float(detector.time[i]))
+        coarse = detector.grid_rows(direction, np.arange(0, speeds.size, COARSE),
+                                    SPEED_RATIO ** COARSE)
+        fine = _refined(speeds.size, np.array([row[2] for row in coarse]))
+        rows = detector.grid_rows(direction, fine, SPEED_RATIO)
+        # the first of the largest, as the argmax over the rows stacked
+        row = int(np.argmax([r[2] for r in rows]))
+        if rows[row][2] > best[0]:
+            best = (rows[row][2], direction, float(speeds[fine[row]]),
+                    float(detector.time[rows[row][3]]))
     return best
 
 
