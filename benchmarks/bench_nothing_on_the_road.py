@@ -19,7 +19,10 @@ Two parts, each on records the identifying model did not make (no inverse crime)
    (``--moments-only``: this part alone).
 
     PYTHONPATH=src .venv/bin/python benchmarks/bench_nothing_on_the_road.py [--quick] [--fe-only]
-        [--process-only] [--moments-only]
+        [--process-only] [--moments-only] [--realisations=N]
+
+``--realisations=N`` draws each FE truck's road and noise N times (seed span + 100 k; only
+the first is timed).
 """
 
 from __future__ import annotations
@@ -78,43 +81,49 @@ def identification_seconds(beam, positions, fit, record_time, values) -> float:
     return time.perf_counter() - start
 
 
-def part_one(quick: bool) -> None:
+def part_one(quick: bool, realisations: int = 1) -> None:
+    """The FE trucks, each on ``realisations`` draws of its road and noise (seed span +
+    100 k; the first is the tests' and is timed, the others are not)."""
     print("FE trucks (find_vehicles; gross = the fit's constant loads)")
-    print(" span axles direction noise | found axles | speed err %  spacing err % (max: all, "
+    print("k span axles direction noise | found axles | speed err %  spacing err % (max: all, "
           "between groups)  gross err % | finding s, one identification s (best of "
           f"{REPEATS}), ratio")
     cases = FE_CASES[::3] if quick else FE_CASES
     ratios = []
     warm = True
-    for span, offsets, speed, leftward, noise in cases:
+    for (span, offsets, speed, leftward, noise), k in [(c, k) for k in range(realisations)
+                                                       for c in cases]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", mf.MovingForceWarning)
             loads, record_time, values, beam, positions = fe_case(
-                span, offsets, speed, leftward, noise, seed=int(span), with_record=True)
+                span, offsets, speed, leftward, noise, seed=int(span) + 100 * k,
+                with_record=True)
             if warm:  # imports and compiled kernels are paid once per process: not timed
                 fits = find_vehicles(beam, record_time, values, QUANTITIES, positions)
                 identification_seconds(beam, positions, fits[0], record_time, values)
                 warm = False
             seconds = np.inf
-            for _ in range(REPEATS):
+            for _ in range(REPEATS if k == 0 else 1):
                 start = time.perf_counter()
                 fits = find_vehicles(beam, record_time, values, QUANTITIES, positions)
                 seconds = min(seconds, time.perf_counter() - start)
         direction = "right_to_left" if leftward else "left_to_right"
         if not fits:
-            print(f" {span:4.0f} {len(offsets):5d} {direction} {noise:4.0f}% | none")
+            print(f"{k} {span:4.0f} {len(offsets):5d} {direction} {noise:4.0f}% | none")
             continue
         fit = max(fits, key=lambda f: f.loads.sum())
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", mf.MovingForceWarning)
-            identifying = min(identification_seconds(beam, positions, fit, record_time, values)
-                              for _ in range(REPEATS))
-        ratios.append(seconds / identifying)
+        identifying = np.nan
+        if k == 0:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", mf.MovingForceWarning)
+                identifying = min(identification_seconds(beam, positions, fit, record_time,
+                                                         values) for _ in range(REPEATS))
+            ratios.append(seconds / identifying)
         spacing = groups = np.nan
         if fit.entries.size == len(offsets):
             errors = 100 * np.abs(np.diff(fit.axle_offsets) / np.diff(offsets) - 1)
             spacing, groups = errors.max(), errors[np.diff(offsets) > 2.0].max()
-        print(f" {span:4.0f} {len(offsets):5d} {direction} {noise:4.0f}% | {len(fits):5d} "
+        print(f"{k} {span:4.0f} {len(offsets):5d} {direction} {noise:4.0f}% | {len(fits):5d} "
               f"{fit.entries.size:5d} | {100 * (fit.speed / speed - 1):+10.3f}  "
               f"{spacing:19.2f} {groups:6.2f}  "
               f"{100 * (fit.loads.sum() / loads.sum() - 1):+11.2f} | "
@@ -211,6 +220,7 @@ def part_three() -> None:
                           f"{100 * (f.speed / 20.0 - 1):+.2f} "
                           f"{np.round(np.diff(f.axle_offsets), 3).tolist()}"
                           + (" not resolved" if getattr(f, "unresolved", "") else "")
+                          + (" (whole response)" if getattr(f, "note", "") else "")
                           for f in fits) or "none"
         print(f" {span:4.0f} {rate:7.0f} {noise:7.2f} | {found} | {seconds:.1f}")
 
@@ -221,7 +231,8 @@ if __name__ == "__main__":
         part_three()
         sys.exit(0)
     if "--process-only" not in sys.argv:
-        part_one(quick)
+        draws = [a.split("=", 1)[1] for a in sys.argv if a.startswith("--realisations=")]
+        part_one(quick, int(draws[0]) if draws else 1)
     if "--fe-only" not in sys.argv:
         part_two()
         part_three()

@@ -130,8 +130,14 @@ DETECTION_Z = 5.0
 #: crossing, is what its steps leave beyond the mask (the bridge's ringing after each step
 #: scales with the step): masked, not fitted.
 LEFTOVER_RATIO = 0.1
-#: Peaks of the statistic at least this significant are candidate axles of a vehicle found.
+#: Peaks of the statistic at least this significant are candidate axles of a vehicle found,
 CANDIDATE_Z = 3.0
+#: ... where every place but one reaches PRESENCE_Z (with three places or more; the one
+#: left above -PRESENCE_Z: not a spike of the other sign): the vehicle is detected already,
+#: and the model selection decides on each candidate. An axle one place sees weakly (the
+#: steer axle or a tandem's first axle at the shear gauge at 0.9 L of an FE record: z 1.0-2.0
+#: where the other places read 6-13) must not be left out of its vehicle, to be missed or
+#: found as a vehicle of its own.
 
 
 @dataclass(frozen=True)
@@ -410,7 +416,8 @@ class _Detector:
         return padded, differences
 
     def statistics(self, direction: int, speeds, samples=None, ratio: float | None = None,
-                   widen: int = 0) -> np.ndarray:
+                   widen: int = 0, presence: float = PRESENCE_Z,
+                   spare: bool = False) -> np.ndarray:
         """(S, n) statistic of an axle entering at each sample of the slice ``samples``
         (default all: the entry times ``time[samples]``) at each of ``speeds`` (m/s): the
         signatures' signed z-scores read where the axle passes them, combined as the
@@ -449,15 +456,20 @@ class _Detector:
             chosen = np.flatnonzero(widens == w)
             for block in range(0, chosen.size, rows):
                 which = chosen[block:block + rows]
-                weakest = total = None
+                weakest = second = total = None
                 for e in range(len(self.signatures)):
                     value = views[e][whole[e, which]]
                     value += fraction[e, which, None] * steps[e][whole[e, which]]
+                    if spare:  # the second weakest: every place but one
+                        second = (np.full_like(value, np.inf) if weakest is None
+                                  else np.minimum(second, np.maximum(weakest, value)))
                     weakest = value if weakest is None else np.minimum(weakest, value)
                     total = value if total is None else total + value
                 combined = total / scale
-                out[which] = np.where(weakest >= PRESENCE_Z, np.maximum(combined, weakest),
-                                      weakest)
+                present = weakest >= presence
+                if spare:
+                    present = (second >= presence) & (weakest > -presence)
+                out[which] = np.where(present, np.maximum(combined, weakest), weakest)
         return out
 
     def grid_rows(self, direction: int, indices, ratio: float) -> list:
@@ -562,9 +574,13 @@ class _Detector:
         combined = total / np.sqrt(len(self.signatures))
         return np.where(weakest >= PRESENCE_Z, np.maximum(combined, weakest), weakest)
 
-    def statistic(self, direction: int, speed: float, samples=None, widen: int = 0):
-        """(n,) the statistic (:meth:`statistics`) at one speed."""
-        return self.statistics(direction, [speed], samples, widen=widen)[0]
+    def statistic(self, direction: int, speed: float, samples=None, widen: int = 0,
+                  spare: bool = False):
+        """(n,) the statistic (:meth:`statistics`) at one speed; with ``spare``, an axle is
+        present where every place's z-score but one reaches PRESENCE_Z (and that one is not
+        significantly negative: above -PRESENCE_Z)."""
+        return self.statistics(direction, [speed], samples, widen=widen,
+                               spare=spare and len(self.signatures) >= 3)[0]
 
     def vehicle_speed(self, direction: int, when: float) -> tuple[float, float]:
         """(speed, strongest axle's entry time) of the vehicle around an axle found at
@@ -632,7 +648,7 @@ class _Detector:
         CANDIDATE_Z chained to the strongest, each within the rules' farthest spacing."""
         from scipy import signal as sp_signal
         band = speed * np.array([1 / 1.01, 1.0, 1.01])
-        z = np.max([self.statistic(direction, v) for v in band], axis=0)
+        z = np.max([self.statistic(direction, v, spare=True) for v in band], axis=0)
         interval = float(self.time[1] - self.time[0])
         distance = max(1, int(0.5 * self.rules.min_spacing / speed / interval))
         peaks, _ = sp_signal.find_peaks(z, height=CANDIDATE_Z, distance=distance)
