@@ -219,10 +219,10 @@ def test_independent_fe_trucks_found_with_their_axles(span, offsets, speed, left
     draws of the road and the noise each (a fourth, seed span + 300, finds two of the 15 m
     5-axle truck's axles each way: docs/methods.md, Nothing on the road): the axle count,
     speed within 1%, the axle groups' spacings within 3% (their centroids), each spacing
-    within a group (a 1.3 m tandem) within two samples' travel (each step time within a sample; 9.2 cm a sample at
-    23 m/s and 250 Hz, and the fit usually places them closer, between samples) plus the
-    speed's share, and the constant-load gross within 2% (the fit's loads; weighing proper
-    is identify's)."""
+    within a group (a 1.3 m tandem) within two samples' travel (each step time within a
+    sample; 9.2 cm a sample at 23 m/s and 250 Hz, and the fit usually places them closer,
+    between samples) plus the speed's share, and the constant-load gross within 2% (the
+    fit's loads; weighing proper is identify's)."""
     fits, loads = fe_case(span, offsets, speed, leftward, noise,
                           seed=int(span) + 100 * seed_offset)
     assert len(fits) == 1
