@@ -39,28 +39,14 @@ LAYOUTS = {"spread": (("displacement", "strain", "strain", "strain"),
 
 
 def record(layout, direction):
+    """(time, values) of the train in one layout; the mid-span one's time stamps jittered by
+    up to 5% of a step."""
     quantities, positions, rate = LAYOUTS[layout]
+    time, values = spread_train(direction, positions, quantities=quantities, rate=rate)
     if layout == "spread":
-        return spread_train(direction)
-    from test_response_finding import OFFSETS
-    data = {"bridge": {"span": SPAN, "flexural_rigidity": EI, "mass_per_length": MU,
-                       "damping_ratio": 0.015, "modes": 6},
-            "sensors": {"quantities": list(quantities), "positions": list(positions),
-                        "neutral_axis_distance": 2.5},
-            "vehicle": {"speed": SPEED, "axle_offsets": OFFSETS, "entry_time": 2.0,
-                        "model": "forces", "axle_weights": [196e3] * 30,
-                        "direction": direction},
-            "record": {"sampling_rate": rate, "duration": 4.0 + (SPAN + OFFSETS[-1]) / SPEED},
-            "traffic": {"kind": "rail"}}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", mf.MovingForceWarning)
-        sim = mf.simulate(mf.scenario_from_dict(data))
-    time, values = sim.record.time, sim.record.values.copy()
-    rng = np.random.default_rng(5)
-    peak = np.abs(values).max(axis=0)
-    values += (rng.normal(size=values.shape) * 0.01 * peak + 0.05 * peak
-               + 0.02 * peak * time[:, None] / time[-1])
-    return time + rng.uniform(-0.05, 0.05, time.size) / rate, values
+        return time, values
+    jitter = np.random.default_rng(5).uniform(-0.05, 0.05, time.size) / rate
+    return time + jitter, values
 
 
 def site_text(layout, rigidity) -> str:

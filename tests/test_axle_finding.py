@@ -530,13 +530,25 @@ def test_kink_prewhitening_removes_the_ringing_and_keeps_the_impulse():
     assert white[10000 - KINK_AR_ORDER] == pytest.approx(0.2, abs=0.03)
 
 
+def one_train_row(site, record, direction):
+    """The one row `process` gives for a record of one 8-axle train (asserted: its
+    direction and its 8 axles)."""
+    from movingforce.field.process import process
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mf.MovingForceWarning)
+        rows = process(mf.load_scenario(site), record)
+    assert len(rows) == 1
+    assert rows[0]["direction"] == direction and rows[0]["axles"] == 8
+    return rows[0]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("direction", ["left_to_right", "right_to_left"])
 def test_process_weighs_a_stringer_train_each_way(tmp_path, direction):
     """Oracle: the simulated train - process on a rail site with no [vehicle] and no
     detectors finds the 8-axle train as one vehicle with its direction and axles, speed
     within 2%, and weighs it: gross within 1% (the record is a finer model's)."""
-    from movingforce.field.process import process
 
     beam, time, values, positions, speed, offsets, weights = train_record("stringer",
                                                                          direction)
@@ -549,12 +561,7 @@ def test_process_weighs_a_stringer_train_each_way(tmp_path, direction):
         f"[sensors]\nquantities = {list(QUANTITIES)}\npositions = {list(positions)}\n"
         f"names = {names}\n\n[axle_detection]\nsensors = {names}\n\n"
         "[traffic]\nkind = 'rail'\n\n[record]\nsampling_rate = 1024.0\n".replace("'", '"'))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", mf.MovingForceWarning)
-        rows = process(mf.load_scenario(site), tmp_path / "r.csv")
-    assert len(rows) == 1
-    row = rows[0]
-    assert row["direction"] == direction and row["axles"] == 8
+    row = one_train_row(site, tmp_path / "r.csv", direction)
     assert row["speed"] == pytest.approx(speed, rel=0.02)
     assert row["gross_weight"] == pytest.approx(weights.sum(), rel=0.01)
 
@@ -653,7 +660,6 @@ def test_strain_gauges_in_one_panel_of_a_continuous_stringer_find_the_train(tmp_
     process with an empty [axle_detection] finds the 8-axle train in its direction, every
     axle, speed within 0.5%, gross within 2% (12 modes simulated, 6 and another damping
     identify)."""
-    from movingforce.field.process import process
 
     spans, offsets = [4.17] * 6, [0.0, 2.5, 15.0, 17.5, 22.0, 24.5, 37.0, 39.5]
     positions = [2 * 4.17 + 1.085, 2 * 4.17 + 2.085, 2 * 4.17 + 3.085]
@@ -680,12 +686,7 @@ def test_strain_gauges_in_one_panel_of_a_continuous_stringer_find_the_train(tmp_
         f"positions = {positions}\nneutral_axis_distance = 0.2\nnames = {list(names)}\n\n"
         "[axle_detection]\n\n[traffic]\nkind = 'rail'\n\n[record]\nsampling_rate = 1024.0\n"
         .replace("'", '"'))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", mf.MovingForceWarning)
-        rows = process(mf.load_scenario(site), tmp_path / "r.csv")
-    assert len(rows) == 1
-    row = rows[0]
-    assert row["direction"] == direction and row["axles"] == 8
+    row = one_train_row(site, tmp_path / "r.csv", direction)
     assert row["speed"] == pytest.approx(20.0, rel=0.005)
     assert row["gross_weight"] == pytest.approx(6.4e5, rel=0.02)
 

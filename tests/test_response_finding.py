@@ -31,17 +31,19 @@ GAUGES = ("displacement", "strain", "strain", "strain")
 
 
 @functools.cache
-def train(direction: str, positions=(23.5, *SPREAD), seed: int = 5):
+def train(direction: str, positions=(23.5, *SPREAD), seed: int = 5, quantities=GAUGES,
+          rate: float = RATE):
     """(time, values) of the train crossing with 2 s of quiet before and after, noise 1% of
-    each channel's peak, an offset (5% of the peak) and a drift (2% over the record)."""
+    each channel's peak, an offset (5% of the peak) and a drift (2% over the record); gauges
+    reading ``quantities`` at ``positions`` (m), ``rate`` Hz."""
     data = {"bridge": {"span": SPAN, "flexural_rigidity": EI, "mass_per_length": MU,
                        "damping_ratio": 0.015, "modes": 6},
-            "sensors": {"quantities": list(GAUGES), "positions": list(positions),
+            "sensors": {"quantities": list(quantities), "positions": list(positions),
                         "neutral_axis_distance": 2.5},
             "vehicle": {"speed": SPEED, "axle_offsets": OFFSETS, "entry_time": 2.0,
                         "model": "forces", "axle_weights": [196e3] * 30,
                         "direction": direction},
-            "record": {"sampling_rate": RATE,
+            "record": {"sampling_rate": rate,
                        "duration": 4.0 + (SPAN + OFFSETS[-1]) / SPEED},
             "traffic": {"kind": "rail"}}
     with warnings.catch_warnings():
