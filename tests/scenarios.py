@@ -17,6 +17,25 @@ from movingforce.scenario_files import example_text
 from movingforce.simulate import simulate
 
 
+def field_record(data: dict, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(time, values) of the scenario ``data`` simulated (its warnings aside) with a field's
+    effects on every channel: noise 1% of the channel's peak, an offset drawn at 5% of it
+    (normal) and a drift of 2% of it over the record."""
+    import warnings
+
+    from movingforce.errors import MovingForceWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MovingForceWarning)
+        sim = simulate(scenario_from_dict(data))
+    time, values = sim.record.time, sim.record.values.copy()
+    rng = np.random.default_rng(seed)
+    peak = np.abs(values).max(axis=0)
+    values += (rng.normal(size=values.shape) * 0.01 * peak
+               + 0.05 * peak * rng.normal(size=peak.size) + 0.02 * peak * time[:, None] / time[-1])
+    return time, values
+
+
 def table1_dict(**sections):
     """The paper's Table 1 scenario as a dict, with sections updated from keyword dicts."""
     data = tomllib.loads(example_text("table1"))

@@ -23,6 +23,7 @@ from movingforce.identification.axle_finding import (
     find_vehicles,
 )
 from movingforce.model.bridge import Beam
+from scenarios import field_record
 
 SPAN, EI, MU = 25.0, 2.6581e10, 6067.0
 QUANTITIES = ("reaction", "shear_force", "shear_force", "reaction")
@@ -368,14 +369,7 @@ def train_record(case, direction, seed=4):
             "record": {"sampling_rate": rate,
                        "duration": 1.3 + (span + offsets[-1]) / speed},
             "traffic": {"kind": "rail"}}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", mf.MovingForceWarning)
-        sim = mf.simulate(mf.scenario_from_dict(data))
-    time, values = sim.record.time, sim.record.values.copy()
-    rng = np.random.default_rng(seed)
-    peak = np.abs(values).max(axis=0)
-    values += (rng.normal(size=values.shape) * 0.01 * peak
-               + 0.05 * peak * rng.normal(size=peak.size) + 0.02 * peak * time[:, None] / time[-1])
+    time, values = field_record(data, seed)
     beam = Beam(span, 1.03 * rigidity, mass, modes=4, damping_ratio=0.03)
     return beam, time, values, positions, speed, np.array(offsets), np.array(weights)
 

@@ -20,6 +20,7 @@ import movingforce as mf
 from movingforce.identification.axle_finding import find_vehicles
 from movingforce.identification.response_finding import DIRECTION_CHI2, find_by_response
 from movingforce.model.bridge import Beam
+from scenarios import field_record
 
 SPAN, EI, MU, SPEED, RATE = 47.0, 1e11, 8000.0, 15.0, 100.0
 #: A Co-Co locomotive and six four-axle wagons, 196 kN an axle.
@@ -46,15 +47,7 @@ def train(direction: str, positions=(23.5, *SPREAD), seed: int = 5, quantities=G
             "record": {"sampling_rate": rate,
                        "duration": 4.0 + (SPAN + OFFSETS[-1]) / SPEED},
             "traffic": {"kind": "rail"}}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", mf.MovingForceWarning)
-        sim = mf.simulate(mf.scenario_from_dict(data))
-    time, values = sim.record.time, sim.record.values.copy()
-    rng = np.random.default_rng(seed)
-    peak = np.abs(values).max(axis=0)
-    values += (rng.normal(size=values.shape) * 0.01 * peak + 0.05 * peak
-               + 0.02 * peak * time[:, None] / time[-1])
-    return time, values
+    return field_record(data, seed)
 
 
 def identifying_beam(rigidity=EI):
