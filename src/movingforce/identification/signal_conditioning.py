@@ -710,6 +710,38 @@ def fit_quiet_baseline(time, values, quiet, order: int = 1, angular_frequencies=
 FIT_MEMORY = 256e6
 
 
+def _range_weights(values, quantities) -> np.ndarray:
+    """(l,) each channel's weight in a fit of mixed quantities: one over its range (1 for
+    one quantity, or a flat channel)."""
+    weight = np.ones(values.shape[1])
+    if quantities is not None and len(set(quantities)) > 1:
+        spread = np.ptp(values, axis=0)
+        weight = 1.0 / np.where(spread > 0, spread, 1.0)
+    return weight
+
+
+def _shared_and_per_channel(grams, rights, squared, terms: int):
+    """The normal matrix and right side of a least squares whose first columns are shared by
+    every channel and whose last ``terms`` are each channel's own, from each channel's
+    moments ``grams`` (l, p, p) and ``rights`` (l, p) of [shared | own] columns, the channels
+    weighted by ``squared`` (l,: a channel weighted by w has its moments by w^2): the shared
+    block the weighted sum, each own block on the diagonal, their couplings beside it."""
+    channels = grams.shape[0]
+    physical = grams.shape[1] - terms
+    unknowns = physical + channels * terms
+    gram = np.zeros((unknowns, unknowns))
+    right = np.empty(unknowns)
+    gram[:physical, :physical] = np.einsum("c,cpq->pq", squared, grams[:, :physical, :physical])
+    right[:physical] = squared @ rights[:, :physical]
+    for c in range(channels):
+        block = slice(physical + c * terms, physical + (c + 1) * terms)
+        gram[:physical, block] = squared[c] * grams[c, :physical, physical:]
+        gram[block, :physical] = squared[c] * grams[c, physical:, :physical]
+        gram[block, block] = squared[c] * grams[c, physical:, physical:]
+        right[block] = squared[c] * rights[c, physical:]
+    return gram, right
+
+
 def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | None = None,
                             quantities=None) -> tuple[np.ndarray, np.ndarray]:
     """Baseline (N, l) estimated as nuisance parameters of the constant-load fit.
@@ -744,10 +776,7 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     poly = polynomial_columns(time, order, time[0], time[-1])
     centre = np.ones(samples) @ values / samples  # the mean, as one product
     target = values - centre
-    weight = np.ones(channels)
-    if quantities is not None and len(set(quantities)) > 1:
-        spread = np.ptp(target, axis=0)
-        weight = 1.0 / np.where(spread > 0, spread, 1.0)
+    weight = _range_weights(target, quantities)
     terms = order + 1
     # every channel's moments of its columns [unit and free responses | polynomial] (one
     # pass over the record each): the fit's normal matrix, its right side and each channel's
@@ -756,17 +785,7 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     grams, rights, energies = channel_moments(units, free, poly, target)
     physical = grams.shape[1] - terms
     unknowns = physical + channels * terms
-    squared = weight**2  # a channel weighted by w: its rows, so its moments, by w^2
-    gram = np.zeros((unknowns, unknowns))
-    right = np.empty(unknowns)
-    gram[:physical, :physical] = np.einsum("c,cpq->pq", squared, grams[:, :physical, :physical])
-    right[:physical] = squared @ rights[:, :physical]
-    for c in range(channels):
-        block = slice(physical + c * terms, physical + (c + 1) * terms)
-        gram[:physical, block] = squared[c] * grams[c, :physical, physical:]
-        gram[block, :physical] = squared[c] * grams[c, physical:, :physical]
-        gram[block, block] = squared[c] * grams[c, physical:, physical:]
-        right[block] = squared[c] * rights[c, physical:]
+    gram, right = _shared_and_per_channel(grams, rights, weight**2, terms)
     scale = np.sqrt(np.diag(gram))
     scale = np.where(scale > 0, scale, 1.0)
     weighted = bool(np.any(weight != 1.0))
