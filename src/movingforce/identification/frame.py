@@ -350,6 +350,20 @@ def _on_record_axis(scenario, record, coarse_operator, forces, force_std, soluti
     return operator, forces, force_std, solution, rebuilt, predicted
 
 
+def _cutoff(lowpass, interval: float, factor: int, edge: float, spec):
+    """The low-pass cut-off (Hz, or None) on a record of ``interval`` s, resampled by
+    ``factor`` (1: not) with its anti-alias filter's band edge at ``edge`` Hz, checked before
+    any work: a method's default is a share of the record's Nyquist frequency, resampled or
+    not, and moot where the anti-alias filter already removed everything above it."""
+    rate = 1.0 / interval
+    cutoff = resolve_lowpass(lowpass, factor * rate, spec.default_lowpass_fraction)
+    if factor > 1 and lowpass == "default" and cutoff is not None and cutoff >= edge:
+        cutoff = None
+    if cutoff is not None:
+        check_cutoff(cutoff, rate)
+    return cutoff
+
+
 def identify_record(
     scenario: Scenario,
     record: Record,
@@ -436,15 +450,7 @@ def identify_record(
     notes = [*notes, *(item["message"] for item in screening.findings), *dropped]
     for note in notes:
         warnings.warn(note, MovingForceWarning, stacklevel=2)
-    rate = 1.0 / interval
-    # a method's default cut-off is a share of the record's Nyquist frequency, resampled or not;
-    # where the resampling's anti-alias filter already removed everything above it, it is moot
-    cutoff = resolve_lowpass(lowpass, factor * rate, spec.default_lowpass_fraction)
-    if factor > 1 and lowpass == "default" and cutoff is not None \
-            and cutoff >= edge:
-        cutoff = None
-    if cutoff is not None:
-        check_cutoff(cutoff, rate)  # before any work
+    cutoff = _cutoff(lowpass, interval, factor, edge, spec)
     problem, solution, forces = _solved(spec, settings, scenario, record, interval, cutoff,
                                         filter_target, group_spacing, held_levels, noise)
     operator, measured, groups = problem.operator, problem.responses, problem.groups
