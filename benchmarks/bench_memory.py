@@ -109,7 +109,7 @@ def accuracy() -> list[str]:
     from movingforce.errors import MovingForceWarning
     from movingforce.field.process import process
     from movingforce.formats.files import write_record
-    from movingforce.model import measure
+    from movingforce.model.measure import measure
     from reference_fe import RigidOnSprings, simulate_fe
     from scenarios import BODY
 

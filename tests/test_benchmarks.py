@@ -68,3 +68,27 @@ def test_a_benchmark_with_options_answers_help(script):
     done = subprocess.run([sys.executable, str(script), "--help"], capture_output=True,
                           text=True, timeout=120, cwd=BENCHMARKS)
     assert done.returncode == 0 and "usage" in done.stdout, done.stderr[-2000:]
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=[s.name for s in SCRIPTS])
+def test_no_benchmark_calls_a_module(script):
+    """A name imported from the package and called is a function or class, not a module (a
+    function moved into a module of its own name leaves the old import working until the
+    call)."""
+    import types
+
+    tree = ast.parse(script.read_text())
+    called = {node.func.id for node in ast.walk(tree)
+              if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)}
+    modules = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("movingforce"):
+            try:
+                owner = importlib.import_module(node.module)
+            except ImportError:  # another checkout's layout (a fallback): the test above
+                continue
+            for alias in node.names:
+                if (alias.asname or alias.name) in called and isinstance(
+                        getattr(owner, alias.name, None), types.ModuleType):
+                    modules.append(f"{script.name}:{node.lineno}: {node.module}.{alias.name}")
+    assert not modules, modules
