@@ -17,3 +17,15 @@ def test_noise_models_are_seeded_and_scaled():
     b = add_noise(values, rms_noise_percent=2.0, seed=3)
     rms = np.sqrt(np.mean(values**2, axis=0))
     assert np.std(b - values, axis=0) == pytest.approx(0.02 * rms, rel=0.03)
+
+
+def test_robust_sigma_reads_gaussian_noise_through_spikes():
+    """Oracle: the Gaussian's MAD - 1.4826 MAD estimates sigma; 2% of samples 100 sigma away
+    move it by under 5%; along an axis, per column."""
+    from movingforce.model.measure import robust_sigma
+
+    rng = np.random.default_rng(7)
+    noise = rng.normal(size=(50000, 2)) * np.array([1.0, 3.0])
+    noise[::50] += 100.0
+    np.testing.assert_allclose(robust_sigma(noise), [1.0, 3.0], rtol=0.05)
+    assert robust_sigma(noise[:, 0], axis=None) == pytest.approx(1.0, rel=0.05)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.measure import robust_sigma
 from ..model.vehicles import DIRECTIONS, DetectedVehicle
 
 #: Peaks closer than this distance (m) at the fastest plausible speed are one hit.
@@ -56,7 +57,7 @@ def detect_hits(time: np.ndarray, values: np.ndarray, max_speed: float) -> Hits:
         return Hits(np.zeros(0), np.zeros(0), np.zeros(0))
     rate = (time.size - 1) / (time[-1] - time[0])
     detrended = values - baseline(values, rate)
-    sigma = 1.4826 * np.median(np.abs(detrended - np.median(detrended)))
+    sigma = robust_sigma(detrended, axis=None)
     sigma = max(sigma, 1e-12 * max(np.abs(detrended).max(), 1e-300))
     distance = max(1, int(DOUBLE_HIT_DISTANCE / max_speed * rate))
     from scipy import signal as sp_signal  # it pulls in scipy.stats: only where detectors are

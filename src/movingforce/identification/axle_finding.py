@@ -93,6 +93,7 @@ import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
 from ..errors import IdentificationError, MovingForceWarning
+from ..model.measure import robust_sigma
 from ..model.operator import MovingForceOperator
 from ..model.static_correction import static_influence
 from ..model.traffic import DEFAULT_LIMITS
@@ -243,11 +244,6 @@ def _averaged(time, values, factor: int):
             values[:blocks * factor].reshape(blocks, factor, -1).mean(axis=1))
 
 
-def _robust_sigma(values, axis=0):
-    centred = values - np.median(values, axis=axis, keepdims=True)
-    return 1.4826 * np.median(np.abs(centred), axis=axis)
-
-
 #: Order of the autoregressive prewhitening of the kinks' second differences.
 KINK_AR_ORDER = 8
 
@@ -272,7 +268,7 @@ def _prewhitened(diff: np.ndarray, models: list | None = None) -> np.ndarray:
         for _ in range(2):
             a, *_ = np.linalg.lstsq(lagged[keep], x[p:][keep], rcond=None)
             innovations = x[p:] - lagged @ a
-            keep = np.abs(innovations) <= 3.0 * _robust_sigma(innovations)
+            keep = np.abs(innovations) <= 3.0 * robust_sigma(innovations)
         out[:, c] = innovations
         if models is not None:
             models.append(a)
@@ -338,7 +334,7 @@ class _Detector:
             t = t[t.size - diff.shape[0]:]
         heights = _spike_heights(order, models, diff.shape[1])
         diff = np.apply_along_axis(lambda v: np.convolve(v, TRIANGLE, mode="same"), 0, diff)
-        sigma = _robust_sigma(diff)
+        sigma = robust_sigma(diff)
         sigma = np.where(sigma > 0, sigma, np.inf)
         # one score per place: the signatures there (a moment gauge's kinks at a support,
         # several gauges') combined as the matched test, each z-score weighed by its
@@ -1366,7 +1362,7 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
     allowed = [1 if d == DIRECTIONS[0] else -1 for d in directions]
     model = _Model(bridge, tuple(quantities), tuple(positions), neutral_axis_distance,
                    static_correction, interval, tuple(sorted(places)), rules)
-    noise = _robust_sigma(np.diff(values, axis=0)) / np.sqrt(2.0)
+    noise = robust_sigma(np.diff(values, axis=0)) / np.sqrt(2.0)
     weights = 1.0 / np.where(noise > 0, noise, 1.0)
     residual = values - np.median(values, axis=0)
     period = 1.0 / float(bridge.frequencies[0])

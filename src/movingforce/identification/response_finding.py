@@ -22,7 +22,8 @@ than its noise does, which offsets and a logger's drift do not):
    each sees an axle for L / v, and gauges at other positions see it at other times;
 2. the speed of least misfit, each direction, on a geometric grid, then refined (bounded
    scalar search on log v); its spread from the profile's curvature, the misfit's variance
-   taken from its own size and its samples' correlation (AR(1) effective samples);
+   taken from its own size and its samples' correlation (the channels' integrated
+   autocorrelation time: effective samples);
 3. the direction: the one of least misfit, determined only when the other one's misfit is a
    likelihood ratio of ``DIRECTION_CHI2`` or more above it (gauges placed symmetrically about
    mid-span cannot tell the directions apart: the finding says so);
@@ -39,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.measure import robust_sigma
 from ..model.operator import unit_load_response
 from ..model.vehicles import DIRECTIONS
 
@@ -215,15 +217,6 @@ class _EventFit:
         return float(np.sum(self.target ** 2)), loads
 
 
-def _effective_fraction(residual: np.ndarray) -> float:
-    r = residual - residual.mean()
-    denominator = float(np.sum(r * r))
-    if denominator <= 0:
-        return 1.0
-    rho = min(max(float(np.sum(r[1:] * r[:-1]) / denominator), 0.0), 0.999)
-    return (1.0 - rho) / (1.0 + rho)
-
-
 def _best_speed(fit: _EventFit, direction, low, high, first, last):
     """(misfit, speed, loads, entries, curvature of the misfit in log speed) of the least
     misfit at ``direction`` within [low, high] m/s."""
@@ -299,7 +292,7 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     if time.size < 16 * factor:
         return []
     sos = _lowpass(rate, cutoff)
-    noise = np.median(np.abs(np.diff(values, axis=0)), axis=0) * 1.4826 / np.sqrt(2.0)
+    noise = robust_sigma(np.diff(values, axis=0)) / np.sqrt(2.0)
     noise = np.where(noise > 0, noise, np.inf)
     value_gain, slope_gain = _noise_gains(sos, factor, 1.0 / rate)
     smooth = _filtered(sos, values - np.median(values, axis=0))[::factor]
@@ -338,9 +331,13 @@ def _event_vehicles(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, max
     best = {s: _best_speed(fit, s, low, high, t0, t1) for s in allowed}
     direction = min(best, key=lambda s: best[s][0])
     rss, speed, loads, entries, curvature = best[direction]
+    from .methods.smoother import correlation_time
+
     residual = fit.target - fit.design(direction, speed, entries) @ loads
     rows = residual.size
-    effective = rows * _effective_fraction(residual)
+    # the channels' rows are channel-major: each channel's run its own column
+    by_channel = residual.reshape(fit.channel_weights.size, -1).T
+    effective = rows / correlation_time(by_channel, np.ones(by_channel.shape[0], bool))
     positive = int(np.count_nonzero(loads))
     variance = rss / max(rows - positive - fit.nuisance.shape[1], 1)
     # per effective sample: a correlated misfit carries less evidence than its rows

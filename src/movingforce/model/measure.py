@@ -230,3 +230,12 @@ def check_record(scenario, record: Record, uniform: bool = True) -> tuple[float,
             f"{first_entry:.4g} to {end:.4g} s: identified over what is recorded "
             f"({100 * share:.1f}% of the axles' time on the span)")
     return interval, warnings_
+
+
+def robust_sigma(values, axis=0):
+    """The standard deviation of Gaussian noise estimated from ``values`` robustly: 1.4826
+    times the median absolute deviation from the median, along ``axis`` (None: all) - the
+    rare spikes, steps or crossings among the samples do not move it."""
+    values = np.asarray(values, dtype=float)
+    centred = values - np.median(values, axis=axis, keepdims=True)
+    return 1.4826 * np.median(np.abs(centred), axis=axis)
