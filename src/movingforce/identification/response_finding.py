@@ -65,7 +65,7 @@ MAX_DESIGN = 4_000_000
 #: the noise to this share of a crossing before its last (a response rises from the entry).
 ENTRY_LEAD, EXIT_LEAD = 0.3, 0.7
 #: Speeds of the coarse grid: consecutive ones in this ratio.
-COARSE_RATIO = 1.04
+COARSE_RATIO = 1.08
 #: The directions are told apart when the other one's misfit is at least this likelihood
 #: ratio (chi-square, 1 degree of freedom, 0.1%) above the best one's.
 DIRECTION_CHI2 = 10.8
