@@ -1365,8 +1365,8 @@ def _row(vehicle: DetectedVehicle, result: dict | None, number: int | None = Non
     elif not quality:
         quality.append("not identified")
     verdict = result.get("verdict") if result is not None else "failed"
-    if verdict == "good" and (vehicle.problems or vehicle.findings):  # never "good" beside
-        # a problem or finding of the kinematics
+    # never "good" beside a problem or a finding of the vehicle's kinematics
+    if verdict == "good" and (vehicle.problems or vehicle.findings):
         verdict = "fair"
     row["verdict"] = verdict
     # a finding a vehicle's windows (or a check and its warning) said more than once: once

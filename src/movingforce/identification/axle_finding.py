@@ -27,6 +27,7 @@ each signature's position. Vehicles are found in four steps:
    coarse to fine as well. The grid reaches ``SEARCH_MARGIN`` beyond the speeds allowed, so
    that a vehicle just outside them is still found, and then reported at the limit.
 2. Candidates. At that direction and speed the statistic's peaks above ``CANDIDATE_Z``
+   (where every place but one sees the axle: the vehicle is detected already)
    within the farthest spacing of each other (:data:`AXLE_RULES` of the traffic: a road
    vehicle's or a train's) are the candidate axles of one vehicle; their spikes (and the
    detection's own, unless the speed went to a stronger vehicle close behind it, which then
@@ -412,8 +413,7 @@ class _Detector:
         return padded, differences
 
     def statistics(self, direction: int, speeds, samples=None, ratio: float | None = None,
-                   widen: int = 0, presence: float = PRESENCE_Z,
-                   spare: bool = False) -> np.ndarray:
+                   widen: int = 0, spare: bool = False) -> np.ndarray:
         """(S, n) statistic of an axle entering at each sample of the slice ``samples``
         (default all: the entry times ``time[samples]``) at each of ``speeds`` (m/s): the
         signatures' signed z-scores read where the axle passes them, combined as the
@@ -421,7 +421,9 @@ class _Detector:
         samples, or with ``ratio`` by the :meth:`tolerances` of a grid of that step at each
         speed. The entries are samples, so each signature's reading at one speed is the
         score shifted by its lag d / v: a whole number of samples and one fraction, a slice
-        and a linear interpolation (zero outside the record), a block of speeds at a time."""
+        and a linear interpolation (zero outside the record), a block of speeds at a time.
+        With ``spare`` an axle is present where every place but one reaches PRESENCE_Z (the
+        candidates of a vehicle detected already: :data:`CANDIDATE_Z`)."""
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
         samples = slice(0, self.time.size) if samples is None else samples
         start, stop, _ = samples.indices(self.time.size)
@@ -462,9 +464,9 @@ class _Detector:
                     weakest = value if weakest is None else np.minimum(weakest, value)
                     total = value if total is None else total + value
                 combined = total / scale
-                present = weakest >= presence
+                present = weakest >= PRESENCE_Z
                 if spare:
-                    present = (second >= presence) & (weakest > -presence)
+                    present = (second >= PRESENCE_Z) & (weakest > -PRESENCE_Z)
                 out[which] = np.where(present, np.maximum(combined, weakest), weakest)
         return out
 
