@@ -135,14 +135,16 @@ class _EventFit:
     """The non-negative loads of one event at any direction and speed (steps 1-2)."""
 
     def __init__(self, bridge, quantities, positions, neutral_axis_distance,
-                 static_correction, fine_time, sos, factor, window, weights):
+                 static_correction, fine_interval, sos, factor, time, values, weights):
+        """The event's decimated ``time`` (s) and low-passed ``values`` (N, l), each channel
+        weighed by ``weights`` (l,: one over its low-passed noise); the record's own
+        ``fine_interval`` (s), its low-pass ``sos`` and the decimation ``factor``."""
         self.bridge, self.quantities, self.positions = bridge, quantities, positions
         self.neutral_axis_distance, self.static_correction = (neutral_axis_distance,
                                                               static_correction)
-        self.fine_interval = float(fine_time[1] - fine_time[0])
+        self.fine_interval = float(fine_interval)
         self.sos, self.factor = sos, factor
-        self.time, self.values, self.weights = window
-        self.channel_weights = weights
+        self.time, self.values, self.channel_weights = time, values, weights
         self.interval = self.factor * self.fine_interval
         # an offset and a drift per channel over the window, eliminated (rows channel-major)
         x = (self.time - self.time[0]) / max(float(np.ptp(self.time)), 1e-9)
@@ -154,9 +156,12 @@ class _EventFit:
         """``rows`` (channel-major, any columns) less their offsets and drifts."""
         return rows - self.nuisance @ (self.nuisance.T @ rows)
 
-    def template(self, direction: int, speed: float) -> np.ndarray:
-        """(M, l) the low-passed, decimated response to 1 N entering at sample 0."""
+    def template(self, direction: int, speed: float) -> tuple[np.ndarray, int]:
+        """((M, l) the low-passed, decimated response to 1 N entering at the template's
+        sample ``before``, ``before``): the zero-phase filter spreads the entry's step both
+        ways, so the template starts that many decimated samples before the entry."""
         duration = self.bridge.span / speed + 3.0 / float(self.bridge.frequencies[0])
+        # zeros on both sides, longer than the filter's transient (its padding)
         lead = 3 * self.factor * 8
         steps = int(np.ceil(duration / self.fine_interval)) + 1
         unit = unit_load_response(self.bridge, direction, speed,
@@ -316,8 +321,8 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
         inside = ((coarse_time >= t0 - ENTRY_LEAD * bridge.span / low - QUIET_PERIODS * period)
                   & (coarse_time <= t1 + QUIET_PERIODS * period))
         fit = _EventFit(bridge, quantities, positions, neutral_axis_distance,
-                        static_correction, time, sos, factor,
-                        (coarse_time[inside], smooth[inside], 1.0 / noise), 1.0 / noise)
+                        static_correction, 1.0 / rate, sos, factor, coarse_time[inside],
+                        smooth[inside], 1.0 / noise)
         found += _event_vehicles(fit, allowed, low, high, t0, t1, min_spacing, max_spacing,
                                  min_load)
     return sorted(found, key=lambda f: f.entries[0])
