@@ -1137,11 +1137,10 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
     # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
     with _blas_controller().limit(limits=1):
-        fits = _find_vehicles(bridge, time, values, quantities, positions,
-                              neutral_axis_distance, directions, speeds, static_correction,
-                              max_vehicles, min_axle_load, traffic)
-        if detection_signatures(axle_signatures(bridge, quantities, positions,
-                                                neutral_axis_distance))[0].order == 1:
+        fits, order = _find_vehicles(bridge, time, values, quantities, positions,
+                                     neutral_axis_distance, directions, speeds,
+                                     static_correction, max_vehicles, min_axle_load, traffic)
+        if order == 1:
             return fits
         # kinks only: the record's events that no resolved axle explains (a train on a long
         # span) are found from their whole response, which then replaces any fit there whose
@@ -1348,6 +1347,8 @@ class _FitMemory:
 def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_distance,
                    directions, speeds, static_correction, max_vehicles, min_axle_load,
                    traffic):
+    """(fits, the detecting signatures' order: 1 steps, 2 kinks) of :func:`find_vehicles`'s
+    steps 1-5."""
     time = np.asarray(time, dtype=float)
     values = np.asarray(values, dtype=float).reshape(time.size, -1)
     if time.size < 16:
@@ -1423,7 +1424,8 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
                                 np.concatenate((np.full(fit.entries.size, np.inf),
                                                 strengths[~np.isin(candidates, fit.entries)])))
     kept = [f for f in fits if f is not None and f.loads.max() >= min_axle_load]
-    return sorted((_resolved(f, detector) for f in kept), key=lambda f: f.entries[0])
+    return (sorted((_resolved(f, detector) for f in kept), key=lambda f: f.entries[0]),
+            signatures[0].order)
 
 
 def _resolved(fit: VehicleFit, detector: _Detector) -> VehicleFit:
