@@ -203,3 +203,70 @@ def test_mirrored_gauges_see_the_mirrored_crossing():
     assert (ahead.direction, back.direction) == (1, -1)
     assert back.speed == pytest.approx(ahead.speed, rel=1e-6)
     assert back.loads.sum() == pytest.approx(ahead.loads.sum(), rel=1e-6)
+
+
+ROAD_SPAN, ROAD_EI, ROAD_MU = 25.0, 2.6581e10, 6067.0
+ROAD_GAUGES = (6.25, 12.5, 18.75)
+#: (direction, speed m/s, axle offsets m, axle weights N, entry s): two trucks that meet on
+#: the span, the second entering 0.4 s after the first, from the other end.
+PAIR = (("left_to_right", 24.0, (0.0, 3.6, 4.9), (70e3, 95e3, 95e3), 2.0),
+        ("right_to_left", 18.0, (0.0, 4.5), (60e3, 95e3), 2.4))
+
+
+@functools.cache
+def meeting_trucks(pair=PAIR, seed: int = 3):
+    """(time, values) of ``pair`` read by moment gauges at 0.25, 0.5 and 0.75 L, 100 Hz, 6
+    modes and 2% damping, noise 1% of each channel's peak, an offset and a drift."""
+    vehicles = [{"speed": v, "axle_offsets": list(o), "entry_time": t, "model": "forces",
+                 "axle_weights": list(w), "direction": d} for d, v, o, w, t in pair]
+    data = {"bridge": {"span": ROAD_SPAN, "flexural_rigidity": ROAD_EI,
+                       "mass_per_length": ROAD_MU, "damping_ratio": 0.02, "modes": 6},
+            "sensors": {"quantity": "bending_moment", "positions": list(ROAD_GAUGES)},
+            "vehicles": vehicles, "record": {"sampling_rate": 100.0, "duration": 8.0}}
+    return field_record(data, seed)
+
+
+def road_beam():
+    return Beam(ROAD_SPAN, ROAD_EI, ROAD_MU, modes=4, damping_ratio=0.03)
+
+
+def road_fits(time, values, claims=()):
+    return find_by_response(road_beam(), time, values, ["bending_moment"] * 3, ROAD_GAUGES,
+                            claims=claims)
+
+
+def test_two_trucks_meeting_on_the_span_are_two_vehicles():
+    """Oracle: the simulated pair - one vehicle's constant loads leave far more of the
+    event unexplained than a vehicle's dynamic loads could; the second vehicle, searched
+    with the first fitted alongside, is preferred by the penalised likelihood: two vehicles,
+    each in its direction, speed within 1.5%, gross within 3% (6 modes identified with 4)."""
+    fits = road_fits(*meeting_trucks())
+    assert len(fits) == 2
+    for (direction, speed, _, weights, _), fit in zip(
+            PAIR, sorted(fits, key=lambda f: -f.direction), strict=True):
+        assert fit.direction == (1 if direction == "left_to_right" else -1)
+        assert fit.speed == pytest.approx(speed, rel=0.015)
+        assert fit.loads.sum() == pytest.approx(sum(weights), rel=0.03)
+
+
+def test_one_truck_is_not_split_in_two():
+    """Oracle: the model-selection limit - a lone truck's constant loads explain its event
+    within the share dynamic loads leave: one vehicle, not two."""
+    fits = road_fits(*meeting_trucks(PAIR[:1]))
+    assert len(fits) == 1 and fits[0].direction == 1
+    assert fits[0].speed == pytest.approx(PAIR[0][1], rel=0.015)
+
+
+def test_axles_found_by_their_kinks_are_held_or_replaced_by_the_whole_response():
+    """Oracle: the likelihood of the whole response - a claim at the truck's own speed and
+    axles (as its kinks would give) explains the event: nothing is returned there; a
+    phantom (one axle at a third of the speed) does not, and the vehicle found replaces
+    it."""
+    time, values = meeting_trucks(PAIR[:1])
+    direction, speed, offsets, _, entry = PAIR[0]
+    true = (1, speed, entry + np.array(offsets) / speed)
+    assert road_fits(time, values, claims=[true]) == []
+    phantom = (1, speed / 3, np.array([entry + 0.3]))
+    fits = road_fits(time, values, claims=[phantom])
+    assert len(fits) == 1 and fits[0].replaces == (0,)
+    assert fits[0].speed == pytest.approx(speed, rel=0.015)

@@ -449,9 +449,11 @@ def test_a_site_with_axle_detectors_needs_no_vehicle():
     assert site.vehicles == () and site.axle_sensors.positions == (-9.0, -6.0)
     with pytest.raises(ScenarioError, match="no vehicle is described"):
         site.crossing_end()
-    del data["axle_sensors"]
-    with pytest.raises(ScenarioError, match=r"exactly one of \[vehicle\] or \[\[vehicles\]\]"):
-        scenario_from_dict(data)
+    del data["axle_sensors"]  # nothing on the road and nothing said: every gauge finds them
+    site = scenario_from_dict(data)
+    assert site.axle_sensors is None and site.axle_detection.sensors == site.sensors.names
+    with pytest.raises(ScenarioError, match="no vehicle is described"):
+        site.crossing_end()
 
 
 def test_a_speed_above_the_sites_max_speed_warns():

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from movingforce.cli import _study_on_site, main
-from movingforce.errors import ScenarioError
 from movingforce.formats.files import read_record
 from movingforce.scenario_files import SITE_SECTIONS, load_scenario, read_scenario_data, with_site
 from movingforce.studies.grids import load_study
@@ -175,12 +174,13 @@ def test_with_site_replaces_whole_sections_and_keeps_the_rest():
 
 
 def test_site_with_axle_sensors_alone_is_a_site_scenario(tmp_path):
-    """Oracle: schema rule - a scenario without vehicles is valid only with [axle_sensors];
-    a site bringing them makes a vehicle-less scenario valid, one without them does not."""
+    """Oracle: schema rule - a scenario without vehicles is a weigh-in-motion site: its
+    vehicles are found by its gauges (nothing on the road), or by the [axle_sensors] a site
+    file brings."""
     scenario = tmp_path / "scenario.toml"
     scenario.write_text(bridge() + sensors("bending_moment"))
-    with pytest.raises(ScenarioError, match="give exactly one of"):
-        load_scenario(scenario)
+    alone = load_scenario(scenario)
+    assert alone.axle_sensors is None and alone.axle_detection.sensors == alone.sensors.names
     site = tmp_path / "site.toml"
     site.write_text(bridge() + sensors("bending_moment")
                     + "[axle_sensors]\npositions = [-6.0, -2.0]\n")

@@ -452,9 +452,9 @@ class Scenario:
     def crossing_end(self) -> float:
         """Record time at which the last axle leaves the span, s."""
         if not self.vehicles:
-            raise ScenarioError("scenario: no vehicle is described (a site with [axle_sensors] "
-                                "only): give [vehicle] or [[vehicles]] to simulate or identify "
-                                "a crossing")
+            raise ScenarioError("scenario: no vehicle is described (a weigh-in-motion site, "
+                                "whose traffic process finds): give [vehicle] or "
+                                "[[vehicles]] to simulate or identify a crossing")
         self.require_kinematics("the end of the crossing")
         return max(v.layout.exit_times(self.bridge.span)[-1] for v in self.vehicles)
 
@@ -1409,12 +1409,12 @@ def scenario_from_dict(data: dict) -> Scenario:
     elif values["vehicles"] is not None:
         tables = values["vehicles"]
         paths = [f"vehicles[{i}]" for i in range(len(tables))]
-    elif values["axle_sensors"] is not None or values["axle_detection"] is not None:
-        paths, tables = [], []  # a weigh-in-motion site: the traffic is measured
-    else:
-        raise ScenarioError("scenario: give exactly one of [vehicle] or [[vehicles]] (a site "
-                            "with [axle_sensors] or [axle_detection] may give neither; an "
-                            "empty [axle_detection] finds the vehicles with every gauge)")
+    else:  # a weigh-in-motion site: the traffic is measured, by detectors or the gauges
+        paths, tables = [], []
+        if values["axle_sensors"] is None and values["axle_detection"] is None:
+            # nothing on the road and nothing said: every gauge finds the vehicles
+            values = {**values, "axle_detection": validate({}, AXLE_DETECTION,
+                                                           "axle_detection")}
     raws = ([data["vehicle"]] if values["vehicle"] is not None
             else list(data.get("vehicles") or ()))
     vehicles = []

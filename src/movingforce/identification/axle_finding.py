@@ -1143,15 +1143,17 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
         if order == 1:
             return fits
         # kinks only: the record's events that no resolved axle explains (a train on a long
-        # span) are found from their whole response, which then replaces any fit there whose
-        # axles the kinks could not have resolved
+        # span, whose kinks are below the noise; a road vehicle's bounce taken for axles) are
+        # found from their whole response, which then replaces the fits there it rejects and
+        # any whose axles the kinks could not have resolved
         resolved = [f for f in fits if not f.unresolved]
-        found = _found_by_response(bridge, time, values, quantities, positions,
-                                   neutral_axis_distance, directions, speeds,
-                                   static_correction, min_axle_load, traffic, resolved)
+        found, rejected = _found_by_response(bridge, time, values, quantities, positions,
+                                             neutral_axis_distance, directions, speeds,
+                                             static_correction, min_axle_load, traffic,
+                                             resolved)
         replaced = [f for f in fits if f.unresolved
                     and any(_overlap(_crossing(f, bridge), _crossing(g, bridge))
-                            for g in found)]
+                            for g in found)] + rejected
         return sorted([f for f in fits if all(f is not r for r in replaced)] + found,
                       key=lambda f: f.entries[0])
 
@@ -1169,20 +1171,22 @@ def _overlap(a, b) -> bool:
 
 def _found_by_response(bridge, time, values, quantities, positions, neutral_axis_distance,
                        directions, speeds, static_correction, min_axle_load, traffic,
-                       fits) -> list[VehicleFit]:
-    """The vehicles :func:`.response_finding.find_by_response` finds outside the crossings
-    of ``fits``, as fits with their speed's spread only and the finding that their axles
-    (the load groups) are not resolved, and the direction when the record cannot tell."""
+                       fits) -> tuple[list[VehicleFit], list[VehicleFit]]:
+    """(found, rejected): the vehicles :func:`.response_finding.find_by_response` finds
+    where the kinks' ``fits`` do not explain the whole response, as fits with their speed's
+    spread only and the finding that their axles (the load groups) are not resolved, and
+    the direction when the record cannot tell; and the ``fits`` they replace."""
     from .response_finding import find_by_response
 
     rules = AXLE_RULES[traffic]
-    busy = [_crossing(f, bridge) for f in fits]
+    claims = [(f.direction, f.speed, f.entries) for f in fits]
     found = find_by_response(bridge, time, values, quantities, positions,
                              neutral_axis_distance, directions=directions, speeds=speeds,
                              static_correction=static_correction,
                              min_spacing=rules.min_spacing, max_spacing=rules.max_spacing,
                              max_length=rules.max_length,
-                             min_load=min_axle_load, busy=busy)
+                             min_load=min_axle_load, claims=claims)
+    rejected = [fits[i] for i in sorted({i for f in found for i in f.replaces})]
     out = []
     for f in found:
         covariance = np.full((f.entries.size + 1,) * 2, np.nan)
@@ -1196,7 +1200,7 @@ def _found_by_response(bridge, time, values, quantities, positions, neutral_axis
                      "tell them apart)")
         out.append(VehicleFit(f.direction, f.speed, f.entries, f.loads, covariance,
                               float("nan"), 0, 0.0, float("nan"), {}, f.at_limit, note=note))
-    return out
+    return out, rejected
 
 
 @functools.cache

@@ -31,7 +31,17 @@ than its noise does, which offsets and a logger's drift do not):
    direction and load searched; its loads lumped into groups (runs of positive loads, merged
    closer than the traffic's closest axles): the group loads sum to the gross, their
    positions are the loads' centroids, and the axles within are not resolved. Groups farther
-   apart than the traffic's farthest consecutive axles are vehicles following each other.
+   apart than the traffic's farthest consecutive axles are vehicles following each other;
+5. two vehicles on the span at once (meeting, or one overtaking): where one vehicle's constant
+   loads leave more of the event unexplained than a vehicle's dynamic loads could
+   (``SECOND_VEHICLE_SHARE``), a second is searched (its direction and speed, with the
+   first's loads fitted alongside; then each speed in turn with the other's, until neither
+   moves), and kept
+   only if the record prefers it by the penalty of its search and its loads.
+
+Vehicles that the axle finder found by kinks are claims here: constant loads at their axles
+must explain the event's whole response as well as the free loads do (less the free loads'
+penalty), or the event's vehicles found here replace them.
 """
 
 from __future__ import annotations
@@ -71,6 +81,14 @@ COARSE_RATIO = 1.08
 DIRECTION_CHI2 = 10.8
 #: A speed within this ratio of an end of the range searched is at the search limit.
 LIMIT_RATIO = 1.002
+#: A vehicle's dynamic loads (a tenth of its weight, about the most a road's roughness
+#: drives) leave at most this share of its event's response unexplained by constant loads:
+#: where more is left, a second vehicle on the span at once is tried (and the penalised
+#: likelihood decides).
+SECOND_VEHICLE_SHARE = 0.01
+#: Two vehicles' speeds are refined in turn, each with the other's loads fitted alongside,
+#: at most this many rounds, until neither moves by this share.
+PAIR_ROUNDS, PAIR_TOLERANCE = 6, 5e-4
 
 
 @dataclass(frozen=True)
@@ -87,6 +105,9 @@ class ResponseFit:
     loads: np.ndarray
     direction_ratio: float
     at_limit: bool
+    #: indices (into ``claims``) of the vehicles found by their axles that this one replaces:
+    #: the whole response rejected them
+    replaces: tuple[int, ...] = ()
 
     @property
     def direction_determined(self) -> bool:
@@ -191,58 +212,70 @@ class _EventFit:
         return start + np.arange(0, count, stride) * self.interval
 
     def design(self, direction, speed, entries) -> np.ndarray:
-        """(rows, k) weighted, projected columns of 1 N entering at each of ``entries``."""
+        """(rows, k) weighted, projected columns of 1 N entering at each of ``entries`` (s):
+        off the window's grid, the template is interpolated linearly between its samples
+        (it is low-passed far below the decimated rate)."""
         template, before = self.template(direction, speed)
         n, channels = self.time.size, template.shape[1]
         columns = np.zeros((channels, n, entries.size))
-        offsets = np.rint((self.time[0] - entries) / self.interval).astype(int)
-        for j, shift in enumerate(offsets):
+        steps = (self.time[0] - entries) / self.interval
+        whole = np.floor(steps + 1e-9)
+        share = steps - whole  # of the next template sample
+        for j, (shift, f) in enumerate(zip(whole.astype(int), share, strict=True)):
             # the window's sample i is template sample i + shift (+ what precedes the entry)
-            low = max(0, -(shift + before))
-            high = min(n, template.shape[0] - shift - before)
-            if high > low:
-                columns[:, low:high, j] = template[low + shift + before:high + shift
-                                                   + before].T
+            for part, weight in ((shift, 1.0 - f), (shift + 1, f)):
+                if weight <= 1e-9:
+                    continue
+                low = max(0, -(part + before))
+                high = min(n, template.shape[0] - part - before)
+                if high > low:
+                    columns[:, low:high, j] += weight * template[
+                        low + part + before:high + part + before].T
         columns *= self.channel_weights[:, None, None]
         return self.project(columns.reshape(channels * n, -1))
 
-    def misfit(self, direction, speed, entries):
-        """(weighted residual sum of squares, loads N) of the non-negative fit."""
+    def misfit(self, direction, speed, entries, held=None):
+        """(weighted residual sum of squares, loads N) of the non-negative fit of loads at
+        ``entries``, with those of the ``held`` columns (rows, k: other vehicles' designs,
+        their loads last in the result) fitted with them."""
         from scipy.optimize import nnls
 
         columns = self.design(direction, speed, entries)
+        if held is not None:
+            columns = np.hstack((columns, held))
         scale = np.sqrt(np.sum(columns ** 2, axis=0))
         usable = scale > 0
-        loads = np.zeros(entries.size)
+        loads = np.zeros(columns.shape[1])
         if usable.any():
             solved, norm = nnls(columns[:, usable] / scale[usable], self.target,
-                                maxiter=50 * entries.size)
+                                maxiter=50 * columns.shape[1])
             loads[usable] = solved / scale[usable]
             return float(norm ** 2), loads
         return float(np.sum(self.target ** 2)), loads
 
 
-def _best_speed(fit: _EventFit, direction, low, high, first, last):
+def _best_speed(fit: _EventFit, direction, low, high, first, last, held=None):
     """(misfit, speed, loads, entries, curvature of the misfit in log speed) of the least
-    misfit at ``direction`` within [low, high] m/s."""
+    misfit at ``direction`` within [low, high] m/s, with the ``held`` columns (another
+    vehicle's, see :meth:`_EventFit.misfit`) fitted alongside: their loads end ``loads``."""
     from scipy.optimize import minimize_scalar
 
     grid = np.exp(np.arange(np.log(low), np.log(high) + 1e-12, np.log(COARSE_RATIO)))
     grid = np.unique(np.append(grid, high))
-    coarse = [fit.misfit(direction, v, fit.entries(v, first, last))[0] for v in grid]
+    coarse = [fit.misfit(direction, v, fit.entries(v, first, last), held)[0] for v in grid]
     best = int(np.argmin(coarse))
     entries = fit.entries(grid[max(best - 1, 0)], first, last)  # the grid of the slowest
     lo, hi = np.log(grid[max(best - 1, 0)]), np.log(grid[min(best + 1, grid.size - 1)])
     if hi > lo:
-        result = minimize_scalar(lambda u: fit.misfit(direction, np.exp(u), entries)[0],
+        result = minimize_scalar(lambda u: fit.misfit(direction, np.exp(u), entries, held)[0],
                                  bounds=(lo, hi), method="bounded",
                                  options={"xatol": 1e-4})
         u = float(result.x)
     else:
         u = lo
-    rss, loads = fit.misfit(direction, np.exp(u), entries)
+    rss, loads = fit.misfit(direction, np.exp(u), entries, held)
     h = 0.003
-    around = [fit.misfit(direction, np.exp(u + d), entries)[0] for d in (-h, h)]
+    around = [fit.misfit(direction, np.exp(u + d), entries, held)[0] for d in (-h, h)]
     curvature = (around[0] - 2 * rss + around[1]) / h**2
     return rss, float(np.exp(u)), loads, entries, curvature
 
@@ -268,10 +301,10 @@ def _groups(entries, loads, speed, min_spacing, min_load):
 def find_by_response(bridge, time, values, quantities, positions, neutral_axis_distance=None,
                      *, directions=DIRECTIONS, speeds=(3.0, 50.0), static_correction=True,
                      min_spacing: float = 0.8, max_spacing: float = 12.0,
-                     max_length: float = 108.0, min_load: float = 9.81e3, busy=()
-                     ) -> list[ResponseFit]:
-    """The vehicles of the record's events that no ``busy`` (start, end) interval (s: the
-    crossings of vehicles found by their axles) explains (see the module docstring).
+                     max_length: float = 108.0, min_load: float = 9.81e3, busy=(),
+                     claims=()) -> list[ResponseFit]:
+    """The vehicles of the record's events that no ``busy`` (start, end) interval (s)
+    covers and that the ``claims`` there do not explain (see the module docstring).
 
     Parameters
     ----------
@@ -283,6 +316,14 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     max_spacing : m, groups farther apart are two vehicles (following at one speed)
     max_length : m, the longest vehicle: an event's loads reach this far
     min_load : N, a vehicle lighter than this is none, a group lighter joins a neighbour
+    busy : (start, end) s intervals whose events are not searched
+    claims : (direction +1/-1, speed m/s, axle entry times s) of vehicles found by their
+        axles' kinks. An event they reach is searched all the same, and they are tested
+        against it: constant loads at their axles must explain its whole response as well
+        as the free loads do, less the penalty of the free loads' number. Rejected, the
+        event's vehicles are returned naming them (``ResponseFit.replaces``); held, the
+        event is theirs. Kinks at a few times the noise of a second difference are as
+        often the vehicles' own bounce or the bridge's ringing as axles.
 
     Returns
     -------
@@ -313,10 +354,14 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     events = _events(coarse_time, excess, 2.0 * bridge.span / high, busy)
     allowed = [1 if d == DIRECTIONS[0] else -1 for d in directions]
     found = []
+    claims = [(int(d), float(v), np.asarray(e, dtype=float)) for d, v, e in claims]
+    reach = [(e[0] - period, e[-1] + bridge.span / v + QUIET_PERIODS * period)
+             for _, v, e in claims]
     for first, last in events:
         t0, t1 = coarse_time[first], coarse_time[last]
         if (t1 - t0) * low > bridge.span + max_length:
             continue  # longer than the longest vehicle at the slowest speed: not one vehicle
+        near = [i for i, (a, b) in enumerate(reach) if a <= t1 and b >= t0]
         # quiet record either side pins each channel's offset and drift
         inside = ((coarse_time >= t0 - ENTRY_LEAD * bridge.span / low - QUIET_PERIODS * period)
                   & (coarse_time <= t1 + QUIET_PERIODS * period))
@@ -324,42 +369,126 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
                         static_correction, 1.0 / rate, sos, factor, coarse_time[inside],
                         smooth[inside], 1.0 / noise)
         found += _event_vehicles(fit, allowed, low, high, t0, t1, min_spacing, max_spacing,
-                                 min_load)
+                                 min_load, {i: claims[i] for i in near})
     return sorted(found, key=lambda f: f.entries[0])
 
 
-def _event_vehicles(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, max_spacing,
-                    min_load) -> list[ResponseFit]:
-    """One event's vehicles (steps 2-4 of the module docstring): none, one, or several
-    following each other at one speed."""
-    null = float(np.sum(fit.target ** 2))
-    best = {s: _best_speed(fit, s, low, high, t0, t1) for s in allowed}
-    direction = min(best, key=lambda s: best[s][0])
-    rss, speed, loads, entries, curvature = best[direction]
+def _claimed_misfit(fit: _EventFit, claims: dict) -> tuple[float, int]:
+    """(weighted residual sum of squares, axles) of constant non-negative loads at the
+    ``claims``' axles (their directions, speeds and entry times held)."""
+    from scipy.optimize import nnls
+
+    columns = np.hstack([fit.design(d, v, e) for d, v, e in claims.values()])
+    scale = np.sqrt(np.sum(columns ** 2, axis=0))
+    usable = scale > 0
+    if not usable.any():
+        return float(np.sum(fit.target ** 2)), 0
+    _, norm = nnls(columns[:, usable] / scale[usable], fit.target,
+                   maxiter=50 * columns.shape[1])
+    return float(norm ** 2), int(columns.shape[1])
+
+
+def _misfit_scale(fit: _EventFit, residual, unknowns: int) -> tuple[float, float]:
+    """(variance of the misfit per effective sample, effective samples) of ``residual``
+    (the weighted rows, channel-major) with ``unknowns`` loads fitted."""
     from .methods.smoother import correlation_time
 
-    residual = fit.target - fit.design(direction, speed, entries) @ loads
     rows = residual.size
     # the channels' rows are channel-major: each channel's run its own column
     by_channel = residual.reshape(fit.channel_weights.size, -1).T
     effective = rows / correlation_time(by_channel, np.ones(by_channel.shape[0], bool))
-    positive = int(np.count_nonzero(loads))
-    variance = rss / max(rows - positive - fit.nuisance.shape[1], 1)
+    variance = float(residual @ residual) / max(rows - unknowns - fit.nuisance.shape[1], 1)
     # per effective sample: a correlated misfit carries less evidence than its rows
-    scale = variance * rows / max(effective, 1.0)
-    penalty = positive * np.log(max(effective, 2.0)) + 2.0 * np.log(
-        fit.time.size * len(allowed) * np.log(high / low) / np.log(COARSE_RATIO))
-    if (null - rss) / scale < penalty or loads.sum() < min_load:
+    return variance * rows / max(effective, 1.0), effective
+
+
+def _event_vehicles(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, max_spacing,
+                    min_load, claims=None) -> list[ResponseFit]:
+    """One event's vehicles (steps 2-5 of the module docstring): none, one, several
+    following each other at one speed, or two on the span at once; none where the
+    ``claims`` ({index: (direction, speed, entries)}) explain it as well, less the free
+    loads' penalty."""
+    null = float(np.sum(fit.target ** 2))
+    best = {s: _best_speed(fit, s, low, high, t0, t1) for s in allowed}
+    direction = min(best, key=lambda s: best[s][0])
+    rss, speed, loads, entries, curvature = best[direction]
+    positive = int(np.count_nonzero(loads))
+    scale, effective = _misfit_scale(
+        fit, fit.target - fit.design(direction, speed, entries) @ loads, positive)
+    # the speeds, directions and entry times searched: the evidence a chance fit finds
+    search = 2.0 * np.log(fit.time.size * len(allowed) * np.log(high / low)
+                          / np.log(COARSE_RATIO))
+    if ((null - rss) / scale < positive * np.log(max(effective, 2.0)) + search
+            or loads.sum() < min_load):
         return []
     other = [best[s][0] for s in allowed if s != direction]
     ratio = float((min(other) - rss) / scale) if other else np.inf
-    speed_std = (float(speed * np.sqrt(2.0 * scale / curvature)) if curvature > 0
-                 else float("nan"))
-    times, groups = _groups(entries, loads, speed, min_spacing, min_load)
-    at_limit = bool(speed <= low * LIMIT_RATIO or speed >= high / LIMIT_RATIO)
-    # vehicles following each other in one event: groups farther apart than one vehicle's
-    # axles may be are the next vehicle's
-    parts = np.split(np.arange(times.size),
-                     np.flatnonzero(np.diff(times) * speed > max_spacing) + 1)
-    return [ResponseFit(direction, speed, speed_std, times[p], groups[p], ratio, at_limit)
-            for p in parts if groups[p].sum() >= min_load]
+    vehicles = [(direction, speed, _speed_std(speed, scale, curvature), entries, loads,
+                 ratio)]
+    if rss > SECOND_VEHICLE_SHARE * null:
+        pair = _two_vehicles(fit, vehicles[0], allowed, low, high, t0, t1, rss, positive,
+                             search, min_load)
+        if pair is not None:
+            vehicles, rss, positive, scale, effective = pair
+    claims = claims or {}
+    if claims:
+        claimed, axles = _claimed_misfit(fit, claims)
+        # the free loads' extra unknowns pay their evidence, as against no vehicle
+        if (claimed - rss) / scale < (positive - axles) * np.log(max(effective, 2.0)) + search:
+            return []
+    out = []
+    for direction, speed, speed_std, entries, loads, ratio in vehicles:
+        times, groups = _groups(entries, loads, speed, min_spacing, min_load)
+        at_limit = bool(speed <= low * LIMIT_RATIO or speed >= high / LIMIT_RATIO)
+        # vehicles following each other in one event: groups farther apart than one
+        # vehicle's axles may be are the next vehicle's
+        parts = np.split(np.arange(times.size),
+                         np.flatnonzero(np.diff(times) * speed > max_spacing) + 1)
+        out += [ResponseFit(direction, speed, speed_std, times[p], groups[p], ratio,
+                            at_limit, tuple(claims))
+                for p in parts if groups[p].sum() >= min_load]
+    return out
+
+
+def _speed_std(speed: float, scale: float, curvature: float) -> float:
+    """m/s, from the misfit's curvature in log speed (its variance ``scale``)."""
+    return float(speed * np.sqrt(2.0 * scale / curvature)) if curvature > 0 else float("nan")
+
+
+def _two_vehicles(fit: _EventFit, first, allowed, low, high, t0, t1, rss, positive, search,
+                  min_load):
+    """Step 5: the event as two vehicles on the span at once (each direction or both, at
+    their own speeds): (the two, misfit, loads fitted, misfit scale, effective samples), or
+    None when the record does not prefer them by the penalty of the
+    second's search and its loads. The second is searched with the first's loads fitted
+    alongside, then each speed in turn with the other's loads fitted alongside (each within
+    a coarse step of where it was) until neither moves (``PAIR_ROUNDS``,
+    ``PAIR_TOLERANCE``)."""
+    d1, v1, _, e1, _, _ = first
+    held = fit.design(d1, v1, e1)
+    second = {s: _best_speed(fit, s, low, high, t0, t1, held) for s in allowed}
+    d2 = min(second, key=lambda s: second[s][0])
+    _, v2, _, e2, _ = second[d2]
+    for _ in range(PAIR_ROUNDS):  # coordinate descent on the two speeds
+        before = (v1, v2)
+        held = fit.design(d2, v2, e2)
+        _, v1, _, e1, curvature1 = _best_speed(
+            fit, d1, max(low, v1 / COARSE_RATIO), min(high, v1 * COARSE_RATIO), t0, t1, held)
+        held = fit.design(d1, v1, e1)
+        rss2, v2, both, e2, curvature2 = _best_speed(
+            fit, d2, max(low, v2 / COARSE_RATIO), min(high, v2 * COARSE_RATIO), t0, t1, held)
+        if max(abs(v1 / before[0] - 1), abs(v2 / before[1] - 1)) < PAIR_TOLERANCE:
+            break
+    loads2, loads1 = both[:e2.size], both[e2.size:]
+    held = fit.design(d2, v2, e2)
+    unknowns = int(np.count_nonzero(both))
+    residual = fit.target - fit.design(d1, v1, e1) @ loads1 - held @ loads2
+    scale, effective = _misfit_scale(fit, residual, unknowns)
+    if ((rss - rss2) / scale < (unknowns - positive) * np.log(max(effective, 2.0)) + search
+            or min(loads1.sum(), loads2.sum()) < min_load):
+        return None
+    other = [second[s][0] for s in allowed if s != d2]
+    ratio2 = float((min(other) - second[d2][0]) / scale) if other else np.inf
+    return ([(d1, v1, _speed_std(v1, scale, curvature1), e1, loads1, first[5]),
+             (d2, v2, _speed_std(v2, scale, curvature2), e2, loads2, ratio2)],
+            rss2, unknowns, scale, effective)
