@@ -775,21 +775,24 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
         free = SeparableBlock(*operator.free_vibration_terms())
     poly = polynomial_columns(time, order, time[0], time[-1])
     centre = np.ones(samples) @ values / samples  # the mean, as one product
-    target = values - centre
-    weight = _range_weights(target, quantities)
+    weight = _range_weights(values, quantities)  # a range: the same about the mean
     terms = order + 1
-    # every channel's moments of its columns [unit and free responses | polynomial] (one
-    # pass over the record each): the fit's normal matrix, its right side and each channel's
-    # misfit are sums and quadratic forms of them - the design is never formed nor applied,
-    # but for the refinement of an ill-conditioned fit
-    grams, rights, energies = channel_moments(units, free, poly, target)
+    # every channel's moments of its columns [unit and free responses | polynomial] about
+    # its mean (one pass over the record, block by block): the fit's normal matrix, its
+    # right side and each channel's misfit are sums and quadratic forms of them - the
+    # design and the centred record are never formed, but for the refinement of an
+    # ill-conditioned fit
+    grams, rights, energies = channel_moments(units, free, poly, values, offset=centre)
     physical = grams.shape[1] - terms
     unknowns = physical + channels * terms
     gram, right = _shared_and_per_channel(grams, rights, weight**2, terms)
     scale = np.sqrt(np.diag(gram))
     scale = np.where(scale > 0, scale, 1.0)
     weighted = bool(np.any(weight != 1.0))
-    right_side = target * weight if weighted else target  # (N, l)
+
+    def right_side():  # the weighted, centred record (N, l)
+        target = values - centre
+        return target * weight if weighted else target
 
     def design_blocks():
         # the weighted design [unit and free responses | one polynomial block per channel],
@@ -811,7 +814,7 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
 
     def refinement(x):
         flat = design_blocks()
-        return apply_transpose(right_side - apply(x, flat), flat)
+        return apply_transpose(right_side() - apply(x, flat), flat)
 
     def formed():
         flat = design_blocks()
@@ -819,7 +822,7 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
         design[:, :, :physical] = flat.formed().reshape(samples, channels, physical)
         for c in range(channels):
             design[:, c, physical + c * terms:physical + (c + 1) * terms] = poly * weight[c]
-        return design.reshape(samples * channels, -1) / scale, right_side.reshape(-1)
+        return design.reshape(samples * channels, -1) / scale, right_side().reshape(-1)
 
     solution, _ = normal_least_squares(gram / np.outer(scale, scale), right / scale,
                                        refinement, formed)

@@ -212,20 +212,28 @@ def channel_products(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Samples per block of :func:`channel_moments`: each block's products are sums of small
+#: arrays kept in cache (a few hundred kilobytes), and no temporary of the record's size is
+#: made (at every fresh megabyte of a long record's temporaries the memory itself costs).
+MOMENT_BLOCK = 8192
+
+
 def channel_moments(units: np.ndarray, free: SeparableBlock | None, shared: np.ndarray,
-                    target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    target: np.ndarray, offset: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every channel's own least-squares moments of a design whose channel c has the columns
     ``[units[:, c] (k) | free's rows of channel c (m) | shared (q)]`` and the target
-    ``target[:, c]``: (gram (l, p, p), right (l, p), energy (l,)), p = k + m + q.
+    ``target[:, c]`` (less ``offset[c]`` when given: the target is never formed):
+    (gram (l, p, p), right (l, p), energy (l,)), p = k + m + q.
 
     ``units`` (N, l, k) per-channel columns (an operator's unit responses), ``free`` a
     :class:`SeparableBlock` of the same N samples and l channels (or None: m = 0),
     ``shared`` (N, q) columns common to every channel (a polynomial in time), ``target``
-    (N, l). The products over the samples are one pass each over ``units``, ``target`` and
-    the small time histories (free and shared together); the free block's per-channel
-    moments come from its histories' and gains' (never formed). Any fit whose columns are
-    these channels' (with per-channel weights or unknowns) has its normal matrix and right
-    side as sums of them, and a solution's residual norm per channel as
+    (N, l). The products over the samples are sums over blocks of MOMENT_BLOCK samples of
+    ``units``, ``target`` and the small time histories (free and shared together); the free
+    block's per-channel moments come from its histories' and gains' (never formed). Any fit
+    whose columns are these channels' (with per-channel weights or unknowns) has its normal
+    matrix and right side as sums of them, and a solution's residual norm per channel as
     ``energy - 2 x.right + x.gram.x``.
     """
     samples, channels, k = units.shape
@@ -233,17 +241,36 @@ def channel_moments(units: np.ndarray, free: SeparableBlock | None, shared: np.n
     gains = [] if free is None else free.gains
     m = 0 if free is None else free.shape[1]
     q = shared.shape[1]
-    histories = np.concatenate([shared, *states], axis=1)  # (N, q + orders m)
-    hh = histories.T @ histories
-    hu = (histories.T @ units.reshape(samples, -1)).reshape(-1, channels, k)
-    ht = histories.T @ target
+    width = q + len(states) * m  # the time histories: shared, then each order's free ones
+    hh = np.zeros((width, width))
+    hu = np.zeros((width, channels * k))
+    ht = np.zeros((width, channels))
+    uu = np.zeros((channels, k, k))
+    ut = np.zeros((channels, k))
+    energy = np.zeros(channels)
+    histories = np.empty((min(MOMENT_BLOCK, samples), width))
+    for first in range(0, samples, MOMENT_BLOCK):
+        rows = slice(first, min(first + MOMENT_BLOCK, samples))
+        size = rows.stop - rows.start
+        block = histories[:size]
+        block[:, :q] = shared[rows]
+        for o, history in enumerate(states):
+            block[:, q + o * m:q + (o + 1) * m] = history[rows]
+        piece = units[rows]
+        values = target[rows] if offset is None else target[rows] - offset
+        hh += block.T @ block
+        hu += block.T @ piece.reshape(size, -1)
+        ht += block.T @ values
+        uu += channel_products(piece, piece)
+        for axle in range(k):  # axle by axle: a contraction over the samples each (faster)
+            ut[:, axle] += np.einsum("tc,tc->c", piece[:, :, axle], values)
+        energy += np.einsum("tc,tc->c", values, values)
+    hu = hu.reshape(-1, channels, k)
     p = k + m + q
     gram = np.empty((channels, p, p))
     right = np.empty((channels, p))
-    gram[:, :k, :k] = channel_products(units, units)
-    for axle in range(k):  # axle by axle: a contraction over the samples each (faster)
-        right[:, axle] = np.einsum("tc,tc->c", units[:, :, axle], target)
-    energy = np.einsum("tc,tc->c", target, target)
+    gram[:, :k, :k] = uu
+    right[:, :k] = ut
     poly = slice(k + m, p)
     gram[:, poly, poly] = hh[:q, :q]
     gram[:, poly, :k] = np.swapaxes(hu[:q], 0, 1)

@@ -390,12 +390,23 @@ class MovingForceOperator:
         steps, k = self.on_span.shape
         u = np.ascontiguousarray(np.swapaxes(self._axle_influence, 1, 2))  # (N, n, k)
         modal = self._modal_orders(u)
-        out = np.empty((steps, len(self.positions), k))
-        first, *rest = self.orders
-        for axle in range(k):  # one (N, n) x (n, l) product per axle: no transposed copies
-            out[:, :, axle] = modal[first][:, :, axle] @ self.matrices[first].T
-            for o in rest:
-                out[:, :, axle] += modal[o][:, :, axle] @ self.matrices[o].T
+        sensors = len(self.positions)
+        if k <= KRONECKER_AXLES:
+            # out[t, c, i] = sum_o,j M_o[c, j] modal_o[t, j, i]: the (N, n k) rows of every
+            # order times kron(M_o.T, I_k) (n k, l k), one product writing (N, l, k) in
+            # order; its zeros (1 - 1/k of it) cost less than k strided products
+            rows = [modal[o].reshape(steps, -1) for o in self.orders]
+            rows = rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)
+            gains = np.concatenate([np.kron(self.matrices[o].T, np.eye(k))
+                                    for o in self.orders], axis=0)
+            out = (rows @ gains).reshape(steps, sensors, k)
+        else:
+            out = np.empty((steps, sensors, k))
+            first, *rest = self.orders
+            for axle in range(k):  # one (N, n) x (n, l) product per axle
+                out[:, :, axle] = modal[first][:, :, axle] @ self.matrices[first].T
+                for o in rest:
+                    out[:, :, axle] += modal[o][:, :, axle] @ self.matrices[o].T
         if self.static_correction:
             out += self.direct
         return out
@@ -480,6 +491,10 @@ def _axle_sum(per_axle: np.ndarray, forces: np.ndarray) -> np.ndarray:
         total += per_axle[:, :, axle] * forces[:, axle:axle + 1]
     return total
 
+
+#: Up to this many axles the unit responses are one product with a Kronecker-expanded
+#: sensor matrix (its zeros grow with the axles); more, one product per axle.
+KRONECKER_AXLES = 16
 
 #: Bytes of unit and free responses kept across operators (the frame, the conditioning and
 #: the checks build operators of one record and bridge again and again); the oldest go first.

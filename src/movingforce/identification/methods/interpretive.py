@@ -150,7 +150,10 @@ class InterpretiveMethod(Method):
         beam = scenario.bridge
         limit = None if raw else condition_limit
         on_span = operator.on_span
-        most = int(on_span.sum(axis=1).max())
+        aboard = np.zeros(on_span.shape[0], dtype=np.intp)
+        for column in on_span.T:  # a few axles: column by column, faster than sum(axis=1)
+            aboard += column
+        most = int(aboard.max()) if aboard.size else 0
         if most > beam.modes:
             raise IdentificationError(
                 f"{most} axles are on the span at once but the model has {beam.modes} modes; "
