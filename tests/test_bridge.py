@@ -128,3 +128,24 @@ def test_every_bridge_model_declares_the_modal_model_protocol():
         assert isinstance(model, ModalModel)
         assert model.mode_shapes(np.array([5.0, 10.0])).shape == (2, model.modes)
         assert model.angular_frequencies.shape == (model.modes,)
+
+
+@pytest.mark.parametrize("speed, entry, offsets, leftward", [
+    (0.4, 0.0, (0.0, 4.0), False), (23.3, 1.7, (0.0, 1.3, 5.0), False), (12.0, 0.3, (0.0,), True)])
+def test_mode_shapes_along_a_uniform_path_are_the_sines(speed, entry, offsets, leftward):
+    """Oracle: sin(j pi x / L) of every position, zero off the span - the angle-addition
+    path equals the direct sines within the rounding of the angles (a few 1e-15), for axles
+    entering, crossing and leaving, either way, on a grid whose length is no square."""
+    beam = Beam(span=25.0, flexural_rigidity=1e9, mass_per_length=1e4, modes=5)
+    t = np.arange(0.0, 10.0 + 1e-9, 1e-3)  # 10001 samples
+    x = speed * (t[:, None] - entry) - np.asarray(offsets)
+    if leftward:
+        x = beam.span - x
+    direct = np.sin(np.arange(1, 6) * np.pi * x[..., None] / beam.span)
+    on = (x >= 0) & (x <= beam.span)
+    direct = np.where(on[..., None], direct, 0.0)
+    along = beam.mode_shapes_along(x)
+    assert along.shape == x.shape + (5,)
+    assert on.any() and (~on).any()
+    assert np.abs(along - direct).max() < 1e-13
+    assert np.all(along[~on] == 0.0)

@@ -670,9 +670,13 @@ def check_magnitudes(values, names: Sequence[str], source: str) -> None:
     if values.size == 0:
         return
     with np.errstate(invalid="ignore"):
-        if values.ndim == 2:  # along each channel's own contiguous row (a copy, made absolute)
-            rows = np.abs(np.ascontiguousarray(values.T))
-            peaks = np.nanmax(rows, axis=1) if np.isnan(rows).any() else rows.max(axis=1)
+        if values.ndim == 2:  # along each channel's own contiguous row (one copy)
+            rows = np.ascontiguousarray(values.T)
+            # the largest magnitude is the larger of -min and max: no absolute copy; a NaN
+            # propagates to its row's extremes, whose row is then taken without it
+            peaks = np.maximum(rows.max(axis=1), -rows.min(axis=1))
+            if np.isnan(peaks).any():
+                peaks = np.nanmax(np.abs(rows), axis=1)
         else:
             peaks = np.array([np.nanmax(np.abs(values))])
     for name, peak in zip(names, peaks, strict=False):

@@ -195,21 +195,18 @@ class Solution:
 def fill_gaps(forces: np.ndarray, on_span: np.ndarray) -> np.ndarray:
     """Forces ready for the forward model: steps left empty on the span interpolated in time,
     zero off the span (N, k)."""
-    filled = np.array(forces, dtype=float)
-    index = np.arange(filled.shape[0])
+    forces = np.asarray(forces, dtype=float)
+    known = np.isfinite(forces) & on_span
+    filled = np.where(known, forces, 0.0)  # off the span zero, as the model takes it
     for axle in range(filled.shape[1]):
-        known = np.isfinite(filled[:, axle]) & on_span[:, axle]
-        if known.all():
-            continue
-        if known.any():
-            # interpolated at the other steps only: at a known step the line through it is
-            # its own value, so the column is np.interp's over every step
-            missing = ~known
-            filled[missing, axle] = np.interp(index[missing], index[known],
-                                              filled[known, axle])
-        else:
-            filled[:, axle] = 0.0
-    return np.where(on_span, filled, 0.0)
+        column = known[:, axle]
+        missing = on_span[:, axle] & ~column  # empty steps on the span: interpolated
+        if not missing.any() or not column.any():
+            continue  # none to fill, or no step to fill them from (zero)
+        index = np.flatnonzero(column)
+        steps = np.flatnonzero(missing)
+        filled[steps, axle] = np.interp(steps, index, forces[index, axle])
+    return filled
 
 
 class Method:

@@ -219,8 +219,9 @@ def relative_noise(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
 
 
 #: Samples of residual transformed at once by :func:`residual_fractions` (channels grouped
-#: up to it): the spectra of a long record's every channel at once would double its memory.
-NOISE_CHUNK = 2**22
+#: up to it): a channel or two of a minute at 1 kHz, its windowed segments and spectra kept
+#: in cache (every channel at once would double a long record's memory, and run slower).
+NOISE_CHUNK = 2**16
 
 
 def residual_fractions(measured: np.ndarray, rebuilt: np.ndarray

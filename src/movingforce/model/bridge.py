@@ -471,6 +471,41 @@ class Beam(ModalBridge):
                 shapes[..., j] = twice_cos * shapes[..., j - 1] - shapes[..., j - 2]
         return shapes
 
+    def mode_shapes_along(self, x) -> np.ndarray:
+        """:meth:`mode_shapes` of positions ``x`` (N, k) that move uniformly along axis 0
+        (axles at constant speed on a uniform time grid: ``x[s] = x[0] + s (x[-1] - x[0]) /
+        (N - 1)``), shape (N, k, modes).
+
+        The sine and cosine of the angle at sample b B + r come from their values at b B and
+        at r by the angle-addition formulas (B about sqrt(N)): some 4 sqrt(N) trigonometric
+        values per column instead of 2 N, equal to :meth:`mode_shapes`' within the rounding
+        of the angles themselves (x pi / L eps). Zero off the span, as the positions ``x``
+        themselves say.
+        """
+        x = np.asarray(x, dtype=float)
+        count, columns = x.shape
+        if count < 3:
+            return self.mode_shapes(x)
+        start = x[0] * (np.pi / self.span)  # (k,)
+        step = (x[-1] - x[0]) * (np.pi / self.span) / (count - 1)
+        block = int(np.ceil(np.sqrt(count)))
+        blocks = -(-count // block)
+        # one row per column of x, the samples along it (long inner loops)
+        coarse = start[:, None] + (np.arange(blocks) * block)[None, :] * step[:, None]
+        fine = step[:, None] * np.arange(block)[None, :]  # (k, B)
+        coarse_sin, coarse_cos = np.sin(coarse)[:, :, None], np.cos(coarse)[:, :, None]
+        fine_sin, fine_cos = np.sin(fine)[:, None, :], np.cos(fine)[:, None, :]
+        sines = (coarse_sin * fine_cos + coarse_cos * fine_sin).reshape(columns, -1)[:, :count]
+        shapes = np.empty(x.shape + (self.modes,))
+        shapes[..., 0] = sines.T * self.on_span(x)
+        if self.modes > 1:  # sin(j a) by the recurrence of mode_shapes
+            cosines = (coarse_cos * fine_cos - coarse_sin * fine_sin).reshape(columns, -1)
+            twice_cos = 2.0 * cosines[:, :count].T
+            shapes[..., 1] = twice_cos * shapes[..., 0]
+            for j in range(2, self.modes):
+                shapes[..., j] = twice_cos * shapes[..., j - 1] - shapes[..., j - 2]
+        return shapes
+
     def mode_shape_slopes(self, x) -> np.ndarray:
         """Slopes d/dx sin(j pi x / L) = (j pi / L) cos(j pi x / L), 1/m, zero off the span."""
         x = np.asarray(x, dtype=float)

@@ -135,7 +135,12 @@ class MovingForceOperator:
     def _axle_influence(self) -> np.ndarray:
         """(N, k, n): the storage behind ``influence``, one contiguous row of modes per axle."""
         if self.paths is None:
-            shapes = self.beam.mode_shapes(self.axle_positions)
+            # the axles move at constant speed over the operator's uniform time grid: a
+            # simply supported beam's sines by angle addition along it
+            along = (type(self.beam).mode_shapes is Beam.mode_shapes
+                     and hasattr(self.beam, "mode_shapes_along"))
+            shapes = (self.beam.mode_shapes_along if along
+                      else self.beam.mode_shapes)(self.axle_positions)
         else:
             shapes = np.concatenate([path.mode_shapes(layout.axle_positions(self.time))
                                      for path, layout in zip(self.paths, self.layouts,
@@ -444,7 +449,8 @@ class MovingForceOperator:
         if self.paths is not None:
             return None, None
         time = np.ascontiguousarray(self.time, dtype=float)
-        digest = hashlib.blake2b(time.tobytes(), digest_size=16).hexdigest()
+        # SHA-256 (hardware-accelerated here): twice blake2b's speed over a long time axis
+        digest = hashlib.sha256(memoryview(time)).hexdigest()
         distances = (self.neutral_axis_distance if self.neutral_axis_distance is not None
                      else (None,) * len(self.positions))
         # a deck's gauges sit on girder lines: two at one x on two lines are two gauges
