@@ -174,7 +174,7 @@ def crossing_responses(operator) -> tuple[np.ndarray, slice]:
     return crossing.every_axle_responses(), slice(start, stop)
 
 
-def find_faulty_gauges(scenario, record: Record, operator) -> dict:
+def find_faulty_gauges(scenario, record: Record, operator, columns=None) -> dict:
     """Dead, stuck, clipped and flat gauges of a record: {index: reason in words}.
 
     Parameters
@@ -184,12 +184,15 @@ def find_faulty_gauges(scenario, record: Record, operator) -> dict:
         Checked against the scenario (measure.check_record).
     operator : MovingForceOperator
         The scenario's forward operator at the record's times (operator.make_operator).
+    columns : (l, N), optional
+        The record's values transposed, one gauge a contiguous row, when made already.
     """
     values = np.asarray(record.values, dtype=float)
     rows = operator.occupied
     faults = {}
     # each gauge's samples as one contiguous row: the reductions below run along it
-    columns = np.ascontiguousarray(values.T)
+    if columns is None:
+        columns = np.ascontiguousarray(values.T)
     high, low = columns.max(axis=1), columns.min(axis=1)
     for j in np.flatnonzero(high == low):
         faults[int(j)] = f"dead: reads {values[0, j]:.4g} throughout"

@@ -456,10 +456,17 @@ def _neighbourhood_medians(column: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     return floors
 
 
-def column_ranges(values: np.ndarray) -> np.ndarray:
-    """(l,) max - min of every column of ``values`` (N, l), along each column's own
-    contiguous copy (a reduction down the columns of a row-major array runs row by row)."""
-    rows = np.ascontiguousarray(np.asarray(values, dtype=float).T)
+def column_ranges(values: np.ndarray, less: np.ndarray | None = None) -> np.ndarray:
+    """(l,) max - min of every column of ``values`` (N, l) - less ``less`` (N, l) when
+    given - along each column's own contiguous copy (a reduction down the columns of a
+    row-major array runs row by row): the difference written transposed at once, one array
+    of the record's size."""
+    values = np.asarray(values, dtype=float)
+    if less is None:
+        rows = np.ascontiguousarray(values.T)
+    else:
+        rows = np.subtract(values.T, np.asarray(less, dtype=float).T,
+                           out=np.empty(values.shape[::-1]))
     return rows.max(axis=1) - rows.min(axis=1)
 
 
@@ -523,7 +530,7 @@ def welch_density(columns: np.ndarray, sampling_rate: float, segment: int,
 
 
 def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
-               names=None) -> list[dict]:
+               names=None, columns=None) -> list[dict]:
     """Strong narrow lines in the spectra of the gauges, at no bridge mode and not notched.
 
     A line is a peak of the Welch spectrum (linear detrend per segment) at least
@@ -532,6 +539,8 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     above ``LINE_SEARCH_FROM`` Hz, farther than ``MODE_CLEARANCE`` (relative) from every
     bridge mode and from the notched frequencies. Multiples of a line found are folded into
     it.
+
+    ``columns``: ``values`` transposed, one gauge a contiguous row (l, N), when made already.
 
     Returns
     -------
@@ -543,12 +552,19 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     segment = int(min(samples, max(256, 2 ** round(math.log2(2.0 * sampling_rate)))))
     if samples < 64:
         return []
-    columns = np.ascontiguousarray(values.T)  # one gauge a row: every pass below along it
+    if columns is None:  # one gauge a row: every pass below along it
+        columns = np.ascontiguousarray(values.T)
     freq, rows = welch_density(columns, sampling_rate, segment,  # (l, f): a gauge a row
                                LINE_SEGMENTS)
     resolution = freq[1] - freq[0]
-    detrended = linear_detrend(columns)
-    spread = detrended.max(axis=1) - detrended.min(axis=1)
+    spreads: dict[int, float] = {}
+
+    def spread(c: int) -> float:  # the gauge's detrended range, for its strong peaks only
+        if c not in spreads:
+            detrended = linear_detrend(columns[c])
+            spreads[c] = float(detrended.max() - detrended.min())
+        return spreads[c]
+
     modes = np.asarray(modes_hz, dtype=float)
     found: dict[int, dict] = {}
     inner = np.arange(3, freq.size - 3)
@@ -557,8 +573,9 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
         clear &= np.min(np.abs(freq[inner, None] - modes) / modes, axis=1) > MODE_CLEARANCE
     for n in notched:
         clear &= np.abs(freq[inner] - n) > max(2 * resolution, 0.02 * n)
-    # a flat gauge has no spectrum to judge
-    judged = (spread > 0) & np.all(rows > 0, axis=1)
+    # a flat gauge has no spectrum to judge (a straight line, its detrended range zero:
+    # told at its strong peaks below, the few there are)
+    judged = np.all(rows > 0, axis=1)
     maxima = (clear & (rows[:, inner] >= rows[:, inner - 1])
               & (rows[:, inner] >= rows[:, inner + 1]) & judged[:, None])
     gauges, at = np.nonzero(maxima)  # gauge by gauge, bins rising: the order of the loop below
@@ -572,11 +589,13 @@ def find_lines(values, sampling_rate: float, modes_hz=(), notched=(),
     strong = np.isfinite(floors) & (ratios >= LINE_RATIO)
     for c, i, floor, ratio in zip(gauges[strong], peaks[strong], floors[strong], ratios[strong],
                                   strict=True):
+        if not spread(c) > 0:
+            continue
         column = rows[c]
         f = freq[i]
         band = column[i - 2:i + 3]
         amplitude = math.sqrt(2.0 * max(float(np.sum(band - floor)), 0.0) * resolution)
-        if amplitude < LINE_AMPLITUDE * spread[c]:
+        if amplitude < LINE_AMPLITUDE * spread(c):
             continue
         # the peak between bins: a parabola through the log power of three
         left, mid, right = np.log(column[i - 1:i + 2])
@@ -837,7 +856,9 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     squares = (energies - 2 * np.einsum("cp,cp->c", own, rights)
                + np.einsum("cp,cpq,cq->c", own, grams, own))
     misfit = np.sqrt(np.maximum(squares, 0.0) / samples)
-    return poly @ coefficients.T + centre, misfit
+    baseline = poly @ coefficients.T
+    baseline += centre  # in place: no second array of the record's size
+    return baseline, misfit
 
 
 def quiet_samples(scenario, time) -> np.ndarray:
@@ -916,7 +937,7 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
         baseline, _, spread = fit_quiet_baseline(time, values, kept, order,
                                                  bridge.angular_frequencies,
                                                  bridge.damping_ratios)
-        floor = NEGLIGIBLE_BASELINE * column_ranges(values - baseline)
+        floor = NEGLIGIBLE_BASELINE * column_ranges(values, baseline)
         return baseline, "quiet", np.maximum(floor, MISFIT_MULTIPLE * spread)
     columns = scenario.axles + 2 * scenario.bridge.modes + values.shape[1] * (order + 1)
     if not with_loads or 8.0 * values.size * columns > FIT_MEMORY:
@@ -924,14 +945,15 @@ def estimate_baseline(scenario, record: Record, order: int = 1, at_rest: bool | 
     operator = make_operator(scenario, record) if operator is None else operator
     baseline, misfit = fit_baseline_with_loads(operator, values, order, at_rest,
                                                scenario.sensors.quantities)
-    floor = NEGLIGIBLE_BASELINE * column_ranges(values - baseline)
+    floor = NEGLIGIBLE_BASELINE * column_ranges(values, baseline)
     return baseline, "fit", np.maximum(floor, MISFIT_MULTIPLE * misfit)
 
 
 def _share(estimate: np.ndarray, resolution: np.ndarray) -> np.ndarray:
     """(l,) the share of each gauge's baseline estimate (N, l) removed: none within its
     resolution, all far beyond it, ``1 - (resolution / size)^2`` between."""
-    size = np.abs(np.ascontiguousarray(estimate.T)).max(axis=1)  # along each gauge's row
+    rows = np.ascontiguousarray(estimate.T)  # along each gauge's row; |x| max: no abs copy
+    size = np.maximum(rows.max(axis=1), -rows.min(axis=1))
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(size > 0, np.clip(1.0 - (resolution / size) ** 2, 0.0, 1.0), 0.0)
 
@@ -951,14 +973,16 @@ def live_baseline(scenario, record: Record, order: int = 1, at_rest: bool | None
     return _live_baseline(scenario, record, order, at_rest, with_loads)[:2]
 
 
-def _live_baseline(scenario, record: Record, order: int, at_rest, with_loads: bool):
+def _live_baseline(scenario, record: Record, order: int, at_rest, with_loads: bool,
+                   first: dict | None = None):
     """:func:`live_baseline`, and the faults first found on the record as given (None when
-    none were looked for)."""
+    none were looked for); ``first``: those faults when found already
+    (sensor_checks.find_faulty_gauges on this scenario and record)."""
     from ..model.operator import make_operator
     from .sensor_checks import find_faulty_gauges, keep_gauges
 
     count = len(record.names)
-    baseline = np.zeros((record.time.size, count))
+    baseline = None  # (N, l), made when a share of an estimate is to go into it
     if not with_loads:
         # quiet stretches only: each gauge's baseline is its own, a faulty gauge bends no
         # other's, and the model's responses of the whole record (memory growing with its
@@ -966,14 +990,15 @@ def _live_baseline(scenario, record: Record, order: int, at_rest, with_loads: bo
         estimate, how, resolution = estimate_baseline(scenario, record, order, at_rest, False)
         return estimate * _share(estimate, resolution), how, None
     whole = make_operator(scenario, record)
-    first = find_faulty_gauges(scenario, record, whole)
+    if first is None:
+        first = find_faulty_gauges(scenario, record, whole)
     faults = {j for j, reason in first.items()
               if not reason.startswith("flat")}  # flat is judged with the offsets out
     how = "none"
     for attempt in range(2):
         live = [j for j in range(count) if j not in faults]
         if not live:
-            return np.zeros_like(baseline), how, first
+            return np.zeros((record.time.size, count)), how, first
         local, part = keep_gauges(scenario, record, live)
         # every gauge live: the same operator (it depends on the times, not the values)
         operator = whole if len(live) == count else make_operator(local, part)
@@ -981,10 +1006,11 @@ def _live_baseline(scenario, record: Record, order: int, at_rest, with_loads: bo
                                                       operator)
         share = _share(estimate, resolution)
         if len(live) < count:
-            baseline[:] = 0.0
+            baseline = np.zeros((record.time.size, count))
             baseline[:, live] = estimate * share
-        else:  # every gauge: the product written in place, no copy of the record's size
-            np.multiply(estimate, share, out=baseline)
+        else:  # every gauge: the estimate itself scaled in place, no copy of its size
+            estimate *= share
+            baseline = estimate
         if len(live) < 2:
             break
         if attempt == 0 and not baseline.any():
@@ -1048,17 +1074,28 @@ def condition_record(scenario, record: Record, settings: ConditioningSettings | 
     values, notched = notch_filter(values, rate, settings.notch)
     changed = irregular > 0 or bool(notched)
     lines: list[dict] = []
+    # one gauge a contiguous row, for the line search and the faulty-gauge checks alike
+    columns = (np.ascontiguousarray(values.T)
+               if detect_lines or (settings.remove_offsets and scenario.vehicles) else None)
     if detect_lines:
-        lines = find_lines(values, rate, scenario.bridge.frequencies, notched, record.names)
+        lines = find_lines(values, rate, scenario.bridge.frequencies, notched, record.names,
+                           columns)
     count = values.shape[1]
     offsets, drifts = np.zeros(count), np.zeros(count)
     removed = np.zeros(count, dtype=bool)
     how = "off"
     conditioned = replace(record, time=time, values=values) if changed else record
-    faults = None
+    faults = first = None
     if settings.remove_offsets and scenario.vehicles:
+        if with_loads:  # the gauges judged on the record as given, from its rows made above
+            from ..model.operator import make_operator
+            from .sensor_checks import find_faulty_gauges
+
+            first = find_faulty_gauges(scenario, conditioned,
+                                       make_operator(scenario, conditioned), columns)
+        del columns  # not held through the baseline's fit
         baseline, how, faults = _live_baseline(scenario, conditioned, settings.drift_order,
-                                               at_rest, with_loads)
+                                               at_rest, with_loads, first)
         removed = (np.ascontiguousarray(baseline.T).any(axis=1)  # along each gauge's row
                    if baseline.any() else np.zeros(count, dtype=bool))
         if removed.any():

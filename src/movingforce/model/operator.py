@@ -377,15 +377,12 @@ class MovingForceOperator:
 
     def every_axle_responses(self) -> np.ndarray:
         """(N, l) responses to a constant 1 N on every axle at once (:meth:`unit_responses`
-        summed over the axles), computed once per operator."""
-        total = self.__dict__.get("_every_axle")
-        if total is None:
-            units = self.unit_responses()
-            total = units[:, :, 0].copy()
-            for axle in range(1, units.shape[2]):  # a few axles: a strided sum is slower
-                total += units[:, :, axle]
-            total.setflags(write=False)
-            self.__dict__["_every_axle"] = total
+        summed over the axles): a new array at each call, not kept (the gauge screening
+        asks once per record, and the record's size is not held for it)."""
+        units = self.unit_responses()
+        total = units[:, :, 0].copy()
+        for axle in range(1, units.shape[2]):  # a few axles: a strided sum is slower
+            total += units[:, :, axle]
         return total
 
     def _unit_responses(self) -> np.ndarray:
