@@ -35,8 +35,6 @@ def lowpass_filter(values: np.ndarray, cutoff_hz: float, sampling_rate: float) -
     run with a shorter edge padding); a gapless record of no more samples than the filter's
     edge padding (15) raises IdentificationError.
     """
-    from scipy import signal  # scipy.signal pulls in scipy.stats: import it only when used
-
     check_cutoff(cutoff_hz, sampling_rate)
     nyquist = 0.5 * sampling_rate
     sos = _butterworth(float(cutoff_hz / nyquist)).copy()  # scipy writes through its views
@@ -48,7 +46,11 @@ def lowpass_filter(values: np.ndarray, cutoff_hz: float, sampling_rate: float) -
             raise IdentificationError(
                 f"lowpass: the zero-phase filter needs more than {padlen} samples, the record "
                 f"has {values.shape[0]} (use lowpass 'none', or a longer record)")
-        return signal.sosfiltfilt(sos, values, axis=0)
+        from .zero_phase import zero_phase
+
+        return zero_phase(sos, _steady_state(float(cutoff_hz / nyquist)), values, padlen)
+    from scipy import signal  # scipy.signal pulls in scipy.stats: import it only when used
+
     out = np.full_like(values, np.nan)
     columns = values.reshape(values.shape[0], -1)
     flat = out.reshape(values.shape[0], -1)
@@ -61,6 +63,17 @@ def lowpass_filter(values: np.ndarray, cutoff_hz: float, sampling_rate: float) -
             flat[start:stop, c] = signal.sosfiltfilt(sos, run, padlen=max(padlen, 0)) \
                 if run.size > 1 else run
     return out
+
+
+@functools.lru_cache(maxsize=64)
+def _steady_state(normalised_cutoff: float) -> np.ndarray:
+    """The sections' steady state per unit input (scipy.signal.sosfilt_zi, (s, 2)): each
+    pass of the zero-phase filter starts from it times its first sample, as sosfiltfilt's."""
+    from scipy import signal
+
+    steady = signal.sosfilt_zi(_butterworth(normalised_cutoff))
+    steady.setflags(write=False)
+    return steady
 
 
 @functools.lru_cache(maxsize=64)

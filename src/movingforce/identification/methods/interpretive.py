@@ -73,7 +73,11 @@ def modal_derivatives(modal: np.ndarray, interval: float):
     """Central differences: velocity (2nd order) and acceleration (3-point), ends one-sided."""
     velocity = np.gradient(modal, interval, axis=0, edge_order=2)
     acceleration = np.empty_like(modal)
-    acceleration[1:-1] = (modal[2:] - 2 * modal[1:-1] + modal[:-2]) / interval**2
+    inner = acceleration[1:-1]  # ((V+ - 2 V) + V-) / dt^2, written in place: no temporaries
+    np.multiply(modal[1:-1], 2, out=inner)
+    np.subtract(modal[2:], inner, out=inner)
+    inner += modal[:-2]
+    inner /= interval**2
     acceleration[0], acceleration[-1] = acceleration[1], acceleration[-2]
     return velocity, acceleration
 
@@ -189,7 +193,10 @@ class InterpretiveMethod(Method):
             modal = problem.response_filter(modal)
         velocity, acceleration = modal_derivatives(modal, problem.interval)
         stiffness = modal if static_part is None else modal + static_part
-        modal_force = acceleration + 2 * zeta * omega * velocity + omega**2 * stiffness
+        # (V'' + 2 zeta omega V') + omega^2 V, summed in that order into one array
+        modal_force = (2 * zeta * omega) * velocity
+        np.add(acceleration, modal_force, out=modal_force)
+        modal_force += omega**2 * stiffness
         forces, condition = solve_steps(np.swapaxes(columns, 1, 2), modal_force, on_span,
                                         reference_column_norm(beam))
         ill = np.zeros(condition.size, dtype=bool)
