@@ -214,6 +214,8 @@ class MovingForceOperator:
     def stacked_modal(self, forces) -> np.ndarray:
         """(N, n * len(orders)): the modal coordinates of the orders in use, side by side."""
         modal = self.modal_response(forces, self.orders)
+        if len(self.orders) == 1:  # one order: its coordinates themselves, no copy
+            return modal[self.orders[0]]
         return np.concatenate([modal[o] for o in self.orders], axis=1)
 
     @cached_property
@@ -485,14 +487,20 @@ def unit_load_response(bridge, direction: int, speed: float, times, quantities, 
 
 def _axle_sum(per_axle: np.ndarray, forces: np.ndarray) -> np.ndarray:
     """(N, m) ``sum_i per_axle[:, :, i] * forces[:, i]`` for ``per_axle`` (N, m, k) and
-    ``forces`` (N, k): axle by axle (a few), faster than a contraction over so short an
-    axis."""
-    if forces.shape[1] == 0:
-        return np.zeros(per_axle.shape[:2])
-    total = per_axle[:, :, 0] * forces[:, :1]
-    for axle in range(1, forces.shape[1]):
-        total += per_axle[:, :, axle] * forces[:, axle:axle + 1]
-    return total
+    ``forces`` (N, k): column by column and axle by axle (a few of each), every product one
+    long loop over the samples - a product of (N, m) rows runs m-long inner loops, several
+    times slower - summed in the axles' order, then transposed once."""
+    steps, columns, axles = per_axle.shape
+    if axles == 0:
+        return np.zeros((steps, columns))
+    total = np.empty((columns, steps))
+    product = np.empty(steps) if axles > 1 else None
+    for j in range(columns):
+        np.multiply(per_axle[:, j, 0], forces[:, 0], out=total[j])
+        for axle in range(1, axles):
+            np.multiply(per_axle[:, j, axle], forces[:, axle], out=product)
+            total[j] += product
+    return np.ascontiguousarray(total.T)
 
 
 #: Up to this many axles the unit responses are one product with a Kronecker-expanded
