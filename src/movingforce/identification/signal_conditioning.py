@@ -856,9 +856,11 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     squares = (energies - 2 * np.einsum("cp,cp->c", own, rights)
                + np.einsum("cp,cpq,cq->c", own, grams, own))
     misfit = np.sqrt(np.maximum(squares, 0.0) / samples)
-    baseline = poly @ coefficients.T
-    baseline += centre  # in place: no second array of the record's size
-    return baseline, misfit
+    # the mean added through the constant Legendre column (P0 = 1): one product, no pass
+    # adding a row to the record's every sample
+    shifted = coefficients.T.copy()  # (terms, l)
+    shifted[0] += centre
+    return poly @ shifted, misfit
 
 
 def quiet_samples(scenario, time) -> np.ndarray:
@@ -1009,7 +1011,10 @@ def _live_baseline(scenario, record: Record, order: int, at_rest, with_loads: bo
             baseline = np.zeros((record.time.size, count))
             baseline[:, live] = estimate * share
         else:  # every gauge: the estimate itself scaled in place, no copy of its size
-            estimate *= share
+            if share.any():
+                estimate *= share
+            else:  # nothing of it removed (within every gauge's resolution)
+                estimate.fill(0.0)
             baseline = estimate
         if len(live) < 2:
             break
