@@ -174,7 +174,7 @@ def relative_residuals(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
     return residual_fractions(measured, rebuilt)[0]
 
 
-def graded_misfits(scenario, measured, residuals, noise) -> dict:
+def graded_misfits(scenario, measured, residuals, noise, energy=None) -> dict:
     """{gauge names joined by "+": residual beyond the noise}: what the verdict grades.
 
     Per gauge, sqrt(residual^2 - noise^2) (white noise adds its variance to a residual's and
@@ -182,10 +182,12 @@ def graded_misfits(scenario, measured, residuals, noise) -> dict:
     support line) are graded together, the residual energy over the energy they read: the
     girders' readings add up to the section's statics, and a girder far from the load, which
     reads a few percent of it, would otherwise grade a model error of a few percent of the
-    section as tens of percent of its own small signal.
+    section as tens of percent of its own small signal. ``energy``: every gauge's sum of
+    squares of ``measured`` (l,), when computed already.
     """
-    measured = np.asarray(measured, dtype=float)
-    energy = np.einsum("tl,tl->l", measured, measured)
+    if energy is None:
+        measured = np.asarray(measured, dtype=float)
+        energy = np.einsum("tl,tl->l", measured, measured)
     excess = beyond_noise(residuals, noise) ** 2
     sensors = scenario.sensors
     names = tuple(sensors.names)
@@ -224,15 +226,18 @@ def relative_noise(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
 NOISE_CHUNK = 2**16
 
 
-def residual_fractions(measured: np.ndarray, rebuilt: np.ndarray
+def residual_fractions(measured: np.ndarray, rebuilt: np.ndarray, energy=None
                        ) -> tuple[np.ndarray, np.ndarray]:
     """(:func:`relative_residuals`, :func:`relative_noise`) per channel, (l,) each, from one
     difference of ``measured`` and ``rebuilt`` (N, l), each channel's a contiguous row: its
-    norm, and its segments' periodograms of several channels in one transform."""
+    norm, and its segments' periodograms of several channels in one transform. ``energy``:
+    every channel's sum of squares of ``measured`` (l,), when computed already."""
     measured = np.asarray(measured, dtype=float)
     # the difference, then its transpose (two passes: faster than one strided subtraction)
     rows = np.ascontiguousarray((measured - np.asarray(rebuilt, dtype=float)).T)  # (l, N)
-    energy = np.sqrt(np.einsum("tl,tl->l", measured, measured))
+    if energy is None:
+        energy = np.einsum("tl,tl->l", measured, measured)
+    energy = np.sqrt(energy)
     error = np.sqrt(np.einsum("lt,lt->l", rows, rows))
     scale = np.where(energy > 0, energy, np.nan)
     if not np.all(np.isfinite(error)):  # the noise of the finite part (NaN, inf: 0, large)
@@ -481,7 +486,8 @@ def identify_record(
     positions = np.asarray(scenario.sensors.positions)
     # predicted: the record as the method predicts it - the bridge model's response to the
     # forces, or the method's own forward model where it weighs without the bridge model
-    residuals, noise = residual_fractions(measured, predicted)
+    energy = np.einsum("tl,tl->l", measured, measured)  # the residuals' and misfits' scale
+    residuals, noise = residual_fractions(measured, predicted, energy)
     result = Identification(
         method=spec.name,
         time=np.asarray(record.time, dtype=float),
@@ -493,7 +499,7 @@ def identify_record(
         ill_conditioned=ill,
         rebuilt=predicted,
         residuals=residuals, noise_fractions=noise,
-        misfits=graded_misfits(scenario, measured, residuals, noise),
+        misfits=graded_misfits(scenario, measured, residuals, noise, energy),
         lowpass_hz=cutoff,
         lowpass_target=filter_target if cutoff is not None else None,
         on_span=operator.on_span,
