@@ -394,7 +394,9 @@ def check_gains(problem, weights, rebuilt, refit, constant: bool = False) -> lis
         return []  # forces that do not explain the record ("poor") tell nothing of a gauge
     units = gauges_of(operator.unit_responses())
     index = np.flatnonzero(usable)
-    grams = unit_grams(units, rows)  # shared by every pass below
+    # shared by every pass below; over every sample, the operator's own (the baseline's fit
+    # weighed them already)
+    grams = operator.unit_grams() if every and rows.all() else unit_grams(units, rows)
 
     def gains_of(rebuilt_, residual=None):
         return gauge_gains(measured, gauges_of(rebuilt_), units, weights, rows, grams=grams,

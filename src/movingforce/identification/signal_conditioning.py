@@ -801,7 +801,8 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
     # right side and each channel's misfit are sums and quadratic forms of them - the
     # design and the centred record are never formed, but for the refinement of an
     # ill-conditioned fit
-    grams, rights, energies = channel_moments(units, free, poly, values, offset=centre)
+    grams, rights, energies = channel_moments(units, free, poly, values, offset=centre,
+                                              grams=operator.unit_grams())
     physical = grams.shape[1] - terms
     unknowns = physical + channels * terms
     gram, right = _shared_and_per_channel(grams, rights, weight**2, terms)

@@ -219,7 +219,8 @@ MOMENT_BLOCK = 8192
 
 
 def channel_moments(units: np.ndarray, free: SeparableBlock | None, shared: np.ndarray,
-                    target: np.ndarray, offset: np.ndarray | None = None
+                    target: np.ndarray, offset: np.ndarray | None = None,
+                    grams: np.ndarray | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every channel's own least-squares moments of a design whose channel c has the columns
     ``[units[:, c] (k) | free's rows of channel c (m) | shared (q)]`` and the target
@@ -234,7 +235,8 @@ def channel_moments(units: np.ndarray, free: SeparableBlock | None, shared: np.n
     block's per-channel moments come from its histories' and gains' (never formed). Any fit
     whose columns are these channels' (with per-channel weights or unknowns) has its normal
     matrix and right side as sums of them, and a solution's residual norm per channel as
-    ``energy - 2 x.right + x.gram.x``.
+    ``energy - 2 x.right + x.gram.x``. ``grams``: the units' own block (l, k, k)
+    (:func:`channel_products` of ``units`` with themselves), when computed already.
     """
     samples, channels, k = units.shape
     states = [] if free is None else free.states
@@ -245,7 +247,7 @@ def channel_moments(units: np.ndarray, free: SeparableBlock | None, shared: np.n
     hh = np.zeros((width, width))
     hu = np.zeros((width, channels * k))
     ht = np.zeros((width, channels))
-    uu = np.zeros((channels, k, k))
+    uu = np.zeros((channels, k, k)) if grams is None else grams
     ut = np.zeros((channels, k))
     energy = np.zeros(channels)
     histories = np.empty((min(MOMENT_BLOCK, samples), width))
@@ -261,7 +263,8 @@ def channel_moments(units: np.ndarray, free: SeparableBlock | None, shared: np.n
         hh += block.T @ block
         hu += block.T @ piece.reshape(size, -1)
         ht += block.T @ values
-        uu += channel_products(piece, piece)
+        if grams is None:
+            uu += channel_products(piece, piece)
         for axle in range(k):  # axle by axle: a contraction over the samples each (faster)
             ut[:, axle] += np.einsum("tc,tc->c", piece[:, :, axle], values)
         energy += np.einsum("tc,tc->c", values, values)

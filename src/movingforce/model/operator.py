@@ -377,6 +377,19 @@ class MovingForceOperator:
             units = self.__dict__["_unit_kept"] = self._kept("unit", self._unit_responses)
         return units
 
+    def unit_grams(self) -> np.ndarray:
+        """(l, k, k) every gauge's Gram matrix of its :meth:`unit_responses` over all the
+        samples, ``sum_t u[t, c, i] u[t, c, j]`` (N^2 m^2): computed once per operator - the
+        baseline's constant-load fit and the gain check of the same record both weigh it."""
+        grams = self.__dict__.get("_unit_grams")
+        if grams is None:
+            from .least_squares import channel_products
+
+            units = self.unit_responses()
+            grams = self.__dict__["_unit_grams"] = channel_products(units, units)
+            grams.setflags(write=False)
+        return grams
+
     def every_axle_responses(self) -> np.ndarray:
         """(N, l) responses to a constant 1 N on every axle at once (:meth:`unit_responses`
         summed over the axles): a new array at each call, not kept (the gauge screening
