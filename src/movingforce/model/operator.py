@@ -145,6 +145,9 @@ class MovingForceOperator:
             shapes = np.concatenate([path.mode_shapes(layout.axle_positions(self.time))
                                      for path, layout in zip(self.paths, self.layouts,
                                                              strict=True)], axis=1)
+        if shapes.flags.owndata and shapes.flags.writeable:  # a new array: scaled in place
+            shapes *= self.beam.modal_force_factor
+            return shapes
         return self.beam.modal_force_factor * shapes
 
     @property

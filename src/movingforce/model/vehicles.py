@@ -131,7 +131,11 @@ class AxleLayout:
         """Distance s_i(t) (m) each axle has driven past the entry support (negative on the
         approach), shape ``time.shape + (k,)``; the road profile is read at it."""
         time = np.asarray(time, dtype=float)
-        return self.speed * (time[..., None] - self.entry_time) - self.offsets
+        driven = self.speed * (time - self.entry_time)
+        out = np.empty(time.shape + (self.offsets.size,))
+        for axle, offset in enumerate(self.offsets):  # a few axles: one long loop each
+            np.subtract(driven, offset, out=out[..., axle])
+        return out
 
     def position_of(self, travelled):
         """Bridge position x (m from the left support) of a distance driven past the entry
