@@ -229,33 +229,37 @@ NOISE_CHUNK = 2**16
 def residual_fractions(measured: np.ndarray, rebuilt: np.ndarray, energy=None
                        ) -> tuple[np.ndarray, np.ndarray]:
     """(:func:`relative_residuals`, :func:`relative_noise`) per channel, (l,) each, from one
-    difference of ``measured`` and ``rebuilt`` (N, l), each channel's a contiguous row: its
-    norm, and its segments' periodograms of several channels in one transform. ``energy``:
-    every channel's sum of squares of ``measured`` (l,), when computed already."""
+    difference of ``measured`` and ``rebuilt`` (N, l), a group of channels at a time (up to
+    NOISE_CHUNK samples), each channel's a contiguous row: its norm, and its segments'
+    periodograms in one transform. ``energy``: every channel's sum of squares of
+    ``measured`` (l,), when computed already."""
     measured = np.asarray(measured, dtype=float)
-    # the difference, then its transpose (two passes: faster than one strided subtraction)
-    rows = np.ascontiguousarray((measured - np.asarray(rebuilt, dtype=float)).T)  # (l, N)
+    rebuilt = np.asarray(rebuilt, dtype=float)
+    samples, channels = measured.shape
     if energy is None:
         energy = np.einsum("tl,tl->l", measured, measured)
-    energy = np.sqrt(energy)
-    error = np.sqrt(np.einsum("lt,lt->l", rows, rows))
-    scale = np.where(energy > 0, energy, np.nan)
-    if not np.all(np.isfinite(error)):  # the noise of the finite part (NaN, inf: 0, large)
-        rows = np.nan_to_num(rows)
-    channels, samples = rows.shape
-    length = min(samples, NOISE_SEGMENT)
+    scale = np.sqrt(energy)
+    scale = np.where(scale > 0, scale, np.nan)
+    error = np.empty(channels)
     noise = np.zeros(channels)
-    if length >= 16:
-        segments = samples // length
-        window = np.hanning(length)
-        group = max(1, NOISE_CHUNK // max(segments * length, 1))
-        for first in range(0, channels, group):
-            block = rows[first:first + group, :segments * length].reshape(-1, segments, length)
-            spectra = np.fft.rfft(block * window, axis=2)[:, :, 1:-1]
-            power = spectra.real**2 + spectra.imag**2
-            noise[first:first + group] = np.sqrt(
-                row_medians(power.reshape(power.shape[0], -1))
-                / (np.log(2.0) * np.sum(window**2)))
+    length = min(samples, NOISE_SEGMENT)
+    segments = samples // length if length >= 16 else 0
+    window = np.hanning(length) if segments else None
+    group = max(1, NOISE_CHUNK // max(segments * length, 1)) if segments else channels
+    for first in range(0, channels, group):
+        taken = slice(first, first + group)
+        # the group's difference, then its transpose: no difference of the record's size
+        rows = np.ascontiguousarray((measured[:, taken] - rebuilt[:, taken]).T)
+        error[taken] = np.sqrt(np.einsum("lt,lt->l", rows, rows))
+        if not segments:
+            continue
+        if not np.all(np.isfinite(error[taken])):  # the noise of the finite part
+            rows = np.nan_to_num(rows)  # (NaN, inf: 0, large)
+        block = rows[:, :segments * length].reshape(-1, segments, length)
+        spectra = np.fft.rfft(block * window, axis=2)[:, :, 1:-1]
+        power = spectra.real**2 + spectra.imag**2
+        noise[taken] = np.sqrt(row_medians(power.reshape(power.shape[0], -1))
+                               / (np.log(2.0) * np.sum(window**2)))
     # the noise's RMS relative to the channel's: its norm over the root of the samples
     return error / scale, noise * np.sqrt(samples) / scale
 
