@@ -193,10 +193,15 @@ class InterpretiveMethod(Method):
             modal = problem.response_filter(modal)
         velocity, acceleration = modal_derivatives(modal, problem.interval)
         stiffness = modal if static_part is None else modal + static_part
-        # (V'' + 2 zeta omega V') + omega^2 V, summed in that order into one array
-        modal_force = (2 * zeta * omega) * velocity
-        np.add(acceleration, modal_force, out=modal_force)
-        modal_force += omega**2 * stiffness
+        # (V'' + 2 zeta omega V') + omega^2 V, summed in that order into one array, mode by
+        # mode (long loops over the samples; a row of n factors broadcast runs n-long ones)
+        modal_force = np.empty_like(velocity)
+        damping, squared = 2 * zeta * omega, omega**2
+        for j in range(modal_force.shape[1]):
+            column = modal_force[:, j]
+            np.multiply(velocity[:, j], damping[j], out=column)
+            column += acceleration[:, j]
+            column += squared[j] * stiffness[:, j]
         forces, condition = solve_steps(np.swapaxes(columns, 1, 2), modal_force, on_span,
                                         reference_column_norm(beam))
         ill = np.zeros(condition.size, dtype=bool)
