@@ -174,7 +174,7 @@ def relative_residuals(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
     return residual_fractions(measured, rebuilt)[0]
 
 
-def graded_misfits(scenario, measured, residuals, noise) -> dict:
+def graded_misfits(scenario, measured, residuals, noise, energy=None) -> dict:
     """{gauge names joined by "+": residual beyond the noise}: what the verdict grades.
 
     Per gauge, sqrt(residual^2 - noise^2) (white noise adds its variance to a residual's and
@@ -182,10 +182,12 @@ def graded_misfits(scenario, measured, residuals, noise) -> dict:
     support line) are graded together, the residual energy over the energy they read: the
     girders' readings add up to the section's statics, and a girder far from the load, which
     reads a few percent of it, would otherwise grade a model error of a few percent of the
-    section as tens of percent of its own small signal.
+    section as tens of percent of its own small signal. ``energy``: every gauge's sum of
+    squares of ``measured`` (l,), when computed already.
     """
-    measured = np.asarray(measured, dtype=float)
-    energy = np.einsum("tl,tl->l", measured, measured)
+    if energy is None:
+        measured = np.asarray(measured, dtype=float)
+        energy = np.einsum("tl,tl->l", measured, measured)
     excess = beyond_noise(residuals, noise) ** 2
     sensors = scenario.sensors
     names = tuple(sensors.names)
@@ -219,37 +221,45 @@ def relative_noise(measured: np.ndarray, rebuilt: np.ndarray) -> np.ndarray:
 
 
 #: Samples of residual transformed at once by :func:`residual_fractions` (channels grouped
-#: up to it): the spectra of a long record's every channel at once would double its memory.
-NOISE_CHUNK = 2**22
+#: up to it): a channel or two of a minute at 1 kHz, its windowed segments and spectra kept
+#: in cache (every channel at once would double a long record's memory, and run slower).
+NOISE_CHUNK = 2**16
 
 
-def residual_fractions(measured: np.ndarray, rebuilt: np.ndarray
+def residual_fractions(measured: np.ndarray, rebuilt: np.ndarray, energy=None
                        ) -> tuple[np.ndarray, np.ndarray]:
     """(:func:`relative_residuals`, :func:`relative_noise`) per channel, (l,) each, from one
-    difference of ``measured`` and ``rebuilt`` (N, l), each channel's a contiguous row: its
-    norm, and its segments' periodograms of several channels in one transform."""
+    difference of ``measured`` and ``rebuilt`` (N, l), a group of channels at a time (up to
+    NOISE_CHUNK samples), each channel's a contiguous row: its norm, and its segments'
+    periodograms in one transform. ``energy``: every channel's sum of squares of
+    ``measured`` (l,), when computed already."""
     measured = np.asarray(measured, dtype=float)
-    # the difference, then its transpose (two passes: faster than one strided subtraction)
-    rows = np.ascontiguousarray((measured - np.asarray(rebuilt, dtype=float)).T)  # (l, N)
-    energy = np.sqrt(np.einsum("tl,tl->l", measured, measured))
-    error = np.sqrt(np.einsum("lt,lt->l", rows, rows))
-    scale = np.where(energy > 0, energy, np.nan)
-    if not np.all(np.isfinite(error)):  # the noise of the finite part (NaN, inf: 0, large)
-        rows = np.nan_to_num(rows)
-    channels, samples = rows.shape
-    length = min(samples, NOISE_SEGMENT)
+    rebuilt = np.asarray(rebuilt, dtype=float)
+    samples, channels = measured.shape
+    if energy is None:
+        energy = np.einsum("tl,tl->l", measured, measured)
+    scale = np.sqrt(energy)
+    scale = np.where(scale > 0, scale, np.nan)
+    error = np.empty(channels)
     noise = np.zeros(channels)
-    if length >= 16:
-        segments = samples // length
-        window = np.hanning(length)
-        group = max(1, NOISE_CHUNK // max(segments * length, 1))
-        for first in range(0, channels, group):
-            block = rows[first:first + group, :segments * length].reshape(-1, segments, length)
-            spectra = np.fft.rfft(block * window, axis=2)[:, :, 1:-1]
-            power = spectra.real**2 + spectra.imag**2
-            noise[first:first + group] = np.sqrt(
-                row_medians(power.reshape(power.shape[0], -1))
-                / (np.log(2.0) * np.sum(window**2)))
+    length = min(samples, NOISE_SEGMENT)
+    segments = samples // length if length >= 16 else 0
+    window = np.hanning(length) if segments else None
+    group = max(1, NOISE_CHUNK // max(segments * length, 1)) if segments else channels
+    for first in range(0, channels, group):
+        taken = slice(first, first + group)
+        # the group's difference, then its transpose: no difference of the record's size
+        rows = np.ascontiguousarray((measured[:, taken] - rebuilt[:, taken]).T)
+        error[taken] = np.sqrt(np.einsum("lt,lt->l", rows, rows))
+        if not segments:
+            continue
+        if not np.all(np.isfinite(error[taken])):  # the noise of the finite part
+            rows = np.nan_to_num(rows)  # (NaN, inf: 0, large)
+        block = rows[:, :segments * length].reshape(-1, segments, length)
+        spectra = np.fft.rfft(block * window, axis=2)[:, :, 1:-1]
+        power = spectra.real**2 + spectra.imag**2
+        noise[taken] = np.sqrt(row_medians(power.reshape(power.shape[0], -1))
+                               / (np.log(2.0) * np.sum(window**2)))
     # the noise's RMS relative to the channel's: its norm over the root of the samples
     return error / scale, noise * np.sqrt(samples) / scale
 
@@ -480,7 +490,8 @@ def identify_record(
     positions = np.asarray(scenario.sensors.positions)
     # predicted: the record as the method predicts it - the bridge model's response to the
     # forces, or the method's own forward model where it weighs without the bridge model
-    residuals, noise = residual_fractions(measured, predicted)
+    energy = np.einsum("tl,tl->l", measured, measured)  # the residuals' and misfits' scale
+    residuals, noise = residual_fractions(measured, predicted, energy)
     result = Identification(
         method=spec.name,
         time=np.asarray(record.time, dtype=float),
@@ -492,7 +503,7 @@ def identify_record(
         ill_conditioned=ill,
         rebuilt=predicted,
         residuals=residuals, noise_fractions=noise,
-        misfits=graded_misfits(scenario, measured, residuals, noise),
+        misfits=graded_misfits(scenario, measured, residuals, noise, energy),
         lowpass_hz=cutoff,
         lowpass_target=filter_target if cutoff is not None else None,
         on_span=operator.on_span,

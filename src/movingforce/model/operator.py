@@ -135,11 +135,19 @@ class MovingForceOperator:
     def _axle_influence(self) -> np.ndarray:
         """(N, k, n): the storage behind ``influence``, one contiguous row of modes per axle."""
         if self.paths is None:
-            shapes = self.beam.mode_shapes(self.axle_positions)
+            # the axles move at constant speed over the operator's uniform time grid: a
+            # simply supported beam's sines by angle addition along it
+            along = (type(self.beam).mode_shapes is Beam.mode_shapes
+                     and hasattr(self.beam, "mode_shapes_along"))
+            shapes = (self.beam.mode_shapes_along if along
+                      else self.beam.mode_shapes)(self.axle_positions)
         else:
             shapes = np.concatenate([path.mode_shapes(layout.axle_positions(self.time))
                                      for path, layout in zip(self.paths, self.layouts,
                                                              strict=True)], axis=1)
+        if shapes.flags.owndata and shapes.flags.writeable:  # a new array: scaled in place
+            shapes *= self.beam.modal_force_factor
+            return shapes
         return self.beam.modal_force_factor * shapes
 
     @property
@@ -209,6 +217,8 @@ class MovingForceOperator:
     def stacked_modal(self, forces) -> np.ndarray:
         """(N, n * len(orders)): the modal coordinates of the orders in use, side by side."""
         modal = self.modal_response(forces, self.orders)
+        if len(self.orders) == 1:  # one order: its coordinates themselves, no copy
+            return modal[self.orders[0]]
         return np.concatenate([modal[o] for o in self.orders], axis=1)
 
     @cached_property
@@ -370,17 +380,27 @@ class MovingForceOperator:
             units = self.__dict__["_unit_kept"] = self._kept("unit", self._unit_responses)
         return units
 
+    def unit_grams(self) -> np.ndarray:
+        """(l, k, k) every gauge's Gram matrix of its :meth:`unit_responses` over all the
+        samples, ``sum_t u[t, c, i] u[t, c, j]`` (N^2 m^2): computed once per operator - the
+        baseline's constant-load fit and the gain check of the same record both weigh it."""
+        grams = self.__dict__.get("_unit_grams")
+        if grams is None:
+            from .least_squares import channel_products
+
+            units = self.unit_responses()
+            grams = self.__dict__["_unit_grams"] = channel_products(units, units)
+            grams.setflags(write=False)
+        return grams
+
     def every_axle_responses(self) -> np.ndarray:
         """(N, l) responses to a constant 1 N on every axle at once (:meth:`unit_responses`
-        summed over the axles), computed once per operator."""
-        total = self.__dict__.get("_every_axle")
-        if total is None:
-            units = self.unit_responses()
-            total = units[:, :, 0].copy()
-            for axle in range(1, units.shape[2]):  # a few axles: a strided sum is slower
-                total += units[:, :, axle]
-            total.setflags(write=False)
-            self.__dict__["_every_axle"] = total
+        summed over the axles): a new array at each call, not kept (the gauge screening
+        asks once per record, and the record's size is not held for it)."""
+        units = self.unit_responses()
+        total = units[:, :, 0].copy()
+        for axle in range(1, units.shape[2]):  # a few axles: a strided sum is slower
+            total += units[:, :, axle]
         return total
 
     def _unit_responses(self) -> np.ndarray:
@@ -390,12 +410,23 @@ class MovingForceOperator:
         steps, k = self.on_span.shape
         u = np.ascontiguousarray(np.swapaxes(self._axle_influence, 1, 2))  # (N, n, k)
         modal = self._modal_orders(u)
-        out = np.empty((steps, len(self.positions), k))
-        first, *rest = self.orders
-        for axle in range(k):  # one (N, n) x (n, l) product per axle: no transposed copies
-            out[:, :, axle] = modal[first][:, :, axle] @ self.matrices[first].T
-            for o in rest:
-                out[:, :, axle] += modal[o][:, :, axle] @ self.matrices[o].T
+        sensors = len(self.positions)
+        if k <= KRONECKER_AXLES:
+            # out[t, c, i] = sum_o,j M_o[c, j] modal_o[t, j, i]: the (N, n k) rows of every
+            # order times kron(M_o.T, I_k) (n k, l k), one product writing (N, l, k) in
+            # order; its zeros (1 - 1/k of it) cost less than k strided products
+            rows = [modal[o].reshape(steps, -1) for o in self.orders]
+            rows = rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)
+            gains = np.concatenate([np.kron(self.matrices[o].T, np.eye(k))
+                                    for o in self.orders], axis=0)
+            out = (rows @ gains).reshape(steps, sensors, k)
+        else:
+            out = np.empty((steps, sensors, k))
+            first, *rest = self.orders
+            for axle in range(k):  # one (N, n) x (n, l) product per axle
+                out[:, :, axle] = modal[first][:, :, axle] @ self.matrices[first].T
+                for o in rest:
+                    out[:, :, axle] += modal[o][:, :, axle] @ self.matrices[o].T
         if self.static_correction:
             out += self.direct
         return out
@@ -433,7 +464,8 @@ class MovingForceOperator:
         if self.paths is not None:
             return None, None
         time = np.ascontiguousarray(self.time, dtype=float)
-        digest = hashlib.blake2b(time.tobytes(), digest_size=16).hexdigest()
+        # SHA-256 (hardware-accelerated here): twice blake2b's speed over a long time axis
+        digest = hashlib.sha256(memoryview(time)).hexdigest()
         distances = (self.neutral_axis_distance if self.neutral_axis_distance is not None
                      else (None,) * len(self.positions))
         # a deck's gauges sit on girder lines: two at one x on two lines are two gauges
@@ -471,15 +503,25 @@ def unit_load_response(bridge, direction: int, speed: float, times, quantities, 
 
 def _axle_sum(per_axle: np.ndarray, forces: np.ndarray) -> np.ndarray:
     """(N, m) ``sum_i per_axle[:, :, i] * forces[:, i]`` for ``per_axle`` (N, m, k) and
-    ``forces`` (N, k): axle by axle (a few), faster than a contraction over so short an
-    axis."""
-    if forces.shape[1] == 0:
-        return np.zeros(per_axle.shape[:2])
-    total = per_axle[:, :, 0] * forces[:, :1]
-    for axle in range(1, forces.shape[1]):
-        total += per_axle[:, :, axle] * forces[:, axle:axle + 1]
-    return total
+    ``forces`` (N, k): column by column and axle by axle (a few of each), every product one
+    long loop over the samples - a product of (N, m) rows runs m-long inner loops, several
+    times slower - summed in the axles' order, then transposed once."""
+    steps, columns, axles = per_axle.shape
+    if axles == 0:
+        return np.zeros((steps, columns))
+    total = np.empty((columns, steps))
+    product = np.empty(steps) if axles > 1 else None
+    for j in range(columns):
+        np.multiply(per_axle[:, j, 0], forces[:, 0], out=total[j])
+        for axle in range(1, axles):
+            np.multiply(per_axle[:, j, axle], forces[:, axle], out=product)
+            total[j] += product
+    return np.ascontiguousarray(total.T)
 
+
+#: Up to this many axles the unit responses are one product with a Kronecker-expanded
+#: sensor matrix (its zeros grow with the axles); more, one product per axle.
+KRONECKER_AXLES = 16
 
 #: Bytes of unit and free responses kept across operators (the frame, the conditioning and
 #: the checks build operators of one record and bridge again and again); the oldest go first.

@@ -73,7 +73,11 @@ def modal_derivatives(modal: np.ndarray, interval: float):
     """Central differences: velocity (2nd order) and acceleration (3-point), ends one-sided."""
     velocity = np.gradient(modal, interval, axis=0, edge_order=2)
     acceleration = np.empty_like(modal)
-    acceleration[1:-1] = (modal[2:] - 2 * modal[1:-1] + modal[:-2]) / interval**2
+    inner = acceleration[1:-1]  # ((V+ - 2 V) + V-) / dt^2, written in place: no temporaries
+    np.multiply(modal[1:-1], 2, out=inner)
+    np.subtract(modal[2:], inner, out=inner)
+    inner += modal[:-2]
+    inner /= interval**2
     acceleration[0], acceleration[-1] = acceleration[1], acceleration[-2]
     return velocity, acceleration
 
@@ -150,7 +154,10 @@ class InterpretiveMethod(Method):
         beam = scenario.bridge
         limit = None if raw else condition_limit
         on_span = operator.on_span
-        most = int(on_span.sum(axis=1).max())
+        aboard = np.zeros(on_span.shape[0], dtype=np.intp)
+        for column in on_span.T:  # a few axles: column by column, faster than sum(axis=1)
+            aboard += column
+        most = int(aboard.max()) if aboard.size else 0
         if most > beam.modes:
             raise IdentificationError(
                 f"{most} axles are on the span at once but the model has {beam.modes} modes; "
@@ -186,7 +193,15 @@ class InterpretiveMethod(Method):
             modal = problem.response_filter(modal)
         velocity, acceleration = modal_derivatives(modal, problem.interval)
         stiffness = modal if static_part is None else modal + static_part
-        modal_force = acceleration + 2 * zeta * omega * velocity + omega**2 * stiffness
+        # (V'' + 2 zeta omega V') + omega^2 V, summed in that order into one array, mode by
+        # mode (long loops over the samples; a row of n factors broadcast runs n-long ones)
+        modal_force = np.empty_like(velocity)
+        damping, squared = 2 * zeta * omega, omega**2
+        for j in range(modal_force.shape[1]):
+            column = modal_force[:, j]
+            np.multiply(velocity[:, j], damping[j], out=column)
+            column += acceleration[:, j]
+            column += squared[j] * stiffness[:, j]
         forces, condition = solve_steps(np.swapaxes(columns, 1, 2), modal_force, on_span,
                                         reference_column_norm(beam))
         ill = np.zeros(condition.size, dtype=bool)
