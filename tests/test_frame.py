@@ -86,9 +86,11 @@ def test_relative_residual_is_the_rms_misfit_per_channel(seed, misfit):
 def test_relative_noise_is_the_white_floor_of_the_residual(seed, level, line, where):
     """Oracle: Hann-windowed white noise's periodogram ordinates are exponential about
     sigma^2 sum(w^2), their median ln 2 times that - so on slow sines plus noise of RMS
-    ``level`` times theirs the estimate is that ratio (20 000 samples: within 4%), and a
-    misfit the fit left in the residual, a line of ``line`` times the sines' RMS anywhere up
-    to near the Nyquist frequency (``where`` of the rate), does not count as noise."""
+    ``level`` times theirs the estimate is that ratio (20 000 samples: the median of the
+    Hann-correlated ordinates spreads by about 1.1% over seeds, so within 6%, over 5 of those
+    spreads: 60 draws a run never fail by chance), and a misfit the fit left in the residual,
+    a line of ``line`` times the sines' RMS anywhere up to near the Nyquist frequency
+    (``where`` of the rate), does not count as noise."""
     rng = np.random.default_rng(seed)
     t = np.arange(20_000) / 1000.0
     signal = np.column_stack([np.sin(2 * np.pi * f * t + rng.uniform(0, 6)) for f in (1, 3, 7)])
@@ -96,7 +98,7 @@ def test_relative_noise_is_the_white_floor_of_the_residual(seed, level, line, wh
     measured = signal + level * rms * rng.standard_normal(signal.shape)
     rebuilt = signal - line * rms * np.sqrt(2) * np.sin(2 * np.pi * where * 1000.0 * t)[:, None]
     truth = level * rms / np.sqrt(np.mean(measured**2, axis=0))
-    assert np.allclose(relative_noise(measured, rebuilt), truth, rtol=0.04)
+    assert np.allclose(relative_noise(measured, rebuilt), truth, rtol=0.06)
 
 
 def test_misfit_beyond_noise_takes_the_noise_variance_out():
