@@ -24,10 +24,13 @@ import numpy as np
 from .bridge import DERIVATIVE_ORDER
 
 
-def _moment_factor(bridge, quantity: str, position: float, row: np.ndarray) -> float | None:
+def _moment_factor(bridge, quantity: str, position: float, row: np.ndarray,
+                   moment: np.ndarray | None = None) -> float | None:
     """The factor alpha with row = alpha * (moment row at the position), if the sensor reads a
-    multiple of the bending moment there (moment, strain); None otherwise."""
-    moment = bridge.moment_matrix([position])[0]
+    multiple of the bending moment there (moment, strain); None otherwise. ``moment``: the
+    moment row at the position when the caller has it (one matrix for every gauge)."""
+    if moment is None:
+        moment = bridge.moment_matrix([position])[0]
     norm = float(moment @ moment)
     if norm == 0.0:
         return None
@@ -63,10 +66,11 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
     modal_static = bridge.modal_force_factor * bridge.mode_shapes(flat) \
         / bridge.angular_frequencies**2  # (m, n): quasi-static modal coordinates per 1 N
     values = -(matrices[0] @ modal_static.T)  # (l, m): each sensor's row, less the modes'
+    moments = bridge.moment_matrix(positions)  # (l, n): every gauge's moment row at once
     for c, (quantity, position) in enumerate(zip(quantities, positions, strict=True)):
         exact = None
         if DERIVATIVE_ORDER.get(quantity, 0) == 0:
-            exact = _exact(bridge, quantity, position, flat, matrices[0, c])
+            exact = _exact(bridge, quantity, position, flat, matrices[0, c], moments[c])
         if exact is None:  # no static part, or no known static influence line for it
             values[c] = 0.0
         else:
@@ -77,14 +81,14 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
     return out
 
 
-def _exact(bridge, quantity: str, position: float, x, row):
+def _exact(bridge, quantity: str, position: float, x, row, moment=None):
     if quantity == "displacement":
         return bridge.static_deflection(position, x)
     if quantity == "shear_force":
         return bridge.static_shear(position, x)
     if quantity == "reaction":
         return bridge.static_reaction(position, x)
-    alpha = _moment_factor(bridge, quantity, position, row)
+    alpha = _moment_factor(bridge, quantity, position, row, moment)
     return None if alpha is None else alpha * bridge.static_moment(position, x)
 
 

@@ -82,26 +82,66 @@ def correlation_time(residuals: np.ndarray, rows: np.ndarray) -> float:
     1 + 2 sum_k rho_k over the initial positive sequence of the mean autocorrelation of the
     channels (Geyer), over the ``rows`` where a vehicle is on the span; white residuals give 1.
     """
-    acf = _autocovariances(residuals, rows)
-    return 1.0 if acf is None else _geyer_time(acf.mean(axis=1))
+    times = _geyer_times(residuals, rows, mean=True)
+    return 1.0 if times is None else float(times[0])
 
 
 def correlation_times(residuals: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """(c,) each column's :func:`correlation_time` on its own (samples, >= 1), from one
-    transform of all the columns."""
-    acf = _autocovariances(residuals, rows)
-    if acf is None:
-        return np.ones(residuals.shape[1])
-    return np.array([_geyer_time(acf[:, c]) for c in range(acf.shape[1])])
+    """(c,) each column's :func:`correlation_time` on its own (samples, >= 1)."""
+    times = _geyer_times(residuals, rows, mean=False)
+    return np.ones(residuals.shape[1]) if times is None else times
 
 
-def _autocovariances(residuals: np.ndarray, rows: np.ndarray) -> np.ndarray | None:
-    """(T, c) each column's autocovariance (unnormalised) over ``rows``, by the FFT of the
-    zero-padded, centred columns; None with fewer than 8 rows."""
+#: Lags of the autocovariances computed one by one (a product over the rows a lag and
+#: column) before the whole sequence by the FFT: Geyer's sequence of nearly white residuals
+#: stops within a few lags, and the transform of a long record's zero-padded columns costs
+#: as much as some hundred such products.
+DIRECT_LAGS = 16
+
+
+def _geyer_times(residuals: np.ndarray, rows: np.ndarray, mean: bool) -> np.ndarray | None:
+    """Geyer's times (:func:`_geyer_time`) of every column of ``residuals[rows]`` (``mean``:
+    one, of the columns' mean autocovariance), None with fewer than 8 rows.
+
+    The autocovariances are summed lag by lag while the initial positive sequence runs, as
+    far as :data:`DIRECT_LAGS`, and by the FFT (:func:`_centred_autocovariances`) for a
+    sequence that runs on: the same sums, so the same times."""
     r = residuals[rows]
     if r.shape[0] < 8:
         return None
-    r = r - r.mean(axis=0)
+    size = r.shape[0]
+    r = np.ascontiguousarray((r - r.mean(axis=0)).T)  # (c, T): each column's lags contiguous
+    groups = [list(range(r.shape[0]))] if mean else [[c] for c in range(r.shape[0])]
+    times = []
+    for columns in groups:
+        def lag(k, columns=columns):
+            return sum(float(r[c, :size - k] @ r[c, k:]) for c in columns)
+
+        first = lag(0)
+        if not first > 0:
+            times.append(1.0)
+            continue
+        total, k = 0.0, 1
+        while k + 1 <= size - 1:  # the pair (k, k + 1) is in the sequence
+            if k + 1 >= DIRECT_LAGS:
+                total = None
+                break
+            pair = (lag(k) + lag(k + 1)) / first
+            if pair <= 0:
+                break
+            total += pair
+            k += 2
+        if total is None:  # a slow residual: every lag at once
+            acf = _centred_autocovariances(r[columns].T).mean(axis=1)
+            times.append(_geyer_time(acf))
+        else:
+            times.append(float(max(1.0, 1.0 + 2.0 * total)))
+    return np.array(times)
+
+
+def _centred_autocovariances(r: np.ndarray) -> np.ndarray:
+    """(T, c) each centred column's autocovariance (unnormalised) at every lag, by the FFT of
+    the columns zero-padded to at least twice their length (no circular wrap)."""
     size = 1 << int(np.ceil(np.log2(2 * r.shape[0])))
     spectrum = np.fft.rfft(r, n=size, axis=0)
     return np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=0)[: r.shape[0]]
