@@ -10,6 +10,8 @@ single axle.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 #: Steps whose load matrix has a condition number above this are left empty (NaN) by the
@@ -18,11 +20,28 @@ DEFAULT_CONDITION_LIMIT = 20.0
 
 
 def reference_column_norm(beam) -> float:
-    """Largest norm of the modal input per unit force, ``modal_force_factor * phi(x)``, over x."""
+    """Largest norm of the modal input per unit force, ``modal_force_factor * phi(x)``, over x;
+    kept for the last few bridges (every window's weights and conditioning ask it)."""
+    key = id(beam)  # by identity: the entry holds the bridge, so its id is not reused meanwhile
+    with _norms_lock:
+        entry = _norms.get(key)
+    if entry is not None and entry[0] is beam:
+        return entry[1]
     x = np.linspace(0.0, beam.span, 2001)
     # a deck: over its girder lines, whatever lane a vehicle drives (model.deck.DeckView)
     shapes = getattr(beam, "reference_shapes", beam.mode_shapes)(x)
-    return float(beam.modal_force_factor * np.linalg.norm(shapes, axis=1).max())
+    norm = float(beam.modal_force_factor * np.linalg.norm(shapes, axis=1).max())
+    with _norms_lock:
+        _norms[key] = (beam, norm)
+        while len(_norms) > NORMS_KEPT:
+            _norms.pop(next(iter(_norms)))
+    return norm
+
+
+#: Bridges whose reference column norm is kept (reference_column_norm).
+NORMS_KEPT = 4
+_norms: dict = {}
+_norms_lock = threading.Lock()  # a Dask worker may identify in several threads
 
 
 def step_condition_numbers(operator) -> np.ndarray:

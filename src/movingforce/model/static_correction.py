@@ -35,7 +35,10 @@ def _moment_factor(bridge, quantity: str, position: float, row: np.ndarray,
     if norm == 0.0:
         return None
     alpha = float(row @ moment) / norm
-    return alpha if np.allclose(row, alpha * moment, rtol=1e-9, atol=0.0) else None
+    # np.allclose's test (rtol 1e-9, atol 0) without its overhead: a few elements, every gauge
+    # of every operator
+    scaled = alpha * moment
+    return alpha if bool(np.all(np.abs(row - scaled) <= 1e-9 * np.abs(scaled))) else None
 
 
 def residual_static_influence(bridge, quantities, positions, axle_positions,
