@@ -131,3 +131,32 @@ def test_reaction_gauge_must_sit_on_a_support():
     assert scenario(L).sensors.positions[0] == L
     with pytest.raises(ScenarioError, match=r"sensors.positions\[0\].*not a support"):
         scenario(3.0)
+
+
+def test_static_corrections_kept_by_position_are_those_computed_afresh():
+    """Oracle: the correction at a load position is a function of that position alone - the
+    kept values of a window's positions serve a subset of them (another rate, a cut), and
+    new positions, other gauges or another bridge are computed, never taken for kept ones."""
+    from movingforce.model import static_correction
+
+    bridge = Beam(L, EI, MU, modes=3)
+    quantities = ("bending_moment", "shear_force", "displacement", "reaction")
+    positions = np.array([5.0, 9.0, 11.0, 0.0])
+    x = np.linspace(-3.0, 30.0, 1201)[:, None] - np.array([0.0, 4.3, 5.6])
+    static_correction._kept.clear()
+    first = residual_static_influence(bridge, quantities, positions, x)
+    subset = residual_static_influence(bridge, quantities, positions, x[100:900:4])
+    moved = residual_static_influence(bridge, quantities, positions, x[::3] + 0.01)
+    others = residual_static_influence(bridge, quantities[:2], positions[:2], x[::5])
+    stiffer = Beam(L, 2 * EI, MU, modes=3)
+    other_bridge = residual_static_influence(stiffer, quantities, positions, x[::2])
+    static_correction._kept.clear()
+    for kept, arguments in ((subset, (bridge, quantities, positions, x[100:900:4])),
+                            (moved, (bridge, quantities, positions, x[::3] + 0.01)),
+                            (others, (bridge, quantities[:2], positions[:2], x[::5])),
+                            (other_bridge, (stiffer, quantities, positions, x[::2]))):
+        static_correction._kept.clear()
+        np.testing.assert_array_equal(kept, residual_static_influence(*arguments))
+    np.testing.assert_array_equal(subset, first[100:900:4])
+    off = (x < 0.0) | (x > L)  # (N, k): no correction off the span
+    assert np.all(np.swapaxes(first, 1, 2)[off] == 0.0) and np.any(first != 0.0)

@@ -334,3 +334,40 @@ def test_correlation_times_are_each_columns_own():
     alone = [correlation_time(columns[:, [c]], rows) for c in range(2)]
     np.testing.assert_allclose(taus, alone, rtol=1e-12)
     assert np.array_equal(correlation_times(columns[:5], rows[:5]), [1.0, 1.0])
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.3, 0.6, 0.97])
+def test_correlation_times_lag_by_lag_are_those_of_every_lag(phi):
+    """Oracle: the definition written out - each lag's sum of products over the rows, every
+    lag, then Geyer's initial positive sequence - for white to strongly correlated columns
+    (short sequences summed lag by lag, long ones by the transform), one column at a time
+    and their mean, with rows left out."""
+    from movingforce.identification.methods.smoother import correlation_time, correlation_times
+
+    rng = np.random.default_rng(11)
+    size = 400
+    shocks = rng.normal(size=(size, 3)) * np.array([1.0, 3.0, 0.5])
+    columns = np.empty_like(shocks)
+    columns[0] = shocks[0]
+    for i in range(1, size):
+        columns[i] = phi * columns[i - 1] + shocks[i]
+    rows = np.ones(size, dtype=bool)
+    rows[::7] = False
+
+    def geyer(acf):
+        rho = acf / acf[0]
+        total = 0.0
+        for k in range(1, acf.size - 1, 2):
+            pair = rho[k] + rho[k + 1]
+            if pair <= 0:
+                break
+            total += pair
+        return max(1.0, 1.0 + 2.0 * total)
+
+    r = columns[rows] - columns[rows].mean(axis=0)
+    acf = np.array([[np.dot(r[: r.shape[0] - k, c], r[k:, c]) for c in range(3)]
+                    for k in range(r.shape[0])])
+    np.testing.assert_allclose(correlation_times(columns, rows),
+                               [geyer(acf[:, c]) for c in range(3)], rtol=1e-10)
+    assert correlation_time(columns, rows) == pytest.approx(geyer(acf.mean(axis=1)),
+                                                            rel=1e-10)

@@ -19,6 +19,8 @@ accelerations have no static part and get none.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from .bridge import DERIVATIVE_ORDER
@@ -54,9 +56,9 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
     positions = np.asarray(positions, dtype=float)
     quantities = tuple(quantities) if not isinstance(quantities, str) \
         else (quantities,) * positions.size
-    matrices = bridge.sensor_matrices(quantities, positions, neutral_axis_distance)
     on_span = bridge.on_span(x)
     if hasattr(bridge, "static_sensor_responses"):  # a deck's view: its gauges' own lines
+        matrices = bridge.sensor_matrices(quantities, positions, neutral_axis_distance)
         exact = bridge.static_sensor_responses(quantities, positions, x, neutral_axis_distance)
         static = np.array([DERIVATIVE_ORDER.get(q, 0) == 0 for q in quantities])
         modal_static = bridge.modal_force_factor * bridge.mode_shapes(x) \
@@ -65,7 +67,59 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
         return np.where(on_span[..., None, :] & static[:, None], exact - modal, 0.0)
     # every load position on the span at once (the others stay zero), each sensor a row
     on = np.flatnonzero(on_span.reshape(-1))
-    flat = x.reshape(-1)[on]
+    values = _kept_corrections(bridge, quantities, positions, neutral_axis_distance,
+                               x.reshape(-1)[on])
+    axles = x.shape[-1]
+    out = np.zeros(x.shape[:-1] + (positions.size, axles))  # (..., l, k)
+    out.reshape(-1, positions.size, axles)[on // axles, :, on % axles] = values.T
+    return out
+
+
+def _kept_corrections(bridge, quantities, positions, distances, flat):
+    """(l, m) :func:`_corrections` at the load positions ``flat`` (m,) on the span, kept for
+    the last call's positions per bridge and set of gauges: the correction at a load position
+    is a function of that position alone, and a window's operators (its conditioning at the
+    record's rate, its identification on the band, the way back to the record's time axis)
+    put the same axles at the same positions, bit for bit: the same values, computed once."""
+    if flat.size == 0:
+        return np.zeros((positions.size, 0))
+    across = np.broadcast_to(np.nan if distances is None else np.asarray(distances, float),
+                             positions.shape)
+    # by identity: the entry holds the bridge, so its id is not reused meanwhile
+    key = (id(bridge), quantities, tuple(positions.tolist()),
+           tuple(float(d) if np.isfinite(d) else None for d in across))
+    with _kept_lock:
+        entry = _kept.get(key)
+    if entry is not None and entry[0] is bridge:
+        kept, rows = entry[1], entry[2]
+        index = np.minimum(np.searchsorted(kept, flat), kept.size - 1)
+        if np.array_equal(kept[index], flat):
+            return rows[:, index]
+    values = _corrections(bridge, quantities, positions, distances, flat)
+    if flat.size <= KEPT_POSITIONS:
+        kept, first = np.unique(flat, return_index=True)
+        rows = values[:, first]
+        rows.setflags(write=False)
+        with _kept_lock:
+            _kept.pop(key, None)
+            _kept[key] = (bridge, kept, rows)
+            while len(_kept) > KEPT_GAUGE_SETS:
+                _kept.pop(next(iter(_kept)))
+    return values
+
+
+#: Load positions whose corrections :func:`_kept_corrections` keeps at most (a window's axles
+#: at the record's rate: some thousands), and the bridges and sets of gauges kept.
+KEPT_POSITIONS = 1 << 17
+KEPT_GAUGE_SETS = 4
+_kept: dict = {}
+_kept_lock = threading.Lock()  # a Dask worker may identify in several threads
+
+
+def _corrections(bridge, quantities, positions, distances, flat) -> np.ndarray:
+    """(l, m) every sensor's residual static influence at the load positions ``flat`` (m,) on
+    the span (a beam's closed forms)."""
+    matrices = bridge.sensor_matrices(quantities, positions, distances)
     modal_static = bridge.modal_force_factor * bridge.mode_shapes(flat) \
         / bridge.angular_frequencies**2  # (m, n): quasi-static modal coordinates per 1 N
     values = -(matrices[0] @ modal_static.T)  # (l, m): each sensor's row, less the modes'
@@ -78,10 +132,7 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
             values[c] = 0.0
         else:
             values[c] += exact
-    axles = x.shape[-1]
-    out = np.zeros(x.shape[:-1] + (positions.size, axles))  # (..., l, k)
-    out.reshape(-1, positions.size, axles)[on // axles, :, on % axles] = values.T
-    return out
+    return values
 
 
 def _exact(bridge, quantity: str, position: float, x, row, moment=None):
