@@ -65,24 +65,30 @@ def residual_static_influence(bridge, quantities, positions, axle_positions,
             / bridge.angular_frequencies**2  # (..., k, n): quasi-static modal coordinates per 1 N
         modal = np.einsum("...kn,ln->...lk", modal_static, matrices[0])
         return np.where(on_span[..., None, :] & static[:, None], exact - modal, 0.0)
-    # every load position on the span at once (the others stay zero), each sensor a row
-    on = np.flatnonzero(on_span.reshape(-1))
-    values = _kept_corrections(bridge, quantities, positions, neutral_axis_distance,
-                               x.reshape(-1)[on])
+    # the corrections at every load position on the span (the others stay zero), each axle's
+    # column from a table of the positions
     axles = x.shape[-1]
     out = np.zeros(x.shape[:-1] + (positions.size, axles))  # (..., l, k)
-    out.reshape(-1, positions.size, axles)[on // axles, :, on % axles] = values.T
+    if out.size == 0:
+        return out
+    rows_of = out.reshape(-1, positions.size, axles)
+    loads, inside = x.reshape(-1, axles), on_span.reshape(-1, axles)
+    steps = [np.flatnonzero(inside[:, axle]) for axle in range(axles)]
+    table, rows = _kept_table(bridge, quantities, positions, neutral_axis_distance,
+                              [loads[on, axle] for axle, on in enumerate(steps)])
+    for axle, (on, index) in enumerate(zip(steps, rows, strict=True)):
+        rows_of[on, :, axle] = table[index]
     return out
 
 
-def _kept_corrections(bridge, quantities, positions, distances, flat):
-    """(l, m) :func:`_corrections` at the load positions ``flat`` (m,) on the span, kept for
-    the last call's positions per bridge and set of gauges: the correction at a load position
-    is a function of that position alone, and a window's operators (its conditioning at the
+def _kept_table(bridge, quantities, positions, distances, columns):
+    """(corrections (M, l) at M load positions, each column's rows in it): the corrections at
+    every position of ``columns`` (arrays of load positions on the span), kept for the last
+    call's positions per bridge and set of gauges. The correction at a load position is a
+    function of that position alone, and a window's operators (its conditioning at the
     record's rate, its identification on the band, the way back to the record's time axis)
-    put the same axles at the same positions, bit for bit: the same values, computed once."""
-    if flat.size == 0:
-        return np.zeros((positions.size, 0))
+    put the same axles at the same positions, bit for bit: the same values, computed once
+    (and once for a position two axles of a vehicle pass at two samples)."""
     across = np.broadcast_to(np.nan if distances is None else np.asarray(distances, float),
                              positions.shape)
     # by identity: the entry holds the bridge, so its id is not reused meanwhile
@@ -91,25 +97,37 @@ def _kept_corrections(bridge, quantities, positions, distances, flat):
     with _kept_lock:
         entry = _kept.get(key)
     if entry is not None and entry[0] is bridge:
-        kept, rows = entry[1], entry[2]
-        index = np.minimum(np.searchsorted(kept, flat), kept.size - 1)
-        if np.array_equal(kept[index], flat):
-            return rows[:, index]
-    values = _corrections(bridge, quantities, positions, distances, flat)
-    if flat.size <= KEPT_POSITIONS:
-        kept, first = np.unique(flat, return_index=True)
-        rows = values[:, first]
-        rows.setflags(write=False)
+        rows = _rows_in(entry[1], columns)
+        if rows is not None:
+            return entry[2], rows
+    kept = np.unique(np.concatenate(columns))
+    table = np.ascontiguousarray(_corrections(bridge, quantities, positions, distances,
+                                              kept).T)
+    if kept.size <= KEPT_POSITIONS:
+        table.setflags(write=False)
         with _kept_lock:
             _kept.pop(key, None)
-            _kept[key] = (bridge, kept, rows)
+            _kept[key] = (bridge, kept, table)
             while len(_kept) > KEPT_GAUGE_SETS:
                 _kept.pop(next(iter(_kept)))
-    return values
+    return table, [np.searchsorted(kept, column) for column in columns]
 
 
-#: Load positions whose corrections :func:`_kept_corrections` keeps at most (a window's axles
-#: at the record's rate: some thousands), and the bridges and sets of gauges kept.
+def _rows_in(kept: np.ndarray, columns):
+    """Each column's indices in the sorted ``kept``, or None where a value is not there."""
+    rows = []
+    for column in columns:
+        if column.size and not kept.size:
+            return None
+        index = np.minimum(np.searchsorted(kept, column), max(kept.size - 1, 0))
+        if column.size and not np.array_equal(kept[index], column):
+            return None
+        rows.append(index)
+    return rows
+
+
+#: Load positions whose corrections :func:`_kept_table` keeps at most (a window's axles at
+#: the record's rate: some thousands), and the bridges and sets of gauges kept.
 KEPT_POSITIONS = 1 << 17
 KEPT_GAUGE_SETS = 4
 _kept: dict = {}
