@@ -371,3 +371,34 @@ def test_correlation_times_lag_by_lag_are_those_of_every_lag(phi):
                                [geyer(acf[:, c]) for c in range(3)], rtol=1e-10)
     assert correlation_time(columns, rows) == pytest.approx(geyer(acf.mean(axis=1)),
                                                             rel=1e-10)
+
+
+def test_the_level_search_follows_steps_that_fall_short(monkeypatch):
+    """Oracle: closed form - a log-likelihood far steeper below its maximum than above (the
+    model error's where some samples are nearly noise-free: -e^-u - u, u = 3 (x - m), along
+    one axis, a quadratic along the other), searched from near the lower bound of the steep
+    axis (probed inwards only, so the first step is one probe step), has its maximum m found
+    within the search's tolerance, and in fewer evaluations when a step that gains more than
+    its model predicted is followed along its direction than by Newton steps alone."""
+    from movingforce.identification import likelihood_ratio
+    from movingforce.identification.likelihood_ratio import climb, quadratic_model
+
+    low, high = np.array([-14.0, -6.0]), np.full(2, -0.5)
+    m = np.array([-4.0, -5.0])
+
+    def counted(undershoot, start):
+        monkeypatch.setattr(likelihood_ratio, "UNDERSHOOT", undershoot)
+        calls = []
+
+        def loglik(x):
+            calls.append(1)
+            u = 3.0 * (x[1] - m[1])
+            return 1e3 * (-np.exp(-u) - u) - 200.0 * (x[0] - m[0] + 0.2 * (x[1] - m[1])) ** 2
+
+        model = quadratic_model(loglik, start, 0.25, 0.05, low, high)
+        found = climb(loglik, model, 0.05, 0.05, low, high, limit=2.0)
+        assert np.all(np.abs(found - m) <= 0.05), found
+        return len(calls)
+
+    for start in (np.array([-4.5, -5.9]), np.array([-4.0, -5.95]), np.array([-3.6, -5.8])):
+        assert counted(1.25, start) < counted(np.inf, start)

@@ -62,6 +62,12 @@ class QuadraticModel:
     inward: np.ndarray
     step: float
 
+    def predicted(self, move) -> float:
+        """The model's gain (log-likelihood) from the centre to ``centre + move`` on the axes
+        told."""
+        move = np.where(self.told, np.asarray(move, dtype=float), 0.0)
+        return float(self.gradient @ move + 0.5 * move @ self.curvature @ move)
+
     def ascent(self, limit: float) -> np.ndarray:
         """The move (p,) from the centre toward the model's maximum, at most ``limit`` along
         any axis: the Newton step on the axes told where the model is concave there, else
@@ -198,14 +204,54 @@ def climb(loglik, model: QuadraticModel, flat: float, tolerance: float, low, hig
         trial = np.clip(model.centre + move, low, high)
         if converged or np.array_equal(trial, model.centre):
             return trial
-        if remembered(trial) < model.value - flat:
+        value = remembered(trial)
+        if value < model.value - flat:
             limit = 0.5 * float(np.max(np.abs(move)))
             if limit < tolerance:
                 return model.centre
             continue
+        if value - model.value > UNDERSHOOT * model.predicted(trial - model.centre) + flat:
+            # the model underrates the climb (its curvature, from probes a step either side,
+            # is that of a likelihood steeper below than above, or the step was one probe
+            # step off a bound): its maximum lies further along the step; one evaluation there
+            # tells, and saves the models of the steps that would fall short again
+            trial = _further_along(remembered, model.centre, trial, model.value, value,
+                                   tolerance, low, high)
         model = quadratic_model(remembered, trial, model.step, flat, low, high,
                                 active if active.any() else None)
     return model.centre
+
+
+#: A step whose gain exceeds this times its model's prediction is followed further along its
+#: direction before the next model (:func:`climb`): Newton steps on a likelihood whose
+#: curvature grows toward one side fall short of its maximum by about as much.
+UNDERSHOOT = 1.25
+#: How far (in lengths of the step) :func:`climb` follows a step along its direction.
+FURTHEST = 4.0
+
+
+def _further_along(loglik, centre, trial, start: float, gained: float, tolerance: float,
+                   low, high) -> np.ndarray:
+    """A point further along the ray from ``centre`` through ``trial`` (values ``start`` and
+    ``gained``) within [low, high] and FURTHEST steps: where twice the step gains more than
+    the step, the vertex of the parabola through the three points (at least the second, at
+    most FURTHEST steps); ``trial`` otherwise."""
+    step = trial - centre
+    length = float(np.max(np.abs(step)))
+    reach = FURTHEST
+    for axis in np.flatnonzero(step):
+        edge = high[axis] if step[axis] > 0 else low[axis]
+        reach = min(reach, float((edge - centre[axis]) / step[axis]))
+    if reach <= 1.0 + tolerance / length:
+        return trial
+    second = min(2.0, reach)
+    further = np.clip(centre + second * step, low, high)
+    value = loglik(further)
+    if value <= gained:
+        return trial
+    a, b, _ = np.polyfit([0.0, 1.0, second], [start, gained, value], 2)
+    vertex = -b / (2 * a) if a < 0 else reach
+    return np.clip(centre + float(np.clip(vertex, second, reach)) * step, low, high)
 
 
 def line_maximum(loglik, known: dict, tolerance: float, low: float, high: float,
