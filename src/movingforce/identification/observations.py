@@ -310,6 +310,9 @@ class ObservationBasis:
                 values.append(measured / sigma)
                 state_rows.append(reads[None, :, :] / sigma[:, :, None])
                 force_rows.append(on_forces / sigma[:, :, None])
+        if len(self.groups) == 1:  # one group (the usual gauges of one kind): no joined copies
+            return (np.ascontiguousarray(values[0]), np.ascontiguousarray(state_rows[0]),
+                    np.ascontiguousarray(force_rows[0]), log_jacobian)
         return (np.ascontiguousarray(np.concatenate(values, axis=1)),
                 np.ascontiguousarray(np.concatenate(state_rows, axis=1)),
                 np.ascontiguousarray(np.concatenate(force_rows, axis=1)), log_jacobian)
