@@ -142,14 +142,29 @@ def _corrections(bridge, quantities, positions, distances, flat) -> np.ndarray:
         / bridge.angular_frequencies**2  # (m, n): quasi-static modal coordinates per 1 N
     values = -(matrices[0] @ modal_static.T)  # (l, m): each sensor's row, less the modes'
     moments = bridge.moment_matrix(positions)  # (l, n): every gauge's moment row at once
+    # each kind's exact lines for all its gauges at once (gauges down, load positions across)
+    lines = {"displacement": bridge.static_deflection, "shear_force": bridge.static_shear,
+             "reaction": bridge.static_reaction}
+    kinds, factors = {}, {}
     for c, (quantity, position) in enumerate(zip(quantities, positions, strict=True)):
-        exact = None
-        if DERIVATIVE_ORDER.get(quantity, 0) == 0:
-            exact = _exact(bridge, quantity, position, flat, matrices[0, c], moments[c])
-        if exact is None:  # no static part, or no known static influence line for it
+        alpha = None
+        if DERIVATIVE_ORDER.get(quantity, 0) != 0:
+            pass  # no static part
+        elif quantity in lines:
+            kinds.setdefault(quantity, []).append(c)
+            continue
+        else:
+            alpha = _moment_factor(bridge, quantity, position, matrices[0, c], moments[c])
+        if alpha is None:  # no static part, or no known static influence line for it
             values[c] = 0.0
         else:
-            values[c] += exact
+            factors[c] = alpha
+    for quantity, rows in kinds.items():
+        values[rows] += lines[quantity](positions[rows, None], flat[None, :])
+    if factors:
+        rows = list(factors)
+        values[rows] += (np.array([factors[c] for c in rows])[:, None]
+                         * bridge.static_moment(positions[rows, None], flat[None, :]))
     return values
 
 
