@@ -2,7 +2,8 @@
 
 A 150 s, 1 kHz site record with 5 vehicles (bench_process.traffic: the Table 1 bridge, 7
 moment gauges, 1% noise) and a record as long with none (the per-sample part: reading and
-detection) are simulated once into ``--data``. Each checkout then processes both in a fresh
+detection; its axle detectors read the site's level and noise without the pulses, so that
+their search costs as much per sample as on the site) are simulated once into ``--data``. Each checkout then processes both in a fresh
 process of its own (kernels compiled by a first call that is not timed, single-threaded BLAS),
 the two checkouts in turn ``--rounds`` times; the medians, the median of the pairwise ratios
 and the weights' differences are printed.
@@ -44,9 +45,14 @@ def make_data(folder: Path) -> None:
     quiet = simulation.record
     rng = np.random.default_rng(5)
     noise = 0.01 * np.sqrt(np.mean(quiet.values**2, axis=0))
+    # the detectors read as on the site, without the pulses: their level and noise (robust,
+    # the pulses are rare), so that finding the hits costs the same per sample in both
+    detectors = quiet.axle_signals
+    level = np.median(detectors, axis=0)
+    spread = 1.4826 * np.median(np.abs(detectors - level), axis=0)
     mf.write_record(folder / "quiet.parquet", mf.Record(
         quiet.time, rng.normal(size=quiet.values.shape) * noise, quiet.names, quiet.quantity,
-        np.zeros_like(quiet.axle_signals), quiet.axle_names))
+        level + rng.normal(size=detectors.shape) * spread, quiet.axle_names))
     np.save(folder / "true_axle_weights.npy", simulation.static_axle_weights)
     (folder / "scenario.json").write_text(json.dumps(data))
 
@@ -92,7 +98,7 @@ def run(source: Path, folder: Path, repeats: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vs", type=Path, help="the baseline checkout's src directory")
-    parser.add_argument("--data", type=Path, default=Path("/tmp/movingforce-bench-vehicles"))
+    parser.add_argument("--data", type=Path, default=Path("/tmp/movingforce-bench-vehicles-2"))
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
