@@ -3,10 +3,10 @@
 A 150 s, 1 kHz site record with 5 vehicles (bench_process.traffic: the Table 1 bridge, 7
 moment gauges, 1% noise) and a record as long with none (the per-sample part: reading and
 detection; its axle detectors read the site's level and noise without the pulses, so that
-their search costs as much per sample as on the site) are simulated once into ``--data``. Each checkout then processes both in a fresh
-process of its own (kernels compiled by a first call that is not timed, single-threaded BLAS),
-the two checkouts in turn ``--rounds`` times; the medians, the median of the pairwise ratios
-and the weights' differences are printed.
+their search costs as much per sample as on the site) are simulated once into ``--data``.
+Each checkout then processes both in a fresh process of its own (kernels compiled by a first
+call that is not timed, single-threaded BLAS), the two checkouts in turn ``--rounds`` times;
+the medians, the median of the pairwise ratios and the weights' differences are printed.
 
     .venv/bin/python benchmarks/bench_vehicle_cost.py --vs /path/to/other/checkout/src
 """
@@ -135,8 +135,8 @@ def main() -> None:
                                                strict=True)]
         ours, theirs = (np.array(runs[n][0]["axle_weights"]) for n in ("this", "baseline"))
         gross = [np.array(runs[n][0]["gross"]) for n in ("this", "baseline")]
-        print(f"ratio per vehicle {statistics.median(ratios):.2f}x, per sample "
-              f"{statistics.median(sample_ratios):.2f}x; weights vs baseline: axles max "
+        print(f"ratio per vehicle {statistics.median(ratios):.3f}x, per sample "
+              f"{statistics.median(sample_ratios):.3f}x; weights vs baseline: axles max "
               f"{100 * np.max(np.abs(ours / theirs - 1)):.3f}%, gross max "
               f"{100 * np.max(np.abs(gross[0] / gross[1] - 1)):.3f}%")
 
