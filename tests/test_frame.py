@@ -209,3 +209,43 @@ def test_a_mode_no_sensor_sees_is_dropped_with_a_warning(method, node_layout):
     assert np.allclose(result.forces, reference.forces, rtol=1e-6, atol=1e-6 * 1e5,
                        equal_nan=True)
     assert result.axle_weights == pytest.approx(reference.axle_weights, rel=1e-6)
+
+
+def test_step_condition_numbers_are_the_load_matrix_singular_values():
+    """Oracle: the definition by the SVD - sigma_ref / sigma_min of each step's load matrix
+    (the modal input of the axles on the span), NaN with no axle on it, inf with more axles
+    on it than modes (a singular matrix, not solved for) or sigma_min^2 below 1e-13 of
+    sigma_max^2 (an axle over a support)."""
+    from movingforce.identification.conditioning import (
+        reference_column_norm,
+        step_condition_numbers,
+    )
+    from movingforce.model.measure import Record
+    from movingforce.model.operator import make_operator
+    from movingforce.scenario import scenario_from_dict
+    from scenarios import table1_dict
+
+    data = table1_dict(bridge={"modes": 2})
+    data["vehicle"] = {"model": "forces", "speed": 20.0, "axle_offsets": [0.0, 3.0, 7.0],
+                       "entry_time": 0.3,
+                       "axle_weights": [4e4, 6e4, 6e4]}
+    scenario = scenario_from_dict(data)
+    time = np.arange(0.0, scenario.crossing_end() + 0.3, 0.005)
+    operator = make_operator(scenario, Record(time, np.zeros((time.size, scenario.sensors.count)),
+                                              scenario.sensors.names, scenario.sensors.quantity))
+    condition = step_condition_numbers(operator)
+    reference = reference_column_norm(operator.beam)
+    counts = operator.on_span.sum(axis=1)
+    assert (counts == 3).any() and (counts == 1).any() and (counts == 0).any()
+    for t in range(time.size):
+        on = operator.on_span[t]
+        if not on.any():
+            assert np.isnan(condition[t])
+        elif on.sum() > 2:
+            assert condition[t] == np.inf
+        else:
+            values = np.linalg.svd(operator.influence[t][:, on], compute_uv=False)
+            if values[-1] ** 2 <= 1e-13 * values[0] ** 2:  # an axle over a support
+                assert condition[t] == np.inf
+            else:
+                assert condition[t] == pytest.approx(reference / values[-1], rel=1e-9)

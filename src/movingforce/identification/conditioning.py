@@ -45,11 +45,20 @@ _norms_lock = threading.Lock()  # a Dask worker may identify in several threads
 
 
 def step_condition_numbers(operator) -> np.ndarray:
-    """(N,) condition number of every step's load matrix (NaN: no axle on the span)."""
+    """(N,) condition number of every step's load matrix (NaN: no axle on the span; inf: more
+    axles on it than modes, so the load matrix is singular)."""
     from ..model.numerics import moving_least_squares
     on_span = operator.on_span
-    _, condition, _ = moving_least_squares(
-        np.ascontiguousarray(np.swapaxes(operator.influence, 1, 2)),
-        np.zeros((on_span.shape[0], operator.beam.modes)), on_span,
-        reference_column_norm(operator.beam), np.inf)
+    modes = operator.beam.modes
+    # a step with more axles on the span than modes needs no eigenvalues to be singular (the
+    # least squares would find its smallest one at rounding level, below its 1e-13 of the
+    # largest): only the other steps go to the per-step solve
+    singular = np.count_nonzero(on_span, axis=1) > modes
+    condition = np.full(on_span.shape[0], np.inf)
+    rest = np.flatnonzero(~singular)
+    if rest.size:
+        _, condition[rest], _ = moving_least_squares(
+            np.ascontiguousarray(np.swapaxes(operator.influence[rest], 1, 2)),
+            np.zeros((rest.size, modes)), np.ascontiguousarray(on_span[rest]),
+            reference_column_norm(operator.beam), np.inf)
     return condition
