@@ -79,7 +79,8 @@ def main() -> None:
                 start = clock.perf_counter()
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", mf.MovingForceWarning)
-                    rows = process(mf.load_scenario(path / "site.toml"), path / "r.csv")
+                    rows = process(mf.load_scenario(path / "site.toml"), path / "r.csv",
+                                   progress=False)
                 seconds = clock.perf_counter() - start
             speeds, grosses, found = [], [], 0
             for d, v, o, m, t in TRAFFIC:

@@ -156,6 +156,8 @@ def robustness_files(d: Path, text: str, header: str, body: list, record, study:
     (d / "speed1e6.toml").write_text(_variant(text, "speed = 50.0 ", "speed = 1e6 "))
     (d / "axles1e-9.toml").write_text(_variant(text, "axle_offsets = [0.0, 4.0]",
                                                "axle_offsets = [0.0, 1e-9]"))
+    start, end = text.index("[vehicle]"), text.index("[road]")
+    (d / "no_vehicle.toml").write_text(text[:start] + text[end:])  # a site: nothing on the road
     positions = ", ".join(f"{27.4 * (i + 1) / 2001:.6f}" for i in range(2000))
     (d / "sensors2000.toml").write_text(text.replace(
         "positions = [3.425, 6.85, 10.275, 13.7, 17.125, 20.55, 23.975]",
@@ -338,6 +340,11 @@ CASES = [
     ("sim-axles-1e-9-apart", ["simulate", "{d}/axles1e-9.toml", "-o", OUT],
      "'vehicle.axle_offsets[1]'"),
     ("sim-2000-sensors", ["simulate", "{d}/sensors2000.toml", "-o", OUT], "at most 1000"),
+    ("sim-site-without-vehicle", ["simulate", "{d}/no_vehicle.toml", "-o", OUT],
+     "no vehicle is described"),
+    ("id-site-without-vehicle", ["identify", "{d}/no_vehicle.toml", R, "-o", OUT],
+     "no vehicle is described"),
+    ("plan-site-without-vehicle", ["plan", "{d}/no_vehicle.toml"], "describes no vehicle"),
     ("sim-output-dev-null", ["simulate", S, "-o", "/dev/null"], "character device"),
     ("id-json-dev-null", [*IDENTIFY, "--json", "/dev/null"], "--json"),
     ("id-plot-stdout", [*IDENTIFY, "--plot", "-"], "standard output"),

@@ -84,11 +84,13 @@ def test_invalid_scenarios_name_the_key(section, changes, message):
 
 
 def test_missing_sections_and_keys():
-    """Oracle: the scenario contract - a missing section or required key is named."""
+    """Oracle: the scenario contract - a missing section or required key is named (a
+    scenario without vehicles is a weigh-in-motion site: what needs a crossing names the
+    vehicle)."""
     data = table1_dict()
     del data["vehicle"]
-    with pytest.raises(ScenarioError, match="vehicle"):
-        scenario_from_dict(data)
+    with pytest.raises(ScenarioError, match=r"no vehicle is described.*\[vehicle\]"):
+        scenario_from_dict(data).crossing_end()
     data = table1_dict()
     del data["bridge"]["span"]
     with pytest.raises(ScenarioError, match="missing key 'bridge.span'"):

@@ -595,6 +595,9 @@ def cmd_plan(args) -> int:
             return 0  # the gauge-count study on a deck runs when asked for
     elif args.girders is not None:
         raise MovingForceError("--girders is for a deck ([bridge.deck])")
+    if not scenario.vehicles:
+        raise ScenarioError("plan: the scenario describes no vehicle (a weigh-in-motion "
+                            "site): give the [vehicle] the gauges are planned for")
     if not args.speeds:
         scenario.require_kinematics("plan (without --speeds)")
     speeds = args.speeds or [scenario.vehicles[0].layout.speed]
