@@ -718,12 +718,13 @@ class _Model:
         weight = np.where(inside, position - low, 0.0)
         if derivative:  # d/dt of the template stretched in time
             weight, inside = weight * stretch, inside * stretch
-        out = source[low]  # (N, k, l), in place from here
-        out *= inside[:, :, None]
-        step = increments[low]
+        out = np.take(source, low, axis=0)  # (N, k, l), in place from here (take: a tenth
+        out *= inside[:, :, None]  # of fancy indexing's time)
+        step = np.take(increments, low, axis=0)
         step *= weight[:, :, None]
         out += step
-        return out.transpose(0, 2, 1)
+        # contiguous (N, l, k): the whitening and the normal equations run along it
+        return np.ascontiguousarray(out.transpose(0, 2, 1))
 
 
 @dataclass
@@ -851,6 +852,19 @@ class _Fitter:
         columns *= self.weights[None, :, None]  # a fresh array: weighed in place
         return columns
 
+    _targets = None  # (whiten, the weighted readings or their innovations centred, means)
+
+    def _target(self):
+        """The weighted readings (whitened when the fit is generalised) centred, and their
+        means: the same for every kinematics tried."""
+        if self._targets is None or self._targets[0] is not self.whiten:
+            y = self.values * self.weights
+            if self.whiten is not None:
+                y = self.whiten(y)
+            means = y.mean(axis=0)
+            self._targets = (self.whiten, y - means, means)
+        return self._targets[1], self._targets[2]
+
     def linear(self, speed, entries):
         """Loads (N), offsets and the weighted residual (flat) at fixed kinematics: each
         channel's offset eliminated in closed form (its mean), the loads by the normal
@@ -861,27 +875,24 @@ class _Fitter:
         if self._last is not None and self._last[0] == key:
             return self._last[1]
         columns = self._design(speed, entries)  # (N, l, k)
-        y = self.values * self.weights
+        y, y_means = self._target()
         if self.whiten is not None:
-            columns, y = self.whiten(columns), self.whiten(y)
-        column_means, y_means = columns.mean(axis=0), y.mean(axis=0)
+            columns = self.whiten(columns)
+        column_means = columns.mean(axis=0)
         columns -= column_means  # the design or its innovations: this call's own
-        y = y - y_means
         flat = columns.reshape(-1, columns.shape[2])  # (N l, k): BLAS, not einsum's loops
         gram = flat.T @ flat
         scale = np.sqrt(np.clip(np.diag(gram), 1e-300, None))
         loads = np.linalg.solve(gram / np.outer(scale, scale) + 1e-12 * np.eye(scale.size),
                                 flat.T @ y.reshape(-1) / scale) / scale
-        residual = y - columns @ loads
+        residual = y.reshape(-1) - flat @ loads  # flat: a stack of matrix products is slower
         offsets = (y_means - column_means @ loads) / self.weights
-        self._last = (key, (loads, offsets, residual.reshape(-1)))
+        self._last = (key, (loads, offsets, residual))
         return self._last[1]
 
     def fit(self, speed, entries, free_speed: bool):
         """Gauss-Newton (trf) over the entry times (and the speed), loads and offsets linear
         inside; returns (speed, entries, loads, residual, jacobian)."""
-        from scipy import optimize
-
         entries = np.sort(np.asarray(entries, dtype=float))
         # the entries in samples from the window's start: the optimiser's step tolerance is
         # relative to their norm, which from the first entry would be nought for one axle
@@ -932,24 +943,65 @@ class _Fitter:
             x0[0] = np.clip(x0[0], lower[0] + 1e-9, upper[0] - 1e-9)
             # the speed moves the later axles' entries with it: their bounds scale
             lower[1:], upper[1:] = x0[1:] - 2 * reach, x0[1:] + 2 * reach
-        tolerances = {**TOLERANCES, "xtol": STEP_TOLERANCE / float(np.linalg.norm(x0))}
+        xtol = STEP_TOLERANCE / float(np.linalg.norm(x0))
+        x = x0
         if free_speed:  # templates of the start speed stretched, then of the speed found
             self.anchor = speed
-            result = optimize.least_squares(residual, x0, jac=jacobian, bounds=(lower, upper),
-                                            method="trf", x_scale=1.0, max_nfev=60, **tolerances)
-            self.anchor = unpack(result.x)[0]
-        result = optimize.least_squares(residual, result.x if free_speed else x0, jac=jacobian,
-                                        bounds=(lower, upper), method="trf", x_scale=1.0,
-                                        max_nfev=60, **tolerances)
-        v, e = unpack(result.x)
+            x = _levenberg_marquardt(residual, jacobian, x, lower, upper, xtol)
+            self.anchor = unpack(x)[0]
+        x = _levenberg_marquardt(residual, jacobian, x, lower, upper, xtol)
+        v, e = unpack(x)
         loads, offsets, r = self.linear(v, e)
-        J = jacobian(result.x)
+        J = jacobian(x)
         self.anchor = None
         if free_speed:  # back to (speed m/s, entries s)
             J = J / np.concatenate(([v], np.full(e.size, interval)))[None, :]
         else:
             J = J / interval
         return v, e, loads, r, J
+
+
+def _levenberg_marquardt(residual, jacobian, x, lower, upper, xtol: float,
+                         ftol: float = TOLERANCES["ftol"], max_nfev: int = 60) -> np.ndarray:
+    """The least-squares minimum of ``residual`` (x) within the box [lower, upper] from x:
+    Levenberg-Marquardt on the normal equations (a handful of parameters: a k x k solve per
+    step, not the SVD of the tall Jacobian a trust region library takes), each step
+    projected into the box. Stops where a step moves x by less than xtol (xtol + |x|), or an
+    accepted step lowers the misfit by less than ``ftol`` of it, or after ``max_nfev``
+    evaluations of the residual."""
+    x = np.clip(x, lower, upper)
+    r = residual(x)
+    cost, nfev = float(r @ r), 1
+    J = jacobian(x)
+    damping, growth = 1e-3, 2.0
+    while nfev < max_nfev:
+        gradient, curvature = J.T @ r, J.T @ J
+        diagonal = np.maximum(np.diag(curvature), 1e-12 * max(np.diag(curvature).max(), 1e-300))
+        try:
+            step = np.linalg.solve(curvature + damping * np.diag(diagonal), -gradient)
+        except np.linalg.LinAlgError:  # a non-finite misfit: no step to take
+            break
+        trial = np.clip(x + step, lower, upper)
+        step = trial - x
+        small = float(np.linalg.norm(step)) < xtol * (xtol + float(np.linalg.norm(x)))
+        r_trial = residual(trial)
+        nfev += 1
+        cost_trial = float(r_trial @ r_trial)
+        if cost_trial < cost:
+            predicted = -float(2 * gradient @ step + step @ curvature @ step)
+            ratio = (cost - cost_trial) / predicted if predicted > 0 else 0.0
+            converged = cost - cost_trial < ftol * cost
+            x, r, cost = trial, r_trial, cost_trial
+            if converged or small:
+                break
+            J = jacobian(x)
+            damping *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
+            growth = 2.0
+        else:
+            if small:
+                break
+            damping, growth = damping * growth, 2 * growth
+    return x
 
 
 def _sampling_floor(model: _Model, speed: float, axles: int) -> np.ndarray:
@@ -1022,9 +1074,10 @@ def _counted_fits(fitter: _Fitter, speed, candidates, strengths, counts, search_
                     reverse=True):
         fits[k] = _count_fit(fitter, speed, candidates, order, k, memo)
         residual, admissible = fits[k][3].reshape(shape), fits[k][4]
-        if len(fits) == 1 and admissible and not _beats_null(residual, centred,
-                                                              search_penalty):
-            return None  # not even the richest model is a vehicle: no fewer axles can be
+        if len(fits) == 1 and not _beats_null(residual, centred, search_penalty):
+            # not even the richest model is a vehicle, admissible or not (fewer axles, or
+            # positive loads, fit no better): no fewer axles can be
+            return None
         if not admissible:
             tried[k] = None
             continue
