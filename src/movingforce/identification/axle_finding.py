@@ -501,10 +501,13 @@ class _Detector:
                 row[0][columns[chosen]] = values[chosen]
                 row[1], row[2] = done, None
         out = [kept[i] for i in indices]
-        for row in out:
-            if row[2] is None:
-                at = int(np.argmax(row[0]))
-                row[2], row[3] = float(row[0][at]), at
+        fresh = [row for row in out if row[2] is None]
+        if fresh:  # their largest values in one pass (one argmax per row is call-bound)
+            values = np.stack([row[0] for row in fresh])
+            at = np.argmax(values, axis=1)
+            for row, a, z in zip(fresh, at.tolist(), values[np.arange(at.size), at].tolist(),
+                                 strict=True):
+                row[2], row[3] = z, a
         if len(kept) * self.time.size > max(STATISTIC_BLOCK, len(out) * self.time.size):
             asked = set(indices)
             for i in [i for i in kept if i not in asked]:
@@ -1472,13 +1475,22 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
             if fit is not None:
                 fits[i] = fit
                 if sweep == 1:  # the last sweep starts from the fitted axles
-                    pools[i] = (np.concatenate((fit.entries, np.setdiff1d(candidates,
-                                                                           fit.entries))),
-                                np.concatenate((np.full(fit.entries.size, np.inf),
-                                                strengths[~np.isin(candidates, fit.entries)])))
+                    pools[i] = _refitted_pool(fit, candidates, strengths, rules)
     kept = [f for f in fits if f is not None and f.loads.max() >= min_axle_load]
     return (sorted((_resolved(f, detector) for f in kept), key=lambda f: f.entries[0]),
             signatures[0].order)
+
+
+def _refitted_pool(fit: VehicleFit, candidates, strengths, rules: AxleRules) -> tuple:
+    """(entries s, strengths) the last sweep starts a vehicle from: its fitted axles first
+    (the strongest), then the candidates that are none of them. A candidate within half the
+    closest spacing of a fitted axle is that axle's own detection (the fit moved it by less
+    than its reach): a start with both is the same spike twice, which no fit makes two
+    admissible axles of."""
+    gaps = np.abs(np.asarray(candidates)[:, None] - fit.entries[None, :]).min(axis=1)
+    others = gaps * fit.speed >= 0.5 * rules.min_spacing
+    return (np.concatenate((fit.entries, np.asarray(candidates)[others])),
+            np.concatenate((np.full(fit.entries.size, np.inf), np.asarray(strengths)[others])))
 
 
 def _resolved(fit: VehicleFit, detector: _Detector) -> VehicleFit:
