@@ -454,16 +454,21 @@ class _Detector:
             chosen = np.flatnonzero(widens == w)
             for block in range(0, chosen.size, rows):
                 which = chosen[block:block + rows]
-                weakest = second = total = None
-                for e in range(len(self.signatures)):
+                for e in range(len(self.signatures)):  # in place: a block is large
                     value = views[e][whole[e, which]]
-                    value += fraction[e, which, None] * steps[e][whole[e, which]]
+                    step = steps[e][whole[e, which]]
+                    step *= fraction[e, which, None]
+                    value += step
+                    if e == 0:
+                        weakest, total = value.copy(), value
+                        second = np.full_like(value, np.inf) if spare else None
+                        continue
                     if spare:  # the second weakest: every place but one
-                        second = (np.full_like(value, np.inf) if weakest is None
-                                  else np.minimum(second, np.maximum(weakest, value)))
-                    weakest = value if weakest is None else np.minimum(weakest, value)
-                    total = value if total is None else total + value
-                combined = total / scale
+                        np.minimum(second, np.maximum(weakest, value), out=second)
+                    np.minimum(weakest, value, out=weakest)
+                    total += value
+                combined = total
+                combined /= scale
                 present = weakest >= PRESENCE_Z
                 if spare:
                     present = (second >= PRESENCE_Z) & (weakest > -PRESENCE_Z)
@@ -537,15 +542,15 @@ class _Detector:
         Overlapping runs may name an entry twice."""
         size = self.time.size
         whole, _ = self._lags(direction, speeds)
-        first, last = [], []
-        for runs in masks:
-            for e, place in enumerate(runs):
-                for low, high in place:
-                    first.append(np.clip(low - whole[e] - 1 - widens, 0, size))
-                    last.append(np.clip(high - whole[e] + widens, 0, size))
-        if not first:
+        # every run cleared (place, first, last + 1), all at once against every speed
+        cleared = [np.column_stack((np.full(len(place), e), place)) for runs in masks
+                   for e, place in enumerate(runs) if len(place)]
+        if not cleared:
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        first, last = np.array(first).T.ravel(), np.array(last).T.ravel()  # by speed
+        place, low, high = np.concatenate(cleared).T
+        lag = whole[place]  # (runs, speeds)
+        first = np.minimum(np.maximum(low[:, None] - lag - 1 - widens, 0), size).T.ravel()
+        last = np.minimum(np.maximum(high[:, None] - lag + widens, 0), size).T.ravel()
         lengths = np.maximum(last - first, 0)
         rows = np.repeat(np.repeat(np.arange(speeds.size), len(first) // speeds.size),
                          lengths)
