@@ -802,9 +802,9 @@ BIC_STOP = 10.0
 AR_ORDER = 2
 #: Where the fits stop: a step below STEP_TOLERANCE samples (a hundredth of the sampling
 #: floor's spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-6
-#: (its BIC then moves by ~10^-3). Tighter only repeats the trust region's steps on the
-#: templates' piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the
-#: 60 s traffic bench at 6.7% (a sample's travel) instead of 3.1%.
+#: (its BIC then moves by ~10^-3). Tighter only repeats the damped steps on the templates'
+#: piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the 60 s
+#: traffic bench at 6.7% (a sample's travel) instead of 3.1%.
 STEP_TOLERANCE = 1e-3
 TOLERANCES = {"ftol": 1e-6}
 
@@ -899,12 +899,13 @@ class _Fitter:
         return self._last[1]
 
     def fit(self, speed, entries, free_speed: bool):
-        """Gauss-Newton (trf) over the entry times (and the speed), loads and offsets linear
-        inside; returns (speed, entries, loads, residual, jacobian)."""
+        """Levenberg-Marquardt (:func:`_levenberg_marquardt`) over the entry times (and the
+        speed), loads and offsets linear inside; returns (speed, entries, loads, residual,
+        jacobian)."""
         entries = np.sort(np.asarray(entries, dtype=float))
         # the entries in samples from the window's start: the optimiser's step tolerance is
         # relative to their norm, which from the first entry would be nought for one axle
-        # (its trust region then shrank to 1e-10 sample, a dozen evaluations more)
+        # (its steps would then stop only at 1e-10 sample, a dozen evaluations more)
         origin = float(self.time[0])
         interval = self.model.interval
         if free_speed:  # a detection just beyond the speeds allowed starts at their limit
@@ -1196,7 +1197,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     list of VehicleFit, in entry order.
     """
     # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
-    # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
+    # (a tall product or SVD of one is 30 times slower with two threads on a busy machine)
     with _blas_controller().limit(limits=1):
         fits, order = _find_vehicles(bridge, time, values, quantities, positions,
                                      neutral_axis_distance, directions, speeds,
