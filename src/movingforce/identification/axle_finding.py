@@ -1197,7 +1197,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     list of VehicleFit, in entry order.
     """
     # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
-    # (a tall product or SVD of one is 30 times slower with two threads on a busy machine)
+    # (an SVD of one was 30 times slower with two threads on a busy machine)
     with _blas_controller().limit(limits=1):
         fits, order = _find_vehicles(bridge, time, values, quantities, positions,
                                      neutral_axis_distance, directions, speeds,
