@@ -722,3 +722,48 @@ def test_kept_detection_statistic_is_the_whole_pass_after_masks():
                 assert np.array_equal(np.stack([r[0] for r in rows]), whole)
                 assert [r[2] for r in rows] == list(whole.max(axis=1))
                 assert [r[3] for r in rows] == list(whole.argmax(axis=1))
+
+
+def test_levenberg_marquardt_reaches_known_minima_inside_and_on_its_bounds():
+    """Oracle: closed forms. A linear least-squares problem's minimum is the normal
+    equations' solution; Rosenbrock's residuals (x0 - 1, 10 (x1 - x0^2)) vanish at (1, 1)
+    only; a minimum outside the box is at the bounds the descent meets ((0.5, 0.5) for the
+    residuals (x0 - 2, x1 - 3) in [0, 0.5] x [0, 0.5]: each its own coordinate's)."""
+    from movingforce.identification.axle_finding import _levenberg_marquardt
+
+    rng = np.random.default_rng(7)
+    A, b = rng.normal(size=(40, 3)), rng.normal(size=40)
+    x = _levenberg_marquardt(lambda x: A @ x - b, lambda x: A, np.zeros(3),
+                             np.full(3, -10.0), np.full(3, 10.0), xtol=1e-10, ftol=1e-14)
+    np.testing.assert_allclose(x, np.linalg.solve(A.T @ A, A.T @ b), atol=1e-8)
+
+    def rosenbrock(x):
+        return np.array([x[0] - 1.0, 10.0 * (x[1] - x[0] ** 2)])
+
+    def rosenbrock_jacobian(x):
+        return np.array([[1.0, 0.0], [-20.0 * x[0], 10.0]])
+
+    x = _levenberg_marquardt(rosenbrock, rosenbrock_jacobian, np.array([-1.2, 1.0]),
+                             np.full(2, -2.0), np.full(2, 2.0), xtol=1e-12, ftol=1e-14,
+                             max_nfev=500)
+    np.testing.assert_allclose(x, [1.0, 1.0], atol=1e-6)
+
+    x = _levenberg_marquardt(lambda x: x - np.array([2.0, 3.0]), lambda x: np.eye(2),
+                             np.array([0.1, 0.1]), np.zeros(2), np.full(2, 0.5), xtol=1e-12)
+    np.testing.assert_allclose(x, [0.5, 0.5], atol=1e-12)
+
+
+def test_last_sweep_starts_from_the_fitted_axles_without_their_own_detections():
+    """Oracle: the rules' geometry. A candidate closer to a fitted axle than half the
+    closest spacing (0.4 m of a road vehicle's 0.8 m: 0.02 s at 20 m/s) is that axle's
+    detection and is left out; one farther away is kept, after the fitted axles, which
+    rank first (infinite strength)."""
+    from movingforce.identification.axle_finding import AXLE_RULES, VehicleFit, _refitted_pool
+
+    fit = VehicleFit(1, 20.0, np.array([1.0, 1.2]), np.array([5e4, 9e4]), None, 0.0, 0, 0.0,
+                     0.0, {})
+    candidates = np.array([0.995, 1.019, 1.021, 1.205, 1.5])
+    strengths = np.array([9.0, 4.0, 5.0, 8.0, 6.0])
+    entries, ranks = _refitted_pool(fit, candidates, strengths, AXLE_RULES["road"])
+    np.testing.assert_array_equal(entries, [1.0, 1.2, 1.021, 1.5])
+    np.testing.assert_array_equal(ranks, [np.inf, np.inf, 5.0, 6.0])
