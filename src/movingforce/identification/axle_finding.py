@@ -454,16 +454,21 @@ class _Detector:
             chosen = np.flatnonzero(widens == w)
             for block in range(0, chosen.size, rows):
                 which = chosen[block:block + rows]
-                weakest = second = total = None
-                for e in range(len(self.signatures)):
+                for e in range(len(self.signatures)):  # in place: a block is large
                     value = views[e][whole[e, which]]
-                    value += fraction[e, which, None] * steps[e][whole[e, which]]
+                    step = steps[e][whole[e, which]]
+                    step *= fraction[e, which, None]
+                    value += step
+                    if e == 0:
+                        weakest, total = value.copy(), value
+                        second = np.full_like(value, np.inf) if spare else None
+                        continue
                     if spare:  # the second weakest: every place but one
-                        second = (np.full_like(value, np.inf) if weakest is None
-                                  else np.minimum(second, np.maximum(weakest, value)))
-                    weakest = value if weakest is None else np.minimum(weakest, value)
-                    total = value if total is None else total + value
-                combined = total / scale
+                        np.minimum(second, np.maximum(weakest, value), out=second)
+                    np.minimum(weakest, value, out=weakest)
+                    total += value
+                combined = total
+                combined /= scale
                 present = weakest >= PRESENCE_Z
                 if spare:
                     present = (second >= PRESENCE_Z) & (weakest > -PRESENCE_Z)
@@ -501,10 +506,13 @@ class _Detector:
                 row[0][columns[chosen]] = values[chosen]
                 row[1], row[2] = done, None
         out = [kept[i] for i in indices]
-        for row in out:
-            if row[2] is None:
-                at = int(np.argmax(row[0]))
-                row[2], row[3] = float(row[0][at]), at
+        fresh = [row for row in out if row[2] is None]
+        if fresh:  # their largest values in one pass (one argmax per row is call-bound)
+            values = np.stack([row[0] for row in fresh])
+            at = np.argmax(values, axis=1)
+            for row, a, z in zip(fresh, at.tolist(), values[np.arange(at.size), at].tolist(),
+                                 strict=True):
+                row[2], row[3] = z, a
         if len(kept) * self.time.size > max(STATISTIC_BLOCK, len(out) * self.time.size):
             asked = set(indices)
             for i in [i for i in kept if i not in asked]:
@@ -534,15 +542,15 @@ class _Detector:
         Overlapping runs may name an entry twice."""
         size = self.time.size
         whole, _ = self._lags(direction, speeds)
-        first, last = [], []
-        for runs in masks:
-            for e, place in enumerate(runs):
-                for low, high in place:
-                    first.append(np.clip(low - whole[e] - 1 - widens, 0, size))
-                    last.append(np.clip(high - whole[e] + widens, 0, size))
-        if not first:
+        # every run cleared (place, first, last + 1), all at once against every speed
+        cleared = [np.column_stack((np.full(len(place), e), place)) for runs in masks
+                   for e, place in enumerate(runs) if len(place)]
+        if not cleared:
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        first, last = np.array(first).T.ravel(), np.array(last).T.ravel()  # by speed
+        place, low, high = np.concatenate(cleared).T
+        lag = whole[place]  # (runs, speeds)
+        first = np.minimum(np.maximum(low[:, None] - lag - 1 - widens, 0), size).T.ravel()
+        last = np.minimum(np.maximum(high[:, None] - lag + widens, 0), size).T.ravel()
         lengths = np.maximum(last - first, 0)
         rows = np.repeat(np.repeat(np.arange(speeds.size), len(first) // speeds.size),
                          lengths)
@@ -718,12 +726,13 @@ class _Model:
         weight = np.where(inside, position - low, 0.0)
         if derivative:  # d/dt of the template stretched in time
             weight, inside = weight * stretch, inside * stretch
-        out = source[low]  # (N, k, l), in place from here
-        out *= inside[:, :, None]
-        step = increments[low]
+        out = np.take(source, low, axis=0)  # (N, k, l), in place from here (take: a tenth
+        out *= inside[:, :, None]  # of fancy indexing's time)
+        step = np.take(increments, low, axis=0)
         step *= weight[:, :, None]
         out += step
-        return out.transpose(0, 2, 1)
+        # contiguous (N, l, k): the whitening and the normal equations run along it
+        return np.ascontiguousarray(out.transpose(0, 2, 1))
 
 
 @dataclass
@@ -793,9 +802,9 @@ BIC_STOP = 10.0
 AR_ORDER = 2
 #: Where the fits stop: a step below STEP_TOLERANCE samples (a hundredth of the sampling
 #: floor's spread dt / sqrt(12 x positions)), or a relative fall of the misfit below 1e-6
-#: (its BIC then moves by ~10^-3). Tighter only repeats the trust region's steps on the
-#: templates' piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the
-#: 60 s traffic bench at 6.7% (a sample's travel) instead of 3.1%.
+#: (its BIC then moves by ~10^-3). Tighter only repeats the damped steps on the templates'
+#: piecewise-linear interpolation; 10 times looser stopped a 1.3 m tandem of the 60 s
+#: traffic bench at 6.7% (a sample's travel) instead of 3.1%.
 STEP_TOLERANCE = 1e-3
 TOLERANCES = {"ftol": 1e-6}
 
@@ -851,6 +860,19 @@ class _Fitter:
         columns *= self.weights[None, :, None]  # a fresh array: weighed in place
         return columns
 
+    _targets = None  # (whiten, the weighted readings or their innovations centred, means)
+
+    def _target(self):
+        """The weighted readings (whitened when the fit is generalised) centred, and their
+        means: the same for every kinematics tried."""
+        if self._targets is None or self._targets[0] is not self.whiten:
+            y = self.values * self.weights
+            if self.whiten is not None:
+                y = self.whiten(y)
+            means = y.mean(axis=0)
+            self._targets = (self.whiten, y - means, means)
+        return self._targets[1], self._targets[2]
+
     def linear(self, speed, entries):
         """Loads (N), offsets and the weighted residual (flat) at fixed kinematics: each
         channel's offset eliminated in closed form (its mean), the loads by the normal
@@ -861,31 +883,29 @@ class _Fitter:
         if self._last is not None and self._last[0] == key:
             return self._last[1]
         columns = self._design(speed, entries)  # (N, l, k)
-        y = self.values * self.weights
+        y, y_means = self._target()
         if self.whiten is not None:
-            columns, y = self.whiten(columns), self.whiten(y)
-        column_means, y_means = columns.mean(axis=0), y.mean(axis=0)
+            columns = self.whiten(columns)
+        column_means = columns.mean(axis=0)
         columns -= column_means  # the design or its innovations: this call's own
-        y = y - y_means
         flat = columns.reshape(-1, columns.shape[2])  # (N l, k): BLAS, not einsum's loops
         gram = flat.T @ flat
         scale = np.sqrt(np.clip(np.diag(gram), 1e-300, None))
         loads = np.linalg.solve(gram / np.outer(scale, scale) + 1e-12 * np.eye(scale.size),
                                 flat.T @ y.reshape(-1) / scale) / scale
-        residual = y - columns @ loads
+        residual = y.reshape(-1) - flat @ loads  # flat: a stack of matrix products is slower
         offsets = (y_means - column_means @ loads) / self.weights
-        self._last = (key, (loads, offsets, residual.reshape(-1)))
+        self._last = (key, (loads, offsets, residual))
         return self._last[1]
 
     def fit(self, speed, entries, free_speed: bool):
-        """Gauss-Newton (trf) over the entry times (and the speed), loads and offsets linear
-        inside; returns (speed, entries, loads, residual, jacobian)."""
-        from scipy import optimize
-
+        """Levenberg-Marquardt (:func:`_levenberg_marquardt`) over the entry times (and the
+        speed), loads and offsets linear inside; returns (speed, entries, loads, residual,
+        jacobian)."""
         entries = np.sort(np.asarray(entries, dtype=float))
         # the entries in samples from the window's start: the optimiser's step tolerance is
         # relative to their norm, which from the first entry would be nought for one axle
-        # (its trust region then shrank to 1e-10 sample, a dozen evaluations more)
+        # (its steps would then stop only at 1e-10 sample, a dozen evaluations more)
         origin = float(self.time[0])
         interval = self.model.interval
         if free_speed:  # a detection just beyond the speeds allowed starts at their limit
@@ -932,24 +952,65 @@ class _Fitter:
             x0[0] = np.clip(x0[0], lower[0] + 1e-9, upper[0] - 1e-9)
             # the speed moves the later axles' entries with it: their bounds scale
             lower[1:], upper[1:] = x0[1:] - 2 * reach, x0[1:] + 2 * reach
-        tolerances = {**TOLERANCES, "xtol": STEP_TOLERANCE / float(np.linalg.norm(x0))}
+        xtol = STEP_TOLERANCE / float(np.linalg.norm(x0))
+        x = x0
         if free_speed:  # templates of the start speed stretched, then of the speed found
             self.anchor = speed
-            result = optimize.least_squares(residual, x0, jac=jacobian, bounds=(lower, upper),
-                                            method="trf", x_scale=1.0, max_nfev=60, **tolerances)
-            self.anchor = unpack(result.x)[0]
-        result = optimize.least_squares(residual, result.x if free_speed else x0, jac=jacobian,
-                                        bounds=(lower, upper), method="trf", x_scale=1.0,
-                                        max_nfev=60, **tolerances)
-        v, e = unpack(result.x)
+            x = _levenberg_marquardt(residual, jacobian, x, lower, upper, xtol)
+            self.anchor = unpack(x)[0]
+        x = _levenberg_marquardt(residual, jacobian, x, lower, upper, xtol)
+        v, e = unpack(x)
         loads, offsets, r = self.linear(v, e)
-        J = jacobian(result.x)
+        J = jacobian(x)
         self.anchor = None
         if free_speed:  # back to (speed m/s, entries s)
             J = J / np.concatenate(([v], np.full(e.size, interval)))[None, :]
         else:
             J = J / interval
         return v, e, loads, r, J
+
+
+def _levenberg_marquardt(residual, jacobian, x, lower, upper, xtol: float,
+                         ftol: float = TOLERANCES["ftol"], max_nfev: int = 60) -> np.ndarray:
+    """The least-squares minimum of ``residual`` (x) within the box [lower, upper] from x:
+    Levenberg-Marquardt on the normal equations (a handful of parameters: a k x k solve per
+    step, not the SVD of the tall Jacobian a trust region library takes), each step
+    projected into the box. Stops where a step moves x by less than xtol (xtol + |x|), or an
+    accepted step lowers the misfit by less than ``ftol`` of it, or after ``max_nfev``
+    evaluations of the residual."""
+    x = np.clip(x, lower, upper)
+    r = residual(x)
+    cost, nfev = float(r @ r), 1
+    J = jacobian(x)
+    damping, growth = 1e-3, 2.0
+    while nfev < max_nfev:
+        gradient, curvature = J.T @ r, J.T @ J
+        diagonal = np.maximum(np.diag(curvature), 1e-12 * max(np.diag(curvature).max(), 1e-300))
+        try:
+            step = np.linalg.solve(curvature + damping * np.diag(diagonal), -gradient)
+        except np.linalg.LinAlgError:  # a non-finite misfit: no step to take
+            break
+        trial = np.clip(x + step, lower, upper)
+        step = trial - x
+        small = float(np.linalg.norm(step)) < xtol * (xtol + float(np.linalg.norm(x)))
+        r_trial = residual(trial)
+        nfev += 1
+        cost_trial = float(r_trial @ r_trial)
+        if cost_trial < cost:
+            predicted = -float(2 * gradient @ step + step @ curvature @ step)
+            ratio = (cost - cost_trial) / predicted if predicted > 0 else 0.0
+            converged = cost - cost_trial < ftol * cost
+            x, r, cost = trial, r_trial, cost_trial
+            if converged or small:
+                break
+            J = jacobian(x)
+            damping *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
+            growth = 2.0
+        else:
+            if small:
+                break
+            damping, growth = damping * growth, 2 * growth
+    return x
 
 
 def _sampling_floor(model: _Model, speed: float, axles: int) -> np.ndarray:
@@ -1022,9 +1083,10 @@ def _counted_fits(fitter: _Fitter, speed, candidates, strengths, counts, search_
                     reverse=True):
         fits[k] = _count_fit(fitter, speed, candidates, order, k, memo)
         residual, admissible = fits[k][3].reshape(shape), fits[k][4]
-        if len(fits) == 1 and admissible and not _beats_null(residual, centred,
-                                                              search_penalty):
-            return None  # not even the richest model is a vehicle: no fewer axles can be
+        if len(fits) == 1 and not _beats_null(residual, centred, search_penalty):
+            # not even the richest model is a vehicle, admissible or not (fewer axles, or
+            # positive loads, fit no better): no fewer axles can be
+            return None
         if not admissible:
             tried[k] = None
             continue
@@ -1135,7 +1197,7 @@ def find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dist
     list of VehicleFit, in entry order.
     """
     # the fits' Jacobians are tall and a handful of columns wide: BLAS threads only contend
-    # (the trust region's SVD of one is 30 times slower with two threads on a busy machine)
+    # (an SVD of one was 30 times slower with two threads on a busy machine)
     with _blas_controller().limit(limits=1):
         fits, order = _find_vehicles(bridge, time, values, quantities, positions,
                                      neutral_axis_distance, directions, speeds,
@@ -1423,13 +1485,22 @@ def _find_vehicles(bridge, time, values, quantities, positions, neutral_axis_dis
             if fit is not None:
                 fits[i] = fit
                 if sweep == 1:  # the last sweep starts from the fitted axles
-                    pools[i] = (np.concatenate((fit.entries, np.setdiff1d(candidates,
-                                                                           fit.entries))),
-                                np.concatenate((np.full(fit.entries.size, np.inf),
-                                                strengths[~np.isin(candidates, fit.entries)])))
+                    pools[i] = _refitted_pool(fit, candidates, strengths, rules)
     kept = [f for f in fits if f is not None and f.loads.max() >= min_axle_load]
     return (sorted((_resolved(f, detector) for f in kept), key=lambda f: f.entries[0]),
             signatures[0].order)
+
+
+def _refitted_pool(fit: VehicleFit, candidates, strengths, rules: AxleRules) -> tuple:
+    """(entries s, strengths) the last sweep starts a vehicle from: its fitted axles first
+    (the strongest), then the candidates that are none of them. A candidate within half the
+    closest spacing of a fitted axle is that axle's own detection (the fit moved it by less
+    than its reach): a start with both is the same spike twice, which no fit makes two
+    admissible axles of."""
+    gaps = np.abs(np.asarray(candidates)[:, None] - fit.entries[None, :]).min(axis=1)
+    others = gaps * fit.speed >= 0.5 * rules.min_spacing
+    return (np.concatenate((fit.entries, np.asarray(candidates)[others])),
+            np.concatenate((np.full(fit.entries.size, np.inf), np.asarray(strengths)[others])))
 
 
 def _resolved(fit: VehicleFit, detector: _Detector) -> VehicleFit:
