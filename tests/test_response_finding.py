@@ -214,15 +214,24 @@ PAIR = (("left_to_right", 24.0, (0.0, 3.6, 4.9), (70e3, 95e3, 95e3), 2.0),
 
 
 @functools.cache
-def meeting_trucks(pair=PAIR, seed: int = 3):
+def meeting_trucks(pair=PAIR, seed: int = 3, road: int | None = None):
     """(time, values) of ``pair`` read by moment gauges at 0.25, 0.5 and 0.75 L, 100 Hz, 6
-    modes and 2% damping, noise 1% of each channel's peak, an offset and a drift."""
-    vehicles = [{"speed": v, "axle_offsets": list(o), "entry_time": t, "model": "forces",
-                 "axle_weights": list(w), "direction": d} for d, v, o, w, t in pair]
+    modes and 2% damping, noise 1% of each channel's peak, an offset and a drift. With a
+    ``road`` seed the trucks are rigid bodies on springs bouncing on a class B road (their
+    axle weights' sum is the mass), else constant forces."""
+    if road is None:
+        vehicles = [{"speed": v, "axle_offsets": list(o), "entry_time": t, "model": "forces",
+                     "axle_weights": list(w), "direction": d} for d, v, o, w, t in pair]
+    else:
+        vehicles = [{"speed": v, "axle_offsets": list(o), "entry_time": t, "model": "rigid",
+                     "mass": sum(w) / 9.80665, "pitch_inertia": 2.0 * sum(w) / 9.80665,
+                     "axle_stiffness": 1.2e6, "axle_damping": 1e4, "direction": d}
+                    for d, v, o, w, t in pair]
     data = {"bridge": {"span": ROAD_SPAN, "flexural_rigidity": ROAD_EI,
                        "mass_per_length": ROAD_MU, "damping_ratio": 0.02, "modes": 6},
             "sensors": {"quantity": "bending_moment", "positions": list(ROAD_GAUGES)},
-            "vehicles": vehicles, "record": {"sampling_rate": 100.0, "duration": 8.0}}
+            "vehicles": vehicles, "record": {"sampling_rate": 100.0, "duration": 8.0},
+            "road": {"profile": "smooth" if road is None else "B", "seed": road or 0}}
     return field_record(data, seed)
 
 
@@ -249,24 +258,36 @@ def test_two_trucks_meeting_on_the_span_are_two_vehicles():
         assert fit.loads.sum() == pytest.approx(sum(weights), rel=0.03)
 
 
-def test_one_truck_is_not_split_in_two():
-    """Oracle: the model-selection limit - a lone truck's constant loads explain its event
-    within the share dynamic loads leave: one vehicle, not two."""
-    fits = road_fits(*meeting_trucks(PAIR[:1]))
+@pytest.mark.parametrize("road", [None, 1, 2, 3])
+def test_one_truck_is_not_split_in_two(road):
+    """Oracle: the model-selection limit - a lone truck, its loads constant or bouncing on a
+    rough road (``road`` seed), is one vehicle in its direction: a second is kept only off
+    the search's limits and, the same way, not as fast as the first (its own dynamic
+    loads). The constant loads' speed within 1.5% (a bouncing truck's is biased by a fit of
+    constant loads: up to 11% on these roads)."""
+    fits = road_fits(*meeting_trucks(PAIR[:1], road=road))
     assert len(fits) == 1 and fits[0].direction == 1
-    assert fits[0].speed == pytest.approx(PAIR[0][1], rel=0.015)
+    if road is None:
+        assert fits[0].speed == pytest.approx(PAIR[0][1], rel=0.015)
 
 
-def test_axles_found_by_their_kinks_are_held_or_replaced_by_the_whole_response():
+@pytest.mark.parametrize("road", [None, 1, 2, 3])
+def test_axles_found_by_their_kinks_are_held_or_replaced_by_the_whole_response(road):
     """Oracle: the likelihood of the whole response - a claim at the truck's own speed and
-    axles (as its kinks would give) explains the event: nothing is returned there; a
-    phantom (one axle at a third of the speed) does not, and the vehicle found replaces
-    it."""
-    time, values = meeting_trucks(PAIR[:1])
+    axles (as its kinks would give, or 0.5% fast and 20 ms late: within a kink fit's
+    error), constant loads or bouncing on a rough road, explains the event within what
+    dynamic loads leave: nothing is returned there; a phantom (one axle at a third of the
+    speed) does not, and the vehicle found replaces it, the claim of another event (the
+    second, 40 s later) left alone."""
+    time, values = meeting_trucks(PAIR[:1], road=road)
     direction, speed, offsets, _, entry = PAIR[0]
     true = (1, speed, entry + np.array(offsets) / speed)
+    near = (1, 1.005 * speed, entry + 0.02 + np.array(offsets) / (1.005 * speed))
+    elsewhere = (1, speed, entry + 40.0 + np.array(offsets) / speed)
     assert road_fits(time, values, claims=[true]) == []
+    assert road_fits(time, values, claims=[near]) == []
     phantom = (1, speed / 3, np.array([entry + 0.3]))
-    fits = road_fits(time, values, claims=[phantom])
-    assert len(fits) == 1 and fits[0].replaces == (0,)
-    assert fits[0].speed == pytest.approx(speed, rel=0.015)
+    fits = road_fits(time, values, claims=[elsewhere, phantom])
+    assert len(fits) == 1 and fits[0].replaces == (1,) and fits[0].direction == 1
+    if road is None:
+        assert fits[0].speed == pytest.approx(speed, rel=0.015)

@@ -335,7 +335,10 @@ class _Detector:
             t = t[t.size - diff.shape[0]:]
         heights = _spike_heights(order, models, diff.shape[1])
         diff = np.apply_along_axis(lambda v: np.convolve(v, TRIANGLE, mode="same"), 0, diff)
-        sigma = robust_sigma(diff)
+        # a noise-free record's differences are exactly zero while the span is empty: its
+        # noise is taken as a millionth of its largest difference (a constant channel none)
+        floor = 1e-6 * np.max(np.abs(diff), axis=0, initial=0.0)
+        sigma = np.maximum(robust_sigma(diff), floor)
         sigma = np.where(sigma > 0, sigma, np.inf)
         # one score per place: the signatures there (a moment gauge's kinks at a support,
         # several gauges') combined as the matched test, each z-score weighed by its
@@ -354,6 +357,10 @@ class _Detector:
             places.append(Signature(here[int(np.argmax(gains))].channel, x, order,
                                     float(np.sqrt(np.sum(gains ** 2)) * max(
                                         heights[s.channel] for s in here))))
+        if len(places) < 2:
+            raise IdentificationError(
+                "axle_detection: the detecting channels read nothing at two positions (a "
+                "constant channel shows no axle): the speed needs the lag between two")
         return cls(t, np.array(scores), places, float(span), speeds, rules)
 
     widened: dict = field(default_factory=dict)
@@ -1285,9 +1292,11 @@ def _detecting_signatures(bridge, quantities, positions, neutral_axis_distance):
     places = {round(s.position, 9) for s in signatures}
     if len(places) < 2:
         raise IdentificationError(
-            "axle_detection: the detecting channels show axles at one position only "
+            "axle_detection: the detecting channels (every gauge, unless [axle_detection] "
+            "sensors names them) show axles at one position only "
             f"({', '.join(map(str, sorted(places))) or 'none'} m): the speed needs the lag "
-            "between two (shear gauges at two sections, or the reactions of two supports)")
+            "between two (shear gauges at two sections, or the reactions of two supports); "
+            "or give [axle_sensors] (road detectors) or the [vehicle]")
     if signatures[0].order == 2:
         import warnings
 

@@ -86,6 +86,11 @@ LIMIT_RATIO = 1.002
 #: where more is left, a second vehicle on the span at once is tried (and the penalised
 #: likelihood decides).
 SECOND_VEHICLE_SHARE = 0.01
+#: Vehicles found by their axles' kinks (claims) that leave at most this share of an event's
+#: response unexplained by constant loads are held whatever the free loads gain: a truck
+#: bouncing on a class B road leaves 1.3-2% (its dynamic loads up to a sixth of its weight;
+#: a fifth leaves 4%), a phantom at a wrong speed most of its event.
+CLAIM_SHARE = 0.04
 #: Two vehicles' speeds are refined in turn, each with the other's loads fitted alongside,
 #: at most this many rounds, until neither moves by this share.
 PAIR_ROUNDS, PAIR_TOLERANCE = 6, 5e-4
@@ -138,9 +143,9 @@ def _noise_gains(sos, factor: int, interval: float, size: int = 4096) -> tuple:
     return float(np.sqrt(np.sum(h ** 2))), float(np.sqrt(np.sum(slope ** 2)))
 
 
-def _events(time, excess, gap: float, busy) -> list[tuple[int, int]]:
+def _events(time, excess, gap: float) -> list[tuple[int, int]]:
     """(first, last) sample indices of the stretches where ``excess`` (N,) is set, merged
-    across gaps shorter than ``gap`` s, none overlapping a ``busy`` (start, end) interval."""
+    across gaps shorter than ``gap`` s."""
     index = np.flatnonzero(excess)
     if not index.size:
         return []
@@ -148,8 +153,7 @@ def _events(time, excess, gap: float, busy) -> list[tuple[int, int]]:
     splits = np.flatnonzero(np.diff(index) * interval > gap)
     starts = np.concatenate(([index[0]], index[splits + 1]))
     ends = np.concatenate((index[splits], [index[-1]]))
-    return [(int(a), int(b)) for a, b in zip(starts, ends, strict=True)
-            if not any(time[a] <= hi and time[b] >= lo for lo, hi in busy)]
+    return [(int(a), int(b)) for a, b in zip(starts, ends, strict=True)]
 
 
 class _EventFit:
@@ -177,10 +181,11 @@ class _EventFit:
         """``rows`` (channel-major, any columns) less their offsets and drifts."""
         return rows - self.nuisance @ (self.nuisance.T @ rows)
 
-    def template(self, direction: int, speed: float) -> tuple[np.ndarray, int]:
-        """((M, l) the low-passed, decimated response to 1 N entering at the template's
-        sample ``before``, ``before``): the zero-phase filter spreads the entry's step both
-        ways, so the template starts that many decimated samples before the entry."""
+    def template(self, direction: int, speed: float, phases=(0,)) -> tuple[dict, int]:
+        """({phase: (M, l) the low-passed response to 1 N entering at the template's sample
+        ``before``, decimated from ``phase`` fine samples after the entry}, ``before``): the
+        zero-phase filter spreads the entry's step both ways, so the template starts that
+        many decimated samples before the entry."""
         duration = self.bridge.span / speed + 3.0 / float(self.bridge.frequencies[0])
         # zeros on both sides, longer than the filter's transient (its padding)
         lead = 3 * self.factor * 8
@@ -195,7 +200,8 @@ class _EventFit:
         # sample k of the decimated template is the response k decimated samples after the
         # entry; what the zero-phase filter moves before the entry is kept
         before = lead // self.factor
-        return smooth[lead - before * self.factor::self.factor], before
+        start = lead - before * self.factor
+        return {p: smooth[start + p::self.factor] for p in phases}, before
 
     def entries(self, speed: float, first: float, last: float) -> np.ndarray:
         """Entry times (s) on the decimated grid, coarsened to MAX_LOADS: from ENTRY_LEAD of
@@ -213,24 +219,26 @@ class _EventFit:
 
     def design(self, direction, speed, entries) -> np.ndarray:
         """(rows, k) weighted, projected columns of 1 N entering at each of ``entries`` (s):
-        off the window's grid, the template is interpolated linearly between its samples
-        (it is low-passed far below the decimated rate)."""
-        template, before = self.template(direction, speed)
-        n, channels = self.time.size, template.shape[1]
-        columns = np.zeros((channels, n, entries.size))
+        off the window's grid, the template is the one decimated from the nearest fine
+        sample (the record's own rate) after the entry."""
         steps = (self.time[0] - entries) / self.interval
         whole = np.floor(steps + 1e-9)
-        share = steps - whole  # of the next template sample
-        for j, (shift, f) in enumerate(zip(whole.astype(int), share, strict=True)):
+        # an entry between the window's samples: its response reaches them that many fine
+        # samples later
+        phase = np.rint((steps - whole) * self.factor).astype(int)
+        whole = whole.astype(int) + phase // self.factor
+        phase = phase % self.factor
+        templates, before = self.template(direction, speed, tuple(np.unique(phase)))
+        n, channels = self.time.size, len(self.quantities)
+        columns = np.zeros((channels, n, entries.size))
+        for j, (shift, p) in enumerate(zip(whole, phase, strict=True)):
+            template = templates[p]
             # the window's sample i is template sample i + shift (+ what precedes the entry)
-            for part, weight in ((shift, 1.0 - f), (shift + 1, f)):
-                if weight <= 1e-9:
-                    continue
-                low = max(0, -(part + before))
-                high = min(n, template.shape[0] - part - before)
-                if high > low:
-                    columns[:, low:high, j] += weight * template[
-                        low + part + before:high + part + before].T
+            low = max(0, -(shift + before))
+            high = min(n, template.shape[0] - shift - before)
+            if high > low:
+                columns[:, low:high, j] = template[low + shift + before:high + shift
+                                                   + before].T
         columns *= self.channel_weights[:, None, None]
         return self.project(columns.reshape(channels * n, -1))
 
@@ -301,10 +309,10 @@ def _groups(entries, loads, speed, min_spacing, min_load):
 def find_by_response(bridge, time, values, quantities, positions, neutral_axis_distance=None,
                      *, directions=DIRECTIONS, speeds=(3.0, 50.0), static_correction=True,
                      min_spacing: float = 0.8, max_spacing: float = 12.0,
-                     max_length: float = 108.0, min_load: float = 9.81e3, busy=(),
+                     max_length: float = 108.0, min_load: float = 9.81e3,
                      claims=()) -> list[ResponseFit]:
-    """The vehicles of the record's events that no ``busy`` (start, end) interval (s)
-    covers and that the ``claims`` there do not explain (see the module docstring).
+    """The vehicles of the record's events that the ``claims`` there do not explain (see
+    the module docstring).
 
     Parameters
     ----------
@@ -316,7 +324,6 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     max_spacing : m, groups farther apart are two vehicles (following at one speed)
     max_length : m, the longest vehicle: an event's loads reach this far
     min_load : N, a vehicle lighter than this is none, a group lighter joins a neighbour
-    busy : (start, end) s intervals whose events are not searched
     claims : (direction +1/-1, speed m/s, axle entry times s) of vehicles found by their
         axles' kinks. An event they reach is searched all the same, and they are tested
         against it: constant loads at their axles must explain its whole response as well
@@ -351,11 +358,12 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     period = 1.0 / f1
     # a vehicle's reading moves until it has left; a pause of two crossings at the highest
     # speed is between vehicles (those closer are told apart by their axles' gaps)
-    events = _events(coarse_time, excess, 2.0 * bridge.span / high, busy)
+    events = _events(coarse_time, excess, 2.0 * bridge.span / high)
     allowed = [1 if d == DIRECTIONS[0] else -1 for d in directions]
     found = []
-    claims = [(int(d), float(v), np.asarray(e, dtype=float)) for d, v, e in claims]
-    reach = [(e[0] - period, e[-1] + bridge.span / v + QUIET_PERIODS * period)
+    claims = [(int(d), float(v), np.asarray(e, dtype=float).reshape(-1)) for d, v, e in claims]
+    # a claim's crossing, a period either side (its ringing): the events it may explain
+    reach = [(e[0] - period, e[-1] + bridge.span / v + period) if e.size else (np.inf, -np.inf)
              for _, v, e in claims]
     for first, last in events:
         t0, t1 = coarse_time[first], coarse_time[last]
@@ -374,8 +382,8 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
 
 
 def _claimed_misfit(fit: _EventFit, claims: dict) -> tuple[float, int]:
-    """(weighted residual sum of squares, axles) of constant non-negative loads at the
-    ``claims``' axles (their directions, speeds and entry times held)."""
+    """(weighted residual sum of squares, loads fitted) of constant non-negative loads at
+    the ``claims``' axles (their directions, speeds and entry times held)."""
     from scipy.optimize import nnls
 
     columns = np.hstack([fit.design(d, v, e) for d, v, e in claims.values()])
@@ -383,9 +391,9 @@ def _claimed_misfit(fit: _EventFit, claims: dict) -> tuple[float, int]:
     usable = scale > 0
     if not usable.any():
         return float(np.sum(fit.target ** 2)), 0
-    _, norm = nnls(columns[:, usable] / scale[usable], fit.target,
-                   maxiter=50 * columns.shape[1])
-    return float(norm ** 2), int(columns.shape[1])
+    solved, norm = nnls(columns[:, usable] / scale[usable], fit.target,
+                        maxiter=50 * columns.shape[1])
+    return float(norm ** 2), int(np.count_nonzero(solved))
 
 
 def _misfit_scale(fit: _EventFit, residual, unknowns: int) -> tuple[float, float]:
@@ -433,8 +441,11 @@ def _event_vehicles(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, max
     claims = claims or {}
     if claims:
         claimed, axles = _claimed_misfit(fit, claims)
-        # the free loads' extra unknowns pay their evidence, as against no vehicle
-        if (claimed - rss) / scale < (positive - axles) * np.log(max(effective, 2.0)) + search:
+        # held if they explain the event within what a vehicle's dynamic loads leave, or
+        # if the free loads' extra unknowns and searches do not pay their evidence
+        if (claimed <= CLAIM_SHARE * null
+                or (claimed - rss) / scale < (positive - axles) * np.log(max(effective, 2.0))
+                + len(vehicles) * search):
             return []
     out = []
     for direction, speed, speed_std, entries, loads, ratio in vehicles:
@@ -480,6 +491,11 @@ def _two_vehicles(fit: _EventFit, first, allowed, low, high, t0, t1, rss, positi
         if max(abs(v1 / before[0] - 1), abs(v2 / before[1] - 1)) < PAIR_TOLERANCE:
             break
     loads2, loads1 = both[:e2.size], both[e2.size:]
+    if (v2 <= low * LIMIT_RATIO or v2 >= high / LIMIT_RATIO
+            or (d2 == d1 and abs(np.log(v2 / v1)) < np.log(COARSE_RATIO))):
+        # at a search limit, or as fast as the first the same way: the first's own
+        # dynamic loads, not a vehicle
+        return None
     held = fit.design(d2, v2, e2)
     unknowns = int(np.count_nonzero(both))
     residual = fit.target - fit.design(d1, v1, e1) @ loads1 - held @ loads2
@@ -489,6 +505,9 @@ def _two_vehicles(fit: _EventFit, first, allowed, low, high, t0, t1, rss, positi
         return None
     other = [second[s][0] for s in allowed if s != d2]
     ratio2 = float((min(other) - second[d2][0]) / scale) if other else np.inf
-    return ([(d1, v1, _speed_std(v1, scale, curvature1), e1, loads1, first[5]),
+    # the first's direction told again with the second's loads fitted alongside
+    other = [_best_speed(fit, s, low, high, t0, t1, held)[0] for s in allowed if s != d1]
+    ratio1 = float((min(other) - rss2) / scale) if other else np.inf
+    return ([(d1, v1, _speed_std(v1, scale, curvature1), e1, loads1, ratio1),
              (d2, v2, _speed_std(v2, scale, curvature2), e2, loads2, ratio2)],
             rss2, unknowns, scale, effective)
