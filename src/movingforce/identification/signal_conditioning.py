@@ -848,20 +848,27 @@ def fit_baseline_with_loads(operator, values, order: int = 1, at_rest: bool | No
                                        refinement, formed)
     solution = solution / scale
     coefficients = solution[physical:].reshape(channels, terms)  # (l, terms)
-    # each channel's residual norm from its moments: ||t - D z||^2 = t.t - 2 z.D't + z.D'D z,
-    # z its unknowns (the shared ones and its polynomial's). The misfit is only weighed
-    # against NEGLIGIBLE_BASELINE of the range, so the cancellation of a near-exact fit (an
-    # absolute error of a few eps of the energy: a misfit near 1e-8 of the RMS) is moot
-    own = np.concatenate([np.broadcast_to(solution[:physical], (channels, physical)),
-                          coefficients], axis=1)
-    squares = (energies - 2 * np.einsum("cp,cp->c", own, rights)
-               + np.einsum("cp,cpq,cq->c", own, grams, own))
-    misfit = np.sqrt(np.maximum(squares, 0.0) / samples)
+    misfit = _misfits_from_moments(solution[:physical], coefficients, grams, rights,
+                                   energies, samples)
     # the mean added through the constant Legendre column (P0 = 1): one product, no pass
     # adding a row to the record's every sample
     shifted = coefficients.T.copy()  # (terms, l)
     shifted[0] += centre
     return poly @ shifted, misfit
+
+
+def _misfits_from_moments(shared, coefficients, grams, rights, energies, samples):
+    """RMS misfit per channel (l,) of a fit with the ``shared`` unknowns and each channel's
+    polynomial ``coefficients`` (l, terms), from the channels' moments: ||t - D z||^2 =
+    t.t - 2 z.D't + z.D'D z, z a channel's unknowns."""
+    channels = coefficients.shape[0]
+    # only weighed against NEGLIGIBLE_BASELINE of the range: the cancellation of a near-exact
+    # fit (a few eps of the energy: a misfit near 1e-8 of the RMS) is moot
+    own = np.concatenate([np.broadcast_to(shared, (channels, shared.size)), coefficients],
+                         axis=1)
+    squares = (energies - 2 * np.einsum("cp,cp->c", own, rights)
+               + np.einsum("cp,cpq,cq->c", own, grams, own))
+    return np.sqrt(np.maximum(squares, 0.0) / samples)
 
 
 def quiet_samples(scenario, time) -> np.ndarray:

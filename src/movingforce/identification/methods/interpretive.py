@@ -142,6 +142,22 @@ RAW = Option("raw", False, "keep every step however ill-conditioned (the paper's
              "the same as condition_limit=None)", type=BOOLEAN)
 
 
+def modal_forces(velocity, acceleration, displacement, zeta, omega) -> np.ndarray:
+    """Eq. 4's left side, V'' + 2 zeta omega V' + omega^2 V (N, n), from the modal
+    velocities (1/s), accelerations (1/s^2) and displacements, the damping ratios and the
+    angular frequencies (rad/s) of the n modes."""
+    # summed in that order into one array, mode by mode (long loops over the samples; a row
+    # of n factors broadcast runs n-long ones)
+    out = np.empty_like(velocity)
+    damping, squared = 2 * zeta * omega, omega**2
+    for j in range(out.shape[1]):
+        column = out[:, j]
+        np.multiply(velocity[:, j], damping[j], out=column)
+        column += acceleration[:, j]
+        column += squared[j] * displacement[:, j]
+    return out
+
+
 class InterpretiveMethod(Method):
     name = "interpretive"
     summary = "the paper's method: modal least squares, central differences, eq. 4 per step"
@@ -193,15 +209,7 @@ class InterpretiveMethod(Method):
             modal = problem.response_filter(modal)
         velocity, acceleration = modal_derivatives(modal, problem.interval)
         stiffness = modal if static_part is None else modal + static_part
-        # (V'' + 2 zeta omega V') + omega^2 V, summed in that order into one array, mode by
-        # mode (long loops over the samples; a row of n factors broadcast runs n-long ones)
-        modal_force = np.empty_like(velocity)
-        damping, squared = 2 * zeta * omega, omega**2
-        for j in range(modal_force.shape[1]):
-            column = modal_force[:, j]
-            np.multiply(velocity[:, j], damping[j], out=column)
-            column += acceleration[:, j]
-            column += squared[j] * stiffness[:, j]
+        modal_force = modal_forces(velocity, acceleration, stiffness, zeta, omega)
         forces, condition = solve_steps(np.swapaxes(columns, 1, 2), modal_force, on_span,
                                         reference_column_norm(beam))
         ill = np.zeros(condition.size, dtype=bool)
