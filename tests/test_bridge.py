@@ -149,3 +149,18 @@ def test_mode_shapes_along_a_uniform_path_are_the_sines(speed, entry, offsets, l
     assert on.any() and (~on).any()
     assert np.abs(along - direct).max() < 1e-13
     assert np.all(along[~on] == 0.0)
+
+
+def test_mode_shapes_along_are_exactly_zero_on_the_supports():
+    """Oracle: sin(j pi 0) = sin(j pi) = 0 - an axle exactly on a support (20 m/s, 1 kHz: the
+    second axle 4 m behind reaches the left support at a sample) has no modal input at all,
+    so its step is singular (the direct sine of 0 is exact; the angle sums' 1e-15 there made
+    the interpretive method's raw force at that step 8e17 N on a 10 m span)."""
+    beam = Beam(span=10.0, flexural_rigidity=1e9, mass_per_length=1e4, modes=3)
+    t = np.arange(0.0, 1.0 + 1e-9, 1e-3)
+    x = 20.0 * t[:, None] - np.array([0.0, 4.0])
+    along = beam.mode_shapes_along(x)
+    at_support = np.isclose(x, 0.0, atol=1e-12) | np.isclose(x, beam.span, atol=1e-12)
+    assert at_support[:, 1].sum() >= 1
+    exact = (x == 0.0) | (x == beam.span)
+    assert exact.any() and np.all(along[exact] == 0.0)

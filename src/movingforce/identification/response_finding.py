@@ -362,9 +362,9 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     allowed = [1 if d == DIRECTIONS[0] else -1 for d in directions]
     found = []
     claims = [(int(d), float(v), np.asarray(e, dtype=float).reshape(-1)) for d, v, e in claims]
-    # a claim's crossing, a period either side (its ringing): the events it may explain
-    reach = [(e[0] - period, e[-1] + bridge.span / v + period) if e.size else (np.inf, -np.inf)
-             for _, v, e in claims]
+    # a claim's crossing, a period before and its ringing after: the events it may explain
+    reach = [(e[0] - period, e[-1] + bridge.span / v + QUIET_PERIODS * period) if e.size
+             else (np.inf, -np.inf) for _, v, e in claims]
     for first, last in events:
         t0, t1 = coarse_time[first], coarse_time[last]
         if (t1 - t0) * low > bridge.span + max_length:
@@ -441,11 +441,12 @@ def _event_vehicles(fit: _EventFit, allowed, low, high, t0, t1, min_spacing, max
     claims = claims or {}
     if claims:
         claimed, axles = _claimed_misfit(fit, claims)
-        # held if they explain the event within what a vehicle's dynamic loads leave, or
-        # if the free loads' extra unknowns and searches do not pay their evidence
-        if (claimed <= CLAIM_SHARE * null
+        # held if they are no more vehicles than the free fit needs and explain the event
+        # within what dynamic loads leave, or if the free loads' extra unknowns do not pay
+        # their evidence (each side's vehicles paid a search: the kinks' or this one)
+        if ((claimed <= CLAIM_SHARE * null and len(claims) <= len(vehicles))
                 or (claimed - rss) / scale < (positive - axles) * np.log(max(effective, 2.0))
-                + len(vehicles) * search):
+                + (len(vehicles) - len(claims)) * search):
             return []
     out = []
     for direction, speed, speed_std, entries, loads, ratio in vehicles:

@@ -479,8 +479,8 @@ class Beam(ModalBridge):
         The sine and cosine of the angle at sample b B + r come from their values at b B and
         at r by the angle-addition formulas (B about sqrt(N)): some 4 sqrt(N) trigonometric
         values per column instead of 2 N, equal to :meth:`mode_shapes`' within the rounding
-        of the angles themselves (x pi / L eps). Zero off the span, as the positions ``x``
-        themselves say.
+        of the angles themselves (x pi / L eps). Zero off the span and at its supports, as the
+        positions ``x`` themselves say.
         """
         x = np.asarray(x, dtype=float)
         count, columns = x.shape
@@ -497,7 +497,10 @@ class Beam(ModalBridge):
         fine_sin, fine_cos = np.sin(fine)[:, None, :], np.cos(fine)[:, None, :]
         sines = (coarse_sin * fine_cos + coarse_cos * fine_sin).reshape(columns, -1)[:, :count]
         shapes = np.empty(x.shape + (self.modes,))
-        shapes[..., 0] = sines.T * self.on_span(x)
+        # exactly zero at the supports too: the sums' rounding there (1e-15, where the direct
+        # sine of 0 is exact) would make an axle on a support a column of a regular step
+        inside = (x > 0.0) & (x < self.span)
+        shapes[..., 0] = sines.T * inside
         if self.modes > 1:  # sin(j a) by the recurrence of mode_shapes
             cosines = (coarse_cos * fine_cos - coarse_sin * fine_sin).reshape(columns, -1)
             twice_cos = 2.0 * cosines[:, :count].T

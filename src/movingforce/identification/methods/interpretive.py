@@ -89,13 +89,17 @@ NORMAL_EQUATIONS_LIMIT = 1e3
 
 def _svd_least_squares(B, rhs, reference):
     """Minimum-norm least squares by SVD, as numpy's lstsq: an axle exactly on a support (zero
-    column) gets no force instead of an infinite one."""
+    column) gets no force instead of an infinite one. Returns the solutions and each step's
+    smallest singular value (0 where it is below the rounding of the columns)."""
     U, s, Vt = np.linalg.svd(B, full_matrices=False)
     cutoff = np.finfo(float).eps * max(B.shape[1:]) * reference
     with np.errstate(divide="ignore"):
         inverse = np.where(s > cutoff, 1.0 / s, 0.0)
     projected = np.einsum("tnc,tn->tc", U, rhs) * inverse
-    return np.einsum("tcj,tc->tj", Vt, projected), s[:, -1]
+    # a singular value the solve dropped is zero at working precision (an axle on a
+    # support: its column is a sine's rounding there, 1e-16): the step is singular, inf
+    smallest = np.where(s[:, -1] > cutoff, s[:, -1], 0.0)
+    return np.einsum("tcj,tc->tj", Vt, projected), smallest
 
 
 def solve_steps(influence, modal_force, on_span, reference):
