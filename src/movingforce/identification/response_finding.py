@@ -40,8 +40,10 @@ than its noise does, which offsets and a logger's drift do not):
    only if the record prefers it by the penalty of its search and its loads.
 
 Vehicles that the axle finder found by kinks are claims here: constant loads at their axles
-must explain the event's whole response as well as the free loads do (less the free loads'
-penalty), or the event's vehicles found here replace them.
+must explain the event's whole response within what dynamic loads leave (``CLAIM_SHARE``,
+with no more vehicles than the free fit needs) or as well as the free loads do (less the
+free loads' penalty and the searches of each side's vehicles), or the event's vehicles found
+here replace them.
 """
 
 from __future__ import annotations
@@ -246,20 +248,26 @@ class _EventFit:
         """(weighted residual sum of squares, loads N) of the non-negative fit of loads at
         ``entries``, with those of the ``held`` columns (rows, k: other vehicles' designs,
         their loads last in the result) fitted with them."""
-        from scipy.optimize import nnls
-
         columns = self.design(direction, speed, entries)
         if held is not None:
             columns = np.hstack((columns, held))
-        scale = np.sqrt(np.sum(columns ** 2, axis=0))
-        usable = scale > 0
-        loads = np.zeros(columns.shape[1])
-        if usable.any():
-            solved, norm = nnls(columns[:, usable] / scale[usable], self.target,
-                                maxiter=50 * columns.shape[1])
-            loads[usable] = solved / scale[usable]
-            return float(norm ** 2), loads
-        return float(np.sum(self.target ** 2)), loads
+        return _nonnegative_fit(columns, self.target)
+
+
+def _nonnegative_fit(columns: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray]:
+    """(residual sum of squares, loads) of ``target`` by non-negative least squares on
+    ``columns``, each scaled to unit norm for the solve (a column of zeros gets no load)."""
+    from scipy.optimize import nnls
+
+    scale = np.sqrt(np.sum(columns ** 2, axis=0))
+    usable = scale > 0
+    loads = np.zeros(columns.shape[1])
+    if not usable.any():
+        return float(np.sum(target ** 2)), loads
+    solved, norm = nnls(columns[:, usable] / scale[usable], target,
+                        maxiter=50 * columns.shape[1])
+    loads[usable] = solved / scale[usable]
+    return float(norm ** 2), loads
 
 
 def _best_speed(fit: _EventFit, direction, low, high, first, last, held=None):
@@ -326,8 +334,8 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
     min_load : N, a vehicle lighter than this is none, a group lighter joins a neighbour
     claims : (direction +1/-1, speed m/s, axle entry times s) of vehicles found by their
         axles' kinks. An event they reach is searched all the same, and they are tested
-        against it: constant loads at their axles must explain its whole response as well
-        as the free loads do, less the penalty of the free loads' number. Rejected, the
+        against it (see the module docstring: within what dynamic loads leave, or as well
+        as the free loads do, less their penalty). Rejected, the
         event's vehicles are returned naming them (``ResponseFit.replaces``); held, the
         event is theirs. Kinks at a few times the noise of a second difference are as
         often the vehicles' own bounce or the bridge's ringing as axles.
@@ -384,16 +392,9 @@ def find_by_response(bridge, time, values, quantities, positions, neutral_axis_d
 def _claimed_misfit(fit: _EventFit, claims: dict) -> tuple[float, int]:
     """(weighted residual sum of squares, loads fitted) of constant non-negative loads at
     the ``claims``' axles (their directions, speeds and entry times held)."""
-    from scipy.optimize import nnls
-
     columns = np.hstack([fit.design(d, v, e) for d, v, e in claims.values()])
-    scale = np.sqrt(np.sum(columns ** 2, axis=0))
-    usable = scale > 0
-    if not usable.any():
-        return float(np.sum(fit.target ** 2)), 0
-    solved, norm = nnls(columns[:, usable] / scale[usable], fit.target,
-                        maxiter=50 * columns.shape[1])
-    return float(norm ** 2), int(np.count_nonzero(solved))
+    rss, loads = _nonnegative_fit(columns, fit.target)
+    return rss, int(np.count_nonzero(loads))
 
 
 def _misfit_scale(fit: _EventFit, residual, unknowns: int) -> tuple[float, float]:
